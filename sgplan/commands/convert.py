@@ -1,0 +1,20 @@
+"""`sgplan convert IN -o OUT.json`: any readable scene to `sgplan-scene/1`."""
+
+from __future__ import annotations
+
+import click
+
+from sgplan.scene.load import load_scene
+from sgplan.scene.native import write_scene
+
+
+@click.command()
+@click.argument("src", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output scene JSON.")
+@click.option("--traversable", default=None, help="Comma-separated terrain classes to treat as traversable (Hydra input).")
+def command(src: str, output: str, traversable: str | None) -> None:
+    """Convert SRC (native or Hydra / Spark-DSG) to the native scene format."""
+    trav = None if traversable is None else [t.strip() for t in traversable.split(",") if t.strip()]
+    scene = load_scene(src, traversable=trav)
+    write_scene(scene, output)
+    click.echo(f"wrote {output}: {len(scene.places)} places, {len(scene.objects)} objects", err=True)

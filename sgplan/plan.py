@@ -1,0 +1,139 @@
+"""The plan format `sgplan-plan/1`: status, PDDL actions, the executable motion sequence, stats."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Union
+
+from sgplan.errors import InputError
+from sgplan.io import atomic_write_text, read_json
+
+FORMAT = "sgplan-plan/1"
+STATUSES = ("solved", "infeasible", "timeout", "error")
+XY = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class FollowPath:
+    path: tuple[XY, ...]
+    type: Literal["FollowPath"] = "FollowPath"
+
+
+@dataclass(frozen=True)
+class InspectObject:
+    object: str
+    type: Literal["InspectObject"] = "InspectObject"
+
+
+@dataclass(frozen=True)
+class Pick:
+    object: str
+    type: Literal["Pick"] = "Pick"
+
+
+@dataclass(frozen=True)
+class PlaceObject:
+    object: str
+    position: XY
+    type: Literal["Place"] = "Place"
+
+
+MotionStep = Union[FollowPath, InspectObject, Pick, PlaceObject]
+
+
+@dataclass(frozen=True)
+class Action:
+    """A ground PDDL action as the task planner returned it, args as scene ids where known."""
+
+    name: str
+    args: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Plan:
+    status: str
+    actions: tuple[Action, ...] = ()
+    motion: tuple[MotionStep, ...] = ()
+    stats: dict[str, Any] = field(default_factory=dict)
+    message: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "status": self.status,
+            "message": self.message,
+            "actions": [{"name": a.name, "args": list(a.args)} for a in self.actions],
+            "motion": [_step_to_dict(s) for s in self.motion],
+            "stats": self.stats,
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1)
+
+
+def _r(v: float) -> float:
+    return round(float(v), 6)
+
+
+def _step_to_dict(s: MotionStep) -> dict[str, Any]:
+    if isinstance(s, FollowPath):
+        return {"type": s.type, "path": [[_r(x), _r(y)] for x, y in s.path]}
+    if isinstance(s, PlaceObject):
+        return {"type": s.type, "object": s.object, "position": [_r(s.position[0]), _r(s.position[1])]}
+    return {"type": s.type, "object": s.object}
+
+
+def _xy(v: Any, what: str) -> XY:
+    if not isinstance(v, (list, tuple)) or len(v) < 2 or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in v[:2]):
+        raise InputError(f"{what}: expected [x, y], got {v!r}")
+    return (float(v[0]), float(v[1]))
+
+
+def plan_from_dict(d: Any) -> Plan:
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        raise InputError(f"not a {FORMAT} document")
+    status = d.get("status")
+    if status not in STATUSES:
+        raise InputError(f"plan status must be one of {', '.join(STATUSES)}, got {status!r}")
+    steps: list[MotionStep] = []
+    for i, s in enumerate(d.get("motion", [])):
+        if not isinstance(s, dict):
+            raise InputError(f"motion[{i}]: expected an object")
+        t = s.get("type")
+        try:
+            if t == "FollowPath":
+                path = s["path"]
+                if not isinstance(path, list) or not path:
+                    raise InputError(f"motion[{i}]: FollowPath needs a non-empty path")
+                steps.append(FollowPath(tuple(_xy(p, f"motion[{i}].path") for p in path)))
+            elif t == "InspectObject":
+                steps.append(InspectObject(str(s["object"])))
+            elif t == "Pick":
+                steps.append(Pick(str(s["object"])))
+            elif t == "Place":
+                steps.append(PlaceObject(str(s["object"]), _xy(s["position"], f"motion[{i}].position")))
+            else:
+                raise InputError(f"motion[{i}]: unknown step type {t!r}")
+        except KeyError as e:
+            raise InputError(f"motion[{i}]: missing field {e.args[0]!r}") from None
+    actions = []
+    for a in d.get("actions", []):
+        if not isinstance(a, dict) or "name" not in a:
+            raise InputError(f"actions: malformed entry {a!r}")
+        actions.append(Action(str(a["name"]), tuple(str(x) for x in a.get("args", []))))
+    stats = d.get("stats", {})
+    return Plan(status=status, actions=tuple(actions), motion=tuple(steps), stats=stats if isinstance(stats, dict) else {}, message=str(d.get("message", "")))
+
+
+def load_plan(path: str | Path) -> Plan:
+    try:
+        return plan_from_dict(read_json(path, InputError))
+    except InputError as e:
+        msg = str(e)
+        raise InputError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+
+
+def write_plan(plan: Plan, path: str | Path) -> None:
+    atomic_write_text(path, plan.to_json() + "\n")

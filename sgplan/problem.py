@@ -1,0 +1,183 @@
+"""Problem files (`sgplan-problem/1`): a scene, a robot, suspicious objects and a goal formula."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from sgplan.errors import ProblemError, SceneError
+from sgplan.io import read_json
+from sgplan.scene.load import load_scene
+from sgplan.scene.model import Place, SceneGraph
+
+FORMAT = "sgplan-problem/1"
+DOMAINS = ("inspection",)
+
+
+@dataclass(frozen=True)
+class Robot:
+    start: tuple[float, float, float]
+    radius: float = 0.3
+    inspect_range: float = 3.0
+    reach: float = 1.0
+
+    @property
+    def start_xy(self) -> tuple[float, float]:
+        return (self.start[0], self.start[1])
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A validated planning problem; `scene` is the full scene graph it refers to."""
+
+    scene: SceneGraph
+    robot: Robot
+    goal: str
+    suspicious: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    home: tuple[str, ...] = ()
+    domain: str = "inspection"
+    scene_path: Path | None = None
+    path: Path | None = None
+    name: str = "problem"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "suspicious", MappingProxyType(dict(self.suspicious)))
+        _validate(self)
+
+    @property
+    def start_place(self) -> Place:
+        place = self.scene.place_at(*self.robot.start_xy)
+        assert place is not None  # checked by _validate
+        return place
+
+
+def _validate(p: Problem) -> None:
+    if p.domain not in DOMAINS:
+        raise ProblemError(f"unknown domain {p.domain!r} (known: {', '.join(DOMAINS)})")
+    r = p.robot
+    for what, v in (("radius", r.radius), ("inspect_range", r.inspect_range), ("reach", r.reach)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ProblemError(f"robot {what} must be a non-negative number, got {v!r}")
+    x, y = r.start_xy
+    place = p.scene.place_at(x, y)
+    if place is None or not place.traversable:
+        raise ProblemError(f"robot start ({x:g}, {y:g}) lies outside every traversable place")
+    for oid, hz in p.suspicious.items():
+        if oid not in p.scene.object_index:
+            raise ProblemError(f"suspicious object {oid!r} is not in the scene")
+        if not (math.isfinite(hz) and hz >= 0):
+            raise ProblemError(f"suspicious object {oid!r}: hazard_radius must be >= 0, got {hz!r}")
+        if hz >= r.inspect_range:
+            raise ProblemError(
+                f"suspicious object {oid!r}: hazard_radius {hz:g} must be below inspect_range {r.inspect_range:g}"
+            )
+    for h in p.home:
+        if h not in p.scene.place_index:
+            raise ProblemError(f"home place {h!r} is not in the scene")
+    if not isinstance(p.goal, str) or not p.goal.strip():
+        raise ProblemError("goal must be a non-empty formula string")
+
+
+def _float(v: Any, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ProblemError(f"{what}: expected a number, got {v!r}")
+    return float(v)
+
+
+def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None = None) -> Problem:
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ProblemError(f"not a {FORMAT} document (format={data.get('format') if isinstance(data, dict) else None!r})")
+    if "scene" not in data and scene is None:
+        raise ProblemError("missing field 'scene'")
+    scene_path = (base / str(data["scene"])).resolve() if "scene" in data else None
+    if scene is None:
+        assert scene_path is not None
+        try:
+            scene = load_scene(scene_path, traversable=data.get("traversable"))
+        except SceneError as e:
+            raise ProblemError(f"scene: {e}") from None
+    rd = data.get("robot")
+    if not isinstance(rd, dict) or "start" not in rd:
+        raise ProblemError("missing field 'robot.start'")
+    start = rd["start"]
+    if not isinstance(start, (list, tuple)) or len(start) not in (2, 3):
+        raise ProblemError(f"robot.start must be [x, y] or [x, y, z], got {start!r}")
+    xyz = tuple(_float(c, "robot.start") for c in start)
+    if len(xyz) == 2:
+        xyz = (*xyz, 0.0)
+    robot = Robot(
+        start=xyz,  # type: ignore[arg-type]
+        radius=_float(rd.get("radius", 0.3), "robot.radius"),
+        inspect_range=_float(rd.get("inspect_range", 3.0), "robot.inspect_range"),
+        reach=_float(rd.get("reach", 1.0), "robot.reach"),
+    )
+    susp_raw = data.get("suspicious", {})
+    if isinstance(susp_raw, list):
+        susp_raw = {str(o): {} for o in susp_raw}
+    if not isinstance(susp_raw, dict):
+        raise ProblemError("suspicious must be an object mapping ids to {hazard_radius}")
+    suspicious = {}
+    for oid, spec in susp_raw.items():
+        spec = spec if isinstance(spec, dict) else {"hazard_radius": spec}
+        suspicious[str(oid)] = _float(spec.get("hazard_radius", 1.0), f"suspicious {oid!r} hazard_radius")
+    goal = data.get("goal")
+    if not isinstance(goal, str):
+        raise ProblemError("missing or non-string field 'goal'")
+    home = data.get("home", [])
+    if not isinstance(home, list):
+        raise ProblemError("home must be a list of place ids")
+    return Problem(
+        scene=scene,
+        robot=robot,
+        goal=goal,
+        suspicious=suspicious,
+        home=tuple(str(h) for h in home),
+        domain=str(data.get("domain", "inspection")),
+        scene_path=scene_path,
+        name=str(data.get("name", "problem")),
+    )
+
+
+def load_problem(path: str | Path, scene: SceneGraph | None = None) -> Problem:
+    """Read and validate a problem file; every error names the file."""
+    path = Path(path)
+    data = read_json(path, ProblemError)
+    try:
+        prob = problem_from_dict(data, path.parent, scene)
+    except ProblemError as e:
+        msg = str(e)
+        raise ProblemError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+    object.__setattr__(prob, "path", path)
+    return prob
+
+
+def problem_to_dict(p: Problem, relative_to: Path | None = None) -> dict[str, Any]:
+    scene_ref: str | None = None
+    if p.scene_path is not None:
+        scene_ref = str(p.scene_path)
+        if relative_to is not None:
+            import os
+
+            scene_ref = os.path.relpath(p.scene_path, relative_to)
+    out: dict[str, Any] = {"format": FORMAT, "name": p.name}
+    if scene_ref is not None:
+        out["scene"] = scene_ref
+    out.update(
+        {
+            "domain": p.domain,
+            "robot": {"start": list(p.robot.start), "radius": p.robot.radius, "inspect_range": p.robot.inspect_range, "reach": p.robot.reach},
+            "suspicious": {o: {"hazard_radius": h} for o, h in p.suspicious.items()},
+            "goal": p.goal,
+        }
+    )
+    if p.home:
+        out["home"] = list(p.home)
+    return out
+
+
+def is_problem_document(data: object) -> bool:
+    return isinstance(data, dict) and data.get("format") == FORMAT

@@ -1,0 +1,228 @@
+"""The scene-graph model: places (2D polygons), the place graph, objects and regions.
+
+Immutable once built; every derived structure (index, graph, spatial tree) is computed on
+first use and cached, so loading stays cheap and nothing runs at import time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import networkx as nx
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
+from shapely.strtree import STRtree
+
+from sgplan.errors import SceneError
+
+XY = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Place:
+    """A region of the ground the robot can be in; `traversable` follows its terrain."""
+
+    id: str
+    polygon: Polygon
+    terrain: str = "floor"
+    traversable: bool = True
+    region: str | None = None
+
+    @property
+    def centroid(self) -> XY:
+        c = self.polygon.centroid
+        return (c.x, c.y)
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """An object with a disk footprint of `radius` around its ground position."""
+
+    id: str
+    label: str
+    position: tuple[float, float, float]
+    radius: float
+    place: str | None = None
+
+    @property
+    def xy(self) -> XY:
+        return (self.position[0], self.position[1])
+
+
+@dataclass(frozen=True)
+class Region:
+    """A room, street or building: a grouping of places."""
+
+    id: str
+    label: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class SceneGraph:
+    """Places, the place graph's edges, objects and regions; validated on construction."""
+
+    name: str
+    places: tuple[Place, ...]
+    edges: tuple[tuple[str, str], ...]
+    objects: tuple[SceneObject, ...] = ()
+    regions: tuple[Region, ...] = ()
+    metadata: tuple[tuple[str, str], ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    # --- lookups -------------------------------------------------------------------------
+    @cached_property
+    def place_index(self) -> dict[str, Place]:
+        return {p.id: p for p in self.places}
+
+    @cached_property
+    def object_index(self) -> dict[str, SceneObject]:
+        return {o.id: o for o in self.objects}
+
+    @cached_property
+    def region_index(self) -> dict[str, Region]:
+        return {r.id: r for r in self.regions}
+
+    def place(self, place_id: str) -> Place:
+        try:
+            return self.place_index[place_id]
+        except KeyError:
+            raise SceneError(f"unknown place id {place_id!r}") from None
+
+    def object(self, object_id: str) -> SceneObject:
+        try:
+            return self.object_index[object_id]
+        except KeyError:
+            raise SceneError(f"unknown object id {object_id!r}") from None
+
+    # --- the place graph -----------------------------------------------------------------
+    @cached_property
+    def graph(self) -> nx.Graph:
+        """Frozen networkx graph of places; edge weight = distance between centroids."""
+        g = nx.Graph()
+        for p in self.places:
+            g.add_node(p.id, pos=p.centroid, traversable=p.traversable)
+        for a, b in self.edges:
+            (xa, ya), (xb, yb) = g.nodes[a]["pos"], g.nodes[b]["pos"]
+            g.add_edge(a, b, weight=math.hypot(xa - xb, ya - yb))
+        return nx.freeze(g)
+
+    def neighbors(self, place_id: str) -> list[str]:
+        return list(self.graph.neighbors(place_id))
+
+    def components(self) -> int:
+        return nx.number_connected_components(self.graph) if self.places else 0
+
+    # --- geometry ------------------------------------------------------------------------
+    @cached_property
+    def _tree(self) -> STRtree:
+        return STRtree([p.polygon for p in self.places])
+
+    @cached_property
+    def _object_tree(self) -> STRtree:
+        return STRtree([Point(o.xy).buffer(o.radius, 16) for o in self.objects])
+
+    def places_intersecting(self, geom: BaseGeometry) -> list[Place]:
+        """Places whose polygon intersects `geom` (boundary contact included)."""
+        idx = self._tree.query(geom, predicate="intersects")
+        return [self.places[i] for i in sorted(idx)]
+
+    def places_near(self, geom: BaseGeometry, distance: float) -> list[Place]:
+        idx = self._tree.query(geom, predicate="dwithin", distance=distance)
+        return [self.places[i] for i in sorted(idx)]
+
+    def places_at(self, x: float, y: float) -> list[Place]:
+        """Places whose closed polygon covers the point."""
+        idx = self._tree.query(Point(x, y), predicate="intersects")
+        return [self.places[i] for i in sorted(idx)]
+
+    def place_at(self, x: float, y: float) -> Place | None:
+        """The place containing the point, preferring a traversable one and the interior."""
+        pt = Point(x, y)
+        cands = self.places_at(x, y)
+        if not cands:
+            return None
+        cands.sort(key=lambda p: (not p.traversable, not p.polygon.contains(pt)))
+        return cands[0]
+
+    def objects_intersecting(self, geom: BaseGeometry, margin: float = 0.0) -> list[SceneObject]:
+        """Objects whose footprint grown by `margin` intersects `geom`."""
+        if not self.objects:
+            return []
+        idx = self._object_tree.query(geom, predicate="dwithin", distance=margin)
+        return [self.objects[i] for i in sorted(idx)]
+
+    @cached_property
+    def bounds(self) -> tuple[float, float, float, float]:
+        if not self.places:
+            return (0.0, 0.0, 0.0, 0.0)
+        b = shapely.total_bounds(np.array([p.polygon for p in self.places]))
+        return (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
+
+    @cached_property
+    def traversable_union(self) -> BaseGeometry:
+        return shapely.union_all([p.polygon for p in self.places if p.traversable])
+
+    def traversable_area(self) -> float:
+        return float(self.traversable_union.area)
+
+    def counts(self) -> dict[str, float | int]:
+        return {
+            "places": len(self.places),
+            "edges": len(self.edges),
+            "objects": len(self.objects),
+            "regions": len(self.regions),
+            "components": self.components(),
+            "area": round(self.traversable_area(), 3),
+        }
+
+
+def _duplicates(ids: Iterable[str]) -> list[str]:
+    seen: set[str] = set()
+    dup: list[str] = []
+    for i in ids:
+        if i in seen:
+            dup.append(i)
+        seen.add(i)
+    return dup
+
+
+def _validate(scene: SceneGraph) -> None:
+    all_ids = [p.id for p in scene.places] + [o.id for o in scene.objects] + [r.id for r in scene.regions]
+    dup = _duplicates(all_ids)
+    if dup:
+        raise SceneError(f"duplicate id {dup[0]!r}")
+    place_ids = {p.id for p in scene.places}
+    region_ids = {r.id for r in scene.regions}
+    for p in scene.places:
+        if not isinstance(p.polygon, Polygon) or p.polygon.is_empty:
+            raise SceneError(f"place {p.id!r} has an empty or non-polygon footprint")
+        if not p.polygon.is_valid:
+            reason = shapely.is_valid_reason(p.polygon)
+            raise SceneError(f"place {p.id!r} has an invalid polygon ({reason})")
+        if p.region is not None and p.region not in region_ids:
+            raise SceneError(f"place {p.id!r} names missing region {p.region!r}")
+    seen_edges: set[frozenset[str]] = set()
+    for a, b in scene.edges:
+        for end in (a, b):
+            if end not in place_ids:
+                raise SceneError(f"edge {a!r}-{b!r} names missing place {end!r}")
+        if a == b:
+            raise SceneError(f"edge {a!r}-{b!r} is a self loop")
+        key = frozenset((a, b))
+        if key in seen_edges:
+            raise SceneError(f"duplicate edge {a!r}-{b!r}")
+        seen_edges.add(key)
+    for o in scene.objects:
+        if not (o.radius >= 0 and math.isfinite(o.radius)):
+            raise SceneError(f"object {o.id!r} has an invalid radius {o.radius!r}")
+        if not all(math.isfinite(c) for c in o.position):
+            raise SceneError(f"object {o.id!r} has a non-finite position")
+        if o.place is not None and o.place not in place_ids:
+            raise SceneError(f"object {o.id!r} names missing place {o.place!r}")

@@ -1,0 +1,130 @@
+"""The native scene format `sgplan-scene/1` (JSON): read and write."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from shapely.geometry import Polygon
+
+from sgplan.errors import SceneError
+from sgplan.scene.model import Place, Region, SceneGraph, SceneObject
+
+FORMAT = "sgplan-scene/1"
+
+
+def _num(v: Any, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise SceneError(f"{what}: expected a finite number, got {v!r}")
+    return float(v)
+
+
+def _point(v: Any, what: str) -> tuple[float, float]:
+    if not isinstance(v, (list, tuple)) or len(v) not in (2, 3):
+        raise SceneError(f"{what}: expected [x, y], got {v!r}")
+    return (_num(v[0], what), _num(v[1], what))
+
+
+def scene_from_dict(data: dict[str, Any]) -> SceneGraph:
+    """Build a SceneGraph from parsed `sgplan-scene/1` JSON; raises SceneError on bad content."""
+    if data.get("format") != FORMAT:
+        raise SceneError(f"not a {FORMAT} document (format={data.get('format')!r})")
+    try:
+        places = []
+        for i, p in enumerate(data.get("places", [])):
+            pid = str(p["id"])
+            ring = [_point(c, f"place {pid!r} polygon") for c in p["polygon"]]
+            if len(ring) < 3:
+                raise SceneError(f"place {pid!r} polygon has fewer than 3 vertices")
+            holes = [[_point(c, f"place {pid!r} hole") for c in h] for h in p.get("holes", [])]
+            places.append(
+                Place(
+                    id=pid,
+                    polygon=Polygon(ring, holes),
+                    terrain=str(p.get("terrain", "floor")),
+                    traversable=bool(p.get("traversable", True)),
+                    region=None if p.get("region") is None else str(p["region"]),
+                )
+            )
+        edges = []
+        for e in data.get("edges", []):
+            if not isinstance(e, (list, tuple)) or len(e) != 2:
+                raise SceneError(f"edge {e!r}: expected a pair of place ids")
+            edges.append((str(e[0]), str(e[1])))
+        objects = []
+        for o in data.get("objects", []):
+            oid = str(o["id"])
+            pos = o["position"]
+            if not isinstance(pos, (list, tuple)) or len(pos) not in (2, 3):
+                raise SceneError(f"object {oid!r}: position must be [x, y] or [x, y, z]")
+            xyz = tuple(_num(c, f"object {oid!r} position") for c in pos)
+            if len(xyz) == 2:
+                xyz = (*xyz, 0.0)
+            objects.append(
+                SceneObject(
+                    id=oid,
+                    label=str(o.get("label", "")),
+                    position=xyz,  # type: ignore[arg-type]
+                    radius=_num(o.get("radius", 0.0), f"object {oid!r} radius"),
+                    place=None if o.get("place") is None else str(o["place"]),
+                )
+            )
+        regions = [Region(id=str(r["id"]), label=str(r.get("label", ""))) for r in data.get("regions", [])]
+    except KeyError as e:
+        raise SceneError(f"missing field {e.args[0]!r}") from None
+    except (TypeError, ValueError) as e:
+        raise SceneError(f"malformed entry ({e})") from None
+    meta = data.get("metadata", {})
+    return SceneGraph(
+        name=str(data.get("name", "scene")),
+        places=tuple(places),
+        edges=tuple(edges),
+        objects=tuple(objects),
+        regions=tuple(regions),
+        metadata=tuple(sorted((str(k), str(v)) for k, v in meta.items())) if isinstance(meta, dict) else (),
+    )
+
+
+def _r(v: float) -> float:
+    # Six decimals (micrometres) keep files small and byte-for-byte reproducible.
+    x = round(float(v), 6)
+    return 0.0 if x == 0 else x
+
+
+def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
+    places = []
+    for p in scene.places:
+        entry: dict[str, Any] = {
+            "id": p.id,
+            "polygon": [[_r(x), _r(y)] for x, y in list(p.polygon.exterior.coords)[:-1]],
+            "terrain": p.terrain,
+            "traversable": p.traversable,
+            "region": p.region,
+        }
+        if p.polygon.interiors:
+            entry["holes"] = [[[_r(x), _r(y)] for x, y in list(h.coords)[:-1]] for h in p.polygon.interiors]
+        places.append(entry)
+    out: dict[str, Any] = {
+        "format": FORMAT,
+        "name": scene.name,
+        "places": places,
+        "edges": [[a, b] for a, b in scene.edges],
+        "objects": [
+            {"id": o.id, "label": o.label, "position": [_r(c) for c in o.position], "radius": _r(o.radius), "place": o.place}
+            for o in scene.objects
+        ],
+        "regions": [{"id": r.id, "label": r.label} for r in scene.regions],
+    }
+    if scene.metadata:
+        out["metadata"] = dict(scene.metadata)
+    return out
+
+
+def write_scene(scene: SceneGraph, path: str | Path) -> None:
+    """Write atomically: a crash never leaves a half-written scene behind."""
+    from sgplan.io import atomic_write_text
+
+    text = json.dumps(scene_to_dict(scene), separators=(",", ":"))
+    atomic_write_text(path, text + "\n")
