@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import logging
 import math
 import os
 import sys
+import tempfile
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,6 +58,7 @@ MESH_CORRIDOR_FACTOR = 0.4  # corridor half-width = factor * smaller clip radius
 QUAD_SEGS = 8
 
 _OBJECTS, _PLACES, _ROOMS = 2, 3, 4
+_log = logging.getLogger(__name__)
 _MESH_PARTITION = 1
 
 
@@ -90,14 +93,15 @@ def load_hydra(path: str | Path, traversable: Collection[str] | None = None) -> 
 
 
 def read_dsg(path: str | Path) -> Any:
-    """`DynamicSceneGraph.load` with its C++ warnings kept off stdout and errors as SceneError."""
+    """`DynamicSceneGraph.load` with its C++ warnings kept off stdout (logged at INFO) and its
+    errors as SceneError."""
     import spark_dsg
 
     path = Path(path)
     if not path.is_file():
         raise SceneError(f"{path}: no such file")
     try:
-        with _stdout_to_stderr():
+        with _capture_stdout():
             return spark_dsg.DynamicSceneGraph.load(str(path))
     except Exception as e:  # spark_dsg raises RuntimeError for malformed documents
         msg = " ".join(str(e).split()) or e.__class__.__name__
@@ -105,22 +109,28 @@ def read_dsg(path: str | Path) -> Any:
 
 
 @contextlib.contextmanager
-def _stdout_to_stderr() -> Iterator[None]:
-    """Point fd 1 at fd 2 for the duration: spark_dsg logs with std::cout, which bypasses
-    sys.stdout, and a command printing JSON or PDDL on stdout must stay parseable."""
+def _capture_stdout() -> Iterator[None]:
+    """Point fd 1 at a temporary file for the duration and log what landed there: spark_dsg
+    writes its warnings with std::cout, which bypasses sys.stdout, and a command printing JSON
+    or PDDL on stdout must stay parseable (`-v` shows the messages)."""
     sys.stdout.flush()
     try:
         saved = os.dup(1)
     except OSError:  # no stdout at all: nothing to protect
         yield
         return
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        _flush_c_stdio()  # C stdio buffers what C++ wrote; flush it while fd 1 is still stderr
-        os.dup2(saved, 1)
-        os.close(saved)
+    with tempfile.TemporaryFile() as sink:
+        try:
+            os.dup2(sink.fileno(), 1)
+            yield
+        finally:
+            _flush_c_stdio()  # C stdio buffers what C++ wrote; flush it while fd 1 is the sink
+            os.dup2(saved, 1)
+            os.close(saved)
+            sink.seek(0)
+            for line in sink.read().decode("utf-8", "replace").splitlines():
+                if line.strip():
+                    _log.info("spark_dsg: %s", line.strip())
 
 
 def _flush_c_stdio() -> None:
@@ -362,16 +372,22 @@ def _place_polygons(
             base[i] = Point(nodes[i].xy).buffer(radius[i], quad_segs=QUAD_SEGS)
         kinds["disk"] = n
 
-    # Derived regions own half of each of their edges' corridors.
+    # Derived regions own half of each of their edges' corridors (built in one vectorised call).
     derived = set(missing)
     pieces: list[list[BaseGeometry]] = [[g] if g is not None else [] for g in base]
+    owners, segs, widths = [], [], []
     for a, b in edges:
         w = max(min(half_width[a], half_width[b]), MIN_CORRIDOR_HALF_WIDTH)
         for i, j in ((a, b), (b, a)):
-            if i in derived:
-                h = _half_corridor(nodes[i].xy, nodes[j].xy, w)
-                if h is not None:
-                    pieces[i].append(h)
+            if i in derived and math.dist(nodes[i].xy, nodes[j].xy) > 1e-9:
+                mid = ((xy[i] + xy[j]) / 2).tolist()
+                owners.append(i)
+                segs.append([nodes[i].xy, mid])
+                widths.append(w)
+    if segs:
+        halves = shapely.buffer(shapely.linestrings(np.array(segs, dtype=float)), np.array(widths), quad_segs=QUAD_SEGS)
+        for i, h in zip(owners, halves):
+            pieces[i].append(h)
     polys: list[Polygon] = []
     for i, parts in enumerate(pieces):
         g = parts[0] if len(parts) == 1 else shapely.union_all(parts)
@@ -379,7 +395,8 @@ def _place_polygons(
         if p is None:  # degenerate: fall back to the minimum disk around the position
             p = Point(nodes[i].xy).buffer(MIN_PLACE_RADIUS, quad_segs=QUAD_SEGS)
         polys.append(p)
-    _connect_edges(polys, edges, half_width)
+    # Two derived ends already overlap around the midpoint; only boundary polygons can leave gaps.
+    _connect_edges(polys, [(a, b) for a, b in edges if a not in derived or b not in derived], half_width)
     return polys, kinds
 
 
