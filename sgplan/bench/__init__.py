@@ -1,0 +1,1 @@
+"""Experiments of the paper, reproduced: relaxed vs direct encodings at office and city scale."""

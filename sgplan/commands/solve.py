@@ -1,0 +1,128 @@
+"""`sgplan solve`: plan for a problem file, or for a scene with --start/--goal given in the shell."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
+from sgplan.io import read_json
+
+
+def _parse_xy(text: str) -> tuple[float, float, float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError(f"--start: expected X,Y numbers, got {text!r}") from None
+    if len(vals) not in (2, 3):
+        raise InputError(f"--start: expected X,Y, got {text!r}")
+    return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
+
+
+def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float, radius: float, inspect_range: float):  # type: ignore[no-untyped-def]
+    from sgplan.problem import Problem, Robot, is_problem_document, load_problem
+    from sgplan.scene.load import load_scene
+
+    path = Path(file)
+    data = read_json(path, InputError) if path.suffix != ".sparkdsg" else None
+    if data is not None and is_problem_document(data):
+        if start or goal or suspicious:
+            raise InputError(f"{file}: is a problem file; --start/--goal/--suspicious apply to scene files only")
+        return load_problem(path)
+    if start is None or goal is None:
+        raise InputError(f"{file}: a scene file needs --start X,Y and --goal '(...)'")
+    scene = load_scene(path)
+    susp = {s.strip(): hazard_radius for s in (suspicious or "").split(",") if s.strip()}
+    try:
+        return Problem(scene=scene, robot=Robot(start=_parse_xy(start), radius=radius, inspect_range=inspect_range), goal=goal, suspicious=susp, scene_path=path.resolve(), name=path.stem)
+    except ProblemError as e:
+        raise ProblemError(f"{file}: {e}") from None
+
+
+@click.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
+@click.option("--png", default=None, type=click.Path(dir_okay=False), help="Also draw the plan on the scene.")
+@click.option("--encoding", type=click.Choice(["relaxed", "direct"]), default="relaxed", show_default=True)
+@click.option("--objects", default="incremental", show_default=True, help="incremental | all | goal | O1,O2,...")
+@click.option("--time-limit", type=float, default=60.0, show_default=True, help="Overall limit in seconds.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--search", default="lama-first", show_default=True, help="Fast Downward alias, or a --search string.")
+@click.option("--max-skeletons", type=int, default=5, show_default=True, help="Skeletons per task before new facts are required.")
+@click.option("--samples", type=int, default=3, show_default=True, help="Samples per optimistic pose.")
+@click.option("--state-space", type=click.Choice(["rv2", "dubins", "reedsshepp"]), default="rv2", show_default=True, help="OMPL state space for repairs.")
+@click.option("--start", default=None, help="Scene input: robot start X,Y.")
+@click.option("--goal", default=None, help="Scene input: goal formula in PDDL syntax over scene ids.")
+@click.option("--suspicious", default=None, help="Scene input: comma-separated suspicious object ids.")
+@click.option("--hazard-radius", type=float, default=1.0, show_default=True, help="Scene input: hazard radius of suspicious objects.")
+@click.option("--radius", type=float, default=0.3, show_default=True, help="Scene input: robot footprint radius.")
+@click.option("--inspect-range", type=float, default=3.0, show_default=True, help="Scene input: inspection range.")
+def command(file: str, output: str | None, png: str | None, encoding: str, objects: str, time_limit: float, seed: int, search: str,
+            max_skeletons: int, samples: int, state_space: str, start: str | None, goal: str | None, suspicious: str | None,
+            hazard_radius: float, radius: float, inspect_range: float) -> None:
+    """Solve FILE (a problem, or a scene with --start and --goal) and write the plan.
+
+    Exit 0 when solved, 5 when infeasible, 4 on time-out; the plan JSON is written in every case.
+    """
+    from rich.console import Console
+
+    from sgplan.plan import write_plan
+    from sgplan.solve import OBJECT_MODES, SolveOptions, solve
+
+    if time_limit <= 0:
+        raise InputError("--time-limit must be positive")
+    obj_sel: str | tuple[str, ...] = objects if objects in OBJECT_MODES else tuple(o.strip() for o in objects.split(",") if o.strip())
+    problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range)
+    if isinstance(obj_sel, tuple):
+        missing = [o for o in obj_sel if o not in problem.suspicious]
+        if missing:
+            raise InputError(f"--objects: {missing[0]!r} is not a suspicious object of {file}")
+    opts = SolveOptions(encoding=encoding, objects=obj_sel, time_limit=time_limit, seed=seed, search=search,
+                        max_skeletons=max_skeletons, samples=samples, state_space=state_space)
+    console = Console(stderr=True)
+    with console.status("solving", spinner="dots") as status:
+        result = solve(problem, opts, progress=lambda msg: status.update(msg))
+    plan = result.plan
+    if output == "-":
+        sys.stdout.write(plan.to_json() + "\n")
+    elif output:
+        write_plan(plan, output)
+    if png:
+        from sgplan.render import render
+
+        render(problem.scene, png, problem=problem, plan=plan,
+               highlight_places=result.task.places if result.task else (), place_path=result.place_path,
+               title=f"{problem.name}: {plan.status}")
+    _summary(console, plan, output)
+    if plan.status == "timeout":
+        raise PlannerTimeout(plan.message)
+    if plan.status == "infeasible":
+        raise Infeasible(plan.message)
+
+
+def _summary(console, plan, output) -> None:  # type: ignore[no-untyped-def]
+    from rich.table import Table
+
+    st = plan.stats
+    t = Table(title=f"plan: {plan.status}", show_header=True)
+    t.add_column("#", justify="right")
+    t.add_column("action")
+    for i, a in enumerate(plan.actions, 1):
+        t.add_row(str(i), f"{a.name} {' '.join(a.args)}")
+    if plan.actions:
+        console.print(t)
+    console.print(
+        f"[bold]{plan.status}[/bold] in {st.get('time_total', 0):.2f} s "
+        f"(task {st.get('time_task', 0):.2f} s, mid {st.get('time_mid', 0):.3f} s, low {st.get('time_low', 0):.3f} s); "
+        f"{st.get('planner_calls', 0)} planner calls, {st.get('skeletons_tried', 0)} skeletons, "
+        f"objects added: {', '.join(st.get('objects_added', [])) or 'none'}"
+        + (f"; wrote {output}" if output and output != "-" else "")
+    )
+    if plan.status != "solved":
+        console.print(plan.message)
+
+
+__all__ = ["command", "json"]

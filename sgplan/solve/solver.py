@@ -1,0 +1,223 @@
+"""The tri-level planner with the incremental object solver (the paper's Algorithm 1).
+
+compile (relaxed by default) → skeletons from Fast Downward → refinement with place search and
+OMPL → on failure the next skeleton, or new facts learnt from the motion level (blocking objects,
+failed motions) and a new task. Every plan is verified on the full scene before it is returned.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from sgplan.compile import CompiledTask, Feedback, compile_problem
+from sgplan.errors import PlannerError
+from sgplan.goals import Atom, Formula, check_goal, parse_goal
+from sgplan.motion import MotionPlanner
+from sgplan.plan import Action, Plan
+from sgplan.problem import Problem
+from sgplan.solve.consistency import forbidden_places
+from sgplan.solve.refine import MOVE_ACTIONS, RefineOptions, refine
+from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, iter_skeletons
+from sgplan.verify import verify_plan
+
+OBJECT_MODES = ("incremental", "all", "goal")
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    encoding: str = "relaxed"
+    objects: str | tuple[str, ...] = "incremental"  # a mode or an explicit id list
+    time_limit: float = 60.0
+    seed: int = 0
+    search: str = "lama-first"
+    planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left
+    max_skeletons: int = 5  # per compiled task, before giving up on it
+    samples: int = 3
+    motion_budget: int = 60
+    ompl_time: float = 1.0
+    state_space: str = "rv2"
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    plan: Plan
+    task: CompiledTask | None
+    place_path: tuple[str, ...] = ()
+
+
+@dataclass
+class _Stats:
+    # Running totals; written once into the plan's stats.
+    planner_calls: int = 0
+    skeletons_tried: int = 0
+    tasks_compiled: int = 0
+    objects_added: list[str] = field(default_factory=list)
+    motion_calls: int = 0
+    ompl_calls: int = 0
+    time_compile: float = 0.0
+    time_task: float = 0.0
+    time_mid: float = 0.0
+    time_low: float = 0.0
+    time_refine: float = 0.0
+    time_verify: float = 0.0
+    failures: list[str] = field(default_factory=list)
+
+    def as_dict(self, total: float, task: CompiledTask | None) -> dict[str, Any]:
+        return {
+            "time_total": round(total, 4),
+            "time_compile": round(self.time_compile, 4),
+            "time_task": round(self.time_task, 4),
+            "time_refine": round(self.time_refine, 4),
+            "time_mid": round(self.time_mid, 4),
+            "time_low": round(self.time_low, 4),
+            "time_verify": round(self.time_verify, 4),
+            "planner_calls": self.planner_calls,
+            "skeletons_tried": self.skeletons_tried,
+            "tasks_compiled": self.tasks_compiled,
+            "objects_added": list(self.objects_added),
+            "motion_calls": self.motion_calls,
+            "ompl_calls": self.ompl_calls,
+            "kept_places": len(task.places) if task else 0,
+            "kept_objects": len(task.objects) if task else 0,
+            "failures": self.failures[-5:],
+        }
+
+
+def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, problem: Problem) -> tuple[set[Atom], set[str]]:
+    """Atoms (over scene ids) the skeleton makes true, and the places it names as parameters."""
+    true: set[Atom] = {Atom("VisitedPlace", (problem.start_place.id,))}
+    params: set[str] = set()
+    for act in skeleton:
+        name = act.name.lower()
+        if name in MOVE_ACTIONS:
+            sym = task.poses[act.args[1]]
+            if sym.place is not None:
+                true.add(Atom("VisitedPlace", (sym.place,)))
+                params.add(sym.place)
+        elif name == "inspect":
+            true.add(Atom("Safe", (task.symbols.scene_id(act.args[0]),)))
+        elif name == "reporthome":
+            true.add(Atom("Reported", ()))
+            params.add(task.symbols.scene_id(act.args[1]))
+    return true, params
+
+
+def _action_spellings(domain_pddl: str) -> dict[str, str]:
+    """Lower-case action name -> its spelling in the domain file (Fast Downward lower-cases)."""
+    return {m.lower(): m for m in re.findall(r"\(:action\s+([^\s()]+)", domain_pddl, flags=re.IGNORECASE)}
+
+
+def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Action, ...]:
+    names = _action_spellings(task.domain_pddl)
+    return tuple(Action(names.get(a.name.lower(), a.name), tuple(a.args)) for a in skeleton)
+
+
+def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Progress | None = None) -> SolveResult:
+    """Solve `problem`; the returned plan's status is solved, infeasible or timeout."""
+    say = progress or (lambda _msg: None)
+    t0 = time.perf_counter()
+    deadline = t0 + options.time_limit
+    goal: Formula = parse_goal(problem.goal)
+    check_goal(goal, problem.scene, problem.suspicious)
+    if isinstance(options.objects, str) and options.objects not in OBJECT_MODES:
+        raise ValueError(f"objects must be one of {OBJECT_MODES} or an id list")
+    mode = options.objects if isinstance(options.objects, str) else "explicit"
+    base_objects: str | Sequence[str] = {"incremental": "goal", "goal": "goal", "all": "all"}.get(mode, options.objects)  # type: ignore[arg-type]
+    planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time, state_space=options.state_space)
+    stats = _Stats()
+    feedback = Feedback()
+    task: CompiledTask | None = None
+
+    def finish(status: str, message: str, skeleton=(), motion=(), places=()) -> SolveResult:
+        plan = Plan(
+            status=status,
+            actions=_actions(skeleton, task) if task is not None and skeleton else (),
+            motion=tuple(motion),
+            stats=stats.as_dict(time.perf_counter() - t0, task),
+            message=message,
+        )
+        return SolveResult(plan=plan, task=task, place_path=tuple(places))
+
+    while True:
+        if time.perf_counter() >= deadline:
+            return finish("timeout", f"time limit of {options.time_limit:g} s reached")
+        tc = time.perf_counter()
+        task = compile_problem(problem, options.encoding, objects=base_objects, feedback=feedback)
+        stats.time_compile += time.perf_counter() - tc
+        stats.tasks_compiled += 1
+        say(f"task {stats.tasks_compiled}: {len(task.places)} places, {len(task.objects)} objects ({options.encoding})")
+        learnt: Feedback | None = None
+        remaining = deadline - time.perf_counter()
+        config = PlannerConfig(search=options.search, time_limit=max(1.0, min(options.planner_time_limit, remaining)))
+        for res in iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=options.max_skeletons):
+            stats.planner_calls += 1
+            stats.time_task += res.wall_time
+            if res.status == PlannerStatus.TIMEOUT:
+                return finish("timeout", f"Fast Downward reached its time limit ({config.time_limit:g} s)")
+            if res.status == PlannerStatus.UNSOLVABLE:
+                break
+            if res.status != PlannerStatus.SOLVED or res.plan is None:
+                raise PlannerError(f"Fast Downward {res.status.value}: {res.message}")
+            skeleton = tuple(res.plan)
+            stats.skeletons_tried += 1
+            say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")
+            true, params = _symbolic_final_state(skeleton, task, problem)
+            forbidden = forbidden_places(goal, true, params)
+            if forbidden is None:
+                stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
+                continue
+            outcome = refine(
+                skeleton, task, problem, planner, forbidden,
+                RefineOptions(samples=options.samples, budget=options.motion_budget, seed=options.seed + stats.skeletons_tried),
+            )
+            stats.motion_calls += outcome.motion_calls
+            stats.ompl_calls += outcome.ompl_calls
+            stats.time_mid += outcome.time_mid
+            stats.time_low += outcome.time_low
+            stats.time_refine += outcome.time_total
+            if outcome.motion is not None:
+                tv = time.perf_counter()
+                candidate = Plan(status="solved", actions=_actions(skeleton, task), motion=outcome.motion)
+                verdict = verify_plan(candidate, problem)
+                stats.time_verify += time.perf_counter() - tv
+                if verdict.valid:
+                    return finish("solved", "plan verified on the full scene", skeleton, outcome.motion, outcome.place_path)
+                stats.failures.append(f"skeleton {stats.skeletons_tried} refined but failed verification: {verdict.violation}")
+                continue
+            stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")
+            learnt = _learn(feedback, outcome, task, mode, options.encoding, stats)
+            if learnt is not None:
+                break
+            if time.perf_counter() >= deadline:
+                return finish("timeout", f"time limit of {options.time_limit:g} s reached")
+        if learnt is None:
+            why = stats.failures[-1] if stats.failures else "the task planner proved the task unsolvable"
+            return finish("infeasible", f"no plan: {why}")
+        feedback = learnt
+
+
+def _learn(feedback: Feedback, outcome, task: CompiledTask, mode: str, encoding: str, stats: _Stats) -> Feedback | None:  # type: ignore[no-untyped-def]
+    """New facts for the next task, or None when the motion level taught nothing new."""
+    add = frozenset()
+    if mode == "incremental":
+        add = outcome.new_objects - set(task.objects) - feedback.objects
+    blocks = outcome.blocks - feedback.blocks
+    failed = outcome.failed_motions
+    if mode != "incremental" and encoding == "relaxed":
+        # Objects may not join the task: a motion they block is simply not available.
+        failed = failed | outcome.blocked_outside
+    failed = failed - feedback.failed_motions
+    if not (add or blocks or failed):
+        return None
+    stats.objects_added.extend(sorted(add))
+    return replace(
+        feedback,
+        objects=feedback.objects | add,
+        blocks=feedback.blocks | blocks,
+        failed_motions=feedback.failed_motions | failed,
+    )
