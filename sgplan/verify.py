@@ -1,0 +1,441 @@
+"""The plan verifier: replays a plan's motion sequence on the FULL scene graph and checks the
+execution semantics of DESIGN.md ("Execution semantics"), independently of the motion planner.
+
+State: robot position, held object, object positions, safe set, visited places. Free space is
+the union of traversable place polygons, minus each (not held) object's disk grown by the robot
+radius, minus the hazard disk of each suspicious object not yet safe. Segments are checked as
+segments (not only their vertices), locally: spatial-tree queries around each segment and cached
+unions of the few nearby traversable polygons keep a city-scale path well under a second.
+
+Tolerance policy (one number, `tolerance`): contact is allowed (a segment may touch a disk or run
+along a boundary), a path may leave traversable space by at most `tolerance` of length (float
+noise between adjacent polygons), and a place counts as visited only when the path reaches more
+than `tolerance` deep into its interior, so a path along a shared boundary visits neither side.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point
+from shapely.geometry.base import BaseGeometry
+from shapely.strtree import STRtree
+
+from sgplan.plan import FollowPath, InspectObject, Pick, Plan, PlaceObject
+from sgplan.problem import Problem
+from sgplan.scene.model import SceneGraph
+
+XY = tuple[float, float]
+REPORT_ACTIONS = ("reporthome",)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of replaying a plan; `violation` is the first one, as one line."""
+
+    valid: bool
+    violation: str | None
+    step: int | None
+    visited: tuple[str, ...]  # place ids in order of first visit
+    safe: tuple[str, ...]
+    goal_satisfied: bool
+    reported: bool = False
+    steps: int = 0
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "valid": self.valid,
+            "violation": self.violation,
+            "step": self.step,
+            "steps": self.steps,
+            "visited": list(self.visited),
+            "safe": list(self.safe),
+            "goal_satisfied": self.goal_satisfied,
+            "reported": self.reported,
+            "notes": list(self.notes),
+        }
+
+
+class _Violation(Exception):
+    def __init__(self, step: int | None, message: str) -> None:
+        super().__init__(message)
+        self.step = step
+        self.message = message
+
+
+def _fmt(p: XY) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f})"
+
+
+class _Geometry:
+    """Spatial indexes of one scene, with caches; built per verification (cheap, ~ms)."""
+
+    def __init__(self, scene: SceneGraph, tolerance: float) -> None:
+        self.scene = scene
+        self.tol = tolerance
+        self.polys = np.array([p.polygon for p in scene.places], dtype=object)
+        self.trav = np.array([p.traversable for p in scene.places], dtype=bool)
+        self.tree = STRtree(self.polys)
+        self._unions: dict[tuple[int, ...], BaseGeometry] = {}
+        self._deep: dict[int, BaseGeometry] = {}
+        for poly in self.polys:
+            shapely.prepare(poly)
+
+    # --- traversable space -------------------------------------------------------------
+    def union(self, idx: Sequence[int]) -> BaseGeometry:
+        key = tuple(sorted(int(i) for i in idx))
+        u = self._unions.get(key)
+        if u is None:
+            u = shapely.union_all(self.polys[list(key)]) if key else shapely.Polygon()
+            shapely.prepare(u)
+            self._unions[key] = u
+        return u
+
+    def outside_length(self, geom: BaseGeometry, cand: Sequence[int]) -> float:
+        """Length (or, for a point, distance) of `geom` outside the traversable candidates."""
+        cand = [int(i) for i in cand if self.trav[i]]
+        if not cand:
+            return math.inf
+        for i in cand:  # the common case: the segment lies inside one place
+            if self.polys[i].covers(geom):
+                return 0.0
+        u = self.union(cand)
+        if isinstance(geom, Point):
+            return float(u.distance(geom))
+        if u.covers(geom):
+            return 0.0
+        return float(geom.difference(u).length)
+
+    def covered(self, geom: BaseGeometry) -> bool:
+        """Is the point/area `geom` inside traversable space, up to the tolerance?"""
+        cand = self.tree.query(geom, predicate="intersects").tolist()
+        if isinstance(geom, Point):
+            return self.outside_length(geom, cand) <= self.tol
+        cand = [i for i in cand if self.trav[i]]
+        if any(self.polys[i].covers(geom) for i in cand):
+            return True
+        u = self.union(cand)
+        return u.covers(geom) or float(geom.difference(u).area) <= self.tol * max(1.0, geom.length)
+
+    # --- visits ------------------------------------------------------------------------
+    def deep(self, i: int) -> BaseGeometry:
+        """The polygon shrunk by the tolerance: entering it means entering the interior."""
+        g = self._deep.get(i)
+        if g is None:
+            poly = self.polys[i]
+            g = poly.buffer(-self.tol) if self.tol > 0 else poly
+            if g.is_empty:  # a sliver thinner than the tolerance: fall back to the interior
+                g = poly
+            shapely.prepare(g)
+            self._deep[i] = g
+        return g
+
+    def entered(self, geom: BaseGeometry, cand: Sequence[int]) -> list[tuple[float, int]]:
+        """(distance along geom of first entry, place index) of places whose interior geom enters."""
+        out: list[tuple[float, int]] = []
+        start = Point(geom.coords[0])
+        for i in cand:
+            i = int(i)
+            # interior(place) ∩ interior(geom) non-empty; for a point its interior is itself
+            if not shapely.relate_pattern(self.polys[i], geom, "T********"):
+                continue
+            d = self.deep(i)
+            if not shapely.relate_pattern(d, geom, "T********"):
+                continue
+            inter = geom.intersection(d)
+            out.append((0.0 if inter.is_empty else float(start.distance(inter)), i))
+        return out
+
+
+def _segments(path: Sequence[XY]) -> list[BaseGeometry]:
+    if len(path) == 1:
+        return [Point(path[0])]
+    return [Point(a) if a == b else LineString([a, b]) for a, b in zip(path[:-1], path[1:])]
+
+
+def visited_places(scene: SceneGraph, path: Sequence[XY], *, tolerance: float = 1e-6) -> list[str]:
+    """Ids of the places whose interior the path enters, in order of first visit."""
+    if not path:
+        return []
+    geo = _Geometry(scene, tolerance)
+    return [scene.places[i].id for i in _visit_order(geo, _segments(path), set())]
+
+
+def _visit_order(geo: _Geometry, segs: list[BaseGeometry], already: set[int]) -> list[int]:
+    order: list[int] = []
+    seen = set(already)
+    if not segs:
+        return order
+    seg_i, place_i = geo.tree.query(np.array(segs, dtype=object), predicate="intersects")
+    by_seg: dict[int, list[int]] = {}
+    for s, p in zip(seg_i.tolist(), place_i.tolist()):
+        by_seg.setdefault(s, []).append(p)
+    for s in sorted(by_seg):
+        cand = [p for p in by_seg[s] if p not in seen]
+        for _, p in sorted(geo.entered(segs[s], cand)):
+            seen.add(p)
+            order.append(p)
+    return order
+
+
+@dataclass
+class _State:
+    pos: XY
+    held: str | None = None
+    positions: dict[str, XY] = field(default_factory=dict)
+    safe: set[str] = field(default_factory=set)
+    safe_order: list[str] = field(default_factory=list)
+    visited: list[int] = field(default_factory=list)
+    visited_set: set[int] = field(default_factory=set)
+
+
+class _Replay:
+    def __init__(self, problem: Problem, tolerance: float) -> None:
+        self.problem = problem
+        self.scene = problem.scene
+        self.tol = tolerance
+        self.R = problem.robot.radius
+        self.geo = _Geometry(self.scene, tolerance)
+        objs = self.scene.objects
+        self.obj_ids = [o.id for o in objs]
+        self.radius = {o.id: o.radius for o in objs}
+        self.points = np.array([Point(o.xy) for o in objs], dtype=object)
+        self.clear = np.array([o.radius + self.R for o in objs], dtype=float)
+        self.max_clear = float(self.clear.max()) if len(objs) else 0.0
+        self.obj_tree = STRtree(self.points) if len(objs) else None
+        self.state = _State(pos=problem.robot.start_xy, positions={o.id: o.xy for o in objs})
+        self.moved: set[str] = set()  # objects whose position differs from the scene's
+
+    # --- free space ----------------------------------------------------------------------
+    def _object_hits(self, segs: list[BaseGeometry]) -> dict[int, tuple[str, float, float]]:
+        """First colliding object per segment index: (object id, clearance, required)."""
+        st = self.state
+        hits: dict[int, tuple[str, float, float]] = {}
+        arr = np.array(segs, dtype=object)
+        if self.obj_tree is not None:
+            si, oi = self.obj_tree.query(arr, predicate="dwithin", distance=self.max_clear)
+            if len(si):
+                d = shapely.distance(arr[si], self.points[oi])
+                bad = d < self.clear[oi] - self.tol
+                for s, o, dd in zip(si[bad].tolist(), oi[bad].tolist(), d[bad].tolist()):
+                    oid = self.obj_ids[o]
+                    if oid in self.moved or oid == st.held:
+                        continue
+                    if s not in hits or dd < hits[s][1]:
+                        hits[s] = (oid, dd, float(self.clear[o]))
+        for oid in self.moved:  # moved objects: checked at their current position
+            if oid == st.held:
+                continue
+            need = self.radius[oid] + self.R
+            d = shapely.distance(arr, Point(st.positions[oid]))
+            for s in np.nonzero(d < need - self.tol)[0].tolist():
+                if s not in hits or d[s] < hits[s][1]:
+                    hits[s] = (oid, float(d[s]), need)
+        return hits
+
+    def _hazard_hits(self, segs: list[BaseGeometry]) -> dict[int, tuple[str, float, float]]:
+        st = self.state
+        hits: dict[int, tuple[str, float, float]] = {}
+        arr = np.array(segs, dtype=object)
+        for oid, hz in self.problem.suspicious.items():
+            if oid in st.safe or hz <= 0:
+                continue
+            # a held, un-inspected object carries its hazard along with the robot
+            centre = st.pos if oid == st.held else st.positions[oid]
+            d = shapely.distance(arr, Point(centre))
+            for s in np.nonzero(d < hz - self.tol)[0].tolist():
+                if s not in hits:
+                    hits[s] = (oid, float(d[s]), hz)
+        return hits
+
+    def _check_free(self, step: int, segs: list[BaseGeometry], what: str) -> None:
+        """Raise at the first segment (lowest index) that leaves free space."""
+        arr = np.array(segs, dtype=object)
+        seg_i, place_i = self.geo.tree.query(arr, predicate="intersects")
+        cand: dict[int, list[int]] = {}
+        for s, p in zip(seg_i.tolist(), place_i.tolist()):
+            cand.setdefault(s, []).append(p)
+        problems: dict[int, str] = {}
+        for s, g in enumerate(segs):
+            out = self.geo.outside_length(g, cand.get(s, []))
+            if out > self.tol:
+                extra = "" if math.isinf(out) else f" ({out:.3g} m outside)"
+                problems[s] = f"leaves traversable space{extra}"
+        for s, (oid, d, need) in self._object_hits(segs).items():
+            problems.setdefault(s, f"collides with object {oid!r} (clearance {d:.3f} < {need:.3f})")
+        for s, (oid, d, hz) in self._hazard_hits(segs).items():
+            problems.setdefault(s, f"enters the hazard of un-inspected object {oid!r} (distance {d:.3f} < {hz:.3f})")
+        if problems:
+            s = min(problems)
+            g = segs[s]
+            if isinstance(g, Point):
+                where = f"point {_fmt((g.x, g.y))}"
+            else:
+                (ax, ay), (bx, by) = g.coords
+                where = f"segment {s} {_fmt((ax, ay))}->{_fmt((bx, by))}"
+            raise _Violation(step, f"step {step} ({what}): {where} {problems[s]}")
+
+    # --- steps ---------------------------------------------------------------------------
+    def follow(self, step: int, m: FollowPath) -> None:
+        st = self.state
+        first = m.path[0]
+        if math.dist(first, st.pos) > self.tol:
+            raise _Violation(step, f"step {step} (FollowPath): path starts at {_fmt(first)} but the robot is at {_fmt(st.pos)}")
+        for v in m.path:
+            if not all(math.isfinite(c) for c in v):
+                raise _Violation(step, f"step {step} (FollowPath): non-finite vertex {v!r}")
+        segs = _segments(m.path)
+        self._check_free(step, segs, "FollowPath")
+        for p in _visit_order(self.geo, segs, st.visited_set):
+            st.visited_set.add(p)
+            st.visited.append(p)
+        st.pos = m.path[-1]
+
+    def _object(self, step: int, kind: str, oid: str) -> None:
+        if oid not in self.state.positions:
+            raise _Violation(step, f"step {step} ({kind}): unknown object {oid!r}")
+
+    def inspect(self, step: int, m: InspectObject) -> None:
+        st = self.state
+        self._object(step, "InspectObject", m.object)
+        if m.object not in self.problem.suspicious:
+            raise _Violation(step, f"step {step} (InspectObject): object {m.object!r} is not suspicious")
+        d = math.dist(st.pos, st.positions[m.object] if m.object != st.held else st.pos)
+        rng = self.problem.robot.inspect_range
+        if d > rng + self.tol:
+            raise _Violation(step, f"step {step} (InspectObject): object {m.object!r} is {d:.3f} m away, beyond inspect_range {rng:g}")
+        self._check_free(step, [Point(st.pos)], "InspectObject")  # e.g. a plan starting in a hazard
+        if m.object not in st.safe:
+            st.safe.add(m.object)
+            st.safe_order.append(m.object)
+
+    def pick(self, step: int, m: Pick) -> None:
+        st = self.state
+        self._object(step, "Pick", m.object)
+        if st.held is not None:
+            raise _Violation(step, f"step {step} (Pick): the hand already holds {st.held!r}")
+        d = math.dist(st.pos, st.positions[m.object])
+        reach = self.problem.robot.reach
+        if d > reach + self.tol:
+            raise _Violation(step, f"step {step} (Pick): object {m.object!r} is {d:.3f} m away, beyond reach {reach:g}")
+        st.held = m.object
+        self.moved.add(m.object)
+
+    def place(self, step: int, m: PlaceObject) -> None:
+        st = self.state
+        self._object(step, "Place", m.object)
+        if st.held != m.object:
+            raise _Violation(step, f"step {step} (Place): object {m.object!r} is not held")
+        pos = m.position
+        if not all(math.isfinite(c) for c in pos):
+            raise _Violation(step, f"step {step} (Place): non-finite position {pos!r}")
+        d = math.dist(st.pos, pos)
+        reach = self.problem.robot.reach
+        if d > reach + self.tol:
+            raise _Violation(step, f"step {step} (Place): position {_fmt(pos)} is {d:.3f} m away, beyond reach {reach:g}")
+        r = self.radius[m.object]
+        if d < r + self.R - self.tol:
+            raise _Violation(step, f"step {step} (Place): object {m.object!r} at {_fmt(pos)} would overlap the robot")
+        for oid, q in st.positions.items():
+            if oid == m.object:
+                continue
+            need = r + self.radius[oid]
+            if math.dist(q, pos) < need - self.tol:
+                raise _Violation(step, f"step {step} (Place): object {m.object!r} at {_fmt(pos)} overlaps object {oid!r}")
+        disk = Point(pos).buffer(r, 32) if r > 0 else Point(pos)
+        if not self.geo.covered(disk):
+            raise _Violation(step, f"step {step} (Place): object {m.object!r} at {_fmt(pos)} is not inside traversable space")
+        st.positions[m.object] = pos
+        st.held = None
+
+    def final_positions(self) -> dict[str, XY]:
+        st = self.state
+        out = dict(st.positions)
+        if st.held is not None:
+            out[st.held] = st.pos
+        return out
+
+
+def _true_atoms(rep: _Replay, reported: bool) -> set[Any]:
+    from sgplan.goals import Atom
+
+    st = rep.state
+    scene = rep.scene
+    atoms: set[Any] = {Atom("VisitedPlace", (scene.places[i].id,)) for i in st.visited}
+    atoms |= {Atom("Safe", (o,)) for o in st.safe}
+    final = rep.final_positions()
+    if final:
+        ids = list(final)
+        pts = np.array([Point(final[o]) for o in ids], dtype=object)
+        oi, pi = rep.geo.tree.query(pts, predicate="intersects")
+        for o, p in zip(oi.tolist(), pi.tolist()):
+            atoms.add(Atom("ObjectAtPlace", (ids[o], scene.places[p].id)))
+    if reported:
+        atoms.add(Atom("Reported", ()))
+    return atoms
+
+
+def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6) -> Verdict:
+    """Replay `plan` on the full scene of `problem`; the Verdict names the first violation."""
+    from sgplan.goals import check_goal, evaluate, parse_goal
+
+    formula = parse_goal(problem.goal)  # a bad goal is bad input (GoalError), not an invalid plan
+    check_goal(formula, problem.scene, problem.suspicious)
+    rep = _Replay(problem, tolerance)
+    st = rep.state
+    reported = any(a.name.lower() in REPORT_ACTIONS for a in plan.actions)
+    notes: list[str] = []
+    if reported:
+        notes.append("Reported is true: the plan's actions contain reportHome")
+
+    # Time 0: the start place(s) whose interior holds the start; on a shared boundary, the
+    # places covering it (the compiler treats the start place as visited in any case).
+    start = Point(st.pos)
+    cand = rep.geo.tree.query(start, predicate="intersects").tolist()
+    at0 = [i for _, i in sorted(rep.geo.entered(start, cand))] or sorted(cand)
+    for i in at0:
+        st.visited_set.add(i)
+        st.visited.append(i)
+
+    def verdict(violation: str | None, step: int | None, goal_ok: bool) -> Verdict:
+        return Verdict(
+            valid=violation is None and goal_ok,
+            violation=violation,
+            step=step,
+            visited=tuple(rep.scene.places[i].id for i in st.visited),
+            safe=tuple(st.safe_order),
+            goal_satisfied=goal_ok,
+            reported=reported,
+            steps=len(plan.motion),
+            notes=tuple(notes),
+        )
+
+    if plan.status != "solved":
+        return verdict(f"plan status is {plan.status!r}", None, False)
+    try:
+        for k, m in enumerate(plan.motion):
+            if isinstance(m, FollowPath):
+                rep.follow(k, m)
+            elif isinstance(m, InspectObject):
+                rep.inspect(k, m)
+            elif isinstance(m, Pick):
+                rep.pick(k, m)
+            elif isinstance(m, PlaceObject):
+                rep.place(k, m)
+            else:  # pragma: no cover - plan.py only builds the four kinds
+                raise _Violation(k, f"step {k}: unknown motion step {m!r}")
+    except _Violation as v:
+        return verdict(v.message, v.step, False)
+
+    ok = bool(evaluate(formula, _true_atoms(rep, reported)))
+    if not ok:
+        goal = " ".join(problem.goal.split())
+        goal = goal if len(goal) <= 120 else goal[:117] + "..."
+        return verdict(f"goal not satisfied on the final state: {goal}", None, False)
+    return verdict(None, None, True)
