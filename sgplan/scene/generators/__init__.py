@@ -1,0 +1,28 @@
+"""Procedural scene generators: `generate(kind, seed, size)` returns a SceneGraph.
+
+Each kind lives in its own module and is imported on use. Every generator draws from a
+`numpy.random.default_rng(seed)` of its own, so the same seed gives the same scene (and, through
+the native writer, the same bytes).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from sgplan.errors import InputError
+from sgplan.scene.model import SceneGraph
+
+KINDS = ("alley", "grid", "office", "city")
+
+
+def generate(kind: str, seed: int = 0, size: int | None = None) -> SceneGraph:
+    """Build the scene of `kind`; `size` is the side length of `grid` (others ignore it)."""
+    if kind not in KINDS:
+        raise InputError(f"unknown scene kind {kind!r} (known: {', '.join(KINDS)})")
+    if size is not None and size < 1:
+        raise InputError(f"--size must be at least 1, got {size}")
+    module = importlib.import_module(f"sgplan.scene.generators.{kind}")
+    return module.generate(seed, size)
+
+
+__all__ = ["KINDS", "generate"]

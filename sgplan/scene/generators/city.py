@@ -1,0 +1,197 @@
+"""`city`: a KITTI-scale street grid — roads and sidewalks tiled by cells of a few metres,
+objects along the roadsides, and short narrow lanes through some blocks that a single object's
+hazard disk closes. Buildings are simply absent (not places), so the map is one component of
+traversable streets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sgplan.scene.generators.lattice import Label, ObjectSpec, build_scene, tile
+from sgplan.scene.model import Region, SceneGraph
+
+UNIT = 2.0  # metres per lattice cell
+SIDEWALK, ROAD = 1, 2
+N_BLOCKS = 12  # blocks per axis
+BLOCK_TOTAL = 352  # summed block length per axis, in cells: fixes the place count across seeds
+BLOCK_MIN = 20
+N_AVENUES = 5  # streets per axis with a 4-cell road; the others have a 2-cell road
+N_LANES = 24
+LANE_BARREL_RADIUS = 0.35
+# Hazard radius that closes a lane: the barrel sits 0.45 m from one wall of a 2 m lane.
+LANE_HAZARD = 1.75
+
+
+def _axis(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, int]]]:
+    """1-D profile of one axis: kind (0 block, 1 sidewalk, 2 road), street index, block index."""
+    widths = BLOCK_MIN + rng.multinomial(BLOCK_TOTAL - BLOCK_MIN * N_BLOCKS, [1 / N_BLOCKS] * N_BLOCKS)
+    avenues = set(rng.choice(N_BLOCKS + 1, size=N_AVENUES, replace=False).tolist())
+    kind: list[int] = []
+    street: list[int] = []
+    block: list[int] = []
+    spans: list[tuple[int, int]] = []  # [start, end) of each block
+    for s in range(N_BLOCKS + 1):
+        road = 4 if s in avenues else 2
+        for k in [SIDEWALK] + [ROAD] * road + [SIDEWALK]:
+            kind.append(k)
+            street.append(s)
+            block.append(-1)
+        if s < N_BLOCKS:
+            start = len(kind)
+            for _ in range(int(widths[s])):
+                kind.append(0)
+                street.append(-1)
+                block.append(s)
+            spans.append((start, len(kind)))
+    return np.array(kind), np.array(street), np.array(block), spans
+
+
+def generate(seed: int, size: int | None = None) -> SceneGraph:
+    rng = np.random.default_rng(seed)
+    ckind, cstreet, cblock, cspans = _axis(rng)  # columns (x)
+    rkind, rstreet, rblock, rspans = _axis(rng)  # rows (y)
+    nx, ny = len(ckind), len(rkind)
+    nh = nv = N_BLOCKS + 1
+
+    regions: list[Region] = []
+    for i in range(nh):
+        regions.append(Region(f"R{len(regions)}", f"street H{i}"))
+    for j in range(nv):
+        regions.append(Region(f"R{len(regions)}", f"street V{j}"))
+    inter0 = len(regions)
+    for i in range(nh):
+        for j in range(nv):
+            regions.append(Region(f"R{len(regions)}", f"intersection H{i}/V{j}"))
+
+    CK, RK = np.meshgrid(ckind, rkind)  # shape (ny, nx)
+    CS, RS = np.meshgrid(cstreet, rstreet)
+    in_c, in_r = CS >= 0, RS >= 0
+    terrain = np.zeros((ny, nx), dtype=np.int64)
+    region = np.full((ny, nx), -1, dtype=np.int64)
+    both = in_c & in_r
+    terrain[both] = np.where((CK[both] == ROAD) | (RK[both] == ROAD), ROAD, SIDEWALK)
+    region[both] = inter0 + RS[both] * nv + CS[both]
+    vonly = in_c & ~in_r
+    terrain[vonly] = CK[vonly]
+    region[vonly] = nh + CS[vonly]
+    honly = in_r & ~in_c
+    terrain[honly] = RK[honly]
+    region[honly] = RS[honly]
+
+    # Narrow lanes: one cell wide, straight through a block between the two streets around it.
+    lanes: list[tuple[int, bool, int, int, int]] = []  # (region, vertical, fixed coord, start, end)
+    chosen = rng.choice(N_BLOCKS * N_BLOCKS, size=N_LANES, replace=False)
+    for b in sorted(chosen.tolist()):
+        bi, bj = divmod(b, N_BLOCKS)
+        (x0, x1), (y0, y1) = cspans[bj], rspans[bi]
+        vertical = bool(rng.integers(2))
+        lo, hi = (x0, x1) if vertical else (y0, y1)
+        at = int(rng.integers(lo + 4, hi - 4))
+        rid = len(regions)
+        regions.append(Region(f"R{rid}", f"lane {len(lanes)}"))
+        if vertical:
+            terrain[y0:y1, at] = ROAD
+            region[y0:y1, at] = rid
+            lanes.append((rid, True, at, y0, y1))
+        else:
+            terrain[at, x0:x1] = ROAD
+            region[at, x0:x1] = rid
+            lanes.append((rid, False, at, x0, x1))
+
+    key = np.where(region >= 0, region * 3 + terrain, -1)
+    uniq, inv = np.unique(key, return_inverse=True)
+    labels = inv.reshape(ny, nx) - (1 if uniq[0] == -1 else 0)
+    lane_regions = {l[0] for l in lanes}
+    specs = []
+    for k in uniq:
+        if k < 0:
+            continue
+        reg, ter = divmod(int(k), 3)
+        if reg in lane_regions:
+            specs.append(Label("road", f"R{reg}", max_w=2, max_h=2))
+        else:
+            specs.append(Label("road" if ter == ROAD else "sidewalk", f"R{reg}", max_w=2, max_h=2))
+    tiling = tile(labels, specs)
+
+    objects: list[ObjectSpec] = []
+    lane_meta = []
+    for rid, vertical, at, s0, s1 in lanes:
+        mid = int(rng.integers(s0 + 2, s1 - 2))
+        side = bool(rng.integers(2))
+        off = 0.45 if side else UNIT - 0.45
+        along = (mid + 0.25 + 0.5 * rng.random()) * UNIT
+        x, y = (at * UNIT + off, along) if vertical else (along, at * UNIT + off)
+        lane_meta.append(f"O{len(objects)}:R{rid}")
+        objects.append(ObjectSpec("barrel", float(x), float(y), LANE_BARREL_RADIUS))
+
+    objects.extend(_roadside(rng, tiling.owner, terrain, region, CS, RS, both, nh, nv))
+    target = int(rng.integers(1290, 1371))
+    objects = objects[:target]
+    return build_scene(
+        "city",
+        tiling,
+        specs,
+        UNIT,
+        regions,
+        objects,
+        metadata={"generator": f"city seed={seed}", "narrow_lanes": " ".join(lane_meta), "lane_hazard_radius": str(LANE_HAZARD)},
+    )
+
+
+def _roadside(rng, owner, terrain, region, CS, RS, both, nh, nv) -> list[ObjectSpec]:  # type: ignore[no-untyped-def]
+    """Cars on the outer road cells, bins and poles on sidewalks by the block edge; one per place."""
+    ny, nx = terrain.shape
+    street = (region >= 0) & (region < nh + nv) & ~both
+    empty = region < 0
+    out: list[ObjectSpec] = []
+    used: set[int] = set()
+    cand = []
+    for y, x in zip(*np.nonzero(street)):
+        y, x = int(y), int(x)
+        vertical = bool(CS[y, x] >= 0)
+        # the two neighbours across the street axis
+        n_lo = (y, x - 1) if vertical else (y - 1, x)
+        n_hi = (y, x + 1) if vertical else (y + 1, x)
+        def tt(c):  # type: ignore[no-untyped-def]
+            yy, xx = c
+            if not (0 <= yy < ny and 0 <= xx < nx):
+                return -1
+            return -1 if empty[yy, xx] else int(terrain[yy, xx])
+        if terrain[y, x] == SIDEWALK:
+            # only beside a building (an empty cell), never in front of a lane mouth
+            if _inside(n_lo, ny, nx) and empty[n_lo]:
+                cand.append((y, x, vertical, "sidewalk", -1))
+            elif _inside(n_hi, ny, nx) and empty[n_hi]:
+                cand.append((y, x, vertical, "sidewalk", +1))
+        else:
+            if tt(n_lo) == SIDEWALK:
+                cand.append((y, x, vertical, "road", -1))
+            elif tt(n_hi) == SIDEWALK:
+                cand.append((y, x, vertical, "road", +1))
+    order = rng.permutation(len(cand))
+    for idx in order.tolist():
+        y, x, vertical, kind, toward = cand[idx]
+        o = int(owner[y, x])
+        if o in used:
+            continue
+        used.add(o)
+        # offset across the street from the cell's low edge, and a position along it
+        if kind == "sidewalk":
+            label = "trash_bin" if rng.random() < 0.5 else "pole"
+            radius = 0.3 if label == "trash_bin" else 0.15
+            across = 0.4 if toward < 0 else UNIT - 0.4
+        else:
+            label, radius = "car", 1.1
+            across = 1.3 if toward < 0 else UNIT - 1.3
+        along = 0.3 + 1.4 * rng.random()
+        if vertical:
+            px, py = x * UNIT + across, y * UNIT + along
+        else:
+            px, py = x * UNIT + along, y * UNIT + across
+        out.append(ObjectSpec(label, float(px), float(py), radius))
+    return out
+
+
+def _inside(c: tuple[int, int], ny: int, nx: int) -> bool:
+    return 0 <= c[0] < ny and 0 <= c[1] < nx
