@@ -1,0 +1,54 @@
+"""Blocking feedback: which hazards close the way between two points in a corridor.
+
+The incremental solver needs to know *which* suspicious objects to inspect (or add to the
+problem) so that a motion becomes feasible; this is answered geometrically: start and goal
+must fall in the same connected polygon of the corridor's free space.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from sgplan.motion.freespace import Obstacle
+
+XY = tuple[float, float]
+
+
+def component_at(geom: BaseGeometry, xy: XY) -> BaseGeometry | None:
+    """The connected polygon of `geom` that covers the point, or None."""
+    if geom.is_empty:
+        return None
+    parts = getattr(geom, "geoms", None)
+    for g in parts if parts is not None else (geom,):
+        if g.geom_type == "Polygon" and shapely.intersects_xy(g, xy[0], xy[1]):
+            return g
+    return None
+
+
+def connected(geom: BaseGeometry, a: XY, b: XY) -> bool:
+    c = component_at(geom, a)
+    return c is not None and bool(shapely.intersects_xy(c, b[0], b[1]))
+
+
+def find_blockers(base: BaseGeometry, hazards: Sequence[Obstacle], start: XY, goal: XY) -> frozenset[str]:
+    """A small set of hazards whose removal connects start and goal in `base` minus hazards.
+
+    Empty when removing every hazard would not help (the way is closed by something else).
+    Greedy: remove all, then put back one hazard at a time and keep it when the way stays open.
+    """
+    relevant = [h for h in hazards if h.polygon.intersects(base)]
+    if not relevant or not connected(base, start, goal):
+        return frozenset()
+    kept: list[Obstacle] = []  # hazards that can stay without closing the way
+    needed: list[Obstacle] = []
+    for h in sorted(relevant, key=lambda o: o.id):
+        trial = kept + [h]
+        free = base.difference(shapely.union_all([o.polygon for o in trial]))
+        if connected(free, start, goal):
+            kept.append(h)
+        else:
+            needed.append(h)
+    return frozenset(h.id for h in needed)

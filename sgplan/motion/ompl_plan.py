@@ -1,0 +1,121 @@
+"""OMPL adapter: RRTConnect inside a free-space polygon, returning plain tuples.
+
+Everything OMPL allocates stays local to `ompl_path` so nanobind sees no leaked instances at
+exit. OMPL's RNG can be seeded only once per process, before any sampler exists; the first
+planner to call in decides the seed.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+XY = tuple[float, float]
+STATE_SPACES = ("rv2", "dubins", "reedsshepp")
+
+
+@functools.cache
+def _ompl_seed_box() -> list[int]:
+    # One box per process: the seed OMPL was given (a guard, not configuration).
+    return []
+
+
+def _ompl(seed: int):  # -> (ou, ob, og)
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    box = _ompl_seed_box()
+    if not box:
+        ou.setLogLevel(ou.LOG_WARN)
+        ou.RNG.setSeed(int(seed) & 0x7FFFFFFF or 1)
+        box.append(seed)
+    return ou, ob, og
+
+
+def ompl_path(
+    free: BaseGeometry,
+    start: XY,
+    goal: XY,
+    *,
+    seed: int = 0,
+    time_limit: float = 1.0,
+    resolution: float = 0.05,
+    state_space: str = "rv2",
+    turning_radius: float = 1.0,
+) -> tuple[XY, ...] | None:
+    """A collision-free polyline from start to goal inside `free`, or None.
+
+    `resolution` is the absolute spacing (metres) of the validity checks along motions; the
+    caller still checks every returned segment exactly with shapely.
+    """
+    if state_space not in STATE_SPACES:
+        raise ValueError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
+    ou, ob, og = _ompl(seed)
+    shapely.prepare(free)
+    x0, y0, x1, y1 = free.bounds
+    extent = max(x1 - x0, y1 - y0, 1e-9)
+    if state_space == "rv2":
+        space = ob.RealVectorStateSpace(2)
+        b = ob.RealVectorBounds(2)
+        b.setLow(0, x0)
+        b.setHigh(0, x1)
+        b.setLow(1, y0)
+        b.setHigh(1, y1)
+        space.setBounds(b)
+    else:
+        space = ob.DubinsStateSpace(turning_radius) if state_space == "dubins" else ob.ReedsSheppStateSpace(turning_radius)
+        b = ob.RealVectorBounds(2)
+        b.setLow(0, x0)
+        b.setHigh(0, x1)
+        b.setLow(1, y0)
+        b.setHigh(1, y1)
+        space.setBounds(b)
+
+    se2 = state_space != "rv2"
+
+    def valid(state) -> bool:
+        if se2:
+            return bool(shapely.intersects_xy(free, state.getX(), state.getY()))
+        return bool(shapely.intersects_xy(free, state[0], state[1]))
+
+    ss = og.SimpleSetup(space)
+    ss.setStateValidityChecker(valid)
+    si = ss.getSpaceInformation()
+    # The resolution is a fraction of the space's maximum extent.
+    span = space.getMaximumExtent() if hasattr(space, "getMaximumExtent") else extent
+    si.setStateValidityCheckingResolution(min(0.01, max(resolution / max(span, 1e-9), 1e-5)))
+    heading = math.atan2(goal[1] - start[1], goal[0] - start[0])
+
+    def make(xy: XY):
+        s = space.allocState()
+        if se2:
+            s.setXY(float(xy[0]), float(xy[1]))
+            s.setYaw(heading)
+        else:
+            s[0], s[1] = float(xy[0]), float(xy[1])
+        return s
+
+    ss.setStartAndGoalStates(make(start), make(goal))
+    planner = og.RRTConnect(si)
+    planner.setRange(max(extent / 8.0, resolution * 4))
+    ss.setPlanner(planner)
+    solved = ss.solve(float(time_limit))
+    if not solved or not ss.haveExactSolutionPath():
+        return None
+    ss.simplifySolution(min(0.5, float(time_limit)))
+    path = ss.getSolutionPath()
+    if se2:
+        # Curves become polylines dense enough that the chord error stays at the resolution.
+        length = path.length()
+        path.interpolate(max(2, int(math.ceil(length / max(resolution * 4, 1e-3))) + 1))
+        pts = tuple((float(s.getX()), float(s.getY())) for s in path.getStates())
+    else:
+        pts = tuple((float(s[0]), float(s[1])) for s in path.getStates())
+    del path, ss, planner, si, space
+    if not pts:
+        return None
+    return (tuple(start), *pts[1:-1], tuple(goal))  # exact end points

@@ -1,0 +1,146 @@
+"""Mid level: A* over the place graph, and the shared borders between adjacent places.
+
+The networkx graph of the scene is convenient but slow for repeated queries on a city map
+(~18k places), so a PlaceIndex holds plain integer adjacency lists and centroid tuples, built
+once and kept by whoever plans many queries (the MotionPlanner).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Iterable, Mapping
+
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from sgplan.errors import SceneError
+from sgplan.scene.model import SceneGraph
+
+XY = tuple[float, float]
+Edge = tuple[int, int]  # (lower index, higher index)
+
+
+def edge_key(a: int, b: int) -> Edge:
+    return (a, b) if a < b else (b, a)
+
+
+class PlaceIndex:
+    """Integer view of the traversable place graph plus a cache of shared borders."""
+
+    def __init__(self, scene: SceneGraph) -> None:
+        self.scene = scene
+        self.ids: list[str] = [p.id for p in scene.places]
+        self.pos: dict[str, int] = {pid: i for i, pid in enumerate(self.ids)}
+        self.xy: list[XY] = [p.centroid for p in scene.places]
+        self.traversable: list[bool] = [p.traversable for p in scene.places]
+        self.adj: list[list[tuple[int, float]]] = [[] for _ in self.ids]
+        for a, b in scene.edges:
+            i, j = self.pos[a], self.pos[b]
+            if not (self.traversable[i] and self.traversable[j]):
+                continue
+            w = math.dist(self.xy[i], self.xy[j])
+            self.adj[i].append((j, w))
+            self.adj[j].append((i, w))
+        self._borders: dict[Edge, BaseGeometry] = {}
+
+    def index(self, place_id: str) -> int:
+        try:
+            return self.pos[place_id]
+        except KeyError:
+            raise SceneError(f"unknown place id {place_id!r}") from None
+
+    def border(self, i: int, j: int) -> BaseGeometry:
+        """Where places i and j meet: a line for tiling places, an area for overlapping ones."""
+        k = edge_key(i, j)
+        g = self._borders.get(k)
+        if g is None:
+            pi, pj = self.scene.places[i].polygon, self.scene.places[j].polygon
+            g = shapely.intersection(pi, pj)
+            self._borders[k] = g
+        return g
+
+    def astar(
+        self,
+        sources: Mapping[int, float],
+        targets: Mapping[int, float],
+        goal_xy: XY,
+        *,
+        forbidden: Iterable[int] = (),
+        blocked: frozenset[Edge] = frozenset(),
+    ) -> list[int] | None:
+        """Cheapest place sequence from any source (initial cost) to any target (final cost).
+
+        The heuristic is the straight distance from a place's centroid to `goal_xy`; it is
+        admissible as long as each target's final cost is at least that distance.
+        """
+        banned = set(forbidden)
+        gx, gy = goal_xy
+        xy = self.xy
+        best: dict[int, float] = {}
+        parent: dict[int, int] = {}
+        heap: list[tuple[float, float, int]] = []
+        for s, c in sources.items():
+            if s in banned or not self.traversable[s]:
+                continue
+            if c < best.get(s, math.inf):
+                best[s] = c
+                parent[s] = -1
+                x, y = xy[s]
+                heapq.heappush(heap, (c + math.hypot(x - gx, y - gy), c, s))
+        done: set[int] = set()
+        finish: dict[int, float] = {}
+        while heap:
+            f, g, u = heapq.heappop(heap)
+            if u == -2:  # the virtual goal node: every cheaper alternative has been expanded
+                return _unwind(parent, int(g))  # g carries the target index here
+            if u in done or g > best.get(u, math.inf):
+                continue
+            done.add(u)
+            if u in targets:
+                total = g + targets[u]
+                if total < finish.get(-2, math.inf):
+                    finish[-2] = total
+                    heapq.heappush(heap, (total, float(u), -2))
+            for v, w in self.adj[u]:
+                if v in banned or v in done:
+                    continue
+                if blocked and edge_key(u, v) in blocked:
+                    continue
+                nv = g + w
+                if nv < best.get(v, math.inf):
+                    best[v] = nv
+                    parent[v] = u
+                    x, y = xy[v]
+                    heapq.heappush(heap, (nv + math.hypot(x - gx, y - gy), nv, v))
+        return None
+
+
+def _unwind(parent: Mapping[int, int], last: int) -> list[int]:
+    out = [last]
+    while parent[out[-1]] != -1:
+        out.append(parent[out[-1]])
+    out.reverse()
+    return out
+
+
+def place_path(
+    scene: SceneGraph,
+    start_place: str,
+    goal_place: str,
+    *,
+    forbidden: frozenset[str] = frozenset(),
+    blocked_edges: frozenset[tuple[str, str]] | frozenset[frozenset[str]] = frozenset(),
+    index: PlaceIndex | None = None,
+) -> list[str] | None:
+    """A* over traversable, non-forbidden places; None when no place path exists.
+
+    `blocked_edges` holds place-id pairs (either order) that must not be crossed. Pass a
+    PlaceIndex kept from earlier calls to avoid rebuilding it for every query.
+    """
+    idx = index if index is not None else PlaceIndex(scene)
+    s, t = idx.index(start_place), idx.index(goal_place)
+    banned = [idx.pos[p] for p in forbidden if p in idx.pos]
+    blocked = frozenset(edge_key(idx.index(a), idx.index(b)) for a, b in (tuple(e) for e in blocked_edges))
+    found = idx.astar({s: 0.0}, {t: 0.0}, idx.xy[t], forbidden=banned, blocked=blocked)
+    return None if found is None else [idx.ids[i] for i in found]

@@ -1,0 +1,145 @@
+"""Low level: a polyline through the place sequence, shortcut and collision-checked with shapely.
+
+The corridor is the union of the path's places and their traversable, non-forbidden neighbours,
+minus the interiors of forbidden places and minus the obstacle disks. Waypoints sit on the free
+part of each shared border; string pulling then jumps from each vertex to the farthest vertex
+in a window that a straight segment reaches inside the corridor.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from sgplan.motion.freespace import FORBIDDEN_PAD
+from sgplan.motion.places import PlaceIndex
+from sgplan.scene.model import SceneGraph
+
+XY = tuple[float, float]
+
+WINDOW = 24  # how many vertices ahead string pulling looks from each vertex
+
+
+def corridor_places(index: PlaceIndex, path: Sequence[int], banned: set[int], rings: int = 1) -> list[int]:
+    seen = dict.fromkeys(path)
+    frontier = list(path)
+    for _ in range(rings):
+        nxt = []
+        for u in frontier:
+            for v, _w in index.adj[u]:
+                if v not in seen and v not in banned:
+                    seen[v] = None
+                    nxt.append(v)
+        frontier = nxt
+    return list(seen)
+
+
+def corridor_geometry(scene: SceneGraph, places: Iterable[int], forbidden: frozenset[str]) -> BaseGeometry:
+    """Union of the places minus the (slightly grown) interiors of every forbidden place."""
+    polys = [scene.places[i].polygon for i in places]
+    geom = shapely.union_all(polys)
+    if forbidden:
+        bad = [p.polygon for p in scene.places_intersecting(geom) if p.id in forbidden]
+        if bad:
+            geom = geom.difference(shapely.union_all(shapely.buffer(np.array(bad, dtype=object), FORBIDDEN_PAD)))
+    return geom
+
+
+def border_point(border: BaseGeometry, free: BaseGeometry) -> XY | None:
+    """A point on the free part of a shared border: the middle of its longest free piece."""
+    if border.is_empty:
+        return None
+    part = border.intersection(free)
+    if part.is_empty:
+        return None
+    pieces = list(getattr(part, "geoms", [part]))
+    lines = [g for g in pieces if g.geom_type in ("LineString", "LinearRing") and g.length > 0]
+    if lines:
+        best = max(lines, key=lambda g: g.length)
+        p = best.interpolate(0.5, normalized=True)
+        return (p.x, p.y)
+    areas = [g for g in pieces if g.geom_type == "Polygon" and g.area > 0]
+    if areas:
+        p = max(areas, key=lambda g: g.area).point_on_surface()
+        return (p.x, p.y)
+    pts = [g for g in pieces if g.geom_type == "Point"]
+    if pts:
+        return (pts[0].x, pts[0].y)
+    return None
+
+
+def segments_covered(free: BaseGeometry, pts: Sequence[XY]) -> np.ndarray:
+    """For each consecutive pair, whether the straight segment lies in `free` (closed)."""
+    if len(pts) < 2:
+        return np.zeros(0, dtype=bool)
+    arr = np.asarray(pts, dtype=float)
+    segs = shapely.linestrings(np.stack([arr[:-1], arr[1:]], axis=1))
+    return _covers(free, segs)
+
+
+def _covers(free: BaseGeometry, lines: np.ndarray) -> np.ndarray:
+    # A zero-length segment is a point: covers() on a degenerate LineString is unreliable.
+    out = np.asarray(shapely.covers(free, lines), dtype=bool)
+    zero = np.asarray(shapely.length(lines)) == 0
+    if zero.any():
+        firsts = shapely.get_point(lines[zero], 0)
+        out[zero] = np.asarray(shapely.intersects(free, firsts), dtype=bool)
+    return out
+
+
+def shortcut(free: BaseGeometry, pts: Sequence[XY], window: int = WINDOW) -> tuple[list[XY], list[int]]:
+    """String pulling; returns the new vertices and the indices of segments still not free.
+
+    From vertex i jump to the farthest j ≤ i + window whose straight segment is free; when none
+    is, keep the segment to i + 1 and report it (it needs a repair).
+    """
+    pts = [tuple(map(float, p)) for p in pts]
+    # Drop consecutive duplicates: they add nothing and confuse segment checks.
+    clean: list[XY] = [pts[0]]
+    for p in pts[1:]:
+        if p != clean[-1]:
+            clean.append(p)
+    if len(clean) == 1:
+        clean.append(clean[0])
+    pts = clean
+    n = len(pts)
+    arr = np.asarray(pts, dtype=float)
+    out = [pts[0]]
+    bad: list[int] = []
+    i = 0
+    while i < n - 1:
+        hi = min(n - 1, i + window)
+        js = np.arange(i + 1, hi + 1)
+        starts = np.repeat(arr[i][None, :], len(js), axis=0)
+        lines = shapely.linestrings(np.stack([starts, arr[js]], axis=1))
+        ok = _covers(free, lines)
+        good = js[ok]
+        if len(good):
+            j = int(good.max())
+        else:
+            j = i + 1
+            bad.append(len(out) - 1)
+        out.append(pts[j])
+        i = j
+    return out, bad
+
+
+def crop_for_repair(free: BaseGeometry, a: XY, b: XY, margin: float) -> BaseGeometry:
+    """The piece of `free` near segment a-b where a and b are connected, or all of `free`."""
+    from sgplan.motion.blocking import component_at
+
+    seg = LineString([a, b]) if a != b else Point(a)
+    for m in (margin, 3 * margin):
+        box = Polygon.from_bounds(*seg.buffer(m).bounds) if not seg.is_empty else None
+        if box is None:
+            break
+        piece = free.intersection(box)
+        comp = component_at(piece, a)
+        if comp is not None and shapely.intersects_xy(comp, b[0], b[1]):
+            return comp
+    comp = component_at(free, a)
+    return comp if comp is not None else free
