@@ -309,32 +309,58 @@ def _minimise(sets: Iterable[frozenset[Lit]]) -> Clauses:
     return tuple(sorted(kept, key=order.__getitem__))
 
 
-def _normal(f: Formula, outer_and: bool) -> Clauses:
+class NormalFormTooLarge(GoalError):
+    """The CNF/DNF would exceed the caller's size limit."""
+
+
+def _normal(f: Formula, outer_and: bool, limit: int | None = None) -> Clauses:
     # outer_and=True: CNF (conjunction of clauses); False: DNF (disjunction of terms)
     if isinstance(f, Atom):
         return (frozenset({Lit(f, True)}),)
     if isinstance(f, Not):
         assert isinstance(f.arg, Atom)
         return (frozenset({Lit(f.arg, False)}),)
-    parts = [_normal(a, outer_and) for a in f.args]  # type: ignore[union-attr]
+    parts = [_normal(a, outer_and, limit) for a in f.args]  # type: ignore[union-attr]
     if isinstance(f, And) == outer_and:
-        return _minimise(s for p in parts for s in p)
-    acc: Clauses = (frozenset(),)
-    for p in parts:
-        acc = _minimise(a | b for a in acc for b in p)
+        acc = _minimise(s for p in parts for s in p)
+    else:
+        acc = (frozenset(),)
+        for p in parts:
+            if limit is not None and len(acc) * len(p) > limit:
+                raise NormalFormTooLarge(f"normal form exceeds {limit} clauses")
+            acc = _minimise(a | b for a in acc for b in p)
+    if limit is not None and len(acc) > limit:
+        raise NormalFormTooLarge(f"normal form exceeds {limit} clauses")
     return acc
 
 
-def to_cnf(f: Formula) -> Clauses:
+def to_cnf(f: Formula, limit: int | None = None) -> Clauses:
     """Clauses (sets of literals, each a disjunction), conjoined; tautologies and subsumed dropped.
-    An empty tuple means true; a formula that is false yields one empty clause."""
-    return _normal(to_nnf(f), True)
+    An empty tuple means true. NormalFormTooLarge when more than `limit` clauses arise."""
+    return _normal(to_nnf(f), True, limit)
 
 
-def to_dnf(f: Formula) -> Clauses:
+def to_dnf(f: Formula, limit: int | None = None) -> Clauses:
     """Terms (sets of literals, each a conjunction), disjoined; contradictions and subsumed dropped.
-    An empty tuple means false; a formula that is true yields one empty term."""
-    return _normal(to_nnf(f), False)
+    An empty tuple means false. NormalFormTooLarge when more than `limit` terms arise."""
+    return _normal(to_nnf(f), False, limit)
+
+
+def entailed_literals(f: Formula) -> frozenset[Lit]:
+    """Literals every model of `f` satisfies, found structurally (sound, not complete)."""
+    g = to_nnf(f)
+
+    def units(h: Formula) -> frozenset[Lit]:
+        if isinstance(h, Atom):
+            return frozenset({Lit(h, True)})
+        if isinstance(h, Not):
+            return frozenset({Lit(h.arg, False)})  # type: ignore[arg-type]
+        sets = [units(a) for a in h.args]  # type: ignore[union-attr]
+        if isinstance(h, And):
+            return frozenset().union(*sets)
+        return frozenset.intersection(*sets)
+
+    return units(g)
 
 
 def substitute(f: Formula, values: Mapping[Atom, bool]) -> Formula | bool:

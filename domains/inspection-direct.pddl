@@ -1,0 +1,37 @@
+; sgplan inspection domain, direct encoding (the paper's baseline): every traversable place is
+; in the problem and `move` follows (Motion ?q1 ?q2) facts between poses of adjacent places.
+(define (domain inspection-direct)
+  (:requirements :typing :negative-preconditions :disjunctive-preconditions
+                 :universal-preconditions :conditional-effects)
+  (:types place pose obj)
+  (:predicates
+    (AtPose ?q - pose)
+    (PoseIn ?q - pose ?p - place)
+    (VisitedPlace ?p - place)
+    (Suspicious ?o - obj)
+    (Safe ?o - obj)
+    (InspectPose ?o - obj ?q - pose)
+    (Blocks ?o - obj ?q1 - pose ?q2 - pose)
+    (HomeBase ?p - place)
+    (Reported)
+    (Motion ?q1 - pose ?q2 - pose))
+
+  (:action move
+    :parameters (?q1 - pose ?q2 - pose)
+    :precondition (and (AtPose ?q1)
+                       (Motion ?q1 ?q2)
+                       (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
+    :effect (and (not (AtPose ?q1))
+                 (AtPose ?q2)
+                 (forall (?p - place) (when (PoseIn ?q2 ?p) (VisitedPlace ?p)))))
+
+  (:action inspect
+    :parameters (?o - obj ?q - pose)
+    :precondition (and (AtPose ?q) (Suspicious ?o) (InspectPose ?o ?q))
+    :effect (Safe ?o))
+
+  ; usable only at designated places (problem "home")
+  (:action reportHome
+    :parameters (?q - pose ?p - place)
+    :precondition (and (AtPose ?q) (PoseIn ?q ?p) (HomeBase ?p))
+    :effect (Reported)))

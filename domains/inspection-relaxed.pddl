@@ -1,0 +1,40 @@
+; sgplan inspection domain, relaxed encoding (paper: sparse encoding with a relaxed move).
+; Any kept pose can be reached from any other; refinement reports what it learns as
+; (MotionFailed ?q1 ?q2) (no trajectory found) and (Blocks ?o ?q1 ?q2) (a trajectory exists
+; once ?o is inspected), and the next compile adds those facts.
+(define (domain inspection-relaxed)
+  (:requirements :typing :negative-preconditions :disjunctive-preconditions
+                 :universal-preconditions :conditional-effects :equality)
+  (:types place pose obj)
+  (:predicates
+    (AtPose ?q - pose)
+    (PoseIn ?q - pose ?p - place)
+    (VisitedPlace ?p - place)
+    (Suspicious ?o - obj)
+    (Safe ?o - obj)
+    (InspectPose ?o - obj ?q - pose)
+    (Blocks ?o - obj ?q1 - pose ?q2 - pose)
+    (HomeBase ?p - place)
+    (Reported)
+    (MotionFailed ?q1 - pose ?q2 - pose))
+
+  (:action moveRelaxed
+    :parameters (?q1 - pose ?q2 - pose)
+    :precondition (and (AtPose ?q1)
+                       (not (= ?q1 ?q2))
+                       (not (MotionFailed ?q1 ?q2))
+                       (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
+    :effect (and (not (AtPose ?q1))
+                 (AtPose ?q2)
+                 (forall (?p - place) (when (PoseIn ?q2 ?p) (VisitedPlace ?p)))))
+
+  (:action inspect
+    :parameters (?o - obj ?q - pose)
+    :precondition (and (AtPose ?q) (Suspicious ?o) (InspectPose ?o ?q))
+    :effect (Safe ?o))
+
+  ; usable only at designated places (problem "home")
+  (:action reportHome
+    :parameters (?q - pose ?p - place)
+    :precondition (and (AtPose ?q) (PoseIn ?q ?p) (HomeBase ?p))
+    :effect (Reported)))

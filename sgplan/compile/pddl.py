@@ -1,0 +1,95 @@
+"""PDDL text: locate and read the domain files, and write problem files."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+
+from sgplan.errors import InputError, PlannerError
+from sgplan.goals import And, Atom, Formula, Imply, Not, Or
+
+ENCODINGS = ("direct", "relaxed")
+
+
+def _domain_dirs() -> list[Path]:
+    # a source checkout (editable install) keeps domains/ beside the package; a regular install
+    # ships them as data files (share/sgplan/domains), found through the installed file list
+    dirs = [Path(__file__).resolve().parents[2] / "domains"]
+    try:
+        for f in importlib.metadata.files("sgplan") or ():
+            if f.name.endswith(".pddl") and f.parent.name == "domains":
+                dirs.append(Path(str(f.locate())).parent)
+                break
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    return dirs
+
+
+def domain_path(encoding: str) -> Path:
+    if encoding not in ENCODINGS:
+        raise InputError(f"unknown encoding {encoding!r} (known: {', '.join(ENCODINGS)})")
+    name = f"inspection-{encoding}.pddl"
+    for d in _domain_dirs():
+        p = d / name
+        if p.is_file():
+            return p
+    raise PlannerError(f"domain file {name} not found (looked in {', '.join(str(d) for d in _domain_dirs())})")
+
+
+def domain_text(encoding: str) -> str:
+    return domain_path(encoding).read_text(encoding="utf-8")
+
+
+def domain_name(encoding: str) -> str:
+    return f"inspection-{encoding}"
+
+
+def format_formula(f: Formula, names: Mapping[str, str] | None = None) -> str:
+    """`f` in PDDL; atom arguments must already be PDDL names. Predicates keep their spelling."""
+    if isinstance(f, Atom):
+        return "(" + " ".join([f.pred, *f.args]) + ")"
+    if isinstance(f, Not):
+        return f"(not {format_formula(f.arg)})"
+    if isinstance(f, And):
+        return "(and " + " ".join(format_formula(a) for a in f.args) + ")"
+    if isinstance(f, Or):
+        return "(or " + " ".join(format_formula(a) for a in f.args) + ")"
+    if isinstance(f, Imply):
+        return f"(imply {format_formula(f.left)} {format_formula(f.right)})"
+    raise TypeError(f"not a formula: {f!r}")
+
+
+def _wrap(items: Sequence[str], indent: str, width: int = 100) -> list[str]:
+    lines: list[str] = []
+    cur = ""
+    for it in items:
+        if cur and len(cur) + 1 + len(it) > width:
+            lines.append(indent + cur)
+            cur = it
+        else:
+            cur = f"{cur} {it}" if cur else it
+    if cur:
+        lines.append(indent + cur)
+    return lines
+
+
+def problem_text(
+    name: str,
+    encoding: str,
+    objects: Mapping[str, Sequence[str]],
+    init: Iterable[tuple[str, ...]],
+    goal: str,
+) -> str:
+    """A PDDL problem: `objects` maps type -> names; `init` holds (predicate, *args) facts."""
+    out = [f"(define (problem {name})", f"  (:domain {domain_name(encoding)})", "  (:objects"]
+    for typ, names in objects.items():
+        if names:
+            out.extend(_wrap([*names, "-", typ], "    "))
+    out.append("  )")
+    out.append("  (:init")
+    out.extend(_wrap(["(" + " ".join(fact) + ")" for fact in init], "    "))
+    out.append("  )")
+    out.append(f"  (:goal {goal})")
+    out.append(")")
+    return "\n".join(out) + "\n"
