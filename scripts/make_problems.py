@@ -62,7 +62,45 @@ def city(scene: SceneGraph) -> dict:
     return _problem("city", "city.scene.json", start.centroid, f"(and {' '.join(clauses)})", suspicious)
 
 
-MAKERS = {"city": (0, None, city)}
+def alley(scene: SceneGraph) -> dict:
+    meta = dict(scene.metadata)
+    west = tuple(float(v) for v in meta["west_point"].split(","))
+    # the barrel is suspicious but not in the goal: it must be discovered by the motion level
+    return _problem("alley", "alley.scene.json", west, f"(VisitedPlace {meta['east_place']})", {meta["blocker"]: float(meta["hazard_radius"])})
+
+
+def grid10(scene: SceneGraph) -> dict:
+    n = int(round(len(scene.places) ** 0.5))
+    far = f"P{n * n - 1}"
+    # a middle cell: never a cut vertex of a 4-connected grid, and the start is cell 0
+    avoid = f"P{(n // 2) * n + n // 2}"
+    start = scene.place("P0").centroid
+    return _problem("grid10", "grid10.scene.json", start, f"(and (VisitedPlace {far}) (not (VisitedPlace {avoid})))", {})
+
+
+def office(scene: SceneGraph) -> dict:
+    """Inspect two suspicious objects and visit a far room; hazards never close a door."""
+    from shapely.geometry import Point
+
+    rng = np.random.default_rng(3)
+    doors = [p for p in scene.places if p.terrain == "door"]
+
+    def door_dist(o) -> float:  # type: ignore[no-untyped-def]
+        return min(Point(o.xy).distance(d.polygon) for d in doors)
+
+    hazard = 1.2
+    ok = [o for o in scene.objects if door_dist(o) > hazard + 0.5]
+    picks = rng.choice(len(ok), size=4, replace=False).tolist()
+    suspicious = {ok[i].id: hazard for i in picks}
+    goal_objs = [ok[i].id for i in picks[:2]]
+    start = _clear_places(scene)[0]  # the spine corridor's first cell, clear of objects
+    rooms = [p for p in scene.places if p.terrain == "floor" and (scene.region_index[p.region].label.startswith("room"))]
+    far = max(rooms, key=lambda p: (Point(p.centroid).distance(Point(start.centroid)), p.id))
+    goal = f"(and (VisitedPlace {far.id}) {' '.join(f'(Safe {o})' for o in goal_objs)})"
+    return _problem("office", "office.scene.json", start.centroid, goal, suspicious)
+
+
+MAKERS = {"city": (0, None, city), "alley": (0, None, alley), "grid": (0, 10, grid10), "office": (0, None, office)}
 
 
 def main() -> None:

@@ -1,0 +1,88 @@
+"""`office`: an office floor — rows of rooms on both sides of corridors, joined by a spine
+corridor; each room opens on its corridor through a door, a narrow (1 m) place in the wall.
+Walls are absent cells (not places). Objects stand inside rooms, clear of walls and doors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sgplan.scene.generators.lattice import Label, ObjectSpec, build_scene, tile
+from sgplan.scene.model import Region, SceneGraph
+
+UNIT = 0.5  # metres per lattice cell
+WALL = 1  # cells
+CORRIDOR = 4  # corridor width in cells (2 m)
+ROOM_H = 12  # room depth in cells (6 m)
+ROOM_WIDTHS = (10, 12, 14, 16)  # 5-8 m
+DOOR = 2  # door width in cells (1 m)
+N_WINGS = 3
+LENGTH = 96  # length of a wing's corridor in cells (48 m); gives ~557 places
+N_OBJECTS = 28
+OBJECT_KINDS = (("chair", 0.3), ("table", 0.45), ("plant", 0.25), ("box", 0.3), ("cabinet", 0.4), ("printer", 0.35))
+
+
+def generate(seed: int, size: int | None = None) -> SceneGraph:
+    rng = np.random.default_rng(seed)
+    spine = CORRIDOR
+    wing_h = 2 * ROOM_H + CORRIDOR + 2 * WALL
+    nx = spine + WALL + LENGTH
+    ny = N_WINGS * wing_h + (N_WINGS - 1) * WALL
+    labels = np.full((ny, nx), -1, dtype=np.int64)
+    specs: list[Label] = []
+    regions: list[Region] = []
+    rooms: list[tuple[int, int, int, int, tuple[int, int]]] = []  # x0, y0, w, h, door cell
+
+    def new_label(terrain: str, region: str, mw: int, mh: int) -> int:
+        specs.append(Label(terrain, region, max_w=mw, max_h=mh))
+        return len(specs) - 1
+
+    spine_region = "R0"
+    regions.append(Region(spine_region, "corridor spine"))
+    labels[:, :spine] = new_label("floor", spine_region, 4, 4)
+    x_start = spine + WALL
+    for w in range(N_WINGS):
+        y0 = w * (wing_h + WALL)
+        cy = y0 + ROOM_H + WALL  # corridor rows [cy, cy + CORRIDOR)
+        rid = f"R{len(regions)}"
+        regions.append(Region(rid, f"corridor {w}"))
+        # the wing corridor runs into the spine through the spine's wall
+        labels[cy:cy + CORRIDOR, spine:nx] = new_label("floor", rid, 4, 4)
+        for upper in (False, True):
+            ry = cy + CORRIDOR + WALL if upper else y0
+            x = x_start
+            while True:
+                rw = int(rng.choice(ROOM_WIDTHS))
+                if x + rw > nx:
+                    rw = nx - x
+                if rw < min(ROOM_WIDTHS):
+                    break
+                rid = f"R{len(regions)}"
+                regions.append(Region(rid, f"room {len(rooms)}"))
+                labels[ry:ry + ROOM_H, x:x + rw] = new_label("floor", rid, 4, 4)
+                dx = x + int(rng.integers(1, rw - DOOR))
+                dy = cy + CORRIDOR if upper else cy - WALL
+                labels[dy:dy + WALL, dx:dx + DOOR] = new_label("door", rid, DOOR, WALL)
+                rooms.append((x, ry, rw, ROOM_H, (dx, dy)))
+                x += rw + WALL
+    tiling = tile(labels, specs)
+
+    objects: list[ObjectSpec] = []
+    tries = 0
+    while len(objects) < N_OBJECTS:
+        tries += 1
+        if tries > 100_000:  # cannot happen with these dimensions; fail loudly rather than loop
+            raise RuntimeError("office generator could not place its objects")
+        x0, y0, w, h, (dx, dy) = rooms[int(rng.integers(len(rooms)))]
+        label, radius = OBJECT_KINDS[int(rng.integers(len(OBJECT_KINDS)))]
+        margin = 1.2  # metres from every wall, so the gap to a wall stays passable
+        px = rng.uniform(x0 * UNIT + margin, (x0 + w) * UNIT - margin)
+        py = rng.uniform(y0 * UNIT + margin, (y0 + h) * UNIT - margin)
+        door = ((dx + DOOR / 2) * UNIT, (dy + WALL / 2) * UNIT)
+        if math.dist((px, py), door) < 2.5:
+            continue
+        if any(math.dist((px, py), (o.x, o.y)) < 2.2 for o in objects):
+            continue
+        objects.append(ObjectSpec(label, float(px), float(py), radius))
+    return build_scene("office", tiling, specs, UNIT, regions, objects, metadata={"generator": f"office seed={seed}"})
