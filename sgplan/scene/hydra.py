@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 import shapely
+import shapely.errors
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.ops import nearest_points
 from shapely.geometry.base import BaseGeometry
@@ -418,7 +419,11 @@ def _voronoi_cells(xy: np.ndarray, which: list[int]) -> dict[int, Polygon | None
         return {i: None for i in which}
     pts = MultiPoint([tuple(p) for p in xy])
     extent = pts.envelope.buffer(MESH_RADIUS_RANGE[1] * 4 + 1.0)
-    cells = list(shapely.get_parts(shapely.voronoi_polygons(pts, extend_to=extent)))
+    try:
+        # snapping nearly coincident places together keeps GEOS from failing on them
+        cells = list(shapely.get_parts(shapely.voronoi_polygons(pts, tolerance=1e-6, extend_to=extent)))
+    except shapely.errors.GEOSException:
+        cells = []
     if not cells:
         return {i: None for i in which}
     tree = STRtree(cells)
