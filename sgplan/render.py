@@ -1,0 +1,211 @@
+"""Pictures of scenes, problems and plans (PNG, matplotlib's Agg canvas).
+
+Everything is drawn with collections (one artist per layer, not one per place) so a city of
+~18,000 places renders in a few seconds. The figure is built on an explicit Agg canvas, never
+through pyplot, so rendering touches no global matplotlib state and needs no display.
+"""
+
+from __future__ import annotations
+
+import io
+import zlib
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from sgplan.io import atomic_write_bytes
+from sgplan.scene.model import SceneGraph
+
+if TYPE_CHECKING:
+    from sgplan.plan import Plan
+    from sgplan.problem import Problem
+
+# Terrain → fill colour; unknown terrains get a stable colour from their name.
+TERRAIN_COLOURS = {
+    "road": "#b9b9b9",
+    "street": "#b9b9b9",
+    "sidewalk": "#ddd6c8",
+    "crosswalk": "#eeeeee",
+    "floor": "#e8dcc4",
+    "ground": "#d8cfb8",
+    "grass": "#a9d18e",
+    "park": "#a9d18e",
+    "dirt": "#c9a97a",
+    "sand": "#e8d79b",
+    "water": "#8ec1e8",
+    "building": "#5f5f6e",
+    "wall": "#5f5f6e",
+    "obstacle": "#5f5f6e",
+}
+_PALETTE = ("#8dd3c7", "#ffffb3", "#bebada", "#fb8072", "#80b1d3", "#fdb462", "#b3de69", "#fccde5", "#bc80bd", "#ccebc5")
+BLOCKED = "#4a4a55"
+
+
+def terrain_colour(terrain: str, traversable: bool) -> str:
+    c = TERRAIN_COLOURS.get(terrain.lower())
+    if c is not None:
+        return c
+    if not traversable:
+        return BLOCKED
+    return _PALETTE[zlib.crc32(terrain.encode()) % len(_PALETTE)]
+
+
+def _rings(scene: SceneGraph, idx: Iterable[int]) -> list:
+    import numpy as np
+
+    return [np.asarray(scene.places[i].polygon.exterior.coords)[:-1, :2] for i in idx]
+
+
+def render(
+    scene: SceneGraph,
+    out: str | Path,
+    *,
+    problem: Problem | None = None,
+    plan: Plan | None = None,
+    highlight_places: Iterable[str] = (),
+    place_path: Sequence[str] = (),
+    title: str | None = None,
+    dpi: int = 150,
+) -> None:
+    """Draw `scene` (and the problem's start and hazards, the plan's trajectory) to PNG `out`."""
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    x0, y0, x1, y1 = scene.bounds
+    w, h = max(x1 - x0, 1e-3), max(y1 - y0, 1e-3)
+    width = 11.0
+    # the legend takes ~3 in on the right; title and axis labels ~1.3 in
+    height = min(max((width - 3.2) * h / w, 3.0), 16.0) + 1.3
+    fig = Figure(figsize=(width, height), dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.set_aspect("equal")
+    ax.set_facecolor("white")
+    big = len(scene.places) > 2000  # thinner strokes so a city does not turn into ink
+
+    # --- places, coloured by terrain ------------------------------------------------------
+    n = len(scene.places)
+    faces = [terrain_colour(p.terrain, p.traversable) for p in scene.places]
+    ax.add_collection(
+        PolyCollection(_rings(scene, range(n)), facecolors=faces, edgecolors="#ffffff" if not big else "#f4f4f4",
+                       linewidths=0.15 if big else 0.6, zorder=1)
+    )
+    holes = [np.asarray(r.coords)[:, :2] for p in scene.places for r in p.polygon.interiors]
+    if holes:
+        ax.add_collection(PolyCollection(holes, facecolors="white", edgecolors="none", zorder=1.1))
+
+    # --- the place graph ----------------------------------------------------------------
+    pos = {p.id: p.centroid for p in scene.places}
+    if scene.edges:
+        segs = [(pos[a], pos[b]) for a, b in scene.edges]
+        ax.add_collection(LineCollection(segs, colors="#3060a0", linewidths=0.12 if big else 0.5,
+                                         alpha=0.35 if big else 0.6, zorder=2))
+    if not big:
+        c = np.array(list(pos.values()))
+        ax.scatter(c[:, 0], c[:, 1], s=4, c="#3060a0", alpha=0.6, zorder=2, linewidths=0)
+
+    # --- visited places tinted, kept places highlighted, place path -----------------------
+    index = {p.id: i for i, p in enumerate(scene.places)}
+    trajectory = _trajectory(plan)
+    legend: list = []
+    if trajectory and problem is not None:
+        from sgplan.verify import visited_places
+
+        flat = [xy for path in trajectory for xy in path]
+        start_place = problem.start_place.id
+        visited = {start_place, *visited_places(scene, flat)}
+        ax.add_collection(PolyCollection(_rings(scene, (index[v] for v in visited)), facecolors="#ffb000",
+                                         edgecolors="none", alpha=0.35, zorder=1.5))
+        legend.append(Patch(facecolor="#ffb000", alpha=0.35, label=f"visited places ({len(visited)})"))
+    kept = [index[p] for p in highlight_places if p in index]
+    if kept:
+        ax.add_collection(PolyCollection(_rings(scene, kept), facecolors="none", edgecolors="#7b2cbf",
+                                         linewidths=1.0 if big else 1.6, zorder=3))
+        legend.append(Patch(facecolor="none", edgecolor="#7b2cbf", label=f"kept places ({len(kept)})"))
+    pp = [pos[p] for p in place_path if p in pos]
+    if len(pp) >= 2:
+        a = np.array(pp)
+        ax.plot(a[:, 0], a[:, 1], "--", color="#7b2cbf", lw=1.0, zorder=4)
+        legend.append(Line2D([], [], ls="--", color="#7b2cbf", label="place path"))
+
+    # --- objects and hazards ------------------------------------------------------------
+    susp = dict(problem.suspicious) if problem is not None else {}
+    inspected = _inspected(plan)
+    if scene.objects:
+        xy = np.array([o.xy for o in scene.objects])
+        d = np.array([max(2 * o.radius, 1e-3) for o in scene.objects])
+        ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=xy,
+                                            offset_transform=ax.transData, facecolors="#8b4513",
+                                            edgecolors="black", linewidths=0.2, zorder=5))
+        legend.append(Patch(facecolor="#8b4513", edgecolor="black", label=f"objects ({len(scene.objects)})"))
+    if susp:
+        objs = [scene.object(o) for o in susp]
+        xy = np.array([o.xy for o in objs])
+        d = np.array([2 * susp[o.id] for o in objs])
+        # an inspected object's hazard is gone: drawn faint so the picture still shows where it was
+        fc = [(0.9, 0.1, 0.1, 0.07 if o.id in inspected else 0.25) for o in objs]
+        ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=xy,
+                                            offset_transform=ax.transData, facecolors=fc,
+                                            edgecolors=(0.8, 0.0, 0.0, 0.8), linewidths=0.8, zorder=6))
+        legend.append(Patch(facecolor=(0.9, 0.1, 0.1, 0.25), edgecolor=(0.8, 0, 0, 0.8), label="hazards (suspicious)"))
+        # a marker too: at city scale a 2 m disk is smaller than a pixel
+        ax.scatter(xy[:, 0], xy[:, 1], marker="x", s=28, c="#d00000", linewidths=1.2, zorder=6.5)
+        done = [scene.object(o).xy for o in susp if o in inspected]
+        if done:
+            a = np.array(done)
+            ax.scatter(a[:, 0], a[:, 1], marker="o", s=60, facecolors="none", edgecolors="#00a000",
+                       linewidths=1.8, zorder=8)
+            legend.append(Line2D([], [], marker="o", ls="", mfc="none", mec="#00a000", mew=1.8, label="inspected"))
+
+    # --- trajectory and start -----------------------------------------------------------
+    if trajectory:
+        ax.add_collection(LineCollection([np.asarray(p) for p in trajectory if len(p) >= 2], colors="#d00000",
+                                         linewidths=1.4, zorder=7))
+        legend.append(Line2D([], [], color="#d00000", lw=1.4, label="trajectory"))
+    if problem is not None:
+        sx, sy = problem.robot.start_xy
+        ax.plot([sx], [sy], marker="*", ms=14, mfc="#ffd700", mec="black", mew=0.8, ls="", zorder=9)
+        legend.append(Line2D([], [], marker="*", ms=12, mfc="#ffd700", mec="black", ls="", label="robot start"))
+
+    # terrain legend: the terrains present, most frequent first
+    counts: dict[tuple[str, bool], int] = {}
+    for p in scene.places:
+        counts[(p.terrain, p.traversable)] = counts.get((p.terrain, p.traversable), 0) + 1
+    terr = sorted(counts.items(), key=lambda kv: -kv[1])[:8]
+    legend = [Patch(facecolor=terrain_colour(t, tr), edgecolor="#999999",
+                    label=f"{t}{'' if tr else ' (blocked)'}") for (t, tr), _ in terr] + legend
+
+    pad = 0.02 * max(w, h)
+    ax.set_xlim(x0 - pad, x1 + pad)
+    ax.set_ylim(y0 - pad, y1 + pad)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.tick_params(labelsize=8)
+    counts_txt = f"{len(scene.places):,} places, {len(scene.edges):,} edges, {len(scene.objects):,} objects"
+    ax.set_title(f"{title or scene.name}\n{counts_txt}", fontsize=10)
+    ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    fig.tight_layout()
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    atomic_write_bytes(out, buf.getvalue())  # temp file beside `out`, then os.replace
+
+
+def _trajectory(plan: Plan | None) -> list[list[tuple[float, float]]]:
+    if plan is None:
+        return []
+    from sgplan.plan import FollowPath
+
+    return [list(m.path) for m in plan.motion if isinstance(m, FollowPath)]
+
+
+def _inspected(plan: Plan | None) -> set[str]:
+    if plan is None:
+        return set()
+    from sgplan.plan import InspectObject
+
+    return {m.object for m in plan.motion if isinstance(m, InspectObject)}
