@@ -111,9 +111,10 @@ class SymbolMap:
         except KeyError:
             raise InputError(f"PDDL name {name!r} is not in the compiled task") from None
 
-    def scene_id(self, name: str, kind: str) -> str:
+    def scene_id(self, name: str, kind: str | None = None) -> str:
+        """The scene id behind `name`; with `kind`, also check it is of that kind."""
         k, i = self.lookup(name)
-        if k != kind:
+        if kind is not None and k != kind:
             raise InputError(f"PDDL name {name!r} is a {k}, not a {kind}")
         return i
 
