@@ -1,0 +1,320 @@
+"""Motion planning: trajectories in free space, forbidden places, OMPL repair, blockers, streams."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import networkx as nx
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from shapely.geometry import LineString, Point
+
+from sgplan.motion import MotionPlanner, inspection_poses, place_path, sample_poses_in_place
+from sgplan.problem import Robot
+from sgplan.scene.native import scene_from_dict
+
+ROBOT = Robot(start=(1.0, 1.0, 0.0), radius=0.3, inspect_range=3.0, reach=1.0)
+
+
+def grid_scene(w: int, h: int, cell: float = 10.0, objects=(), skip=()):
+    places, edges = [], []
+    for i in range(w):
+        for j in range(h):
+            if (i, j) in skip:
+                continue
+            x, y = i * cell, j * cell
+            places.append({"id": f"P{i}_{j}", "polygon": [[x, y], [x + cell, y], [x + cell, y + cell], [x, y + cell]]})
+    ids = {p["id"] for p in places}
+    for i in range(w):
+        for j in range(h):
+            for di, dj in ((1, 0), (0, 1)):
+                a, b = f"P{i}_{j}", f"P{i + di}_{j + dj}"
+                if a in ids and b in ids:
+                    edges.append([a, b])
+    objs = [{"id": oid, "position": [x, y, 0.0], "radius": r} for oid, (x, y, r) in dict(objects).items()]
+    return scene_from_dict({"format": "sgplan-scene/1", "name": "grid", "places": places, "edges": edges, "objects": objs})
+
+
+def assert_valid(scene, robot, res, start, goal, *, hazards={}, forbidden=frozenset(), carried=frozenset()):
+    """Independent check of the execution semantics (exact circles, not the planner's polygons)."""
+    assert res.ok, res.reason
+    path = res.path
+    assert path[0] == tuple(start) and path[-1] == tuple(goal)
+    assert len(path) >= 2
+    trav = scene.traversable_union.buffer(1e-9)
+    for a, b in zip(path, path[1:]):
+        seg = LineString([a, b]) if a != b else Point(a)
+        assert trav.covers(seg), f"segment {a}->{b} leaves the traversable places"
+        for o in scene.objects:
+            if o.id not in carried:
+                assert seg.distance(Point(o.xy)) >= o.radius + robot.radius - 1e-9, f"segment {a}->{b} hits {o.id}"
+        for oid, hr in hazards.items():
+            assert seg.distance(Point(scene.object(oid).xy)) >= hr - 1e-9, f"segment {a}->{b} enters hazard {oid}"
+        for pid in forbidden:
+            interior = scene.place(pid).polygon.buffer(-1e-9)
+            assert not interior.intersects(seg), f"segment {a}->{b} enters forbidden {pid}"
+
+
+# --- mid level -------------------------------------------------------------------------------
+
+
+def test_place_path_is_a_shortest_path_and_respects_forbidden_and_blocked():
+    sc = grid_scene(6, 4)
+    p = place_path(sc, "P0_0", "P5_3")
+    assert p[0] == "P0_0" and p[-1] == "P5_3"
+    cost = lambda seq: sum(sc.graph.edges[a, b]["weight"] for a, b in zip(seq, seq[1:]))
+    assert cost(p) == pytest.approx(nx.shortest_path_length(sc.graph, "P0_0", "P5_3", weight="weight"))
+    forb = frozenset({"P1_0", "P1_1", "P1_2"})
+    p2 = place_path(sc, "P0_0", "P5_0", forbidden=forb)
+    assert p2 is not None and not forb & set(p2) and "P1_3" in p2
+    assert place_path(sc, "P0_0", "P5_0", forbidden=forb, blocked_edges=frozenset({("P1_3", "P0_3")})) is None
+    assert place_path(sc, "P0_0", "P5_0", forbidden=forb | {"P1_3"}) is None
+
+
+# --- low level -------------------------------------------------------------------------------
+
+
+def test_open_grid_path_is_valid_and_straight():
+    sc = grid_scene(5, 3)
+    mp = MotionPlanner(sc, ROBOT)
+    res = mp.plan((1.0, 1.0), (48.0, 28.0))
+    assert_valid(sc, ROBOT, res, (1.0, 1.0), (48.0, 28.0))
+    assert not res.used_ompl and len(res.path) == 2  # nothing in the way: one straight segment
+    assert res.places[0] == "P0_0" and res.places[-1] == "P4_2"
+
+
+def test_forbidden_place_on_the_shortest_route_is_avoided():
+    sc = grid_scene(5, 3)
+    mp = MotionPlanner(sc, ROBOT)
+    start, goal = (1.0, 5.0), (49.0, 5.0)
+    forb = frozenset({"P2_0"})
+    res = mp.plan(start, goal, forbidden=forb)
+    assert_valid(sc, ROBOT, res, start, goal, forbidden=forb)
+    assert "P2_0" not in res.places
+    # Without the restriction the straight line through P2_0 is taken.
+    direct = mp.plan(start, goal)
+    assert len(direct.path) == 2 and "P2_0" in direct.places
+
+
+def test_forbidden_corner_is_not_cut():
+    # An L-shaped detour: the straight shortcut would cut through the forbidden corner cell.
+    sc = grid_scene(3, 3)
+    mp = MotionPlanner(sc, ROBOT)
+    forb = frozenset({"P1_1", "P1_0", "P2_1"})
+    start, goal = (5.0, 5.0), (25.0, 5.0)
+    res = mp.plan(start, goal, forbidden=forb)
+    assert not res.ok  # P2_0 is only reachable through forbidden cells
+    res = mp.plan((5.0, 5.0), (25.0, 25.0), forbidden=forb)
+    assert_valid(sc, ROBOT, res, (5.0, 5.0), (25.0, 25.0), forbidden=forb)
+
+
+def test_ompl_repairs_a_segment_blocked_by_an_object():
+    # A single row; an object sits on the line through every border midpoint.
+    sc = grid_scene(3, 1, objects={"B": (15.0, 5.0, 1.5)})
+    mp = MotionPlanner(sc, ROBOT, seed=3)
+    start, goal = (1.0, 5.0), (29.0, 5.0)
+    res = mp.plan(start, goal)
+    assert res.used_ompl
+    assert_valid(sc, ROBOT, res, start, goal)
+
+
+def test_carried_object_is_not_an_obstacle():
+    sc = grid_scene(3, 1, objects={"B": (15.0, 5.0, 1.5)})
+    mp = MotionPlanner(sc, ROBOT)
+    res = mp.plan((1.0, 5.0), (29.0, 5.0), carried=frozenset({"B"}))
+    assert_valid(sc, ROBOT, res, (1.0, 5.0), (29.0, 5.0), carried=frozenset({"B"}))
+    assert len(res.path) == 2
+
+
+@pytest.mark.parametrize("space", ["dubins", "reedsshepp"])
+def test_se2_state_spaces_give_valid_paths(space):
+    sc = grid_scene(3, 2, objects={"B": (15.0, 5.0, 1.5)})
+    mp = MotionPlanner(sc, ROBOT, seed=1, state_space=space)
+    res = mp.plan((1.0, 5.0), (29.0, 5.0))
+    assert_valid(sc, ROBOT, res, (1.0, 5.0), (29.0, 5.0))
+
+
+def test_overlapping_disk_places():
+    # Hydra-style 3D places: overlapping disks along a bent chain.
+    centres = [(0, 0), (3, 0), (6, 0), (6, 3), (6, 6), (9, 6)]
+    places = [
+        {"id": f"D{i}", "polygon": list(Point(c).buffer(2.0, quad_segs=8).exterior.coords)[:-1]} for i, c in enumerate(centres)
+    ]
+    edges = [[f"D{i}", f"D{i + 1}"] for i in range(len(centres) - 1)]
+    sc = scene_from_dict({"format": "sgplan-scene/1", "places": places, "edges": edges})
+    mp = MotionPlanner(sc, ROBOT)
+    res = mp.plan((0.0, 0.0), (9.0, 6.0))
+    assert_valid(sc, ROBOT, res, (0.0, 0.0), (9.0, 6.0))
+    assert res.places == tuple(f"D{i}" for i in range(6))
+
+
+# --- blocking feedback -----------------------------------------------------------------------
+
+
+def road_scene(objects=()):
+    # One lane of 4 m wide cells: x in [0, 40], y in [0, 4].
+    places = [{"id": f"R{i}", "polygon": [[4 * i, 0], [4 * i + 4, 0], [4 * i + 4, 4], [4 * i, 4]]} for i in range(10)]
+    edges = [[f"R{i}", f"R{i + 1}"] for i in range(9)]
+    objs = [{"id": oid, "position": [x, y], "radius": r} for oid, (x, y, r) in dict(objects).items()]
+    return scene_from_dict({"format": "sgplan-scene/1", "places": places, "edges": edges, "objects": objs})
+
+
+def test_hazard_closing_the_road_is_named():
+    sc = road_scene(objects={"H": (20.0, 2.0, 0.2), "K": (36.0, 3.5, 0.2), "far": (2.0, 0.5, 0.1)})
+    mp = MotionPlanner(sc, ROBOT)
+    # "K" is a hazard too but leaves a gap at the bottom of the lane; only "H" closes it.
+    hazards = {"H": 2.5, "K": 1.2}
+    res = mp.plan((1.0, 2.0), (39.0, 2.0), hazards=hazards)
+    assert not res.ok and res.reason == "blocked"
+    assert res.blockers == frozenset({"H"})
+    # Once H is safe the motion goes through, past K.
+    res = mp.plan((1.0, 2.0), (39.0, 2.0), hazards={"K": 1.2})
+    assert_valid(sc, ROBOT, res, (1.0, 2.0), (39.0, 2.0), hazards={"K": 1.2})
+
+
+def test_road_closed_by_a_plain_object_has_no_blockers():
+    sc = road_scene(objects={"wall": (20.0, 2.0, 2.0), "H": (30.0, 2.0, 0.2)})
+    mp = MotionPlanner(sc, ROBOT)
+    res = mp.plan((1.0, 2.0), (39.0, 2.0), hazards={"H": 2.5})
+    assert not res.ok and res.reason == "blocked"
+    assert res.blockers == frozenset()
+
+
+def test_hazard_inside_a_cell_is_found_by_corridor_connectivity():
+    # The hazard closes the lane in the middle of a cell, not on a border.
+    sc = road_scene(objects={"H": (22.0, 2.0, 0.1)})
+    mp = MotionPlanner(sc, ROBOT)
+    res = mp.plan((1.0, 2.0), (39.0, 2.0), hazards={"H": 2.3})
+    assert not res.ok and res.blockers == frozenset({"H"})
+
+
+def test_hazard_with_a_detour_is_planned_around():
+    sc = grid_scene(5, 3, objects={"H": (25.0, 5.0, 0.2)})
+    mp = MotionPlanner(sc, ROBOT)
+    hazards = {"H": 6.0}
+    res = mp.plan((1.0, 5.0), (49.0, 5.0), hazards=hazards)
+    assert_valid(sc, ROBOT, res, (1.0, 5.0), (49.0, 5.0), hazards=hazards)
+    assert res.blockers == frozenset()
+
+
+def test_start_inside_a_hazard_is_reported():
+    sc = road_scene(objects={"H": (3.0, 2.0, 0.1)})
+    mp = MotionPlanner(sc, ROBOT)
+    res = mp.plan((1.0, 2.0), (39.0, 2.0), hazards={"H": 2.5})
+    assert not res.ok and res.reason == "start not in free space" and res.blockers == {"H"}
+    assert not mp.free_at((1.0, 2.0), hazards={"H": 2.5})
+    assert mp.free_at((1.0, 2.0), hazards={})
+
+
+# --- streams ---------------------------------------------------------------------------------
+
+
+def test_inspection_poses_are_in_range_outside_the_hazard_free_and_spread():
+    sc = grid_scene(3, 3, objects={"S": (15.0, 15.0, 0.3), "X": (17.0, 15.0, 0.4)})
+    hazards = {"S": 1.5}
+    rng = random.Random(7)
+    poses = inspection_poses(sc, ROBOT, "S", 1.5, hazards=hazards, from_xy=(2.0, 2.0), rng=rng, n=8)
+    assert len(poses) >= 6
+    mp = MotionPlanner(sc, ROBOT)
+    dists = [math.dist(p, (2.0, 2.0)) for p in poses]
+    assert dists == sorted(dists)
+    quadrants = set()
+    for p in poses:
+        d = math.dist(p, (15.0, 15.0))
+        assert 1.5 < d < ROBOT.inspect_range
+        assert mp.free_at(p, hazards=hazards)
+        assert math.dist(p, (17.0, 15.0)) > 0.4 + ROBOT.radius
+        quadrants.add(int((math.atan2(p[1] - 15.0, p[0] - 15.0) % (2 * math.pi)) // (math.pi / 2)))
+    assert len(quadrants) >= 3
+    again = inspection_poses(sc, ROBOT, "S", 1.5, hazards=hazards, from_xy=(2.0, 2.0), rng=random.Random(7), n=8)
+    assert again == poses
+
+
+def test_inspection_poses_respect_forbidden_places():
+    sc = grid_scene(2, 1, objects={"S": (10.0, 5.0, 0.2)})
+    forb = frozenset({"P1_0"})
+    poses = inspection_poses(sc, ROBOT, "S", 1.0, hazards={"S": 1.0}, from_xy=(1, 1), rng=random.Random(0), forbidden=forb)
+    assert poses and all(p[0] < 10.0 for p in poses)
+
+
+def test_sample_poses_in_place_are_free_inside_and_seeded():
+    sc = grid_scene(2, 2, objects={"A": (5.0, 5.0, 1.0)})
+    hazards = {"A": 3.0}
+    got = sample_poses_in_place(sc, ROBOT, "P0_0", hazards=hazards, rng=random.Random(1), n=5)
+    assert len(got) == 5
+    mp = MotionPlanner(sc, ROBOT)
+    for p in got:
+        assert sc.place("P0_0").polygon.covers(Point(p))
+        assert mp.free_at(p, hazards=hazards)
+    assert got == sample_poses_in_place(sc, ROBOT, "P0_0", hazards=hazards, rng=random.Random(1), n=5)
+    assert sample_poses_in_place(sc, ROBOT, "P0_0", hazards={"A": 30.0}, rng=random.Random(1), n=3) == []
+
+
+# --- property --------------------------------------------------------------------------------
+
+
+@st.composite
+def grid_problems(draw):
+    w = draw(st.integers(2, 5))
+    h = draw(st.integers(1, 4))
+    skip = draw(st.sets(st.tuples(st.integers(0, w - 1), st.integers(0, h - 1)), max_size=(w * h) // 4))
+    n_obj = draw(st.integers(0, 5))
+    objects = {
+        f"O{k}": (draw(st.floats(0, w * 10)), draw(st.floats(0, h * 10)), draw(st.floats(0.1, 3.0))) for k in range(n_obj)
+    }
+    n_haz = draw(st.integers(0, min(2, n_obj)))
+    hazards = {f"O{k}": draw(st.floats(0.5, 4.0)) for k in range(n_haz)}
+    cells = [(i, j) for i in range(w) for j in range(h) if (i, j) not in skip]
+    a = draw(st.sampled_from(cells))
+    b = draw(st.sampled_from(cells))
+    fx = draw(st.floats(0.5, 9.5))
+    fy = draw(st.floats(0.5, 9.5))
+    start = (a[0] * 10 + fx, a[1] * 10 + fy)
+    goal = (b[0] * 10 + 10 - fy, b[1] * 10 + fx)
+    forb = draw(st.sets(st.sampled_from(cells), max_size=2))
+    forbidden = frozenset(f"P{i}_{j}" for i, j in forb if (i, j) not in (a, b))
+    return w, h, skip, objects, hazards, start, goal, forbidden
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(grid_problems())
+def test_property_ok_implies_valid_path(prob):
+    w, h, skip, objects, hazards, start, goal, forbidden = prob
+    sc = grid_scene(w, h, objects=objects, skip=skip)
+    mp = MotionPlanner(sc, ROBOT, ompl_time=0.3)
+    res = mp.plan(start, goal, hazards=hazards, forbidden=forbidden)
+    if res.ok:
+        assert_valid(sc, ROBOT, res, start, goal, hazards=hazards, forbidden=forbidden)
+    else:
+        assert res.reason and res.path == ()
+        assert res.blockers <= set(hazards)
+
+
+# --- city map --------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_city_routes_are_valid():
+    from sgplan.scene.generators import generate
+
+    sc = generate("city", 1)
+    mp = MotionPlanner(sc, ROBOT)
+    rng = random.Random(5)
+    pts = []
+    while len(pts) < 10:
+        p = rng.choice(sc.places)
+        pts.extend(sample_poses_in_place(sc, ROBOT, p.id, hazards={}, rng=rng, n=1))
+    for a, b in zip(pts, pts[1:]):
+        res = mp.plan(a, b)
+        assert_valid(sc, ROBOT, res, a, b)
+
+
+def test_shapely_disk_margin_is_conservative():
+    from sgplan.motion.freespace import disk
+
+    poly = disk((0.0, 0.0), 2.0)
+    # Every point on the circle is inside the polygon: the polygon circumscribes the disk.
+    assert poly.covers(Point(2.0, 0.0)) and shapely.distance(poly.exterior, Point(0, 0)) >= 2.0
