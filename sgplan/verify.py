@@ -84,8 +84,6 @@ class _Geometry:
         self.tree = STRtree(self.polys)
         self._unions: dict[tuple[int, ...], BaseGeometry] = {}
         self._deep: dict[int, BaseGeometry] = {}
-        for poly in self.polys:
-            shapely.prepare(poly)
 
     # --- traversable space -------------------------------------------------------------
     def union(self, idx: Sequence[int]) -> BaseGeometry:
@@ -205,7 +203,7 @@ class _Replay:
         objs = self.scene.objects
         self.obj_ids = [o.id for o in objs]
         self.radius = {o.id: o.radius for o in objs}
-        self.points = np.array([Point(o.xy) for o in objs], dtype=object)
+        self.points = shapely.points(np.array([o.xy for o in objs], dtype=float).reshape(-1, 2))
         self.clear = np.array([o.radius + self.R for o in objs], dtype=float)
         self.max_clear = float(self.clear.max()) if len(objs) else 0.0
         self.obj_tree = STRtree(self.points) if len(objs) else None
@@ -372,7 +370,7 @@ def _true_atoms(rep: _Replay, reported: bool) -> set[Any]:
     final = rep.final_positions()
     if final:
         ids = list(final)
-        pts = np.array([Point(final[o]) for o in ids], dtype=object)
+        pts = shapely.points(np.array([final[o] for o in ids], dtype=float))
         oi, pi = rep.geo.tree.query(pts, predicate="intersects")
         for o, p in zip(oi.tolist(), pi.tolist()):
             atoms.add(Atom("ObjectAtPlace", (ids[o], scene.places[p].id)))
