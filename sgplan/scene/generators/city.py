@@ -6,6 +6,8 @@ traversable streets.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sgplan.scene.generators.lattice import Label, ObjectSpec, build_scene, tile
@@ -21,6 +23,7 @@ N_LANES = 24
 LANE_BARREL_RADIUS = 0.35
 # Hazard radius that closes a lane: the barrel sits 0.45 m from one wall of a 2 m lane.
 LANE_HAZARD = 1.75
+SPACING = 3.5  # minimum distance between roadside objects (two inflated car disks span 2.8 m)
 
 
 def _axis(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, int]]]:
@@ -146,6 +149,7 @@ def _roadside(rng, owner, terrain, region, CS, RS, both, nh, nv) -> list[ObjectS
     empty = region < 0
     out: list[ObjectSpec] = []
     used: set[int] = set()
+    near: dict[tuple[int, int], list[ObjectSpec]] = {}
     cand = []
     for y, x in zip(*np.nonzero(street)):
         y, x = int(y), int(x)
@@ -189,7 +193,18 @@ def _roadside(rng, owner, terrain, region, CS, RS, both, nh, nv) -> list[ObjectS
             px, py = x * UNIT + across, y * UNIT + along
         else:
             px, py = x * UNIT + along, y * UNIT + across
-        out.append(ObjectSpec(label, float(px), float(py), radius))
+        # keep footprints apart so two of them never pinch off a sliver of free space
+        gx, gy = int(px // SPACING), int(py // SPACING)
+        if any(
+            math.dist((px, py), (q.x, q.y)) < SPACING
+            for i in (-1, 0, 1)
+            for j in (-1, 0, 1)
+            for q in near.get((gx + i, gy + j), ())
+        ):
+            continue
+        spec = ObjectSpec(label, float(px), float(py), radius)
+        near.setdefault((gx, gy), []).append(spec)
+        out.append(spec)
     return out
 
 
