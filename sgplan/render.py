@@ -125,6 +125,10 @@ def render(
     if kept:
         ax.add_collection(PolyCollection(_rings(scene, kept), facecolors="none", edgecolors="#7b2cbf",
                                          linewidths=1.0 if big else 1.6, zorder=3))
+        if big:  # at city scale a place is a few pixels: mark it too
+            c = np.array([scene.places[i].centroid for i in kept])
+            ax.scatter(c[:, 0], c[:, 1], marker="s", s=22, facecolors="none", edgecolors="#7b2cbf",
+                       linewidths=1.2, zorder=3)
         legend.append(Patch(facecolor="none", edgecolor="#7b2cbf", label=f"kept places ({len(kept)})"))
     pp = [pos[p] for p in place_path if p in pos]
     if len(pp) >= 2:
