@@ -1,0 +1,101 @@
+"""Benchmark the city map: generation, writing, and loading (parse + place graph + spatial index).
+
+    python scripts/bench_scene.py [--runs 3] [--seed 0] [--kind city] [--json]
+
+Each run happens in a fresh process so its peak resident memory (getrusage ru_maxrss, which
+includes GEOS allocations that tracemalloc cannot see) belongs to that run alone. Reports the
+median over the runs. Targets: every stage <= 10 s, peak memory <= 1 GiB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import resource
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+TIME_LIMIT_S = 10.0
+MEMORY_LIMIT_MIB = 1024.0
+
+
+def _one_run(kind: str, seed: int, queue: mp.Queue) -> None:  # type: ignore[type-arg]
+    from sgplan.scene.generators import generate
+    from sgplan.scene.load import load_scene
+    from sgplan.scene.native import write_scene
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"{kind}.scene.json"
+        t0 = time.perf_counter()
+        scene = generate(kind, seed=seed)
+        t1 = time.perf_counter()
+        write_scene(scene, path)
+        t2 = time.perf_counter()
+        loaded = load_scene(path)
+        _ = loaded.graph, loaded.place_index, loaded.object_index
+        loaded.place_at(*loaded.places[len(loaded.places) // 2].centroid)  # builds the place STRtree
+        if loaded.objects:
+            loaded.objects_intersecting(loaded.places[0].polygon)  # builds the object STRtree
+        t3 = time.perf_counter()
+        size = path.stat().st_size
+    queue.put(
+        {
+            "generate_s": t1 - t0,
+            "write_s": t2 - t1,
+            "load_s": t3 - t2,
+            "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            "file_mib": size / 2**20,
+            "places": len(loaded.places),
+            "edges": len(loaded.edges),
+            "objects": len(loaded.objects),
+        }
+    )
+
+
+def run(kind: str, seed: int, runs: int) -> dict[str, float]:
+    ctx = mp.get_context("spawn")  # a clean interpreter per run: fair memory peaks
+    results = []
+    for _ in range(runs):
+        q = ctx.Queue()
+        p = ctx.Process(target=_one_run, args=(kind, seed, q))
+        p.start()
+        results.append(q.get(timeout=600))
+        p.join()
+        if p.exitcode != 0:
+            raise SystemExit(f"benchmark run failed with exit code {p.exitcode}")
+    return {k: statistics.median(r[k] for r in results) for k in results[0]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--kind", default="city", choices=["alley", "grid", "office", "city"])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--json", action="store_true", help="print the medians as one JSON object")
+    args = ap.parse_args()
+    med = run(args.kind, args.seed, args.runs)
+    ok = all(med[k] <= TIME_LIMIT_S for k in ("generate_s", "write_s", "load_s")) and med["peak_rss_mib"] <= MEMORY_LIMIT_MIB
+    if args.json:
+        print(json.dumps({"kind": args.kind, "seed": args.seed, "runs": args.runs, **med, "within_targets": ok}))
+    else:
+        from rich.console import Console
+        from rich.table import Table
+
+        t = Table(title=f"{args.kind} seed={args.seed}: median of {args.runs} runs")
+        t.add_column("measure")
+        t.add_column("median", justify="right")
+        t.add_column("target", justify="right")
+        for k, target in (("generate_s", "<= 10 s"), ("write_s", "<= 10 s"), ("load_s", "<= 10 s"), ("peak_rss_mib", "<= 1024 MiB")):
+            t.add_row(k, f"{med[k]:.3f}", target)
+        for k in ("file_mib", "places", "edges", "objects"):
+            t.add_row(k, f"{med[k]:.2f}" if k == "file_mib" else f"{int(med[k])}", "")
+        Console().print(t)
+        print("within targets" if ok else "OUTSIDE TARGETS")
+    raise SystemExit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
