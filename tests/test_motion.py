@@ -318,3 +318,18 @@ def test_shapely_disk_margin_is_conservative():
     poly = disk((0.0, 0.0), 2.0)
     # Every point on the circle is inside the polygon: the polygon circumscribes the disk.
     assert poly.covers(Point(2.0, 0.0)) and shapely.distance(poly.exterior, Point(0, 0)) >= 2.0
+
+
+def test_obstacle_inside_a_cell_is_planned_around_by_another_route():
+    # The hazard cuts the lane inside cell P2_0 but covers none of its borders, so the first
+    # A* route runs into it; the planner must notice and take the detour through row 2.
+    hazards = {"H": 5.5}
+    start, goal = (1.0, 1.0), (49.0, 1.0)
+    single = grid_scene(5, 1, objects={"H": (25.0, 5.0, 0.2)})
+    res = MotionPlanner(single, ROBOT).plan(start, goal, hazards=hazards)
+    assert not res.ok and res.reason == "blocked" and res.blockers == frozenset({"H"})
+    sc = grid_scene(5, 3, objects={"H": (25.0, 5.0, 0.2)})
+    forb = frozenset({"P2_1"})
+    res = MotionPlanner(sc, ROBOT).plan(start, goal, hazards=hazards, forbidden=forb)
+    assert_valid(sc, ROBOT, res, start, goal, hazards=hazards, forbidden=forb)
+    assert "P2_2" in res.places

@@ -225,7 +225,7 @@ class MotionPlanner:
         t1 = time.perf_counter()
         low = self._low(seq, start, goal, hz, banned, forbidden, carried, rings=1)
         if not low.ok and low.disconnected and not expect_blocked:
-            low = self._low(seq, start, goal, hz, banned, forbidden, carried, rings=2)
+            low, seq = self._detour(low, seq, start, goal, hz, banned, forbidden, carried, sources, targets)
         t2 = time.perf_counter()
         return MotionResult(
             low.ok,
@@ -237,6 +237,28 @@ class MotionPlanner:
             time_mid=t1 - t0,
             time_low=t2 - t1,
         )
+
+    def _detour(self, first, seq, start, goal, hz, banned, forbidden, carried, sources, targets):
+        """The corridor of `seq` is cut inside a place (not on a border A* could see): block
+        the first unreachable crossing and search again, a few times; if no detour works, the
+        blockers of the first (cheapest) route are the answer."""
+        idx = self.index
+        blocked = set(self._blocked_edges(hz, carried, True))
+        low, first_seq = first, seq
+        for _attempt in range(4):
+            cut = low.extra.get("cut")
+            if cut is None:
+                low = self._low(seq, start, goal, hz, banned, forbidden, carried, rings=2)
+                break
+            blocked.add(cut)
+            nxt = idx.astar(sources, targets, goal, forbidden=banned, blocked=frozenset(blocked))
+            if nxt is None:
+                break
+            seq = nxt
+            low = self._low(seq, start, goal, hz, banned, forbidden, carried, rings=1)
+            if low.ok or not low.disconnected:
+                return low, seq
+        return (low, seq) if low.ok else (first, first_seq)
 
     # --- low level -----------------------------------------------------------------------
     def _low(
@@ -260,7 +282,15 @@ class MotionPlanner:
         comp = component_at(free, start)
         if comp is None or not shapely.intersects_xy(comp, goal[0], goal[1]):
             blockers = find_blockers(base, near_hz, start, goal)
-            return _Low(False, reason="blocked", blockers=blockers, disconnected=True)
+            cut = None
+            if comp is not None:
+                for a, b in zip(seq, seq[1:]):
+                    if border_point(idx.border(a, b), comp) is None:
+                        cut = edge_key(a, b)
+                        break
+                else:
+                    cut = edge_key(seq[-2], seq[-1]) if len(seq) > 1 else None
+            return _Low(False, reason="blocked", blockers=blockers, disconnected=True, extra={"cut": cut})
         shapely.prepare(comp)
         pts: list[XY] = [start]
         for a, b in zip(seq, seq[1:]):
