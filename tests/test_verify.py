@@ -263,3 +263,13 @@ def test_cli_bad_input_exit_2(files, which):
     r = CliRunner().invoke(cli, ["validate", str(plan_f), str(prob_f)])
     assert r.exit_code == 2, r.output
     assert len(r.output.strip().splitlines()) == 1 and "Traceback" not in r.output
+
+
+def test_grid_row_visits_cells_in_order():
+    cells = [{"id": f"G{i}_{j}", "polygon": _sq(i, j, i + 1, j + 1)} for i in range(8) for j in range(3)]
+    sc = scene_from_dict({"format": "sgplan-scene/1", "name": "g", "places": cells, "edges": []})
+    # y = 1.5 runs through row 1 only; x from 0.5 to 7.5 crosses columns 0..7 left to right
+    assert visited_places(sc, [(0.5, 1.5), (7.5, 1.5)]) == [f"G{i}_1" for i in range(8)]
+    # right to left, and a diagonal through cell corners (2,1) and (3,2) enters no third row cell
+    assert visited_places(sc, [(7.5, 1.5), (0.5, 1.5)]) == [f"G{i}_1" for i in reversed(range(8))]
+    assert visited_places(sc, [(1.5, 0.5), (3.5, 2.5)]) == ["G1_0", "G2_1", "G3_2"]
