@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from shapely.geometry import Point
 
 from sgplan.compile.names import START_POSE, SymbolMap, pddl_name
-from sgplan.compile.pddl import ENCODINGS, domain_text, format_formula, problem_text
+from sgplan.compile.pddl import ENCODINGS, domain_requirements, domain_text, format_formula, problem_text
 from sgplan.compile.prune import PlaceSelection, direct_places, relaxed_places
 from sgplan.compile.task import CompiledTask, Feedback, PoseSymbol
 from sgplan.errors import InputError
@@ -119,10 +119,12 @@ def compile_problem(
         "pose": list(poses),
         "obj": [O(o) for o in kept_objs],
     }
-    text = problem_text("sgplan-" + re.sub(r"[^a-z0-9_-]+", "-", problem.name.lower()), encoding, objs, init, goal_text)
+    domain = domain_text(encoding)
+    pname = "sgplan-" + re.sub(r"[^a-z0-9_-]+", "-", problem.name.lower())
+    text = problem_text(pname, encoding, objs, init, goal_text, domain_requirements(domain))
     return CompiledTask(
         encoding=encoding,
-        domain_pddl=domain_text(encoding),
+        domain_pddl=domain,
         problem_pddl=text,
         symbols=symbols,
         places=sel.places,

@@ -41,6 +41,14 @@ def domain_text(encoding: str) -> str:
     return domain_path(encoding).read_text(encoding="utf-8")
 
 
+def domain_requirements(domain_pddl: str) -> tuple[str, ...]:
+    """The :requirements keys the domain text declares."""
+    import re
+
+    m = re.search(r"\(:requirements([^)]*)\)", domain_pddl, re.I)
+    return tuple(m.group(1).split()) if m else ()
+
+
 def domain_name(encoding: str) -> str:
     return f"inspection-{encoding}"
 
@@ -80,9 +88,14 @@ def problem_text(
     objects: Mapping[str, Sequence[str]],
     init: Iterable[tuple[str, ...]],
     goal: str,
+    requirements: Sequence[str] = (),
 ) -> str:
-    """A PDDL problem: `objects` maps type -> names; `init` holds (predicate, *args) facts."""
-    out = [f"(define (problem {name})", f"  (:domain {domain_name(encoding)})", "  (:objects"]
+    """A PDDL problem: `objects` maps type -> names; `init` holds (predicate, *args) facts.
+    `requirements` repeats the domain's: strict readers check the goal against the problem's own."""
+    out = [f"(define (problem {name})", f"  (:domain {domain_name(encoding)})"]
+    if requirements:
+        out.append(f"  (:requirements {' '.join(requirements)})")
+    out.append("  (:objects")
     for typ, names in objects.items():
         if names:
             out.extend(_wrap([*names, "-", typ], "    "))
