@@ -333,3 +333,10 @@ def test_obstacle_inside_a_cell_is_planned_around_by_another_route():
     res = MotionPlanner(sc, ROBOT).plan(start, goal, hazards=hazards, forbidden=forb)
     assert_valid(sc, ROBOT, res, start, goal, hazards=hazards, forbidden=forb)
     assert "P2_2" in res.places
+
+
+def test_unknown_state_space_is_an_input_error():
+    from sgplan.errors import InputError
+
+    with pytest.raises(InputError, match="state space"):
+        MotionPlanner(grid_scene(1, 1), ROBOT, state_space="hovercraft")

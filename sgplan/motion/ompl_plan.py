@@ -13,6 +13,8 @@ import math
 import shapely
 from shapely.geometry.base import BaseGeometry
 
+from sgplan.errors import InputError
+
 XY = tuple[float, float]
 STATE_SPACES = ("rv2", "dubins", "reedsshepp")
 
@@ -53,7 +55,7 @@ def ompl_path(
     caller still checks every returned segment exactly with shapely.
     """
     if state_space not in STATE_SPACES:
-        raise ValueError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
+        raise InputError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
     ou, ob, og = _ompl(seed)
     shapely.prepare(free)
     x0, y0, x1, y1 = free.bounds

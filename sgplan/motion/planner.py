@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import shapely
 from shapely.geometry.base import BaseGeometry
 
+from sgplan.errors import InputError
 from sgplan.motion.blocking import component_at, find_blockers
 from sgplan.motion.freespace import (
     Obstacle,
@@ -79,7 +80,7 @@ class MotionPlanner:
         turning_radius: float = 1.0,
     ) -> None:
         if state_space not in STATE_SPACES:
-            raise ValueError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
+            raise InputError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
         self.scene = scene
         self.robot = robot
         self.seed = seed

@@ -81,13 +81,22 @@ def segments_covered(free: BaseGeometry, pts: Sequence[XY]) -> np.ndarray:
     return _covers(free, segs)
 
 
-def _covers(free: BaseGeometry, lines: np.ndarray) -> np.ndarray:
+SLACK = 1e-9  # metres of a segment allowed outside `free`: rounding of computed vertices
+
+
+def _covers(free: BaseGeometry, lines: np.ndarray, tolerant: bool = True) -> np.ndarray:
     # A zero-length segment is a point: covers() on a degenerate LineString is unreliable.
     out = np.asarray(shapely.covers(free, lines), dtype=bool)
     zero = np.asarray(shapely.length(lines)) == 0
     if zero.any():
         firsts = shapely.get_point(lines[zero], 0)
         out[zero] = np.asarray(shapely.intersects(free, firsts), dtype=bool)
+    if tolerant and not out.all():
+        # Vertices computed on borders can sit 1e-15 outside; covers() is exact and says no.
+        # free's obstacles are inflated and forbidden places padded far beyond this slack.
+        bad = np.nonzero(~out)[0]
+        outside = shapely.length(shapely.difference(lines[bad], free))
+        out[bad] = np.asarray(outside) <= SLACK
     return out
 
 
@@ -116,13 +125,14 @@ def shortcut(free: BaseGeometry, pts: Sequence[XY], window: int = WINDOW) -> tup
         js = np.arange(i + 1, hi + 1)
         starts = np.repeat(arr[i][None, :], len(js), axis=0)
         lines = shapely.linestrings(np.stack([starts, arr[js]], axis=1))
-        ok = _covers(free, lines)
+        ok = _covers(free, lines, tolerant=False)
         good = js[ok]
         if len(good):
             j = int(good.max())
         else:
             j = i + 1
-            bad.append(len(out) - 1)
+            if not _covers(free, lines[:1])[0]:
+                bad.append(len(out) - 1)
         out.append(pts[j])
         i = j
     return out, bad
