@@ -185,12 +185,10 @@ def test_city_lane_hazards_close_their_lanes(city: SceneGraph) -> None:
         a, b = ends[0].centroid, ends[-1].centroid
         obj = city.object(oid)
         assert obj.place in {p.id for p in lane}
-        near = [city.object(oid)]
         walk = shapely.union_all([p.polygon for p in lane]).difference(Point(obj.xy).buffer(obj.radius + ROBOT_RADIUS, 32))
         assert component_of(walk, a).intersects(Point(b)), f"lane {rid} blocked by a plain footprint"
         closed = walk.difference(Point(obj.xy).buffer(hz, 64))
         assert not component_of(closed, a).intersects(Point(b)), f"lane {rid} not closed by {oid}'s hazard"
-        assert near
 
 
 def _goal_ids(goal: str) -> tuple[list[str], list[str]]:

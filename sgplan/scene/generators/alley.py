@@ -35,7 +35,8 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
     tiling = tile(labels, specs)
 
     south = bool(rng.integers(2))
-    bx = (side + length / 2 + rng.uniform(-1.0, 1.0)) * UNIT
+    # near the west mouth, so the yard offers many inspection poses within range
+    bx = (side + rng.uniform(1.0, 2.0)) * UNIT
     by = ya * UNIT + (BARREL_OFFSET if south else ALLEY_WIDTH * UNIT - BARREL_OFFSET)
     west = (1.0, 1.0)
     east = (nx * UNIT - 1.0, ny * UNIT - 1.0)
