@@ -147,7 +147,10 @@ def _descend(
             learnt.reason = f"step {i + 1} {act}: no free pose for {q2}"
             learnt.failed.add((q1, q2))
             return None
-        blamed = False
+        # What the motion level says about this step is only learnt when no candidate got
+        # through: a step that moved and then failed deeper says nothing about its own motion.
+        moved = False
+        step_blockers: set[str] = set()
         for cand in cands:
             if learnt.calls >= opts.budget:
                 learnt.reason = learnt.reason or f"motion budget of {opts.budget} queries spent"
@@ -159,14 +162,10 @@ def _descend(
             learnt.ompl_calls += int(res.used_ompl)
             if not res.ok:
                 learnt.reason = f"step {i + 1} {act}: {res.reason}"
-                for b in res.blockers:
-                    blamed = True
-                    if b in task.objects:
-                        learnt.blocks.add((b, q1, q2))
-                    else:
-                        learnt.new_objects.add(b)
-                        learnt.outside.add((q1, q2))
+                # An object cannot be made safe before reaching the pose that inspects it.
+                step_blockers |= set(res.blockers) - ({sym.object} if sym.kind == "inspect" else set())
                 continue
+            moved = True
             step = (FollowPath(res.path),) if len(res.path) > 1 else ()
             found = _descend(
                 i + 1, cand, safe, steps + step, places + res.places[1:] if places else res.places,
@@ -174,8 +173,15 @@ def _descend(
             )
             if found is not None:
                 return found
-        if not blamed:
-            learnt.failed.add((q1, q2))
+        if not moved:
+            for b in step_blockers:
+                if b in task.objects:
+                    learnt.blocks.add((b, q1, q2))
+                else:
+                    learnt.new_objects.add(b)
+                    learnt.outside.add((q1, q2))
+            if not step_blockers:
+                learnt.failed.add((q1, q2))
         return None
     if name == "inspect":
         obj = task.symbols.scene_id(act.args[0])

@@ -1,0 +1,209 @@
+"""The solver end to end: real Fast Downward, real OMPL, plans checked by the verifier."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sgplan.plan import FollowPath, InspectObject, load_plan
+from sgplan.problem import Problem, Robot
+from sgplan.scene.native import scene_from_dict, write_scene
+from sgplan.solve import SolveOptions, solve
+from sgplan.verify import verify_plan, visited_places
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def grid_scene(w: int, h: int, cell: float = 2.0, missing: frozenset[tuple[int, int]] = frozenset(), objects=()):  # type: ignore[no-untyped-def]
+    places, edges = [], []
+    for j in range(h):
+        for i in range(w):
+            if (i, j) in missing:
+                continue
+            x, y = i * cell, j * cell
+            places.append({"id": f"C{i}_{j}", "polygon": [[x, y], [x + cell, y], [x + cell, y + cell], [x, y + cell]], "terrain": "floor"})
+            if i + 1 < w and (i + 1, j) not in missing:
+                edges.append([f"C{i}_{j}", f"C{i + 1}_{j}"])
+            if j + 1 < h and (i, j + 1) not in missing:
+                edges.append([f"C{i}_{j}", f"C{i}_{j + 1}"])
+    return scene_from_dict({"format": "sgplan-scene/1", "name": f"grid{w}x{h}", "places": places, "edges": edges, "objects": list(objects)})
+
+
+def centre(i: int, j: int, cell: float = 2.0) -> tuple[float, float, float]:
+    return ((i + 0.5) * cell, (j + 0.5) * cell, 0.0)
+
+
+def alley_scene():  # type: ignore[no-untyped-def]
+    """Two yards joined by one narrow alley; a barrel beside the alley (hazard closes it)."""
+    places = [
+        {"id": "West", "polygon": [[0, 0], [6, 0], [6, 6], [0, 6]], "terrain": "road"},
+        {"id": "Alley", "polygon": [[6, 2.4], [12, 2.4], [12, 3.6], [6, 3.6]], "terrain": "road"},
+        {"id": "East", "polygon": [[12, 0], [18, 0], [18, 6], [12, 6]], "terrain": "road"},
+    ]
+    objects = [
+        {"id": "Barrel", "label": "barrel", "position": [9.0, 4.2, 0.0], "radius": 0.2},
+        {"id": "Crate", "label": "crate", "position": [2.0, 5.0, 0.0], "radius": 0.3, "place": "West"},
+    ]
+    return scene_from_dict({"format": "sgplan-scene/1", "name": "alley", "places": places,
+                            "edges": [["West", "Alley"], ["Alley", "East"]], "objects": objects})
+
+
+FAST = SolveOptions(time_limit=60.0, seed=0)
+
+
+def _check_solved(problem: Problem, result) -> None:  # type: ignore[no-untyped-def]
+    assert result.plan.status == "solved", result.plan.message
+    verdict = verify_plan(result.plan, problem)
+    assert verdict.valid, verdict.violation
+    assert verdict.goal_satisfied
+
+
+def test_avoid_goal_detours_around_the_forbidden_place() -> None:
+    scene = grid_scene(3, 3)
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 1)), goal="(and (VisitedPlace C2_1) (not (VisitedPlace C1_1)))")
+    result = solve(prob, FAST)
+    _check_solved(prob, result)
+    path = [p for step in result.plan.motion if isinstance(step, FollowPath) for p in step.path]
+    assert "C1_1" not in visited_places(scene, path)
+    assert "C2_1" in visited_places(scene, path)
+
+
+def test_avoid_goal_through_a_cut_place_is_infeasible() -> None:
+    scene = grid_scene(3, 1)
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(and (VisitedPlace C2_0) (not (VisitedPlace C1_0)))")
+    result = solve(prob, FAST)
+    assert result.plan.status == "infeasible"
+    assert not result.plan.motion
+
+
+@pytest.mark.parametrize("encoding", ["relaxed", "direct"])
+def test_negated_place_inside_a_disjunction(encoding: str) -> None:
+    scene = grid_scene(3, 3)
+    goal = "(and (VisitedPlace C2_2) (or (not (VisitedPlace C1_1)) (VisitedPlace C0_0)))"
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 1)), goal=goal)
+    _check_solved(prob, solve(prob, SolveOptions(encoding=encoding)))
+
+
+def test_incremental_solver_inspects_the_object_that_closes_the_only_road() -> None:
+    scene = alley_scene()
+    prob = Problem(scene=scene, robot=Robot(start=(3.0, 3.0, 0.0)), goal="(VisitedPlace East)",
+                   suspicious={"Barrel": 2.0, "Crate": 1.0})
+    result = solve(prob, SolveOptions(objects="incremental"))
+    _check_solved(prob, result)
+    assert InspectObject("Barrel") in result.plan.motion
+    assert result.plan.stats["objects_added"] == ["Barrel"]
+    # Only the blocking object joined the task; the crate stayed out.
+    assert "Crate" not in {a for act in result.plan.actions for a in act.args}
+
+
+def test_goal_objects_alone_cannot_pass_the_closed_road() -> None:
+    prob = Problem(scene=alley_scene(), robot=Robot(start=(3.0, 3.0, 0.0)), goal="(VisitedPlace East)", suspicious={"Barrel": 2.0})
+    result = solve(prob, SolveOptions(objects="goal"))
+    assert result.plan.status == "infeasible"
+
+
+def test_all_objects_up_front_also_solves() -> None:
+    prob = Problem(scene=alley_scene(), robot=Robot(start=(3.0, 3.0, 0.0)), goal="(VisitedPlace East)",
+                   suspicious={"Barrel": 2.0, "Crate": 1.0})
+    result = solve(prob, SolveOptions(objects="all"))
+    _check_solved(prob, result)
+
+
+def test_inspection_goal_is_refined_to_a_pose_in_range() -> None:
+    scene = alley_scene()
+    prob = Problem(scene=scene, robot=Robot(start=(3.0, 3.0, 0.0)), goal="(and (Safe Crate) (VisitedPlace West))",
+                   suspicious={"Crate": 1.0})
+    result = solve(prob, FAST)
+    _check_solved(prob, result)
+    assert InspectObject("Crate") in result.plan.motion
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    w=st.integers(2, 4), h=st.integers(2, 4), data=st.data(),
+)
+def test_solved_plans_validate_and_relaxed_solves_whatever_direct_solves(w: int, h: int, data) -> None:  # type: ignore[no-untyped-def]
+    cells = [(i, j) for i in range(w) for j in range(h)]
+    start = data.draw(st.sampled_from(cells))
+    visit = data.draw(st.sampled_from([c for c in cells if c != start]))
+    avoid = data.draw(st.one_of(st.none(), st.sampled_from([c for c in cells if c not in (start, visit)] or [None])))
+    goal = f"(VisitedPlace C{visit[0]}_{visit[1]})"
+    if avoid is not None:
+        goal = f"(and {goal} (not (VisitedPlace C{avoid[0]}_{avoid[1]})))"
+    prob = Problem(scene=grid_scene(w, h), robot=Robot(start=centre(*start)), goal=goal)
+    direct = solve(prob, SolveOptions(encoding="direct", time_limit=60))
+    relaxed = solve(prob, SolveOptions(encoding="relaxed", time_limit=60))
+    for res in (direct, relaxed):
+        if res.plan.status == "solved":
+            assert verify_plan(res.plan, prob).valid
+    if direct.plan.status == "solved":
+        assert relaxed.plan.status == "solved", relaxed.plan.message
+
+
+# --- the CLI, as users run it --------------------------------------------------------------
+
+def _sgplan(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "sgplan.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def test_solve_cli_writes_a_plan_that_validate_accepts(tmp_path: Path) -> None:
+    scene_path = tmp_path / "alley.scene.json"
+    write_scene(alley_scene(), scene_path)
+    out = tmp_path / "plan.json"
+    r = _sgplan("solve", str(scene_path), "--start", "3,3", "--goal", "(VisitedPlace East)", "--suspicious", "Barrel",
+                "--hazard-radius", "2.0", "-o", str(out), "--png", str(tmp_path / "plan.png"))
+    assert r.returncode == 0, r.stderr
+    assert load_plan(out).status == "solved"
+    assert (tmp_path / "plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    prob_path = tmp_path / "alley.problem.json"
+    prob_path.write_text(json.dumps({"format": "sgplan-problem/1", "scene": "alley.scene.json",
+                                     "robot": {"start": [3, 3, 0]}, "suspicious": {"Barrel": {"hazard_radius": 2.0}},
+                                     "goal": "(VisitedPlace East)"}))
+    v = _sgplan("validate", str(out), str(prob_path))
+    assert v.returncode == 0, v.stderr
+
+
+def test_solve_cli_stdout_is_only_json(tmp_path: Path) -> None:
+    scene_path = tmp_path / "g.scene.json"
+    write_scene(grid_scene(3, 3), scene_path)
+    r = _sgplan("solve", str(scene_path), "--start", "1,3", "--goal", "(VisitedPlace C2_2)", "-o", "-")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["status"] == "solved"
+
+
+def test_solve_cli_infeasible_exit_code_and_plan_file(tmp_path: Path) -> None:
+    scene_path = tmp_path / "g.scene.json"
+    write_scene(grid_scene(3, 1), scene_path)
+    out = tmp_path / "plan.json"
+    r = _sgplan("solve", str(scene_path), "--start", "1,1", "--goal", "(and (VisitedPlace C2_0) (not (VisitedPlace C1_0)))", "-o", str(out))
+    assert r.returncode == 5, r.stderr
+    assert load_plan(out).status == "infeasible"
+
+
+@pytest.mark.parametrize(
+    "goal, needle",
+    [("(VisitedPlace Nowhere)", "Nowhere"), ("(VisitedPlace C0_0", "goal"), ("(Safe C0_0)", "C0_0")],
+)
+def test_solve_cli_bad_goal_is_one_line_exit_2(tmp_path: Path, goal: str, needle: str) -> None:
+    scene_path = tmp_path / "g.scene.json"
+    write_scene(grid_scene(2, 2), scene_path)
+    out = tmp_path / "plan.json"
+    r = _sgplan("solve", str(scene_path), "--start", "1,1", "--goal", goal, "-o", str(out))
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert needle in r.stderr.strip().splitlines()[-1]
+    assert not out.exists()
+
+
+def test_solve_cli_start_outside_the_map(tmp_path: Path) -> None:
+    scene_path = tmp_path / "g.scene.json"
+    write_scene(grid_scene(2, 2), scene_path)
+    r = _sgplan("solve", str(scene_path), "--start", "50,50", "--goal", "(VisitedPlace C1_1)")
+    assert r.returncode == 2
+    assert "outside every traversable place" in r.stderr
