@@ -19,7 +19,7 @@ def _domain_dirs() -> list[Path]:
     try:
         for f in importlib.metadata.files("sgplan") or ():
             if f.name.endswith(".pddl") and f.parent.name == "domains":
-                dirs.append(Path(str(f.locate())).parent)
+                dirs.append(Path(str(f.locate())).resolve().parent)
                 break
     except importlib.metadata.PackageNotFoundError:
         pass

@@ -1,0 +1,70 @@
+"""Compile-time benchmark: relaxed (3,3) goals and the direct encoding on the city map.
+
+    /work/venv/bin/python scripts/bench_compile.py [--goals 20] [--seed 0]
+
+Uses problems/city.problem.json when present (else the city generator, else a 134x134 grid),
+samples 20 seeded (3 clauses x 3 literals) goals, and prints the median relaxed compile time
+and the direct encoding time. Scene loading and the first (cache-filling) call are excluded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+from pathlib import Path
+
+from sgplan.compile import compile_problem
+from sgplan.goals import format_goal, sample_goal
+from sgplan.problem import Problem, Robot, load_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def city_problem() -> Problem:
+    path = ROOT / "problems" / "city.problem.json"
+    if path.is_file():
+        return load_problem(path)
+    try:
+        from sgplan.scene.generators.city import generate
+
+        scene = generate(0)
+    except ImportError:  # no generator: a plain 134x134 grid (~17.9k places)
+        from tests.test_compile import grid_scene  # type: ignore[import-not-found]
+
+        scene = grid_scene(134, 134)
+    start = next(p for p in scene.places if p.traversable)
+    x, y = start.centroid
+    return Problem(scene=scene, robot=Robot(start=(x, y, 0.0)), goal="(VisitedPlace %s)" % start.id, name="city")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--goals", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    prob = city_problem()
+    scene = prob.scene
+    print(f"scene {scene.name}: {len(scene.places):,} places, {len(scene.edges):,} edges, {len(scene.objects):,} objects")
+    start = prob.start_place.id
+    compile_problem(prob, "relaxed")  # warm the scene's lazy indexes once
+    times, kept = [], []
+    for k in range(args.goals):
+        g = sample_goal(scene, prob.suspicious, start, 3, 3, args.seed + k)
+        p = dataclasses.replace(prob, goal=format_goal(g))
+        t0 = time.perf_counter()
+        task = compile_problem(p, "relaxed")
+        times.append(time.perf_counter() - t0)
+        kept.append(len(task.places))
+    print(f"relaxed (3,3): median {statistics.median(times) * 1e3:.2f} ms, max {max(times) * 1e3:.2f} ms "
+          f"over {len(times)} goals; median {statistics.median(kept):.0f} places kept")
+    t0 = time.perf_counter()
+    task = compile_problem(dataclasses.replace(prob, goal=format_goal(sample_goal(scene, prob.suspicious, start, 3, 3, args.seed))), "direct")
+    dt = time.perf_counter() - t0
+    print(f"direct: {dt:.2f} s, {len(task.places):,} places, {task.problem_pddl.count('(Motion '):,} Motion facts, "
+          f"{len(task.problem_pddl) / 1e6:.1f} MB problem.pddl")
+
+
+if __name__ == "__main__":
+    main()
