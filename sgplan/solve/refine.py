@@ -27,7 +27,7 @@ MOVE_ACTIONS = frozenset({"moverelaxed", "move"})
 @dataclass(frozen=True)
 class RefineOptions:
     samples: int = 3  # candidate values per optimistic pose occurrence
-    budget: int = 60  # motion queries per skeleton before it is given up
+    budget: int = 60  # motion queries per skeleton beyond one per move, before it is given up
     seed: int = 0
 
 
@@ -74,6 +74,9 @@ def refine(
     rng = random.Random(options.seed)
     learnt = _Learnt()
     start: XY = problem.robot.start_xy
+    # Long skeletons (the direct encoding moves place by place) need one query per move at least.
+    moves = sum(1 for a in skeleton if a.name.lower() in MOVE_ACTIONS)
+    options = RefineOptions(samples=options.samples, budget=options.budget + moves, seed=options.seed)
     result = _descend(0, start, frozenset(), (), (), skeleton, task, problem, planner, forbidden, options, rng, learnt)
     steps, places = result if result is not None else (None, ())
     return RefineOutcome(
