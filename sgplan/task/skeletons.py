@@ -60,9 +60,8 @@ def _action_fields(action: tuple[SExpr, ...], source: str) -> tuple[str, dict[st
     return action[1], fields
 
 
-def _fresh_prefix(taken: set[str]) -> str:
-    """A predicate prefix no existing predicate starts with."""
-    prefix = "fstep"
+def _fresh_prefix(taken: set[str], prefix: str) -> str:
+    """``prefix`` (plus underscores) such that no name in ``taken`` starts with it."""
     while any(name.startswith(prefix) for name in taken):
         prefix += "_"
     return prefix
@@ -87,7 +86,7 @@ def forbid_plans(
     prob_name, prob = _sections(prob_tree, "problem", "problem")
 
     # Action schemas and their parameter names.
-    schemas: dict[str, tuple[str, ...]] = {}
+    schemas: dict[str, tuple[tuple[str, SExpr | None], ...]] = {}
     for s in dom:
         if is_list(s, ":action"):
             assert isinstance(s, tuple)
@@ -95,7 +94,7 @@ def forbid_plans(
             params = fields.get(":parameters", ())
             if not isinstance(params, tuple):
                 raise InputError(f"domain: action {name}: :parameters is not a list")
-            schemas[name.lower()] = tuple(p for p, _ in typed_list(params))
+            schemas[name.lower()] = tuple(typed_list(params))
 
     # Objects: the problem's, and the domain's constants (case-insensitive, spelling kept).
     obj_i = _find(prob, ":objects")
@@ -110,10 +109,25 @@ def forbid_plans(
     taken = set()
     if pred_i is not None:
         taken = {p[0].lower() for p in dom[pred_i][1:] if is_list(p) and isinstance(p[0], str)}  # type: ignore[index]
-    prefix = _fresh_prefix(taken)
+    prefix = _fresh_prefix(taken, "fstep")
+    index_pred = f"{prefix}-is-index"
+    step_prefix = _fresh_prefix(set(spelling), "fs")
+    types_i = _find(dom, ":types")
+    req_i = _find(dom, ":requirements")
+    reqs = {r.lower() for r in dom[req_i][1:] if isinstance(r, str)} if req_i is not None else set()  # type: ignore[index]
+    typed = types_i is not None or ":typing" in reqs
+    type_names: set[str] = set()
+    if types_i is not None:
+        for name, parent in typed_list(dom[types_i][1:]):  # type: ignore[index]
+            type_names.add(name.lower())
+            if isinstance(parent, str):
+                type_names.add(parent.lower())
+    step_type = _fresh_prefix(type_names, "fstep-index") if typed else None
+    length = max(len(plan) for plan in plans)
+    steps = [f"{step_prefix}_{i}" for i in range(length + 1)]
 
-    def fact(k: int, i: int) -> tuple[str]:
-        return (f"{prefix}_{k}_{i}",)
+    def fact(k: int, i: int) -> tuple[str, str]:
+        return (f"{prefix}_{k}", steps[i])
 
     moved: set[str] = set()  # lower-cased problem objects that become domain constants
     extra: dict[str, list[SExpr]] = {name: [] for name in schemas}
@@ -128,6 +142,7 @@ def forbid_plans(
                     f"{step.name} takes {len(params)}"
                 )
             args = []
+            params = tuple(name for name, _ in params)
             for a in step.args:
                 if a.lower() not in spelling:
                     raise InputError(f"forbidden plan {k} step {i}: {step}: no object {a!r}")
@@ -149,35 +164,42 @@ def forbid_plans(
         for effects in extra.values():
             effects.append(("when", last, ("not", last)))
 
-    # Domain: requirements, constants, predicates, effects.
-    req_i = _find(dom, ":requirements")
+    # Domain: requirements, types, constants, predicates, effects.
     if req_i is None:
         base: list[SExpr] = [":strips"]
-        if _find(dom, ":types") is not None:
+        if typed:
             base.append(":typing")
         dom.insert(0, (":requirements", *base))
-        req_i = 0
-    have = {r.lower() for r in dom[req_i][1:] if isinstance(r, str)}  # type: ignore[index]
-    dom[req_i] = (*dom[req_i], *(r for r in _REQUIREMENTS if r not in have))  # type: ignore[misc]
+    req_i = _find(dom, ":requirements")
+    assert req_i is not None
+    dom[req_i] = (*dom[req_i], *(r for r in _REQUIREMENTS if r not in reqs))  # type: ignore[misc]
+
+    if step_type is not None:
+        types_i = _find(dom, ":types")
+        if types_i is None:
+            types_i = req_i + 1
+            dom.insert(types_i, (":types",))
+        dom[types_i] = (*dom[types_i], step_type)  # type: ignore[misc]
 
     new_consts = [(n, t) for n, t in objects if n.lower() in moved]
-    if new_consts:
-        if const_i is None:
-            types_i = _find(dom, ":types")
-            const_i = (types_i if types_i is not None else req_i) + 1
-            dom.insert(const_i, (":constants",))
-        dom[const_i] = (":constants", *untyped_list([*constants, *new_consts]))
-        objects = [(n, t) for n, t in objects if n.lower() not in moved]
-        if obj_i is not None:
-            prob[obj_i] = (":objects", *untyped_list(objects))
+    new_consts += [(name, step_type) for name in steps]
+    const_i = _find(dom, ":constants")
+    if const_i is None:
+        types_i = _find(dom, ":types")
+        const_i = (types_i if types_i is not None else req_i) + 1
+        dom.insert(const_i, (":constants",))
+    dom[const_i] = (":constants", *untyped_list([*constants, *new_consts]))
+    objects = [(n, t) for n, t in objects if n.lower() not in moved]
+    if obj_i is not None:
+        prob[obj_i] = (":objects", *untyped_list(objects))
 
-    new_preds = [fact(k, i) for k, plan in enumerate(plans) for i in range(len(plan) + 1)]
+    var: tuple[SExpr, ...] = ("?i", "-", step_type) if step_type is not None else ("?i",)
+    new_preds = [(f"{prefix}_{k}", *var) for k in range(len(plans))] + [(index_pred, *var)]
     pred_i = _find(dom, ":predicates")
     if pred_i is None:
-        after = _find(dom, ":constants")
-        if after is None:
-            after = _find(dom, ":types")
-        pred_i = (after if after is not None else req_i) + 1
+        pred_i = _find(dom, ":constants")
+        assert pred_i is not None
+        pred_i += 1
         dom.insert(pred_i, (":predicates",))
     dom[pred_i] = (*dom[pred_i], *new_preds)  # type: ignore[misc]
 
@@ -195,7 +217,25 @@ def forbid_plans(
         else:
             merged = ("and", effect, *added)
         fields[":effect"] = merged
+        # A parameter of type object (or untyped) could now take a step constant: forbid it, so
+        # the compiled task has no action the original did not have.
+        guards: list[SExpr] = [
+            ("not", (index_pred, p))
+            for p, t in schemas[name.lower()]
+            if t is None or (isinstance(t, str) and t.lower() == "object")
+            or (is_list(t, "either") and any(isinstance(x, str) and x.lower() == "object" for x in t[1:]))  # type: ignore[union-attr]
+        ]
+        if guards:
+            pre = fields.get(":precondition")
+            if pre is None or pre == ():
+                fields[":precondition"] = _conj(guards)
+            elif is_list(pre, "and"):
+                fields[":precondition"] = (*pre, *guards)  # type: ignore[misc]
+            else:
+                fields[":precondition"] = ("and", pre, *guards)
         flat: list[SExpr] = [":action", name]
+        if ":parameters" not in fields:
+            flat.extend((":parameters", ()))
         for key, value in fields.items():
             flat.extend((key, value))
         dom[j] = tuple(flat)
@@ -205,7 +245,8 @@ def forbid_plans(
     goal_i = _find(prob, ":goal")
     if init_i is None or goal_i is None:
         raise InputError("problem: needs :init and :goal sections")
-    prob[init_i] = (*prob[init_i], *(fact(k, 0) for k in range(len(plans))))  # type: ignore[misc]
+    markers = [fact(k, 0) for k in range(len(plans))] + [(index_pred, name) for name in steps]
+    prob[init_i] = (*prob[init_i], *markers)  # type: ignore[misc]
     goal_sec = prob[goal_i]
     assert isinstance(goal_sec, tuple)
     if len(goal_sec) != 2:
