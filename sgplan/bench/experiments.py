@@ -64,7 +64,8 @@ def _worker(problem_path: str, goal: str, encoding: str, time_limit: float, seed
         t0 = time.perf_counter()
         res = solve(prob, SolveOptions(encoding=encoding, time_limit=time_limit, seed=seed))
         dt = time.perf_counter() - t0
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        # Fast Downward runs as child processes: the peak is the larger of ours and theirs.
+        peak = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024.0
         out.send((res.plan.status, dt, peak, res.plan.stats.get("planner_calls", 0), res.plan.stats.get("kept_places", 0)))
     except Exception as e:  # reported as a failed run, never lost
         out.send(("error: " + str(e).splitlines()[0][:200], float("nan"), float("nan"), 0, 0))
