@@ -207,3 +207,24 @@ def test_solve_cli_start_outside_the_map(tmp_path: Path) -> None:
     r = _sgplan("solve", str(scene_path), "--start", "50,50", "--goal", "(VisitedPlace C1_1)")
     assert r.returncode == 2
     assert "outside every traversable place" in r.stderr
+
+
+def test_solve_cli_missing_planner_is_exit_3_and_no_plan_file(tmp_path: Path) -> None:
+    scene_path = tmp_path / "g.scene.json"
+    write_scene(grid_scene(2, 2), scene_path)
+    out = tmp_path / "plan.json"
+    r = _sgplan("solve", str(scene_path), "--start", "1,1", "--goal", "(VisitedPlace C1_1)", "-o", str(out),
+                "--planner", str(tmp_path / "no-such-driver.py"))
+    assert r.returncode == 3, r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert "no-such-driver.py" in last and "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_solve_cli_time_limit_gives_timeout_status_and_exit_4(tmp_path: Path) -> None:
+    # The direct encoding of the 17,921-place city cannot even be translated in one second.
+    out = tmp_path / "plan.json"
+    r = _sgplan("solve", "problems/city.problem.json", "--encoding", "direct", "--time-limit", "1", "-o", str(out))
+    assert r.returncode == 4, r.stderr
+    assert load_plan(out).status == "timeout"
+    assert "Traceback" not in r.stderr

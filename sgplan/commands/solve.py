@@ -54,6 +54,7 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.option("--max-skeletons", type=int, default=5, show_default=True, help="Skeletons per task before new facts are required.")
 @click.option("--samples", type=int, default=3, show_default=True, help="Samples per optimistic pose.")
 @click.option("--state-space", type=click.Choice(["rv2", "dubins", "reedsshepp"]), default="rv2", show_default=True, help="OMPL state space for repairs.")
+@click.option("--planner", "driver", default=None, type=click.Path(dir_okay=False), help="Fast Downward driver (fast-downward.py); default: the one up-fast-downward installs.")
 @click.option("--start", default=None, help="Scene input: robot start X,Y.")
 @click.option("--goal", default=None, help="Scene input: goal formula in PDDL syntax over scene ids.")
 @click.option("--suspicious", default=None, help="Scene input: comma-separated suspicious object ids.")
@@ -61,7 +62,7 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.option("--radius", type=float, default=0.3, show_default=True, help="Scene input: robot footprint radius.")
 @click.option("--inspect-range", type=float, default=3.0, show_default=True, help="Scene input: inspection range.")
 def command(file: str, output: str | None, png: str | None, encoding: str, objects: str, time_limit: float, seed: int, search: str,
-            max_skeletons: int, samples: int, state_space: str, start: str | None, goal: str | None, suspicious: str | None,
+            max_skeletons: int, samples: int, state_space: str, driver: str | None, start: str | None, goal: str | None, suspicious: str | None,
             hazard_radius: float, radius: float, inspect_range: float) -> None:
     """Solve FILE (a problem, or a scene with --start and --goal) and write the plan.
 
@@ -81,7 +82,8 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
         if missing:
             raise InputError(f"--objects: {missing[0]!r} is not a suspicious object of {file}")
     opts = SolveOptions(encoding=encoding, objects=obj_sel, time_limit=time_limit, seed=seed, search=search,
-                        max_skeletons=max_skeletons, samples=samples, state_space=state_space)
+                        max_skeletons=max_skeletons, samples=samples, state_space=state_space,
+                        driver=Path(driver) if driver else None)
     console = Console(stderr=True)
     with console.status("solving", spinner="dots") as status:
         result = solve(problem, opts, progress=lambda msg: status.update(msg))

@@ -11,6 +11,7 @@ import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 from sgplan.compile import CompiledTask, Feedback, compile_problem
@@ -41,6 +42,7 @@ class SolveOptions:
     motion_budget: int = 60
     ompl_time: float = 1.0
     state_space: str = "rv2"
+    driver: Path | None = None  # Fast Downward driver; None: the one from up-fast-downward
 
 
 @dataclass(frozen=True)
@@ -153,7 +155,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
         say(f"task {stats.tasks_compiled}: {len(task.places)} places, {len(task.objects)} objects ({options.encoding})")
         learnt: Feedback | None = None
         remaining = deadline - time.perf_counter()
-        config = PlannerConfig(search=options.search, time_limit=max(1.0, min(options.planner_time_limit, remaining)))
+        config = PlannerConfig(search=options.search, time_limit=max(1.0, min(options.planner_time_limit, remaining)), driver=options.driver)
         for res in iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=options.max_skeletons):
             stats.planner_calls += 1
             stats.time_task += res.wall_time
