@@ -62,7 +62,7 @@ def _worker(problem_path: str, goal: str, encoding: str, time_limit: float, seed
     try:
         prob = dc_replace(load_problem(problem_path), goal=goal)
         t0 = time.perf_counter()
-        res = solve(prob, SolveOptions(encoding=encoding, time_limit=time_limit, seed=seed))
+        res = solve(prob, SolveOptions(encoding=encoding, time_limit=time_limit, planner_time_limit=time_limit, seed=seed))
         dt = time.perf_counter() - t0
         # Fast Downward runs as child processes: the peak is the larger of ours and theirs.
         peak = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024.0
