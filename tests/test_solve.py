@@ -228,3 +228,12 @@ def test_solve_cli_time_limit_gives_timeout_status_and_exit_4(tmp_path: Path) ->
     assert r.returncode == 4, r.stderr
     assert load_plan(out).status == "timeout"
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "problems").glob("*.problem.json")))
+def test_shipped_problems_solve_and_validate(tmp_path: Path, name: str) -> None:
+    out = tmp_path / "plan.json"
+    r = _sgplan("solve", f"problems/{name}", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    v = _sgplan("validate", str(out), f"problems/{name}")
+    assert v.returncode == 0, v.stderr + v.stdout

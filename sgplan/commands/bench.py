@@ -46,7 +46,12 @@ def command(experiment: str, problem: str | None, goals: int | None, clauses: in
     )
     out_dir = Path(results)
     out_dir.mkdir(parents=True, exist_ok=True)
-    out_file = out_dir / f"{experiment}-{time.strftime('%Y%m%d-%H%M%S')}.jsonl"
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out_file = out_dir / f"{experiment}-{stamp}.jsonl"
+    n_same = 1
+    while out_file.exists():  # two runs in one second must not share a file
+        out_file = out_dir / f"{experiment}-{stamp}-{n_same}.jsonl"
+        n_same += 1
     console = Console(stderr=True)
 
     def on_record(rec) -> None:  # type: ignore[no-untyped-def]
