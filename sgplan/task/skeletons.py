@@ -1,12 +1,17 @@
 """Skeleton enumeration by plan forbidding, done on PDDL text.
 
 After Katz, Sohrabi, Udrea, Winterer ("A novel iterative approach to top-k planning"): the task is
-reshaped so that each forbidden plan π = a_1 … a_n is tracked by a chain of nullary facts
-``fstep_k_0 … fstep_k_n``. ``fstep_k_0`` holds initially; executing exactly a_i while
-``fstep_k_{i-1}`` holds moves the marker to ``fstep_k_i``; any other action drops it; an action
-after a_n drops ``fstep_k_n`` (so a longer plan with π as prefix is new). The goal adds
-``(not (fstep_k_n))``: exactly the action sequences equal to π are excluded, every other plan of
-the original task stays a plan, with the same cost.
+reshaped so that each forbidden plan π = a_1 … a_n is tracked by a marker ``(fstep_k fs_i)``
+meaning "the actions so far are exactly a_1 … a_i". ``(fstep_k fs_0)`` holds initially; every
+action deletes the marker, and executing a_i while ``(fstep_k fs_{i-1})`` holds adds
+``(fstep_k fs_i)`` (add wins over delete); so an action after a_n drops it too and a longer plan
+with π as prefix is new. The goal adds ``(not (fstep_k fs_n))``: exactly the action sequence π is
+excluded, every other plan of the original task stays a plan, with the same cost.
+
+One unary marker predicate per plan over step constants ``fs_0 … fs_N`` (not one nullary fact per
+step): with nullary facts FD's invariant synthesis explored subsets of the step facts and took
+seconds per forbidden plan. Parameters that could take a step constant (type ``object`` or
+untyped) get a ``(not (fstep-is-index ?x))`` precondition, so no new ground action appears.
 
 Fast Downward rejects constants in the domain that only the problem declares, so the objects a
 forbidden plan names are moved from the problem's ``:objects`` to the domain's ``:constants``
@@ -149,20 +154,14 @@ def forbid_plans(
                 if a.lower() not in const_names:
                     moved.add(a.lower())
                 args.append(spelling[a.lower()])
-            prev, nxt = fact(k, i - 1), fact(k, i)
-            for schema, sparams in extra.items():
-                if schema != step.name.lower():
-                    sparams.append(("when", prev, ("not", prev)))
-                    continue
-                eqs = [("=", p, a) for p, a in zip(params, args)]
-                sparams.append(("when", _conj([prev, *eqs]), ("and", ("not", prev), nxt)))
-                # One "mismatch" effect per argument: the same as (not (and ...)) without
-                # needing disjunctive conditions.
-                for eq in eqs:
-                    sparams.append(("when", ("and", prev, ("not", eq)), ("not", prev)))
-        last = fact(k, len(plan))
+            eqs = [("=", p, a) for p, a in zip(params, args)]
+            # Conditions read the state before the action: the marker moves on from step i-1.
+            extra[step.name.lower()].append(("when", _conj([fact(k, i - 1), *eqs]), fact(k, i)))
+        # Every action drops the marker (the advance above re-adds the next one: in FD, VAL and
+        # unified_planning an atom both added and deleted ends up true). Unconditional deletes are
+        # cheap for the translator, unlike one conditional "mismatch" effect per argument.
         for effects in extra.values():
-            effects.append(("when", last, ("not", last)))
+            effects.extend(("not", fact(k, i)) for i in range(len(plan) + 1))
 
     # Domain: requirements, types, constants, predicates, effects.
     if req_i is None:
