@@ -7,7 +7,6 @@ unified_planning's PlanValidator (against the ORIGINAL task for enumerated skele
 from __future__ import annotations
 
 import logging
-import os
 import shlex
 import sys
 import time
@@ -265,7 +264,7 @@ def test_memory_limit_is_reported():
 
 def test_parse_plan_reads_actions_comments_and_cost():
     plan, cost = parse_plan("(Move A B)\n; a comment\n\n(inspect o1 p2)\n(wait)\n; cost = 3 (unit cost)\n")
-    assert plan == (mv("a", "b").__class__("move", ("a", "b")), GroundAction("inspect", ("o1", "p2")), GroundAction("wait"))
+    assert plan == (GroundAction("move", ("a", "b")), GroundAction("inspect", ("o1", "p2")), GroundAction("wait"))
     assert cost == 3.0
 
 
