@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Set
 
-from sgplan.goals import Atom, Formula, evaluate, to_dnf
+from sgplan.goals import Atom, Formula, Lit, NormalFormTooLarge, evaluate, to_dnf, to_nnf
+
+DNF_LIMIT = 10_000  # terms; past this, forbid every negated place instead (sound, stricter)
 
 
 def forbidden_places(goal: Formula, symbolic_true: Set[Atom], parameters: Iterable[str] = ()) -> frozenset[str] | None:
@@ -22,7 +24,14 @@ def forbidden_places(goal: Formula, symbolic_true: Set[Atom], parameters: Iterab
     """
     params = set(parameters)
     best: frozenset[str] | None = None
-    for clause in to_dnf(goal):
+    try:
+        terms = to_dnf(goal, limit=DNF_LIMIT)
+    except NormalFormTooLarge:
+        if not evaluate(goal, symbolic_true):
+            return None
+        negated = {lit.atom.args[0] for lit in _literals(to_nnf(goal)) if not lit.positive and lit.atom.pred == "VisitedPlace"}
+        return frozenset(negated - params)
+    for clause in terms:
         if not all((lit.atom in symbolic_true) == lit.positive for lit in clause):
             continue
         avoid = frozenset(
@@ -33,3 +42,12 @@ def forbidden_places(goal: Formula, symbolic_true: Set[Atom], parameters: Iterab
     if best is None and evaluate(goal, symbolic_true):
         best = frozenset()
     return best
+
+
+def _literals(f: Formula) -> list[Lit]:
+    """Literals of a formula in negation normal form."""
+    if isinstance(f, Atom):
+        return [Lit(f, True)]
+    if not hasattr(f, "args"):
+        return [Lit(f.arg, False)]  # type: ignore[union-attr]
+    return [lit for a in f.args for lit in _literals(a)]  # type: ignore[union-attr]
