@@ -15,27 +15,9 @@ from shapely.geometry import LineString, Point
 from sgplan.motion import MotionPlanner, inspection_poses, place_path, sample_poses_in_place
 from sgplan.problem import Robot
 from sgplan.scene.native import scene_from_dict
+from scenes import grid_scene
 
 ROBOT = Robot(start=(1.0, 1.0, 0.0), radius=0.3, inspect_range=3.0, reach=1.0)
-
-
-def grid_scene(w: int, h: int, cell: float = 10.0, objects=(), skip=()):
-    places, edges = [], []
-    for i in range(w):
-        for j in range(h):
-            if (i, j) in skip:
-                continue
-            x, y = i * cell, j * cell
-            places.append({"id": f"P{i}_{j}", "polygon": [[x, y], [x + cell, y], [x + cell, y + cell], [x, y + cell]]})
-    ids = {p["id"] for p in places}
-    for i in range(w):
-        for j in range(h):
-            for di, dj in ((1, 0), (0, 1)):
-                a, b = f"P{i}_{j}", f"P{i + di}_{j + dj}"
-                if a in ids and b in ids:
-                    edges.append([a, b])
-    objs = [{"id": oid, "position": [x, y, 0.0], "radius": r} for oid, (x, y, r) in dict(objects).items()]
-    return scene_from_dict({"format": "sgplan-scene/1", "name": "grid", "places": places, "edges": edges, "objects": objs})
 
 
 def assert_valid(scene, robot, res, start, goal, *, hazards={}, forbidden=frozenset(), carried=frozenset()):

@@ -13,26 +13,19 @@ from hypothesis import strategies as st
 
 from sgplan.plan import FollowPath, InspectObject, load_plan
 from sgplan.problem import Problem, Robot
+from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import scene_from_dict, write_scene
+
+import scenes
 from sgplan.solve import SolveOptions, solve
 from sgplan.verify import verify_plan, visited_places
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def grid_scene(w: int, h: int, cell: float = 2.0, missing: frozenset[tuple[int, int]] = frozenset(), objects=()):  # type: ignore[no-untyped-def]
-    places, edges = [], []
-    for j in range(h):
-        for i in range(w):
-            if (i, j) in missing:
-                continue
-            x, y = i * cell, j * cell
-            places.append({"id": f"C{i}_{j}", "polygon": [[x, y], [x + cell, y], [x + cell, y + cell], [x, y + cell]], "terrain": "floor"})
-            if i + 1 < w and (i + 1, j) not in missing:
-                edges.append([f"C{i}_{j}", f"C{i + 1}_{j}"])
-            if j + 1 < h and (i, j + 1) not in missing:
-                edges.append([f"C{i}_{j}", f"C{i}_{j + 1}"])
-    return scene_from_dict({"format": "sgplan-scene/1", "name": f"grid{w}x{h}", "places": places, "edges": edges, "objects": list(objects)})
+def grid_scene(w: int, h: int) -> SceneGraph:
+    """2 m cells named C{i}_{j}."""
+    return scenes.grid_scene(w, h, cell=2.0, pid=lambda i, j: f"C{i}_{j}")
 
 
 def centre(i: int, j: int, cell: float = 2.0) -> tuple[float, float, float]:
