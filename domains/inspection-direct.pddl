@@ -2,7 +2,7 @@
 ; in the problem and `move` follows (Motion ?q1 ?q2) facts between poses of adjacent places.
 (define (domain inspection-direct)
   (:requirements :typing :negative-preconditions :disjunctive-preconditions
-                 :universal-preconditions :conditional-effects)
+                 :universal-preconditions)
   (:types place pose obj)
   (:predicates
     (AtPose ?q - pose)
@@ -16,14 +16,24 @@
     (Reported)
     (Motion ?q1 - pose ?q2 - pose))
 
+  ; A move names the place its target pose lies in, so visiting it is a plain effect (a
+  ; conditional effect over all places would be grounded once per place and move).
   (:action move
-    :parameters (?q1 - pose ?q2 - pose)
+    :parameters (?q1 - pose ?q2 - pose ?p2 - place)
     :precondition (and (AtPose ?q1)
                        (Motion ?q1 ?q2)
+                       (PoseIn ?q2 ?p2)
                        (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
-    :effect (and (not (AtPose ?q1))
-                 (AtPose ?q2)
-                 (forall (?p - place) (when (PoseIn ?q2 ?p) (VisitedPlace ?p)))))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (VisitedPlace ?p2)))
+
+  ; Inspection poses lie in no known place until refinement samples them.
+  (:action moveToInspect
+    :parameters (?q1 - pose ?q2 - pose ?o2 - obj)
+    :precondition (and (AtPose ?q1)
+                       (Motion ?q1 ?q2)
+                       (InspectPose ?o2 ?q2)
+                       (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2)))
 
   (:action inspect
     :parameters (?o - obj ?q - pose)

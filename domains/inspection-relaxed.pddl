@@ -4,7 +4,7 @@
 ; once ?o is inspected), and the next compile adds those facts.
 (define (domain inspection-relaxed)
   (:requirements :typing :negative-preconditions :disjunctive-preconditions
-                 :universal-preconditions :conditional-effects :equality)
+                 :universal-preconditions :equality)
   (:types place pose obj)
   (:predicates
     (AtPose ?q - pose)
@@ -18,15 +18,26 @@
     (Reported)
     (MotionFailed ?q1 - pose ?q2 - pose))
 
+  ; A move names the place its target pose lies in, so visiting it is a plain effect (a
+  ; conditional effect over all places would be grounded once per place and move).
   (:action moveRelaxed
-    :parameters (?q1 - pose ?q2 - pose)
+    :parameters (?q1 - pose ?q2 - pose ?p2 - place)
     :precondition (and (AtPose ?q1)
                        (not (= ?q1 ?q2))
                        (not (MotionFailed ?q1 ?q2))
+                       (PoseIn ?q2 ?p2)
                        (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
-    :effect (and (not (AtPose ?q1))
-                 (AtPose ?q2)
-                 (forall (?p - place) (when (PoseIn ?q2 ?p) (VisitedPlace ?p)))))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (VisitedPlace ?p2)))
+
+  ; Inspection poses lie in no known place until refinement samples them.
+  (:action moveRelaxedToInspect
+    :parameters (?q1 - pose ?q2 - pose ?o2 - obj)
+    :precondition (and (AtPose ?q1)
+                       (not (= ?q1 ?q2))
+                       (not (MotionFailed ?q1 ?q2))
+                       (InspectPose ?o2 ?q2)
+                       (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2)))
 
   (:action inspect
     :parameters (?o - obj ?q - pose)

@@ -266,13 +266,19 @@ def _join_on_direct(steps, relaxed: CompiledTask, direct: CompiledTask, prob: Pr
     out: list[str] = []
     here_pose, here_place = "q0", start
 
+    def move(q1: str, q2: str) -> str:
+        sym = direct.poses[q2]
+        if sym.kind == "inspect":
+            return f"(moveToInspect {q1} {q2} {direct.symbols.name('object', sym.object)})"
+        return f"(move {q1} {q2} {direct.symbols.name('place', sym.place)})"
+
     def walk(frm: str, to: str) -> None:
         nonlocal here_pose, here_place
         path = nx.shortest_path(trav, frm, to, weight="weight")
         if here_pose != direct.pose_of_place(frm):
-            out.append(f"(move {here_pose} {direct.pose_of_place(frm)})")
+            out.append(move(here_pose, direct.pose_of_place(frm)))
         for a, b in zip(path, path[1:]):
-            out.append(f"(move {direct.pose_of_place(a)} {direct.pose_of_place(b)})")
+            out.append(move(direct.pose_of_place(a), direct.pose_of_place(b)))
         here_pose, here_place = direct.pose_of_place(to), to
 
     def inspect_places(o: str) -> list[str]:
@@ -281,24 +287,24 @@ def _join_on_direct(steps, relaxed: CompiledTask, direct: CompiledTask, prob: Pr
 
     for act in steps:
         name, args = act[0], act[1:]
-        if name == "moverelaxed":
+        if name in ("moverelaxed", "moverelaxedtoinspect"):
             target = relaxed.poses[args[1]]
             if here_pose.startswith("qi-"):
                 o = direct.poses[here_pose].object
                 near = inspect_places(o)  # type: ignore[arg-type]
                 goal_place = target.place if target.kind != "inspect" else None
                 first = min(near, key=lambda p: nx.shortest_path_length(trav, p, goal_place or p, weight="weight"))
-                out.append(f"(move {here_pose} {direct.pose_of_place(first)})")
+                out.append(move(here_pose, direct.pose_of_place(first)))
                 here_pose, here_place = direct.pose_of_place(first), first
             if target.kind == "inspect":
                 near = inspect_places(target.object)  # type: ignore[arg-type]
                 best = min(near, key=lambda p: nx.shortest_path_length(trav, here_place, p, weight="weight"))
                 walk(here_place, best)
-                out.append(f"(move {here_pose} {args[1]})")
+                out.append(move(here_pose, args[1]))
                 here_pose = args[1]
             elif target.kind == "start":
                 walk(here_place, start)
-                out.append(f"(move {here_pose} q0)")
+                out.append(move(here_pose, "q0"))
                 here_pose = "q0"
             else:
                 walk(here_place, target.place)  # type: ignore[arg-type]

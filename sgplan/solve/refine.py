@@ -21,7 +21,7 @@ from sgplan.problem import Problem
 from sgplan.task import GroundAction
 
 XY = tuple[float, float]
-MOVE_ACTIONS = frozenset({"moverelaxed", "move"})
+MOVE_ACTIONS = frozenset({"moverelaxed", "moverelaxedtoinspect", "move", "movetoinspect"})
 
 
 @dataclass(frozen=True)
