@@ -371,3 +371,19 @@ def test_compile_command(tmp_path):
     assert r.exit_code == 0 and r.output.startswith("(define (problem") and "(Suspicious o-o0)" in r.output
     r = runner.invoke(cli, ["compile", str(tmp_path / "g.problem.json"), "--objects", "O7", "-o", "-"])
     assert r.exit_code == 2 and "unknown object id 'O7'" in r.output
+
+
+def test_city_relaxed_task_has_at_most_start_plus_goal_places():
+    """Issue acceptance: on the 17,921-place city a (3,3) goal keeps <= 1 + goal places."""
+    import dataclasses
+    import re
+
+    from sgplan.goals import places_of
+
+    prob = load_problem(ROOT / "problems" / "city.problem.json")
+    for seed in range(5):
+        g = sample_goal(prob.scene, prob.suspicious, prob.start_place.id, 3, 3, seed)
+        task = compile_problem(dataclasses.replace(prob, goal=format_goal(g)), "relaxed")
+        objects = re.search(r"\(:objects(.*?)\)", task.problem_pddl, re.S).group(1)
+        declared_places = re.search(r"((?:\S+\s+)*?)-\s+place\b", objects).group(1).split()
+        assert len(declared_places) == len(task.places) <= 1 + len(set(places_of(g)))
