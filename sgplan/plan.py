@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Union
@@ -11,6 +12,7 @@ from sgplan.errors import InputError
 from sgplan.io import atomic_write_text, read_json
 
 FORMAT = "sgplan-plan/1"
+_FLAT_LIST = re.compile(r"\[((?:\s*-?[0-9][0-9.eE+-]*,)*\s*-?[0-9][0-9.eE+-]*)\s*\]")  # numbers only
 STATUSES = ("solved", "infeasible", "timeout", "error")
 XY = tuple[float, float]
 
@@ -70,7 +72,10 @@ class Plan:
         }
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=1)
+        # Indented for reading, but each point on one line: a city
+        # path has hundreds of points.
+        text = json.dumps(self.to_dict(), indent=1)
+        return _FLAT_LIST.sub(lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text)
 
 
 def _r(v: float) -> float:
