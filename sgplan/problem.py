@@ -66,7 +66,14 @@ def _validate(p: Problem) -> None:
     place = p.scene.place_at(x, y)
     if place is None or not place.traversable:
         raise ProblemError(f"robot start ({x:g}, {y:g}) lies outside every traversable place")
+    from shapely.geometry import Point
+
+    for o in p.scene.objects_intersecting(Point(x, y), margin=r.radius):
+        if math.dist(o.xy, (x, y)) < o.radius + r.radius:
+            raise ProblemError(f"robot start ({x:g}, {y:g}) collides with object {o.id!r} (footprint {o.radius:g} + robot {r.radius:g} m)")
     for oid, hz in p.suspicious.items():
+        if oid in p.scene.object_index and math.dist(p.scene.object_index[oid].xy, (x, y)) < hz:
+            raise ProblemError(f"robot start ({x:g}, {y:g}) lies inside the hazard disk of suspicious object {oid!r}")
         if oid not in p.scene.object_index:
             raise ProblemError(f"suspicious object {oid!r} is not in the scene")
         if not (math.isfinite(hz) and hz >= 0):

@@ -230,3 +230,16 @@ def test_shipped_problems_solve_and_validate(tmp_path: Path, name: str) -> None:
     assert r.returncode == 0, r.stderr
     v = _sgplan("validate", str(out), f"problems/{name}")
     assert v.returncode == 0, v.stderr + v.stdout
+
+
+@pytest.mark.parametrize(
+    "suspicious, needle",
+    [({}, "collides with object 'H'"), ({"S": 2.5}, "hazard disk of suspicious object 'S'")],
+)
+def test_start_in_collision_is_bad_input(suspicious, needle) -> None:  # type: ignore[no-untyped-def]
+    from sgplan.errors import ProblemError
+
+    scene = scenes.grid_scene(3, 3, cell=2.0, objects={"H": (1.2, 1.0, 0.3), "S": (5.0, 1.0, 0.2)})
+    start = (1.0, 1.0, 0.0) if not suspicious else (4.0, 1.0, 0.0)
+    with pytest.raises(ProblemError, match=needle):
+        Problem(scene=scene, robot=Robot(start=start), goal="(VisitedPlace P2_2)", suspicious=suspicious)
