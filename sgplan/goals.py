@@ -194,18 +194,19 @@ def _quote(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def format_goal(f: Formula) -> str:
-    """Print in the syntax parse_goal reads (one line)."""
+def format_goal(f: Formula, *, quote: bool = True) -> str:
+    """Print in the syntax parse_goal reads (one line). `quote=False` prints arguments as they
+    are, for formulas already renamed to PDDL names."""
+    arg = _quote if quote else str
     if isinstance(f, Atom):
-        return "(" + " ".join([f.pred, *(_quote(a) for a in f.args)]) + ")"
+        return "(" + " ".join([f.pred, *(arg(a) for a in f.args)]) + ")"
     if isinstance(f, Not):
-        return f"(not {format_goal(f.arg)})"
-    if isinstance(f, And):
-        return "(and " + " ".join(format_goal(a) for a in f.args) + ")"
-    if isinstance(f, Or):
-        return "(or " + " ".join(format_goal(a) for a in f.args) + ")"
+        return f"(not {format_goal(f.arg, quote=quote)})"
+    if isinstance(f, (And, Or)):
+        op = "and" if isinstance(f, And) else "or"
+        return f"({op} " + " ".join(format_goal(a, quote=quote) for a in f.args) + ")"
     if isinstance(f, Imply):
-        return f"(imply {format_goal(f.left)} {format_goal(f.right)})"
+        return f"(imply {format_goal(f.left, quote=quote)} {format_goal(f.right, quote=quote)})"
     raise TypeError(f"not a formula: {f!r}")
 
 

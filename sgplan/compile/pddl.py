@@ -7,7 +7,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import And, Atom, Formula, Imply, Not, Or
+from sgplan.goals import Formula, format_goal
 
 ENCODINGS = ("direct", "relaxed")
 
@@ -53,19 +53,9 @@ def domain_name(encoding: str) -> str:
     return f"inspection-{encoding}"
 
 
-def format_formula(f: Formula, names: Mapping[str, str] | None = None) -> str:
+def format_formula(f: Formula) -> str:
     """`f` in PDDL; atom arguments must already be PDDL names. Predicates keep their spelling."""
-    if isinstance(f, Atom):
-        return "(" + " ".join([f.pred, *f.args]) + ")"
-    if isinstance(f, Not):
-        return f"(not {format_formula(f.arg)})"
-    if isinstance(f, And):
-        return "(and " + " ".join(format_formula(a) for a in f.args) + ")"
-    if isinstance(f, Or):
-        return "(or " + " ".join(format_formula(a) for a in f.args) + ")"
-    if isinstance(f, Imply):
-        return f"(imply {format_formula(f.left)} {format_formula(f.right)})"
-    raise TypeError(f"not a formula: {f!r}")
+    return format_goal(f, quote=False)
 
 
 def _wrap(items: Sequence[str], indent: str, width: int = 100) -> list[str]:

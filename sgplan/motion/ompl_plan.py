@@ -60,22 +60,18 @@ def ompl_path(
     shapely.prepare(free)
     x0, y0, x1, y1 = free.bounds
     extent = max(x1 - x0, y1 - y0, 1e-9)
+    b = ob.RealVectorBounds(2)
+    b.setLow(0, x0)
+    b.setHigh(0, x1)
+    b.setLow(1, y0)
+    b.setHigh(1, y1)
     if state_space == "rv2":
         space = ob.RealVectorStateSpace(2)
-        b = ob.RealVectorBounds(2)
-        b.setLow(0, x0)
-        b.setHigh(0, x1)
-        b.setLow(1, y0)
-        b.setHigh(1, y1)
-        space.setBounds(b)
+    elif state_space == "dubins":
+        space = ob.DubinsStateSpace(turning_radius)
     else:
-        space = ob.DubinsStateSpace(turning_radius) if state_space == "dubins" else ob.ReedsSheppStateSpace(turning_radius)
-        b = ob.RealVectorBounds(2)
-        b.setLow(0, x0)
-        b.setHigh(0, x1)
-        b.setLow(1, y0)
-        b.setHigh(1, y1)
-        space.setBounds(b)
+        space = ob.ReedsSheppStateSpace(turning_radius)
+    space.setBounds(b)
 
     se2 = state_space != "rv2"
 
