@@ -18,10 +18,10 @@ from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.errors import PlannerError
 from sgplan.goals import Atom, Formula, check_goal, parse_goal
 from sgplan.motion import MotionPlanner
-from sgplan.plan import Action, Plan
+from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
-from sgplan.solve.refine import MOVE_ACTIONS, RefineOptions, refine
+from sgplan.solve.refine import MOVE_ACTIONS, RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, iter_skeletons
 from sgplan.verify import verify_plan
 
@@ -38,7 +38,8 @@ class SolveOptions:
     search: str = "lama-first"
     planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left
     max_skeletons: int = 5  # per compiled task, before giving up on it
-    samples: int = 3
+    samples: int = 3  # per optimistic pose, first try
+    max_samples: int = 12  # adaptive: doubled up to this before a skeleton's motions are given up
     motion_budget: int = 60
     ompl_time: float = 1.0
     state_space: str = "rv2"
@@ -135,7 +136,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
     feedback = Feedback()
     task: CompiledTask | None = None
 
-    def finish(status: str, message: str, skeleton=(), motion=(), places=()) -> SolveResult:
+    def finish(status: str, message: str, skeleton: Sequence[GroundAction] = (), motion: Sequence[MotionStep] = (), places: Sequence[str] = ()) -> SolveResult:
         plan = Plan(
             status=status,
             actions=_actions(skeleton, task) if task is not None and skeleton else (),
@@ -173,15 +174,25 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
             if forbidden is None:
                 stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
                 continue
-            outcome = refine(
-                skeleton, task, problem, planner, forbidden,
-                RefineOptions(samples=options.samples, budget=options.motion_budget, seed=options.seed + stats.skeletons_tried),
-            )
-            stats.motion_calls += outcome.motion_calls
-            stats.ompl_calls += outcome.ompl_calls
-            stats.time_mid += outcome.time_mid
-            stats.time_low += outcome.time_low
-            stats.time_refine += outcome.time_total
+            # Adaptive sampling (as PDDLStream's adaptive algorithm): a skeleton that fails with
+            # nothing to blame is retried with more samples before its motions are given up.
+            samples = options.samples
+            while True:
+                outcome = refine(
+                    skeleton, task, problem, planner, forbidden,
+                    RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
+                                  seed=options.seed + 7919 * stats.skeletons_tried + samples),
+                )
+                stats.motion_calls += outcome.motion_calls
+                stats.ompl_calls += outcome.ompl_calls
+                stats.time_mid += outcome.time_mid
+                stats.time_low += outcome.time_low
+                stats.time_refine += outcome.time_total
+                blamed = outcome.new_objects or outcome.blocks
+                if outcome.motion is not None or blamed or samples * 2 > options.max_samples or time.perf_counter() >= deadline:
+                    break
+                samples *= 2
+                say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
             if outcome.motion is not None:
                 tv = time.perf_counter()
                 candidate = Plan(status="solved", actions=_actions(skeleton, task), motion=outcome.motion)
@@ -203,12 +214,14 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
         feedback = learnt
 
 
-def _learn(feedback: Feedback, outcome, task: CompiledTask, mode: str, encoding: str, stats: _Stats) -> Feedback | None:  # type: ignore[no-untyped-def]
+def _learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: str, encoding: str, stats: _Stats) -> Feedback | None:
     """New facts for the next task, or None when the motion level taught nothing new."""
-    add = frozenset()
+    add: frozenset[str] = frozenset()
     if mode == "incremental":
         add = outcome.new_objects - set(task.objects) - feedback.objects
-    blocks = outcome.blocks - feedback.blocks
+    # Free space is the same in both directions at one step, so a hazard that blocks q1 -> q2
+    # blocks q2 -> q1 too.
+    blocks = (outcome.blocks | {(o, b, a) for o, a, b in outcome.blocks}) - feedback.blocks
     failed = outcome.failed_motions
     if mode != "incremental" and encoding == "relaxed":
         # Objects may not join the task: a motion they block is simply not available.
