@@ -21,6 +21,7 @@ from sgplan.problem import Problem
 from sgplan.task import GroundAction
 
 XY = tuple[float, float]
+CERTAIN_FAILURES = frozenset({"blocked", "no place path"})
 MOVE_ACTIONS = frozenset({"moverelaxed", "moverelaxedtoinspect", "move", "movetoinspect"})
 
 
@@ -44,6 +45,7 @@ class _Learnt:
     ompl_calls: int = 0
     deepest: int = -1
     reason: str = ""
+    uncertain: bool = False  # some failure may go away with more samples or planning time
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,7 @@ class RefineOutcome:
     blocks: frozenset[tuple[str, str, str]]
     failed_motions: frozenset[tuple[str, str]]
     blocked_outside: frozenset[tuple[str, str]]
+    uncertain: bool  # a failure came from sampling or the motion planner's time, not geometry
     reason: str
     motion_calls: int
     ompl_calls: int
@@ -86,6 +89,7 @@ def refine(
         blocks=frozenset(learnt.blocks),
         failed_motions=frozenset(learnt.failed),
         blocked_outside=frozenset(learnt.outside),
+        uncertain=learnt.uncertain,
         reason="" if steps is not None else (learnt.reason or "refinement budget spent"),
         motion_calls=learnt.calls,
         ompl_calls=learnt.ompl_calls,
@@ -147,6 +151,7 @@ def _descend(
         hazards = _hazards(problem, safe)
         cands = _candidates(sym, here, problem, hazards, forbidden, opts.samples, rng)
         if not cands:
+            learnt.uncertain = True
             learnt.reason = f"step {i + 1} {act}: no free pose for {q2}"
             learnt.failed.add((q1, q2))
             return None
@@ -156,6 +161,7 @@ def _descend(
         step_blockers: set[str] = set()
         for cand in cands:
             if learnt.calls >= opts.budget:
+                learnt.uncertain = True
                 learnt.reason = learnt.reason or f"motion budget of {opts.budget} queries spent"
                 return None
             learnt.calls += 1
@@ -165,6 +171,8 @@ def _descend(
             learnt.ompl_calls += int(res.used_ompl)
             if not res.ok:
                 learnt.reason = f"step {i + 1} {act}: {res.reason}"
+                # "blocked" and "no place path" are facts of the geometry; the rest may be luck.
+                learnt.uncertain |= res.reason not in CERTAIN_FAILURES
                 # An object cannot be made safe before reaching the pose that inspects it.
                 step_blockers |= set(res.blockers) - ({sym.object} if sym.kind == "inspect" else set())
                 continue

@@ -175,7 +175,8 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
                 stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
                 continue
             # Adaptive sampling (as PDDLStream's adaptive algorithm): a skeleton that fails with
-            # nothing to blame is retried with more samples before its motions are given up.
+            # nothing to blame, through sampling or planning time rather than geometry, is retried
+            # with more samples before its motions are given up.
             samples = options.samples
             while True:
                 outcome = refine(
@@ -189,7 +190,8 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
                 stats.time_low += outcome.time_low
                 stats.time_refine += outcome.time_total
                 blamed = outcome.new_objects or outcome.blocks
-                if outcome.motion is not None or blamed or samples * 2 > options.max_samples or time.perf_counter() >= deadline:
+                certain = not outcome.uncertain
+                if outcome.motion is not None or blamed or certain or samples * 2 > options.max_samples or time.perf_counter() >= deadline:
                     break
                 samples *= 2
                 say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
