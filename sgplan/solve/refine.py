@@ -52,8 +52,8 @@ class _Learnt:
 class RefineOutcome:
     motion: tuple[MotionStep, ...] | None
     place_path: tuple[str, ...]
-    new_objects: frozenset[str]
-    blocks: frozenset[tuple[str, str, str]]
+    new_objects: frozenset[str]  # blockers outside the task
+    blocks: frozenset[tuple[str, str, str]]  # (blocker, q1, q2), blockers inside or outside the task
     failed_motions: frozenset[tuple[str, str]]
     blocked_outside: frozenset[tuple[str, str]]
     uncertain: bool  # a failure came from sampling or the motion planner's time, not geometry
@@ -186,9 +186,9 @@ def _descend(
                 return found
         if not moved:
             for b in step_blockers:
-                if b in task.objects:
-                    learnt.blocks.add((b, q1, q2))
-                else:
+                # Objects outside the task join it with the fact of what they block.
+                learnt.blocks.add((b, q1, q2))
+                if b not in task.objects:
                     learnt.new_objects.add(b)
                     learnt.outside.add((q1, q2))
             if not step_blockers:

@@ -221,9 +221,11 @@ def _learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode:
     add: frozenset[str] = frozenset()
     if mode == "incremental":
         add = outcome.new_objects - set(task.objects) - feedback.objects
+    allowed = set(task.objects) | add  # a Blocks fact brings its object into the task
     # Free space is the same in both directions at one step, so a hazard that blocks q1 -> q2
     # blocks q2 -> q1 too.
-    blocks = (outcome.blocks | {(o, b, a) for o, a, b in outcome.blocks}) - feedback.blocks
+    blocks = {(o, a, b) for o, a, b in outcome.blocks if o in allowed}
+    blocks = (blocks | {(o, b, a) for o, a, b in blocks}) - feedback.blocks
     failed = outcome.failed_motions
     if mode != "incremental" and encoding == "relaxed":
         # Objects may not join the task: a motion they block is simply not available.
