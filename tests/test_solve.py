@@ -243,3 +243,26 @@ def test_start_in_collision_is_bad_input(suspicious, needle) -> None:  # type: i
     start = (1.0, 1.0, 0.0) if not suspicious else (4.0, 1.0, 0.0)
     with pytest.raises(ProblemError, match=needle):
         Problem(scene=scene, robot=Robot(start=start), goal="(VisitedPlace P2_2)", suspicious=suspicious)
+
+
+def test_refinement_of_a_skeleton_longer_than_the_recursion_limit() -> None:
+    from sgplan.compile import compile_problem
+    from sgplan.motion import MotionPlanner
+    from sgplan.solve.refine import refine
+    from sgplan.task import GroundAction
+
+    scene = grid_scene(2, 1)
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(VisitedPlace C1_0)")
+    task = compile_problem(prob, "direct")
+    qa, qb = task.pose_of_place("C0_0"), task.pose_of_place("C1_0")
+    pa, pb = task.symbols.name("place", "C0_0"), task.symbols.name("place", "C1_0")
+    moves = [GroundAction("move", ("q0", qb, pb))]
+    for k in range(299):
+        moves.append(GroundAction("move", (qb, qa, pa)) if k % 2 == 0 else GroundAction("move", (qa, qb, pb)))
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(150)
+    try:
+        out = refine(tuple(moves), task, prob, MotionPlanner(scene, prob.robot), frozenset())
+    finally:
+        sys.setrecursionlimit(old)
+    assert out.motion is not None and len(out.motion) == 300

@@ -32,22 +32,6 @@ class RefineOptions:
     seed: int = 0
 
 
-@dataclass
-class _Learnt:
-    # Mutable scratch space of one refinement; frozen into a RefineOutcome at the end.
-    new_objects: set[str] = field(default_factory=set)
-    blocks: set[tuple[str, str, str]] = field(default_factory=set)
-    failed: set[tuple[str, str]] = field(default_factory=set)
-    outside: set[tuple[str, str]] = field(default_factory=set)  # motions blocked by objects not in the task
-    calls: int = 0
-    time_mid: float = 0.0
-    time_low: float = 0.0
-    ompl_calls: int = 0
-    deepest: int = -1
-    reason: str = ""
-    uncertain: bool = False  # some failure may go away with more samples or planning time
-
-
 @dataclass(frozen=True)
 class RefineOutcome:
     motion: tuple[MotionStep, ...] | None
@@ -65,6 +49,141 @@ class RefineOutcome:
     time_total: float
 
 
+@dataclass
+class _Move:
+    """One move of the skeleton being bound: the state before it and the candidates left."""
+
+    index: int
+    here: XY
+    safe: frozenset[str]
+    steps: tuple[MotionStep, ...]
+    places: tuple[str, ...]
+    action: GroundAction
+    target: PoseSymbol
+    hazards: Mapping[str, float]
+    candidates: list[XY]
+    tried: int = 0
+    moved: bool = False  # some candidate motion succeeded (the failure, if any, came later)
+    blockers: set[str] = field(default_factory=set)
+
+
+@dataclass
+class _Refiner:
+    # Mutable state of one refinement; its results are frozen into a RefineOutcome.
+    skeleton: tuple[GroundAction, ...]
+    task: CompiledTask
+    problem: Problem
+    planner: MotionPlanner
+    forbidden: frozenset[str]
+    samples: int
+    budget: int
+    rng: random.Random
+    new_objects: set[str] = field(default_factory=set)
+    blocks: set[tuple[str, str, str]] = field(default_factory=set)
+    failed: set[tuple[str, str]] = field(default_factory=set)
+    outside: set[tuple[str, str]] = field(default_factory=set)  # motions blocked by objects not in the task
+    calls: int = 0
+    ompl_calls: int = 0
+    time_mid: float = 0.0
+    time_low: float = 0.0
+    reason: str = ""
+    uncertain: bool = False
+
+    def run(self) -> tuple[tuple[MotionStep, ...], tuple[str, ...]] | None:
+        # Depth-first over candidate poses with an explicit stack: direct-encoding skeletons
+        # can have more moves than Python's recursion limit.
+        first = self._enter(0, self.problem.robot.start_xy, frozenset(), (), ())
+        if not isinstance(first, _Move):
+            return first
+        stack = [first]
+        while stack:
+            move = stack[-1]
+            if move.tried == len(move.candidates):
+                self._conclude(move)
+                stack.pop()
+                continue
+            cand = move.candidates[move.tried]
+            move.tried += 1
+            if self.calls >= self.budget:
+                self.uncertain = True
+                self.reason = self.reason or f"motion budget of {self.budget} queries spent"
+                return None
+            self.calls += 1
+            res = self.planner.plan(move.here, cand, hazards=move.hazards, forbidden=self.forbidden)
+            self.time_mid += res.time_mid
+            self.time_low += res.time_low
+            self.ompl_calls += int(res.used_ompl)
+            if not res.ok:
+                self.reason = f"step {move.index + 1} {move.action}: {res.reason}"
+                # "blocked" and "no place path" are facts of the geometry; the rest may be luck.
+                self.uncertain |= res.reason not in CERTAIN_FAILURES
+                # An object cannot be made safe before reaching the pose that inspects it.
+                own = {move.target.object} if move.target.kind == "inspect" else set()
+                move.blockers |= set(res.blockers) - own
+                continue
+            move.moved = True
+            step = (FollowPath(res.path),) if len(res.path) > 1 else ()
+            places = move.places + res.places[1:] if move.places else res.places
+            nxt = self._enter(move.index + 1, cand, move.safe, move.steps + step, places)
+            if not isinstance(nxt, _Move):
+                return nxt
+            stack.append(nxt)
+        return None
+
+    def _enter(
+        self, i: int, here: XY, safe: frozenset[str], steps: tuple[MotionStep, ...], places: tuple[str, ...]
+    ) -> _Move | tuple[tuple[MotionStep, ...], tuple[str, ...]]:
+        """Apply the actions without choices from step i on; stop at the next move or the end."""
+        while i < len(self.skeleton) and self.skeleton[i].name.lower() not in MOVE_ACTIONS:
+            act = self.skeleton[i]
+            if act.name.lower() == "inspect":
+                obj = self.task.symbols.scene_id(act.args[0])
+                safe = safe | {obj}
+                steps = steps + (InspectObject(obj),)
+            # Other actions (reportHome) have no motion; the plan's action list carries them.
+            i += 1
+        if i == len(self.skeleton):
+            return steps, places
+        act = self.skeleton[i]
+        target = self.task.poses[act.args[1]]
+        hazards = {o: r for o, r in self.problem.suspicious.items() if o not in safe}
+        cands = self._candidates(target, here, hazards)
+        return _Move(i, here, safe, steps, places, act, target, hazards, cands)
+
+    def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float]) -> list[XY]:
+        p = self.problem
+        if sym.kind == "start":
+            return [p.robot.start_xy]
+        if sym.kind == "place":
+            assert sym.place is not None
+            return sample_poses_in_place(p.scene, p.robot, sym.place, hazards=hazards, rng=self.rng, n=self.samples, forbidden=self.forbidden)
+        assert sym.object is not None
+        return inspection_poses(
+            p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0),
+            hazards=hazards, from_xy=here, rng=self.rng, n=self.samples, forbidden=self.forbidden,
+        )
+
+    def _conclude(self, move: _Move) -> None:
+        """Learn from a move whose candidates are all spent.
+
+        Only a move with no successful candidate says something about its own motion.
+        """
+        if move.moved:
+            return
+        q1, q2 = move.action.args[0], move.action.args[1]
+        if not move.candidates:
+            self.uncertain = True
+            self.reason = f"step {move.index + 1} {move.action}: no free pose for {q2}"
+        for b in move.blockers:
+            # Objects outside the task join it with the fact of what they block.
+            self.blocks.add((b, q1, q2))
+            if b not in self.task.objects:
+                self.new_objects.add(b)
+                self.outside.add((q1, q2))
+        if not move.blockers:
+            self.failed.add((q1, q2))
+
+
 def refine(
     skeleton: tuple[GroundAction, ...],
     task: CompiledTask,
@@ -74,131 +193,23 @@ def refine(
     options: RefineOptions = RefineOptions(),
 ) -> RefineOutcome:
     t0 = time.perf_counter()
-    rng = random.Random(options.seed)
-    learnt = _Learnt()
-    start: XY = problem.robot.start_xy
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
     moves = sum(1 for a in skeleton if a.name.lower() in MOVE_ACTIONS)
-    options = RefineOptions(samples=options.samples, budget=options.budget + moves, seed=options.seed)
-    result = _descend(0, start, frozenset(), (), (), skeleton, task, problem, planner, forbidden, options, rng, learnt)
-    steps, places = result if result is not None else (None, ())
+    r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed))
+    found = r.run()
+    steps, places = found if found is not None else (None, ())
     return RefineOutcome(
         motion=steps,
         place_path=places,
-        new_objects=frozenset(learnt.new_objects),
-        blocks=frozenset(learnt.blocks),
-        failed_motions=frozenset(learnt.failed),
-        blocked_outside=frozenset(learnt.outside),
-        uncertain=learnt.uncertain,
-        reason="" if steps is not None else (learnt.reason or "refinement budget spent"),
-        motion_calls=learnt.calls,
-        ompl_calls=learnt.ompl_calls,
-        time_mid=learnt.time_mid,
-        time_low=learnt.time_low,
+        new_objects=frozenset(r.new_objects),
+        blocks=frozenset(r.blocks),
+        failed_motions=frozenset(r.failed),
+        blocked_outside=frozenset(r.outside),
+        uncertain=r.uncertain,
+        reason="" if steps is not None else (r.reason or "refinement budget spent"),
+        motion_calls=r.calls,
+        ompl_calls=r.ompl_calls,
+        time_mid=r.time_mid,
+        time_low=r.time_low,
         time_total=time.perf_counter() - t0,
     )
-
-
-def _hazards(problem: Problem, safe: frozenset[str]) -> Mapping[str, float]:
-    return {o: r for o, r in problem.suspicious.items() if o not in safe}
-
-
-def _candidates(
-    sym: PoseSymbol, here: XY, problem: Problem, hazards: Mapping[str, float], forbidden: frozenset[str], n: int, rng: random.Random
-) -> list[XY]:
-    if sym.kind == "start":
-        return [problem.robot.start_xy]
-    if sym.kind == "place":
-        assert sym.place is not None
-        return sample_poses_in_place(problem.scene, problem.robot, sym.place, hazards=hazards, rng=rng, n=n, forbidden=forbidden)
-    assert sym.object is not None
-    return inspection_poses(
-        problem.scene,
-        problem.robot,
-        sym.object,
-        problem.suspicious.get(sym.object, 0.0),
-        hazards=hazards,
-        from_xy=here,
-        rng=rng,
-        n=n,
-        forbidden=forbidden,
-    )
-
-
-def _descend(
-    i: int,
-    here: XY,
-    safe: frozenset[str],
-    steps: tuple[MotionStep, ...],
-    places: tuple[str, ...],
-    skeleton: tuple[GroundAction, ...],
-    task: CompiledTask,
-    problem: Problem,
-    planner: MotionPlanner,
-    forbidden: frozenset[str],
-    opts: RefineOptions,
-    rng: random.Random,
-    learnt: _Learnt,
-) -> tuple[tuple[MotionStep, ...], tuple[str, ...]] | None:
-    learnt.deepest = max(learnt.deepest, i)
-    if i == len(skeleton):
-        return steps, places
-    act = skeleton[i]
-    name = act.name.lower()
-    if name in MOVE_ACTIONS:
-        q1, q2 = act.args[0], act.args[1]
-        sym = task.poses[q2]
-        hazards = _hazards(problem, safe)
-        cands = _candidates(sym, here, problem, hazards, forbidden, opts.samples, rng)
-        if not cands:
-            learnt.uncertain = True
-            learnt.reason = f"step {i + 1} {act}: no free pose for {q2}"
-            learnt.failed.add((q1, q2))
-            return None
-        # What the motion level says about this step is only learnt when no candidate got
-        # through: a step that moved and then failed deeper says nothing about its own motion.
-        moved = False
-        step_blockers: set[str] = set()
-        for cand in cands:
-            if learnt.calls >= opts.budget:
-                learnt.uncertain = True
-                learnt.reason = learnt.reason or f"motion budget of {opts.budget} queries spent"
-                return None
-            learnt.calls += 1
-            res = planner.plan(here, cand, hazards=hazards, forbidden=forbidden)
-            learnt.time_mid += res.time_mid
-            learnt.time_low += res.time_low
-            learnt.ompl_calls += int(res.used_ompl)
-            if not res.ok:
-                learnt.reason = f"step {i + 1} {act}: {res.reason}"
-                # "blocked" and "no place path" are facts of the geometry; the rest may be luck.
-                learnt.uncertain |= res.reason not in CERTAIN_FAILURES
-                # An object cannot be made safe before reaching the pose that inspects it.
-                step_blockers |= set(res.blockers) - ({sym.object} if sym.kind == "inspect" else set())
-                continue
-            moved = True
-            step = (FollowPath(res.path),) if len(res.path) > 1 else ()
-            found = _descend(
-                i + 1, cand, safe, steps + step, places + res.places[1:] if places else res.places,
-                skeleton, task, problem, planner, forbidden, opts, rng, learnt,
-            )
-            if found is not None:
-                return found
-        if not moved:
-            for b in step_blockers:
-                # Objects outside the task join it with the fact of what they block.
-                learnt.blocks.add((b, q1, q2))
-                if b not in task.objects:
-                    learnt.new_objects.add(b)
-                    learnt.outside.add((q1, q2))
-            if not step_blockers:
-                learnt.failed.add((q1, q2))
-        return None
-    if name == "inspect":
-        obj = task.symbols.scene_id(act.args[0])
-        return _descend(
-            i + 1, here, safe | {obj}, steps + (InspectObject(obj),), places,
-            skeleton, task, problem, planner, forbidden, opts, rng, learnt,
-        )
-    # Actions without motion (reportHome): the plan's action list carries them.
-    return _descend(i + 1, here, safe, steps, places, skeleton, task, problem, planner, forbidden, opts, rng, learnt)
