@@ -266,3 +266,13 @@ def test_refinement_of_a_skeleton_longer_than_the_recursion_limit() -> None:
     finally:
         sys.setrecursionlimit(old)
     assert out.motion is not None and len(out.motion) == 300
+
+
+def test_incremental_solver_reports_infeasible_only_with_every_object_in() -> None:
+    scene = scenes.grid_scene(3, 2, cell=2.0, pid=lambda i, j: f"C{i}_{j}", objects={"Far": (5.0, 3.0, 0.1)}, skip={(1, 1)})
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(and (VisitedPlace C2_0) (not (VisitedPlace C1_0)))",
+                   suspicious={"Far": 0.5})
+    result = solve(prob, SolveOptions(objects="incremental"))
+    assert result.plan.status == "infeasible"
+    assert result.plan.stats["objects_added"] == ["Far"]
+    assert result.task is not None and "Far" in result.task.objects

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from sgplan.compile import CompiledTask, Feedback, compile_problem
-from sgplan.errors import PlannerError
+from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Atom, Formula, check_goal, parse_goal
 from sgplan.motion import MotionPlanner
 from sgplan.plan import Action, MotionStep, Plan
@@ -128,7 +128,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
     goal: Formula = parse_goal(problem.goal)
     check_goal(goal, problem.scene, problem.suspicious)
     if isinstance(options.objects, str) and options.objects not in OBJECT_MODES:
-        raise ValueError(f"objects must be one of {OBJECT_MODES} or an id list")
+        raise InputError(f"objects must be one of {', '.join(OBJECT_MODES)} or a list of object ids, got {options.objects!r}")
     mode = options.objects if isinstance(options.objects, str) else "explicit"
     base_objects: str | Sequence[str] = {"incremental": "goal", "goal": "goal", "all": "all"}.get(mode, options.objects)  # type: ignore[arg-type]
     planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time, state_space=options.state_space)
@@ -174,27 +174,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
             if forbidden is None:
                 stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
                 continue
-            # Adaptive sampling (as PDDLStream's adaptive algorithm): a skeleton that fails with
-            # nothing to blame, through sampling or planning time rather than geometry, is retried
-            # with more samples before its motions are given up.
-            samples = options.samples
-            while True:
-                outcome = refine(
-                    skeleton, task, problem, planner, forbidden,
-                    RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
-                                  seed=options.seed + 7919 * stats.skeletons_tried + samples),
-                )
-                stats.motion_calls += outcome.motion_calls
-                stats.ompl_calls += outcome.ompl_calls
-                stats.time_mid += outcome.time_mid
-                stats.time_low += outcome.time_low
-                stats.time_refine += outcome.time_total
-                blamed = outcome.new_objects or outcome.blocks
-                certain = not outcome.uncertain
-                if outcome.motion is not None or blamed or certain or samples * 2 > options.max_samples or time.perf_counter() >= deadline:
-                    break
-                samples *= 2
-                say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
+            outcome = _refine_adaptively(skeleton, task, problem, planner, forbidden, options, stats, deadline, say)
             if outcome.motion is not None:
                 tv = time.perf_counter()
                 candidate = Plan(status="solved", actions=_actions(skeleton, task), motion=outcome.motion)
@@ -211,9 +191,43 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
             if time.perf_counter() >= deadline:
                 return finish("timeout", f"time limit of {options.time_limit:g} s reached")
         if learnt is None:
+            rest = frozenset(problem.suspicious) - set(task.objects)
+            if mode == "incremental" and rest:
+                # Stuck with nothing to blame: the paper's solver ends with every object in the
+                # task, so a blocker the motion level could not name still gets its chance.
+                say(f"no progress: adding the {len(rest)} remaining suspicious objects")
+                stats.objects_added.extend(sorted(rest))
+                feedback = replace(feedback, objects=feedback.objects | rest)
+                continue
             why = stats.failures[-1] if stats.failures else "the task planner proved the task unsolvable"
             return finish("infeasible", f"no plan: {why}")
         feedback = learnt
+
+
+def _refine_adaptively(
+    skeleton: tuple[GroundAction, ...], task: CompiledTask, problem: Problem, planner: MotionPlanner,
+    forbidden: frozenset[str], options: SolveOptions, stats: _Stats, deadline: float, say: Progress,
+) -> RefineOutcome:
+    """Refine one skeleton, as PDDLStream's adaptive algorithm: a failure with nothing to blame
+    that came from sampling or planning time (not geometry) is retried with more samples before
+    the skeleton's motions are given up."""
+    samples = options.samples
+    while True:
+        outcome = refine(
+            skeleton, task, problem, planner, forbidden,
+            RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
+                          seed=options.seed + 7919 * stats.skeletons_tried + samples),
+        )
+        stats.motion_calls += outcome.motion_calls
+        stats.ompl_calls += outcome.ompl_calls
+        stats.time_mid += outcome.time_mid
+        stats.time_low += outcome.time_low
+        stats.time_refine += outcome.time_total
+        done = outcome.motion is not None or outcome.new_objects or outcome.blocks or not outcome.uncertain
+        if done or samples * 2 > options.max_samples or time.perf_counter() >= deadline:
+            return outcome
+        samples *= 2
+        say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
 
 
 def _learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: str, encoding: str, stats: _Stats) -> Feedback | None:
