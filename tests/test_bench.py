@@ -13,7 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_bench_office_records_each_run_and_a_summary(tmp_path: Path) -> None:
     results = tmp_path / "results"
     r = subprocess.run(
-        [sys.executable, "-m", "sgplan.cli", "bench", "office", "--goals", "1", "--results", str(results)],
+        [sys.executable, "-m", "sgplan.cli", "bench", "office", "--goals", "1", "--results", str(results),
+         "--plot", str(tmp_path / "times.png")],
         capture_output=True, text=True, cwd=ROOT, timeout=300,
     )
     assert r.returncode == 0, r.stderr
@@ -27,6 +28,7 @@ def test_bench_office_records_each_run_and_a_summary(tmp_path: Path) -> None:
     dire = next(x for x in runs if x["encoding"] == "direct")
     assert rel["kept_places"] < 12 < dire["kept_places"]
     assert summary["relaxed"]["solved"] == 1 and summary["direct_over_relaxed"] > 1
+    assert (tmp_path / "times.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_bench_never_overwrites_earlier_results(tmp_path: Path) -> None:

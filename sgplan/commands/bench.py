@@ -28,8 +28,9 @@ PRESETS = {
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--results", default="bench-results", show_default=True, type=click.Path(file_okay=False),
               help="Directory for results; each run gets a new timestamped file, nothing is overwritten.")
+@click.option("--plot", default=None, type=click.Path(dir_okay=False), help="Also draw solve times per encoding (PNG).")
 def command(experiment: str, problem: str | None, goals: int | None, clauses: int, literals: int, encodings: str | None,
-            time_limit: float, seed: int, results: str) -> None:
+            time_limit: float, seed: int, results: str, plot: str | None) -> None:
     """Run EXPERIMENT (sampled visit/avoid goals), print medians, save every run as JSON lines."""
     from rich.console import Console
     from rich.table import Table
@@ -75,4 +76,9 @@ def command(experiment: str, problem: str | None, goals: int | None, clauses: in
     console.print(t)
     if summary.get("direct_over_relaxed"):
         console.print(f"direct / relaxed median time: {summary['direct_over_relaxed']:.1f}x")
+    if plot:
+        from sgplan.bench.plots import plot_times
+
+        plot_times(records, plot, f"{experiment}: ({clauses},{literals}) goals")
+        console.print(f"plot: {plot}")
     console.print(f"results: {out_file}")
