@@ -11,29 +11,33 @@ import click
 
 from sgplan.errors import EXIT_CODES, SgplanError
 
-# name -> module under sgplan.commands exporting `command`
+# name -> (module under sgplan.commands exporting `command`, one-line help). The help lives here
+# so that `sgplan --help` lists the commands without importing them.
 COMMANDS = {
-    "info": "info",
-    "convert": "convert",
-    "show": "show",
-    "generate": "generate",
-    "goal": "goal",
-    "compile": "compile_cmd",
-    "solve": "solve",
-    "validate": "validate",
-    "bench": "bench",
+    "info": ("info", "Counts of a scene or problem file."),
+    "convert": ("convert", "Convert any readable scene to sgplan-scene/1."),
+    "show": ("show", "Draw a scene, problem or plan as a PNG."),
+    "generate": ("generate", "Generate a map: alley, grid, office, city."),
+    "goal": ("goal", "Sample a DNF goal of N clauses with K literals."),
+    "compile": ("compile_cmd", "Write domain.pddl, problem.pddl and symbols.json."),
+    "solve": ("solve", "Plan for a problem (or a scene with --start/--goal)."),
+    "validate": ("validate", "Check a plan against the execution semantics."),
+    "bench": ("bench", "Relaxed vs direct encoding experiments."),
 }
 
 
 class LazyGroup(click.Group):
     def list_commands(self, ctx: click.Context) -> list[str]:
-        return [n for n, mod in COMMANDS.items() if importlib.util.find_spec(f"sgplan.commands.{mod}") is not None]
+        return list(COMMANDS)
 
     def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
-        mod = COMMANDS.get(name)
-        if mod is None or importlib.util.find_spec(f"sgplan.commands.{mod}") is None:
+        if name not in COMMANDS:
             return None
-        return importlib.import_module(f"sgplan.commands.{mod}").command
+        return importlib.import_module(f"sgplan.commands.{COMMANDS[name][0]}").command
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        with formatter.section("Commands"):
+            formatter.write_dl([(name, text) for name, (_mod, text) in COMMANDS.items()])
 
     def invoke(self, ctx: click.Context):  # type: ignore[no-untyped-def]
         try:
@@ -44,6 +48,12 @@ class LazyGroup(click.Group):
         except KeyboardInterrupt:
             click.echo("sgplan: interrupted", err=True)
             ctx.exit(130)
+        except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort):
+            raise
+        except Exception as e:  # a bug: one line for the user, the traceback at -vv
+            logging.getLogger("sgplan").debug("internal error", exc_info=True)
+            click.echo(f"sgplan: internal error: {e.__class__.__name__}: {e} (run with -vv for the traceback)", err=True)
+            ctx.exit(1)
 
 
 _EPILOG = "Exit codes: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
