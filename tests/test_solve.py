@@ -276,3 +276,11 @@ def test_incremental_solver_reports_infeasible_only_with_every_object_in() -> No
     assert result.plan.status == "infeasible"
     assert result.plan.stats["objects_added"] == ["Far"]
     assert result.task is not None and "Far" in result.task.objects
+
+
+def test_object_at_place_goal_uses_where_the_object_stands() -> None:
+    scene = scenes.grid_scene(3, 1, cell=2.0, pid=lambda i, j: f"C{i}_{j}", objects={"Box": (5.0, 1.0, 0.2)})
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(and (ObjectAtPlace Box C2_0) (VisitedPlace C1_0))")
+    _check_solved(prob, solve(prob, FAST))
+    wrong = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(and (ObjectAtPlace Box C0_0) (VisitedPlace C1_0))")
+    assert solve(wrong, FAST).plan.status == "infeasible"

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from sgplan.compile import CompiledTask, Feedback, compile_problem
+from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Atom, Formula, check_goal, parse_goal
 from sgplan.motion import MotionPlanner
@@ -94,6 +95,8 @@ class _Stats:
 def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, problem: Problem) -> tuple[set[Atom], set[str]]:
     """Atoms (over scene ids) the skeleton makes true, and the places it names as parameters."""
     true: set[Atom] = {Atom("VisitedPlace", (problem.start_place.id,))}
+    # Nothing moves objects in the inspection domain: ObjectAtPlace keeps its initial value.
+    true |= {a for a, v in static_goal_values(task.goal, problem).items() if v}
     params: set[str] = set()
     for act in skeleton:
         name = act.name.lower()
