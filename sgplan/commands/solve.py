@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -127,4 +126,3 @@ def _summary(console, plan, output) -> None:  # type: ignore[no-untyped-def]
         console.print(plan.message)
 
 
-__all__ = ["command", "json"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Collection
 from pathlib import Path
 
@@ -25,19 +24,17 @@ def load_scene(path: str | Path, traversable: Collection[str] | None = None) -> 
     `traversable` names the terrain classes the robot may drive on (Hydra files only; the
     native format stores the flag per place).
     """
+    from sgplan.scene.hydra import load_hydra  # spark_dsg is imported only when a scene is read
+
     path = Path(path)
     if path.suffix == ".sparkdsg":
         if not path.is_file():
             raise SceneError(f"{path}: no such file")
-        from sgplan.scene.hydra import load_hydra
-
         return _prefixed(path, lambda: load_hydra(path, traversable=traversable))
     data = read_json(path, SceneError)
     if isinstance(data, dict) and data.get("format") == FORMAT:
         return _prefixed(path, lambda: scene_from_dict(data))
     if is_hydra_document(data):
-        from sgplan.scene.hydra import load_hydra
-
         return _prefixed(path, lambda: load_hydra(path, traversable=traversable))
     if isinstance(data, dict) and "format" in data:
         raise SceneError(f"{path}: unsupported format {data['format']!r} (expected {FORMAT!r} or Hydra JSON)")
@@ -54,4 +51,4 @@ def _prefixed(path: Path, fn):  # type: ignore[no-untyped-def]
         raise SceneError(f"{path}: {msg}") from None
 
 
-__all__ = ["load_scene", "is_hydra_document", "json"]
+__all__ = ["load_scene", "is_hydra_document"]
