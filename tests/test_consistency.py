@@ -41,3 +41,24 @@ def test_huge_normal_form_falls_back_to_forbidding_every_negated_place(monkeypat
     g = parse_goal("(and (or (VisitedPlace A) (not (VisitedPlace B))) (or (VisitedPlace C) (not (VisitedPlace D))))")
     assert forbidden_places(g, {V("A"), V("C")}) == {"B", "D"}
     assert forbidden_places(g, {V("B")}) is None
+
+
+def test_reachable_goal_only_drops_clauses() -> None:
+    """Whatever satisfies the filtered goal satisfies the original (it is a sub-disjunction)."""
+    import itertools
+
+    import scenes
+    from sgplan.goals import evaluate, sample_goal
+    from sgplan.solve.reachability import reachable_goal
+
+    scene = scenes.grid_scene(3, 2, cell=2.0, skip={(1, 1)})  # P1_0 is a cut place
+    places = [p.id for p in scene.places]
+    for seed in range(30):
+        g = sample_goal(scene, {}, "P0_0", 3, 2, seed, kinds=("visit", "avoid"))
+        r = reachable_goal(g, scene, "P0_0")
+        if r is None or r is g:
+            continue
+        for bits in itertools.product([False, True], repeat=len(places)):
+            true = {V(p) for p, b in zip(places, bits) if b}
+            if evaluate(r, true):
+                assert evaluate(g, true)

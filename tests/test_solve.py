@@ -269,13 +269,28 @@ def test_refinement_of_a_skeleton_longer_than_the_recursion_limit() -> None:
 
 
 def test_incremental_solver_reports_infeasible_only_with_every_object_in() -> None:
-    scene = scenes.grid_scene(3, 2, cell=2.0, pid=lambda i, j: f"C{i}_{j}", objects={"Far": (5.0, 3.0, 0.1)}, skip={(1, 1)})
-    prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(and (VisitedPlace C2_0) (not (VisitedPlace C1_0)))",
-                   suspicious={"Far": 0.5})
+    # A plain (not suspicious) object fills the corridor: no hazard to blame, no way through.
+    scene = scenes.grid_scene(3, 1, cell=2.0, pid=lambda i, j: f"C{i}_{j}",
+                              objects={"Wall": (3.0, 1.0, 0.9), "Far": (5.5, 1.5, 0.1)})
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(VisitedPlace C2_0)", suspicious={"Far": 0.5})
     result = solve(prob, SolveOptions(objects="incremental"))
     assert result.plan.status == "infeasible"
     assert result.plan.stats["objects_added"] == ["Far"]
     assert result.task is not None and "Far" in result.task.objects
+
+
+def test_unreachable_avoid_clauses_are_dropped_before_planning() -> None:
+    scene = grid_scene(3, 3)
+    # The first clause needs C2_1 with the whole middle column avoided: impossible on the graph.
+    goal = ("(or (and (VisitedPlace C2_1) (not (VisitedPlace C1_0)) (not (VisitedPlace C1_1)) (not (VisitedPlace C1_2)))"
+            " (and (VisitedPlace C0_2) (not (VisitedPlace C1_1))))")
+    prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal=goal)
+    result = solve(prob, FAST)
+    _check_solved(prob, result)
+    assert result.plan.stats["planner_calls"] == 1
+    cut = Problem(scene=grid_scene(3, 1), robot=Robot(start=centre(0, 0)), goal="(and (VisitedPlace C2_0) (not (VisitedPlace C1_0)))")
+    blocked = solve(cut, FAST)
+    assert blocked.plan.status == "infeasible" and blocked.plan.stats["planner_calls"] == 0
 
 
 def test_object_at_place_goal_uses_where_the_object_stands() -> None:

@@ -17,11 +17,12 @@ from typing import Any
 from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import Atom, Formula, check_goal, parse_goal
+from sgplan.goals import Atom, Formula, check_goal, format_goal, parse_goal
 from sgplan.motion import MotionPlanner
 from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
+from sgplan.solve.reachability import reachable_goal
 from sgplan.solve.refine import MOVE_ACTIONS, RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, iter_skeletons
 from sgplan.verify import verify_plan
@@ -128,8 +129,8 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
     deadline = t0 + options.time_limit
-    goal: Formula = parse_goal(problem.goal)
-    check_goal(goal, problem.scene, problem.suspicious)
+    original = parse_goal(problem.goal)
+    check_goal(original, problem.scene, problem.suspicious)
     if isinstance(options.objects, str) and options.objects not in OBJECT_MODES:
         raise InputError(f"objects must be one of {', '.join(OBJECT_MODES)} or a list of object ids, got {options.objects!r}")
     mode = options.objects if isinstance(options.objects, str) else "explicit"
@@ -149,11 +150,18 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
         )
         return SolveResult(plan=plan, task=task, place_path=tuple(places))
 
+    reachable = reachable_goal(original, problem.scene, problem.start_place.id)
+    if reachable is None:
+        return finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
+    goal: Formula = reachable
+    # The task level plans for the reachable clauses; plans are still verified on the full goal.
+    planned = problem if goal is original else replace(problem, goal=format_goal(goal))
+
     while True:
         if time.perf_counter() >= deadline:
             return finish("timeout", f"time limit of {options.time_limit:g} s reached")
         tc = time.perf_counter()
-        task = compile_problem(problem, options.encoding, objects=base_objects, feedback=feedback)
+        task = compile_problem(planned, options.encoding, objects=base_objects, feedback=feedback)
         stats.time_compile += time.perf_counter() - tc
         stats.tasks_compiled += 1
         say(f"task {stats.tasks_compiled}: {len(task.places)} places, {len(task.objects)} objects ({options.encoding})")
