@@ -53,12 +53,15 @@ def test_reachable_goal_only_drops_clauses() -> None:
 
     scene = scenes.grid_scene(3, 2, cell=2.0, skip={(1, 1)})  # P1_0 is a cut place
     places = [p.id for p in scene.places]
+    filtered = 0
     for seed in range(30):
         g = sample_goal(scene, {}, "P0_0", 3, 2, seed, kinds=("visit", "avoid"))
         r = reachable_goal(g, scene, "P0_0")
         if r is None or r is g:
             continue
+        filtered += 1
         for bits in itertools.product([False, True], repeat=len(places)):
             true = {V(p) for p, b in zip(places, bits) if b}
             if evaluate(r, true):
                 assert evaluate(g, true)
+    assert filtered > 0  # the sampled goals did exercise the filter
