@@ -63,7 +63,7 @@ class _StrictProblemParser(ProblemParser):
     transformer_cls = _StrictProblemTransformer
 
 
-def check_readers(task: CompiledTask, directory: Path) -> None:
+def check_readers(task: CompiledTask, directory: Path, *, unified_planning: bool = True) -> None:
     """pddl (strict requirements), unified_planning and Fast Downward's translator accept it."""
     from unified_planning.io import PDDLReader
 
@@ -71,7 +71,8 @@ def check_readers(task: CompiledTask, directory: Path) -> None:
     dom, prob = directory / "domain.pddl", directory / "problem.pddl"
     pddl.parse_domain(str(dom))
     _StrictProblemParser()(prob.read_text())
-    PDDLReader().parse_problem(str(dom), str(prob))
+    if unified_planning:
+        PDDLReader().parse_problem(str(dom), str(prob))
     r = subprocess.run([sys.executable, str(DRIVER), "--translate", str(dom), str(prob)],
                        cwd=directory, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
@@ -130,7 +131,9 @@ def test_problem_files_relaxed(tmp_path, path):
 @pytest.mark.slow
 @pytest.mark.parametrize("path", _problem_files(), ids=lambda p: p.name)
 def test_problem_files_direct(tmp_path, path):
-    check_readers(compile_problem(load_problem(path), "direct"), tmp_path)
+    task = compile_problem(load_problem(path), "direct")
+    # unified_planning's reader is quadratic in the number of objects: hours on the city.
+    check_readers(task, tmp_path, unified_planning=len(task.places) < 2000)
 
 
 # --- pruning rules -----------------------------------------------------------------------------
