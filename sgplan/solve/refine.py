@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from sgplan.compile import CompiledTask, PoseSymbol
-from sgplan.motion import MotionPlanner, inspection_poses, sample_poses_in_place
+from sgplan.motion import MotionPlanner, MotionResult, inspection_poses, sample_poses_in_place
 from sgplan.plan import FollowPath, InspectObject, MotionStep
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
@@ -78,6 +78,9 @@ class _Refiner:
     samples: int
     budget: int
     rng: random.Random
+    # Motions already planned in this solve, failed ones included: like a called stream instance
+    # in PDDLStream, a query is never planned twice.
+    cache: dict[tuple, MotionResult]
     new_objects: set[str] = field(default_factory=set)
     blocks: set[tuple[str, str, str]] = field(default_factory=set)
     failed: set[tuple[str, str]] = field(default_factory=set)
@@ -108,11 +111,15 @@ class _Refiner:
                 self.uncertain = True
                 self.reason = self.reason or f"motion budget of {self.budget} queries spent"
                 return None
-            self.calls += 1
-            res = self.planner.plan(move.here, cand, hazards=move.hazards, forbidden=self.forbidden)
-            self.time_mid += res.time_mid
-            self.time_low += res.time_low
-            self.ompl_calls += int(res.used_ompl)
+            key = (move.here, cand, frozenset(move.hazards.items()), self.forbidden)
+            res = self.cache.get(key)
+            if res is None:
+                self.calls += 1
+                res = self.planner.plan(move.here, cand, hazards=move.hazards, forbidden=self.forbidden)
+                self.cache[key] = res
+                self.time_mid += res.time_mid
+                self.time_low += res.time_low
+                self.ompl_calls += int(res.used_ompl)
             if not res.ok:
                 self.reason = f"step {move.index + 1} {move.action}: {res.reason}"
                 # "blocked" and "no place path" are facts of the geometry; the rest may be luck.
@@ -191,11 +198,13 @@ def refine(
     planner: MotionPlanner,
     forbidden: frozenset[str],
     options: RefineOptions = RefineOptions(),
+    cache: dict[tuple, MotionResult] | None = None,
 ) -> RefineOutcome:
+    """Bind `skeleton`; `cache` carries planned motions from one call to the next."""
     t0 = time.perf_counter()
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
     moves = sum(1 for a in skeleton if a.name.lower() in MOVE_ACTIONS)
-    r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed))
+    r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache)
     found = r.run()
     steps, places = found if found is not None else (None, ())
     return RefineOutcome(

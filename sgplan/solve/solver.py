@@ -18,7 +18,7 @@ from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Atom, Formula, check_goal, format_goal, parse_goal
-from sgplan.motion import MotionPlanner
+from sgplan.motion import MotionPlanner, MotionResult
 from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
@@ -137,6 +137,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
     base_objects: str | Sequence[str] = {"incremental": "goal", "goal": "goal", "all": "all"}.get(mode, options.objects)  # type: ignore[arg-type]
     planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time, state_space=options.state_space)
     stats = _Stats()
+    motion_cache: dict[tuple, MotionResult] = {}  # every motion planned in this solve, failures too
     feedback = Feedback()
     task: CompiledTask | None = None
 
@@ -185,7 +186,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
             if forbidden is None:
                 stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
                 continue
-            outcome = _refine_adaptively(skeleton, task, problem, planner, forbidden, options, stats, deadline, say)
+            outcome = _refine_adaptively(skeleton, task, problem, planner, forbidden, options, stats, deadline, say, motion_cache)
             if outcome.motion is not None:
                 tv = time.perf_counter()
                 candidate = Plan(status="solved", actions=_actions(skeleton, task), motion=outcome.motion)
@@ -218,6 +219,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
 def _refine_adaptively(
     skeleton: tuple[GroundAction, ...], task: CompiledTask, problem: Problem, planner: MotionPlanner,
     forbidden: frozenset[str], options: SolveOptions, stats: _Stats, deadline: float, say: Progress,
+    cache: dict[tuple, MotionResult],
 ) -> RefineOutcome:
     """Refine one skeleton, as PDDLStream's adaptive algorithm: a failure with nothing to blame
     that came from sampling or planning time (not geometry) is retried with more samples before
@@ -228,6 +230,7 @@ def _refine_adaptively(
             skeleton, task, problem, planner, forbidden,
             RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
                           seed=options.seed + 7919 * stats.skeletons_tried + samples),
+            cache=cache,
         )
         stats.motion_calls += outcome.motion_calls
         stats.ompl_calls += outcome.ompl_calls
