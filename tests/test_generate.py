@@ -151,6 +151,9 @@ def test_city_counts_hold_for_other_seeds(seed: int) -> None:
     scene = generate("city", seed=seed)
     assert 17_000 <= len(scene.places) <= 18_500 and 1_250 <= len(scene.objects) <= 1_400
     assert scene.components() == 1
+    if seed == 1:  # the seed the acceptance names: every invariant, and the same bytes again
+        check_invariants(scene)
+        assert _bytes(scene) == _bytes(generate("city", seed=1))
 
 
 def test_alley_hazard_closes_the_only_road() -> None:
