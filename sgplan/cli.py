@@ -50,6 +50,10 @@ class LazyGroup(click.Group):
             ctx.exit(130)
         except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort):
             raise
+        except OSError as e:  # an output path that cannot be written, a full disk
+            where = f"{e.filename}: " if e.filename else ""
+            click.echo(f"sgplan: error: {where}{e.strerror or e}", err=True)
+            ctx.exit(2)
         except Exception as e:  # a bug: one line for the user, the traceback at -vv
             logging.getLogger("sgplan").debug("internal error", exc_info=True)
             click.echo(f"sgplan: internal error: {e.__class__.__name__}: {e} (run with -vv for the traceback)", err=True)

@@ -30,3 +30,12 @@ def test_unknown_command_is_a_usage_error() -> None:
     r = subprocess.run([sys.executable, "-m", "sgplan.cli", "frobnicate"], capture_output=True, text=True)
     assert r.returncode == 2
     assert "No such command" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_unwritable_output_is_one_line_exit_2(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    r = subprocess.run([sys.executable, "-m", "sgplan.cli", "generate", "grid", "-o", str(blocker / "g.json")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
