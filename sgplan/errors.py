@@ -32,6 +32,10 @@ class GoalError(InputError):
     """A goal formula does not parse or names ids the scene does not have."""
 
 
+class NormalFormTooLarge(GoalError):
+    """A goal's CNF/DNF would exceed the caller's size limit (callers fall back, users never see it)."""
+
+
 class PlannerError(SgplanError):
     """An external planner is missing, crashed, or produced unreadable output."""
 

@@ -17,7 +17,7 @@ from collections.abc import Iterable, Mapping, Sequence, Set
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Union
 
-from sgplan.errors import GoalError
+from sgplan.errors import GoalError, NormalFormTooLarge
 
 if TYPE_CHECKING:
     from sgplan.scene.model import SceneGraph
@@ -308,10 +308,6 @@ def _minimise(sets: Iterable[frozenset[Lit]]) -> Clauses:
             kept.append(s)
     order = {s: i for i, s in enumerate(uniq)}
     return tuple(sorted(kept, key=order.__getitem__))
-
-
-class NormalFormTooLarge(GoalError):
-    """The CNF/DNF would exceed the caller's size limit."""
 
 
 def _normal(f: Formula, outer_and: bool, limit: int | None = None) -> Clauses:
