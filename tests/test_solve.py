@@ -299,3 +299,24 @@ def test_object_at_place_goal_uses_where_the_object_stands() -> None:
     _check_solved(prob, solve(prob, FAST))
     wrong = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(and (ObjectAtPlace Box C0_0) (VisitedPlace C1_0))")
     assert solve(wrong, FAST).plan.status == "infeasible"
+
+
+@pytest.mark.parametrize("name", ["uhumans_apartment_places3d.json", "mp3d_x8F5xyUWy9e_places3d.json", "uhumans2_places3d_only.json"])
+def test_real_hydra_scenes_solve_and_validate(name: str) -> None:
+    """Visit a place a few hops away on scene graphs built from perception."""
+    import math
+
+    import networkx as nx
+
+    from sgplan.scene.load import load_scene
+
+    scene = load_scene(ROOT / "tests" / "data" / "real" / name)
+    robot_r = 0.3
+    clear = [p for p in scene.places if p.traversable
+             and all(math.dist(o.xy, p.centroid) > o.radius + robot_r + 0.2 for o in scene.objects)
+             and scene.place_at(*p.centroid) is p]
+    start = clear[0]
+    hops = nx.single_source_shortest_path_length(scene.graph, start.id, cutoff=6)
+    target = next(pid for pid, d in sorted(hops.items(), key=lambda kv: (-kv[1], kv[0])) if pid != start.id)
+    prob = Problem(scene=scene, robot=Robot(start=(*start.centroid, 0.0), radius=robot_r), goal=f"(VisitedPlace {target})")
+    _check_solved(prob, solve(prob, FAST))
