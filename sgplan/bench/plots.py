@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
 from sgplan.bench.experiments import RunRecord
+from sgplan.io import atomic_write_bytes
 
 
 def plot_times(records: Sequence[RunRecord], out: str | Path, title: str) -> None:
@@ -29,12 +29,6 @@ def plot_times(records: Sequence[RunRecord], out: str | Path, title: str) -> Non
     ax.set_ylabel("solve time [s]")
     ax.set_title(title)
     fig.tight_layout()
-    out = Path(out)
-    fd, tmp = tempfile.mkstemp(dir=out.parent or ".", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    atomic_write_bytes(out, buf.getvalue())
