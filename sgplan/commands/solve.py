@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
-from sgplan.io import read_json
+from sgplan.load import load_any
+from sgplan.problem import Problem, Robot
 
 
 def _parse_xy(text: str) -> tuple[float, float, float]:
@@ -21,22 +22,19 @@ def _parse_xy(text: str) -> tuple[float, float, float]:
     return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
 
 
-def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float, radius: float, inspect_range: float):  # type: ignore[no-untyped-def]
-    from sgplan.problem import Problem, Robot, is_problem_document, load_problem
-    from sgplan.scene.load import load_scene
-
-    path = Path(file)
-    data = read_json(path, InputError) if path.suffix != ".sparkdsg" else None
-    if data is not None and is_problem_document(data):
+def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float,
+                   radius: float, inspect_range: float) -> Problem:
+    scene, problem = load_any(file)
+    if problem is not None:
         if start or goal or suspicious:
             raise InputError(f"{file}: is a problem file; --start/--goal/--suspicious apply to scene files only")
-        return load_problem(path)
+        return problem
     if start is None or goal is None:
         raise InputError(f"{file}: a scene file needs --start X,Y and --goal '(...)'")
-    scene = load_scene(path)
     susp = {s.strip(): hazard_radius for s in (suspicious or "").split(",") if s.strip()}
+    robot = Robot(start=_parse_xy(start), radius=radius, inspect_range=inspect_range)
     try:
-        return Problem(scene=scene, robot=Robot(start=_parse_xy(start), radius=radius, inspect_range=inspect_range), goal=goal, suspicious=susp, scene_path=path.resolve(), name=path.stem)
+        return Problem(scene=scene, robot=robot, goal=goal, suspicious=susp, scene_path=Path(file).resolve(), name=Path(file).stem)
     except ProblemError as e:
         raise ProblemError(f"{file}: {e}") from None
 
