@@ -231,24 +231,23 @@ def atoms_of(f: Formula) -> tuple[Atom, ...]:
     return tuple(seen)
 
 
-def places_of(f: Formula) -> tuple[str, ...]:
-    """Place ids the formula names, in first-occurrence order."""
+def _ids_of(f: Formula, kind: str) -> tuple[str, ...]:
     out: dict[str, None] = {}
     for a in atoms_of(f):
-        for kind, v in zip(PREDICATES[a.pred], a.args):
-            if kind == "place":
+        for k, v in zip(PREDICATES[a.pred], a.args):
+            if k == kind:
                 out.setdefault(v, None)
     return tuple(out)
+
+
+def places_of(f: Formula) -> tuple[str, ...]:
+    """Place ids the formula names, in first-occurrence order."""
+    return _ids_of(f, "place")
 
 
 def objects_of(f: Formula) -> tuple[str, ...]:
     """Object ids the formula names, in first-occurrence order."""
-    out: dict[str, None] = {}
-    for a in atoms_of(f):
-        for kind, v in zip(PREDICATES[a.pred], a.args):
-            if kind == "object":
-                out.setdefault(v, None)
-    return tuple(out)
+    return _ids_of(f, "object")
 
 
 def evaluate(f: Formula, true_atoms: Set[Atom]) -> bool:
