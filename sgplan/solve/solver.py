@@ -209,7 +209,7 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
                 # task, so a blocker the motion level could not name still gets its chance.
                 say(f"no progress: adding the {len(rest)} remaining suspicious objects")
                 stats.objects_added.extend(sorted(rest))
-                feedback = replace(feedback, objects=feedback.objects | rest)
+                feedback = feedback.merge(Feedback(objects=rest))
                 continue
             why = stats.failures[-1] if stats.failures else "the task planner proved the task unsolvable"
             return finish("infeasible", f"no plan: {why}")
@@ -262,9 +262,4 @@ def _learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode:
     if not (add or blocks or failed):
         return None
     stats.objects_added.extend(sorted(add))
-    return replace(
-        feedback,
-        objects=feedback.objects | add,
-        blocks=feedback.blocks | blocks,
-        failed_motions=feedback.failed_motions | failed,
-    )
+    return feedback.merge(Feedback(objects=add, blocks=frozenset(blocks), failed_motions=failed))
