@@ -3,7 +3,6 @@ relaxed encoding's plans carrying over to the direct encoding."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -17,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pddl.parser.problem import ProblemParser, ProblemTransformer
 
+from sgplan.task import locate_driver
 from sgplan.compile import CompiledTask, Feedback, compile_problem, decode, pddl_name
 from sgplan.compile.names import NAME_RE, SymbolMap
 from sgplan.errors import InputError
@@ -25,7 +25,7 @@ from sgplan.problem import Problem, Robot, load_problem
 from sgplan.scene.native import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
-DRIVER = Path(next(iter(importlib.util.find_spec("up_fast_downward").submodule_search_locations))) / "downward" / "fast-downward.py"
+DRIVER = locate_driver()
 
 
 # --- helpers -------------------------------------------------------------------------------
