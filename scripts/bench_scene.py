@@ -1,28 +1,29 @@
 """Benchmark the city map: generation, writing, and loading (parse + place graph + spatial index).
 
-    python scripts/bench_scene.py [--runs 3] [--seed 0] [--kind city] [--json]
+    python scripts/bench_scene.py [--runs 3] [--seed 0] [--kind city] [--json] [--db bench.sqlite]
 
-Each run happens in a fresh process so its peak resident memory (getrusage ru_maxrss, which
-includes GEOS allocations that tracemalloc cannot see) belongs to that run alone. Reports the
-median over the runs. Targets: every stage <= 10 s, peak memory <= 1 GiB.
+Each run happens in a fresh process (sgplan.bench.fresh) so its peak resident memory (getrusage
+ru_maxrss, which includes GEOS allocations that tracemalloc cannot see) belongs to that run alone.
+Reports the median over the runs; with --db the medians are also stored as suite `components`.
+Targets: every stage <= 10 s, peak memory <= 1 GiB.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
-import resource
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
+from sgplan.bench import Limits, record_component, run_fresh
+
 TIME_LIMIT_S = 10.0
 MEMORY_LIMIT_MIB = 1024.0
 
 
-def _one_run(kind: str, seed: int, queue: mp.Queue) -> None:  # type: ignore[type-arg]
+def one_run(kind: str, seed: int) -> dict[str, float]:
     from sgplan.scene.generators import generate
     from sgplan.scene.load import load_scene
     from sgplan.scene.native import write_scene
@@ -41,31 +42,24 @@ def _one_run(kind: str, seed: int, queue: mp.Queue) -> None:  # type: ignore[typ
             loaded.objects_intersecting(loaded.places[0].polygon)  # builds the object STRtree
         t3 = time.perf_counter()
         size = path.stat().st_size
-    queue.put(
-        {
-            "generate_s": t1 - t0,
-            "write_s": t2 - t1,
-            "load_s": t3 - t2,
-            "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-            "file_mib": size / 2**20,
-            "places": len(loaded.places),
-            "edges": len(loaded.edges),
-            "objects": len(loaded.objects),
-        }
-    )
+    return {
+        "generate_s": t1 - t0,
+        "write_s": t2 - t1,
+        "load_s": t3 - t2,
+        "file_mib": size / 2**20,
+        "places": len(loaded.places),
+        "edges": len(loaded.edges),
+        "objects": len(loaded.objects),
+    }
 
 
 def run(kind: str, seed: int, runs: int) -> dict[str, float]:
-    ctx = mp.get_context("spawn")  # a clean interpreter per run: fair memory peaks
     results = []
-    for _ in range(runs):
-        q = ctx.Queue()
-        p = ctx.Process(target=_one_run, args=(kind, seed, q))
-        p.start()
-        results.append(q.get(timeout=600))
-        p.join()
-        if p.exitcode != 0:
-            raise SystemExit(f"benchmark run failed with exit code {p.exitcode}")
+    for _ in range(runs):  # a clean interpreter per run: fair memory peaks
+        m = run_fresh(one_run, {"kind": kind, "seed": seed}, Limits(time_s=600, memory_mb=None))
+        if m.status != "ok":
+            raise SystemExit(f"benchmark run failed: {m.status} {m.error}")
+        results.append({**m.value, "peak_rss_mib": m.peak_mb})
     return {k: statistics.median(r[k] for r in results) for k in results[0]}
 
 
@@ -75,8 +69,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--json", action="store_true", help="print the medians as one JSON object")
+    ap.add_argument("--db", default=None, help="also store the medians in this results database (suite components)")
     args = ap.parse_args()
     med = run(args.kind, args.seed, args.runs)
+    if args.db:
+        record_component(args.db, "scene", {"map": args.kind, "seed": args.seed, "runs": args.runs}, med, peak_mb=med["peak_rss_mib"])
     ok = all(med[k] <= TIME_LIMIT_S for k in ("generate_s", "write_s", "load_s")) and med["peak_rss_mib"] <= MEMORY_LIMIT_MIB
     if args.json:
         print(json.dumps({"kind": args.kind, "seed": args.seed, "runs": args.runs, **med, "within_targets": ok}))

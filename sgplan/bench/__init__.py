@@ -1,1 +1,9 @@
-"""Experiments of the paper, reproduced: relaxed vs direct encodings at office and city scale."""
+"""The paper's evaluation: suites of trials, a fresh-process runner, a SQLite results database,
+the report and its figures. Component scripts under `scripts/` share `run_fresh` (one
+fresh-process time and peak-memory measurement) and `record_component` (rows of suite
+`components` in the same database)."""
+
+from sgplan.bench.db import ResultsDB, record_component, trial_key
+from sgplan.bench.fresh import Limits, Measured, run_fresh
+
+__all__ = ["Limits", "Measured", "ResultsDB", "record_component", "run_fresh", "trial_key"]
