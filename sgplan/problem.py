@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,10 +25,19 @@ class Robot:
     radius: float = 0.3
     inspect_range: float = 3.0
     reach: float = 1.0
+    height: float = 1.0  # m above the floor: objects entirely above it are no obstacle
 
     @property
     def start_xy(self) -> tuple[float, float]:
         return (self.start[0], self.start[1])
+
+
+@dataclass(frozen=True)
+class MeshRef:
+    """The problem's mesh: a file (PLY, OBJ, GLB, STL) and the floor height it stands on."""
+
+    path: Path
+    floor: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +53,7 @@ class Problem:
     scene_path: Path | None = None
     path: Path | None = None
     name: str = "problem"
+    mesh: MeshRef | None = None  # its obstacles are in `scene.mesh_obstacles`
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "suspicious", MappingProxyType(dict(self.suspicious)))
@@ -62,15 +73,13 @@ def _validate(p: Problem) -> None:
     for what, v in (("radius", r.radius), ("inspect_range", r.inspect_range), ("reach", r.reach)):
         if not (math.isfinite(v) and v >= 0):
             raise ProblemError(f"robot {what} must be a non-negative number, got {v!r}")
+    if not (math.isfinite(r.height) and r.height > 0):
+        raise ProblemError(f"robot height must be a positive number, got {r.height!r}")
     x, y = r.start_xy
     place = p.scene.place_at(x, y)
     if place is None or not place.traversable:
         raise ProblemError(f"robot start ({x:g}, {y:g}) lies outside every traversable place")
-    from shapely.geometry import Point
-
-    for o in p.scene.objects_intersecting(Point(x, y), margin=r.radius):
-        if math.dist(o.xy, (x, y)) < o.radius + r.radius:
-            raise ProblemError(f"robot start ({x:g}, {y:g}) collides with object {o.id!r} (footprint {o.radius:g} + robot {r.radius:g} m)")
+    _check_start_clear(p.scene, r)
     for oid, hz in p.suspicious.items():
         if oid in p.scene.object_index and math.dist(p.scene.object_index[oid].xy, (x, y)) < hz:
             raise ProblemError(f"robot start ({x:g}, {y:g}) lies inside the hazard disk of suspicious object {oid!r}")
@@ -87,6 +96,45 @@ def _validate(p: Problem) -> None:
             raise ProblemError(f"home place {h!r} is not in the scene")
     if not isinstance(p.goal, str) or not p.goal.strip():
         raise ProblemError("goal must be a non-empty formula string")
+
+
+def _check_start_clear(scene: SceneGraph, r: Robot) -> None:
+    """The start keeps the robot radius from every object footprint and mesh obstacle."""
+    import shapely
+    from shapely.geometry import Point
+
+    x, y = r.start_xy
+    pt = Point(x, y)
+    for o in scene.objects_intersecting(pt, margin=r.radius):
+        if o.blocks_below(r.height) and shapely.distance(o.shape_at(), pt) < o.clearance(r.radius):
+            raise ProblemError(f"robot start ({x:g}, {y:g}) collides with object {o.id!r} (robot radius {r.radius:g} m)")
+    if len(scene.mesh_tree.query(pt, predicate="dwithin", distance=r.radius)):
+        raise ProblemError(f"robot start ({x:g}, {y:g}) is within the robot radius of the mesh")
+
+
+def _mesh_ref(data: dict[str, Any], base: Path) -> MeshRef | None:
+    m = data.get("mesh")
+    if m is None:
+        return None
+    if isinstance(m, str):
+        m = {"path": m}
+    if not isinstance(m, dict) or not isinstance(m.get("path"), str):
+        raise ProblemError(f"mesh must be {{\"path\": FILE, \"floor\": Z}}, got {m!r}")
+    floor = _float(m.get("floor", 0.0), "mesh.floor")
+    if not math.isfinite(floor):
+        raise ProblemError(f"mesh.floor must be finite, got {floor!r}")
+    return MeshRef(path=(base / m["path"]).resolve(), floor=floor)
+
+
+def _with_mesh(scene: SceneGraph, mesh: MeshRef | None, robot: Robot) -> SceneGraph:
+    if mesh is None:
+        return scene
+    from sgplan.scene.mesh import mesh_footprint
+
+    try:
+        return scene.with_mesh_obstacles(mesh_footprint(mesh.path, mesh.floor, robot.height))
+    except SceneError as e:
+        raise ProblemError(f"mesh: {e}") from None
 
 
 def _float(v: Any, what: str) -> float:
@@ -121,7 +169,10 @@ def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None
         radius=_float(rd.get("radius", 0.3), "robot.radius"),
         inspect_range=_float(rd.get("inspect_range", 3.0), "robot.inspect_range"),
         reach=_float(rd.get("reach", 1.0), "robot.reach"),
+        height=_float(rd.get("height", 1.0), "robot.height"),
     )
+    mesh = _mesh_ref(data, base)
+    scene = _with_mesh(scene, mesh, robot)
     susp_raw = data.get("suspicious", {})
     if isinstance(susp_raw, list):
         susp_raw = {str(o): {} for o in susp_raw}
@@ -146,6 +197,7 @@ def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None
         domain=str(data.get("domain", "inspection")),
         scene_path=scene_path,
         name=str(data.get("name", "problem")),
+        mesh=mesh,
     )
 
 
@@ -167,8 +219,6 @@ def problem_to_dict(p: Problem, relative_to: Path | None = None) -> dict[str, An
     if p.scene_path is not None:
         scene_ref = str(p.scene_path)
         if relative_to is not None:
-            import os
-
             scene_ref = os.path.relpath(p.scene_path, relative_to)
     out: dict[str, Any] = {"format": FORMAT, "name": p.name}
     if scene_ref is not None:
@@ -181,6 +231,11 @@ def problem_to_dict(p: Problem, relative_to: Path | None = None) -> dict[str, An
             "goal": p.goal,
         }
     )
+    if p.robot.height != Robot.height:  # optional keys stay out of files that do not use them
+        out["robot"]["height"] = p.robot.height
+    if p.mesh is not None:
+        path = str(p.mesh.path) if relative_to is None else os.path.relpath(p.mesh.path, relative_to)
+        out["mesh"] = {"path": path, "floor": p.mesh.floor}
     if p.home:
         out["home"] = list(p.home)
     return out

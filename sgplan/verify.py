@@ -2,8 +2,10 @@
 execution semantics of DESIGN.md ("Execution semantics"), independently of the motion planner.
 
 State: robot position, held object, object positions, safe set, visited places. Free space is
-the union of traversable place polygons, minus each (not held) object's disk grown by the robot
-radius, minus the hazard disk of each suspicious object not yet safe. Segments are checked as
+the union of traversable place polygons, minus each (not held) object's footprint or disk grown
+by the robot radius (objects entirely above the robot's height are none), minus the mesh's
+obstacles grown by the robot radius, minus the hazard disk of each suspicious object not yet
+safe; the obstacle shapes come from `sgplan.motion.freespace`, as the motion level's do. Segments are checked as
 segments (not only their vertices), locally: spatial-tree queries around each segment and cached
 unions of the few nearby traversable polygons keep a city-scale path well under a second.
 
@@ -26,9 +28,10 @@ from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
+from sgplan.motion.freespace import MESH_PREFIX, object_obstacle, scene_obstacles
 from sgplan.plan import FollowPath, InspectObject, Pick, Plan, PlaceObject
 from sgplan.problem import Problem
-from sgplan.scene.model import SceneGraph
+from sgplan.scene.model import SceneGraph, SceneObject
 
 XY = tuple[float, float]
 REPORT_ACTIONS = ("reporthome",)
@@ -201,12 +204,13 @@ class _Replay:
         self.R = problem.robot.radius
         self.geo = _Geometry(self.scene, tolerance)
         objs = self.scene.objects
-        self.obj_ids = [o.id for o in objs]
-        self.radius = {o.id: o.radius for o in objs}
-        self.points = shapely.points(np.array([o.xy for o in objs], dtype=float).reshape(-1, 2))
-        self.clear = np.array([o.radius + self.R for o in objs], dtype=float)
-        self.max_clear = float(self.clear.max()) if len(objs) else 0.0
-        self.obj_tree = STRtree(self.points) if len(objs) else None
+        self.robot = problem.robot
+        # Static obstacles at the scene's positions (objects below the robot's height, mesh).
+        self.static = scene_obstacles(self.scene, problem.robot)
+        self.shapes = np.array([ob.shape for ob in self.static], dtype=object)
+        self.clear = np.array([ob.radius for ob in self.static], dtype=float)
+        self.max_clear = float(self.clear.max()) if len(self.static) else 0.0
+        self.obj_tree = STRtree(self.shapes) if len(self.static) else None
         self.state = _State(pos=problem.robot.start_xy, positions={o.id: o.xy for o in objs})
         self.moved: set[str] = set()  # objects whose position differs from the scene's
 
@@ -219,22 +223,22 @@ class _Replay:
         if self.obj_tree is not None:
             si, oi = self.obj_tree.query(arr, predicate="dwithin", distance=self.max_clear)
             if len(si):
-                d = shapely.distance(arr[si], self.points[oi])
+                d = shapely.distance(arr[si], self.shapes[oi])
                 bad = d < self.clear[oi] - self.tol
                 for s, o, dd in zip(si[bad].tolist(), oi[bad].tolist(), d[bad].tolist()):
-                    oid = self.obj_ids[o]
-                    if oid in self.moved or oid == st.held:
+                    ob = self.static[o]
+                    if ob.id in self.moved or ob.id == st.held:
                         continue
                     if s not in hits or dd < hits[s][1]:
-                        hits[s] = (oid, dd, float(self.clear[o]))
-        for oid in self.moved:  # moved objects: checked at their current position
-            if oid == st.held:
+                        hits[s] = (ob.id, dd, ob.radius)
+        for oid in self.moved:  # moved objects: the same shape, at their current position
+            ob = None if oid == st.held else object_obstacle(self.scene.object(oid), self.robot, st.positions[oid])
+            if ob is None:
                 continue
-            need = self.radius[oid] + self.R
-            d = shapely.distance(arr, Point(st.positions[oid]))
-            for s in np.nonzero(d < need - self.tol)[0].tolist():
+            d = shapely.distance(arr, ob.shape)
+            for s in np.nonzero(d < ob.radius - self.tol)[0].tolist():
                 if s not in hits or d[s] < hits[s][1]:
-                    hits[s] = (oid, float(d[s]), need)
+                    hits[s] = (oid, float(d[s]), ob.radius)
         return hits
 
     def _hazard_hits(self, segs: list[BaseGeometry]) -> dict[int, tuple[str, float, float]]:
@@ -266,7 +270,8 @@ class _Replay:
                 extra = "" if math.isinf(out) else f" ({out:.3g} m outside)"
                 problems[s] = f"leaves traversable space{extra}"
         for s, (oid, d, need) in self._object_hits(segs).items():
-            problems.setdefault(s, f"collides with object {oid!r} (clearance {d:.3f} < {need:.3f})")
+            what_hit = "the mesh" if oid.startswith(MESH_PREFIX) else f"object {oid!r}"
+            problems.setdefault(s, f"collides with {what_hit} (clearance {d:.3f} < {need:.3f})")
         for s, (oid, d, hz) in self._hazard_hits(segs).items():
             problems.setdefault(s, f"enters the hazard of un-inspected object {oid!r} (distance {d:.3f} < {hz:.3f})")
         if problems:
@@ -337,17 +342,14 @@ class _Replay:
         reach = self.problem.robot.reach
         if d > reach + self.tol:
             raise _Violation(step, f"step {step} (Place): position {_fmt(pos)} is {d:.3f} m away, beyond reach {reach:g}")
-        r = self.radius[m.object]
-        if d < r + self.R - self.tol:
+        obj = self.scene.object(m.object)
+        if shapely.distance(obj.shape_at(pos), Point(st.pos)) < obj.clearance(self.R) - self.tol:
             raise _Violation(step, f"step {step} (Place): object {m.object!r} at {_fmt(pos)} would overlap the robot")
         for oid, q in st.positions.items():
-            if oid == m.object:
-                continue
-            need = r + self.radius[oid]
-            if math.dist(q, pos) < need - self.tol:
+            if oid != m.object and _overlap(obj, pos, self.scene.object(oid), q, self.tol):
                 raise _Violation(step, f"step {step} (Place): object {m.object!r} at {_fmt(pos)} overlaps object {oid!r}")
-        disk = Point(pos).buffer(r, 32) if r > 0 else Point(pos)
-        if not self.geo.covered(disk):
+        area = obj.footprint_at(pos) or (Point(pos).buffer(obj.radius, 32) if obj.radius > 0 else Point(pos))
+        if not self.geo.covered(area):
             raise _Violation(step, f"step {step} (Place): object {m.object!r} at {_fmt(pos)} is not inside traversable space")
         st.positions[m.object] = pos
         st.held = None
@@ -358,6 +360,15 @@ class _Replay:
         if st.held is not None:
             out[st.held] = st.pos
         return out
+
+
+def _overlap(a: SceneObject, pa: XY, b: SceneObject, pb: XY, tol: float) -> bool:
+    """Whether two objects at these positions overlap by more than the tolerance."""
+    if a.footprint is None and b.footprint is None:
+        return math.dist(pa, pb) < a.radius + b.radius - tol
+    ga = a.shape_at(pa).buffer(a.clearance(0.0) - tol)
+    gb = b.shape_at(pb).buffer(b.clearance(0.0))
+    return bool(ga.intersects(gb)) and not ga.is_empty
 
 
 def _true_atoms(rep: _Replay, reported: bool) -> set[Any]:

@@ -19,8 +19,9 @@ from sgplan.motion.blocking import component_at, find_blockers
 from sgplan.motion.freespace import (
     Obstacle,
     hazard_obstacles,
-    object_obstacles_near,
+    obstacles_near,
     point_free,
+    scene_obstacles,
     union_of,
 )
 from sgplan.motion.ompl_plan import STATE_SPACES, ompl_path
@@ -89,6 +90,7 @@ class MotionPlanner:
         self.turning_radius = turning_radius
         self._index: PlaceIndex | None = None
         self._object_edges: dict[Edge, tuple[str, ...]] | None = None
+        self._obstacles: dict[str, Obstacle] | None = None
         self._cover_cache: dict[tuple, bool] = {}
 
     # --- cached scene structures ---------------------------------------------------------
@@ -110,14 +112,20 @@ class MotionPlanner:
         return out
 
     @property
+    def obstacles(self) -> dict[str, Obstacle]:
+        """The scene's static obstacles for this robot (objects and mesh pieces), by id."""
+        if self._obstacles is None:
+            self._obstacles = {ob.id: ob for ob in scene_obstacles(self.scene, self.robot)}
+        return self._obstacles
+
+    @property
     def object_edges(self) -> dict[Edge, tuple[str, ...]]:
-        """Edges whose two places both meet some object's disk, with those objects."""
+        """Edges whose two places both meet some obstacle's clearance region, with those obstacles."""
         if self._object_edges is None:
             acc: dict[Edge, list[str]] = {}
-            for o in self.scene.objects:
-                ob = Obstacle(o.id, o.xy, o.radius + self.robot.radius, False)
+            for ob in self.obstacles.values():
                 for e in self._edges_touching(ob.polygon):
-                    acc.setdefault(e, []).append(o.id)
+                    acc.setdefault(e, []).append(ob.id)
             self._object_edges = {e: tuple(v) for e, v in acc.items()}
         return self._object_edges
 
@@ -138,11 +146,7 @@ class MotionPlanner:
         objs = self.object_edges
         cand: dict[Edge, list[Obstacle]] = {}
         for e, ids in objs.items():
-            lst = [
-                Obstacle(i, self.scene.object(i).xy, self.scene.object(i).radius + self.robot.radius, False)
-                for i in ids
-                if i not in carried
-            ]
+            lst = [self.obstacles[i] for i in ids if i not in carried]
             if lst:
                 cand[e] = lst
         if with_hazards:
@@ -276,7 +280,7 @@ class MotionPlanner:
         scene, idx = self.scene, self.index
         cplaces = corridor_places(idx, seq, banned, rings)
         corridor = corridor_geometry(scene, cplaces, forbidden)
-        objs = object_obstacles_near(scene, self.robot, corridor, carried)
+        objs = obstacles_near(scene, self.robot, corridor, carried)
         base = corridor.difference(union_of(objs)) if objs else corridor
         near_hz = [h for h in hz if h.polygon.intersects(base)]
         free = base.difference(union_of(near_hz)) if near_hz else base

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import networkx as nx
@@ -41,17 +41,52 @@ class Place:
 
 @dataclass(frozen=True)
 class SceneObject:
-    """An object with a disk footprint of `radius` around its ground position."""
+    """An object standing at `position`: a disk of `radius`, or its `footprint` polygon.
+
+    `footprint` is in the world frame with the object at `position`; geometry elsewhere is the
+    same polygon translated (`footprint_at`). `z_range` is the vertical extent above the floor
+    under the object; `None` means "from the floor up", an obstacle for every robot.
+    """
 
     id: str
     label: str
     position: tuple[float, float, float]
     radius: float
     place: str | None = None
+    footprint: tuple[XY, ...] | None = None
+    z_range: tuple[float, float] | None = None
 
     @property
     def xy(self) -> XY:
         return (self.position[0], self.position[1])
+
+    def footprint_at(self, xy: XY | None = None) -> Polygon | None:
+        """The footprint polygon with the object moved to `xy` (default: where it stands)."""
+        if self.footprint is None:
+            return None
+        dx, dy = (0.0, 0.0) if xy is None else (xy[0] - self.position[0], xy[1] - self.position[1])
+        return Polygon([(x + dx, y + dy) for x, y in self.footprint])
+
+    def shape_at(self, xy: XY | None = None) -> BaseGeometry:
+        """What the robot keeps `clearance` from: the footprint, else the position's point."""
+        poly = self.footprint_at(xy)
+        return Point(self.xy if xy is None else xy) if poly is None else poly
+
+    def clearance(self, robot_radius: float) -> float:
+        """How far the robot centre stays from `shape_at`: a disk adds its radius."""
+        return robot_radius if self.footprint is not None else self.radius + robot_radius
+
+    def outline_at(self, xy: XY | None = None) -> Polygon:
+        """The area the object covers at `xy`: its footprint, else a polygon around its disk."""
+        poly = self.footprint_at(xy)
+        if poly is not None:
+            return poly
+        r = self.radius / math.cos(math.pi / 64) + 1e-9  # circumscribes the disk (16 quad segs)
+        return Point(self.xy if xy is None else xy).buffer(r, 16)
+
+    def blocks_below(self, height: float) -> bool:
+        """Whether the object reaches into the height band [0, height) above its floor."""
+        return self.z_range is None or self.z_range[0] < height
 
 
 @dataclass(frozen=True)
@@ -72,6 +107,9 @@ class SceneGraph:
     objects: tuple[SceneObject, ...] = ()
     regions: tuple[Region, ...] = ()
     metadata: tuple[tuple[str, str], ...] = field(default=())
+    # Fixed 2D obstacles cut from a mesh for one robot height band (see sgplan.scene.mesh);
+    # they come with a problem, not with the scene file.
+    mesh_obstacles: tuple[Polygon, ...] = ()
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -126,7 +164,11 @@ class SceneGraph:
 
     @cached_property
     def _object_tree(self) -> STRtree:
-        return STRtree([Point(o.xy).buffer(o.radius, 16) for o in self.objects])
+        return STRtree([o.outline_at() for o in self.objects])
+
+    @cached_property
+    def mesh_tree(self) -> STRtree:
+        return STRtree(list(self.mesh_obstacles))
 
     def places_intersecting(self, geom: BaseGeometry) -> list[Place]:
         """Places whose polygon intersects `geom` (boundary contact included)."""
@@ -182,6 +224,10 @@ class SceneGraph:
             "area": round(self.traversable_area(), 3),
         }
 
+    def with_mesh_obstacles(self, polygons: Iterable[Polygon]) -> SceneGraph:
+        """The same scene with these fixed obstacles (replacing any it had)."""
+        return replace(self, mesh_obstacles=tuple(polygons))
+
 
 def _duplicates(ids: Iterable[str]) -> list[str]:
     seen: set[str] = set()
@@ -226,3 +272,17 @@ def _validate(scene: SceneGraph) -> None:
             raise SceneError(f"object {o.id!r} has a non-finite position")
         if o.place is not None and o.place not in place_ids:
             raise SceneError(f"object {o.id!r} names missing place {o.place!r}")
+        _validate_extent(o)
+
+
+def _validate_extent(o: SceneObject) -> None:
+    if o.footprint is not None:
+        if len(o.footprint) < 3 or not all(math.isfinite(c) for xy in o.footprint for c in xy):
+            raise SceneError(f"object {o.id!r} footprint needs at least 3 finite vertices")
+        poly = Polygon(o.footprint)
+        if not poly.is_valid or poly.area <= 0:
+            raise SceneError(f"object {o.id!r} has an invalid footprint ({shapely.is_valid_reason(poly)})")
+    if o.z_range is not None:
+        lo, hi = o.z_range
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise SceneError(f"object {o.id!r} z_range must be two finite numbers [zmin, zmax], zmin <= zmax")

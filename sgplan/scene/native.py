@@ -27,6 +27,41 @@ def _point(v: Any, what: str) -> tuple[float, float]:
     return (_num(v[0], what), _num(v[1], what))
 
 
+def _footprint(v: Any, oid: str) -> tuple[tuple[float, float], ...] | None:
+    if v is None:
+        return None
+    if not isinstance(v, (list, tuple)):
+        raise SceneError(f"object {oid!r} footprint: expected [[x, y], ...], got {v!r}")
+    return tuple(_point(c, f"object {oid!r} footprint") for c in v)
+
+
+def _z_range(v: Any, oid: str) -> tuple[float, float] | None:
+    if v is None:
+        return None
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise SceneError(f"object {oid!r} z_range: expected [zmin, zmax], got {v!r}")
+    return (_num(v[0], f"object {oid!r} z_range"), _num(v[1], f"object {oid!r} z_range"))
+
+
+def _object(o: dict[str, Any]) -> SceneObject:
+    oid = str(o["id"])
+    pos = o["position"]
+    if not isinstance(pos, (list, tuple)) or len(pos) not in (2, 3):
+        raise SceneError(f"object {oid!r}: position must be [x, y] or [x, y, z]")
+    xyz = tuple(_num(c, f"object {oid!r} position") for c in pos)
+    if len(xyz) == 2:
+        xyz = (*xyz, 0.0)
+    return SceneObject(
+        id=oid,
+        label=str(o.get("label", "")),
+        position=xyz,  # type: ignore[arg-type]
+        radius=_num(o.get("radius", 0.0), f"object {oid!r} radius"),
+        place=None if o.get("place") is None else str(o["place"]),
+        footprint=_footprint(o.get("footprint"), oid),
+        z_range=_z_range(o.get("z_range"), oid),
+    )
+
+
 def scene_from_dict(data: dict[str, Any]) -> SceneGraph:
     """Build a SceneGraph from parsed `sgplan-scene/1` JSON; raises SceneError on bad content."""
     if data.get("format") != FORMAT:
@@ -53,24 +88,7 @@ def scene_from_dict(data: dict[str, Any]) -> SceneGraph:
             if not isinstance(e, (list, tuple)) or len(e) != 2:
                 raise SceneError(f"edge {e!r}: expected a pair of place ids")
             edges.append((str(e[0]), str(e[1])))
-        objects = []
-        for o in data.get("objects", []):
-            oid = str(o["id"])
-            pos = o["position"]
-            if not isinstance(pos, (list, tuple)) or len(pos) not in (2, 3):
-                raise SceneError(f"object {oid!r}: position must be [x, y] or [x, y, z]")
-            xyz = tuple(_num(c, f"object {oid!r} position") for c in pos)
-            if len(xyz) == 2:
-                xyz = (*xyz, 0.0)
-            objects.append(
-                SceneObject(
-                    id=oid,
-                    label=str(o.get("label", "")),
-                    position=xyz,  # type: ignore[arg-type]
-                    radius=_num(o.get("radius", 0.0), f"object {oid!r} radius"),
-                    place=None if o.get("place") is None else str(o["place"]),
-                )
-            )
+        objects = [_object(o) for o in data.get("objects", [])]
         regions = [Region(id=str(r["id"]), label=str(r.get("label", ""))) for r in data.get("regions", [])]
     except KeyError as e:
         raise SceneError(f"missing field {e.args[0]!r}") from None
@@ -93,6 +111,15 @@ def _r(v: float) -> float:
     return 0.0 if x == 0 else x
 
 
+def _object_dict(o: SceneObject) -> dict[str, Any]:
+    out: dict[str, Any] = {"id": o.id, "label": o.label, "position": [_r(c) for c in o.position], "radius": _r(o.radius), "place": o.place}
+    if o.footprint is not None:  # optional keys: files without them round-trip unchanged
+        out["footprint"] = [[_r(x), _r(y)] for x, y in o.footprint]
+    if o.z_range is not None:
+        out["z_range"] = [_r(z) for z in o.z_range]
+    return out
+
+
 def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
     places = []
     for p in scene.places:
@@ -111,10 +138,7 @@ def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
         "name": scene.name,
         "places": places,
         "edges": [[a, b] for a, b in scene.edges],
-        "objects": [
-            {"id": o.id, "label": o.label, "position": [_r(c) for c in o.position], "radius": _r(o.radius), "place": o.place}
-            for o in scene.objects
-        ],
+        "objects": [_object_dict(o) for o in scene.objects],
         "regions": [{"id": r.id, "label": r.label} for r in scene.regions],
     }
     if scene.metadata:
