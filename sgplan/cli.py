@@ -6,10 +6,12 @@ from __future__ import annotations
 import importlib
 import logging
 import sys
+import warnings
+from typing import Any, NoReturn
 
 import click
 
-from sgplan.errors import EXIT_CODES, SgplanError
+from sgplan.errors import EXIT_CODES, EXIT_INTERNAL, SgplanError
 
 # name -> (module under sgplan.commands exporting `command`, one-line help). The help lives here
 # so that `sgplan --help` lists the commands without importing them.
@@ -39,11 +41,26 @@ class LazyGroup(click.Group):
         with formatter.section("Commands"):
             formatter.write_dl([(name, text) for name, (_mod, text) in COMMANDS.items()])
 
+    def main(self, args: Any = None, prog_name: str | None = None, **extra: Any) -> NoReturn:
+        """Click's main, except that usage errors are one line in sgplan's form and library
+        warnings (shapely's RuntimeWarnings on degenerate geometry) go to the log, not stderr."""
+        extra.pop("standalone_mode", None)
+        with warnings.catch_warnings():
+            warnings.showwarning = _log_warning
+            try:
+                rv = super().main(args, prog_name, standalone_mode=False, **extra)
+            except click.ClickException as e:  # usage errors: bad option, missing argument
+                _error(e.format_message(), e.exit_code, e.ctx if isinstance(e, click.UsageError) else None)
+            except click.exceptions.Abort:  # Ctrl-C while click itself reads input
+                click.echo("sgplan: interrupted", err=True)
+                sys.exit(130)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
     def invoke(self, ctx: click.Context):  # type: ignore[no-untyped-def]
         try:
             return super().invoke(ctx)
         except SgplanError as e:
-            click.echo(f"sgplan: error: {e}", err=True)
+            click.echo(f"sgplan: error: {_one_line(str(e))}", err=True)
             ctx.exit(e.exit_code)
         except KeyboardInterrupt:
             click.echo("sgplan: interrupted", err=True)
@@ -52,12 +69,28 @@ class LazyGroup(click.Group):
             raise
         except OSError as e:  # an output path that cannot be written, a full disk
             where = f"{e.filename}: " if e.filename else ""
-            click.echo(f"sgplan: error: {where}{e.strerror or e}", err=True)
+            click.echo(f"sgplan: error: {where}{_one_line(e.strerror or str(e))}", err=True)
             ctx.exit(2)
         except Exception as e:  # a bug: one line for the user, the traceback at -vv
             logging.getLogger("sgplan").debug("internal error", exc_info=True)
-            click.echo(f"sgplan: internal error: {e.__class__.__name__}: {e} (run with -vv for the traceback)", err=True)
-            ctx.exit(1)
+            msg = _one_line(f"{e.__class__.__name__}: {e}")
+            click.echo(f"sgplan: error: internal error: {msg} (run with -vv for the traceback)", err=True)
+            ctx.exit(EXIT_INTERNAL)
+
+
+def _one_line(text: str, limit: int = 500) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _error(message: str, code: int, ctx: click.Context | None) -> NoReturn:
+    hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+    click.echo(f"sgplan: error: {_one_line(message)}{hint}", err=True)
+    sys.exit(code)
+
+
+def _log_warning(message: Any, category: type[Warning], filename: str, lineno: int, *_: Any) -> None:
+    logging.getLogger("sgplan").info("%s: %s (%s:%d)", category.__name__, message, filename, lineno)
 
 
 _EPILOG = "Exit codes: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())

@@ -1,17 +1,19 @@
 """The one exception hierarchy of sgplan.
 
-Library code raises these; only the CLI turns them into exit codes. Exit codes are grouped:
-1 means "the answer is no" (an invalid plan, an infeasible problem), 2 is bad input,
-3 an external tool that is missing or failed, 4 a time limit.
+Library code raises these; only the CLI turns them into exit codes (`EXIT_CODES`): 1 an invalid
+plan, 2 bad input, 3 an external tool that is missing or failed, 4 a time limit, 5 an infeasible
+problem, 6 an internal error (a bug in sgplan: any exception that is not one of these).
 """
 
 from __future__ import annotations
 
+EXIT_INTERNAL = 6  # an exception outside this hierarchy: a bug, never the user's input
+
 
 class SgplanError(Exception):
-    """Base of every error sgplan reports to a user."""
+    """Base of every error sgplan reports to a user (raise a subclass: the base is no category)."""
 
-    exit_code = 1
+    exit_code = EXIT_INTERNAL
 
 
 class InputError(SgplanError):
@@ -62,9 +64,10 @@ class InvalidPlan(SgplanError):
 
 EXIT_CODES = {
     0: "success (solved / valid)",
-    1: "plan invalid (validate) or unexpected internal error",
+    1: "plan invalid (validate)",
     2: "bad input: missing or malformed file, unknown id, invalid goal or option",
     3: "external planner missing, crashed, or its output unreadable",
     4: "time limit reached",
     5: "problem infeasible: no plan exists within the search budget",
+    EXIT_INTERNAL: "internal error (a bug in sgplan; -vv shows the traceback)",
 }

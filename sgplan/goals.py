@@ -80,6 +80,7 @@ def safe(obj: str) -> Atom:
 
 
 # --- parsing -------------------------------------------------------------------------------
+MAX_DEPTH = 100  # nesting of connectives; every walk over a formula recurses this deep
 _TOKEN = re.compile(r'\s*(?:(\()|(\))|("(?:[^"\\]|\\.)*")|([^\s()";\\]+)|(\S))', re.S)
 _BARE = re.compile(r'[^\s()";\\]+')
 
@@ -132,9 +133,11 @@ def parse_goal(text: str) -> Formula:
         i += 1
         return t
 
-    def formula() -> Formula:
+    def formula(depth: int = 1) -> Formula:
         nonlocal i
         open_t = expect("(")
+        if depth > MAX_DEPTH:
+            raise GoalError(f"goal: nested deeper than {MAX_DEPTH} levels at position {open_t[2]}")
         head = peek()
         if head[0] != "bare":
             got = "end of formula" if head[0] == "eof" else repr(head[1])
@@ -144,7 +147,7 @@ def parse_goal(text: str) -> Formula:
         if word in ("and", "or", "not", "imply"):
             args: list[Formula] = []
             while peek()[0] == "(":
-                args.append(formula())
+                args.append(formula(depth + 1))
             close = peek()
             if close[0] != ")":
                 got = "end of formula" if close[0] == "eof" else repr(close[1])
@@ -291,9 +294,23 @@ def to_nnf(f: Formula, positive: bool = True) -> Formula:
 
 
 Clauses = tuple[frozenset[Lit], ...]
+WORK_LIMIT = 500_000  # set operations per normal form (a fraction of a second); past it, NormalFormTooLarge
 
 
-def _minimise(sets: Iterable[frozenset[Lit]]) -> Clauses:
+class _Budget:
+    """Counts the set operations of one normal-form computation: the clause-count limit alone
+    lets the quadratic subsumption check run for many seconds just below it."""
+
+    def __init__(self, limit: int) -> None:
+        self.left = limit
+
+    def spend(self, n: int) -> None:
+        self.left -= n
+        if self.left < 0:
+            raise NormalFormTooLarge(f"normal form needs more than {WORK_LIMIT:,} set operations")
+
+
+def _minimise(sets: Iterable[frozenset[Lit]], budget: _Budget) -> Clauses:
     """Drop complementary sets (tautological clause / contradictory term) and subsumed ones."""
     uniq: dict[frozenset[Lit], None] = {}
     for s in sets:
@@ -303,28 +320,30 @@ def _minimise(sets: Iterable[frozenset[Lit]]) -> Clauses:
     by_size = sorted(uniq, key=len)
     kept: list[frozenset[Lit]] = []
     for s in by_size:
+        budget.spend(len(kept) + 1)
         if not any(k <= s for k in kept):
             kept.append(s)
     order = {s: i for i, s in enumerate(uniq)}
     return tuple(sorted(kept, key=order.__getitem__))
 
 
-def _normal(f: Formula, outer_and: bool, limit: int | None = None) -> Clauses:
+def _normal(f: Formula, outer_and: bool, limit: int | None, budget: _Budget) -> Clauses:
     # outer_and=True: CNF (conjunction of clauses); False: DNF (disjunction of terms)
     if isinstance(f, Atom):
         return (frozenset({Lit(f, True)}),)
     if isinstance(f, Not):
         assert isinstance(f.arg, Atom)
         return (frozenset({Lit(f.arg, False)}),)
-    parts = [_normal(a, outer_and, limit) for a in f.args]  # type: ignore[union-attr]
+    parts = [_normal(a, outer_and, limit, budget) for a in f.args]  # type: ignore[union-attr]
     if isinstance(f, And) == outer_and:
-        acc = _minimise(s for p in parts for s in p)
+        acc = _minimise((s for p in parts for s in p), budget)
     else:
         acc = (frozenset(),)
         for p in parts:
             if limit is not None and len(acc) * len(p) > limit:
                 raise NormalFormTooLarge(f"normal form exceeds {limit} clauses")
-            acc = _minimise(a | b for a in acc for b in p)
+            budget.spend(len(acc) * len(p))
+            acc = _minimise((a | b for a in acc for b in p), budget)
     if limit is not None and len(acc) > limit:
         raise NormalFormTooLarge(f"normal form exceeds {limit} clauses")
     return acc
@@ -332,14 +351,16 @@ def _normal(f: Formula, outer_and: bool, limit: int | None = None) -> Clauses:
 
 def to_cnf(f: Formula, limit: int | None = None) -> Clauses:
     """Clauses (sets of literals, each a disjunction), conjoined; tautologies and subsumed dropped.
-    An empty tuple means true. NormalFormTooLarge when more than `limit` clauses arise."""
-    return _normal(to_nnf(f), True, limit)
+    An empty tuple means true. NormalFormTooLarge when more than `limit` clauses arise or the
+    work exceeds WORK_LIMIT set operations."""
+    return _normal(to_nnf(f), True, limit, _Budget(WORK_LIMIT))
 
 
 def to_dnf(f: Formula, limit: int | None = None) -> Clauses:
     """Terms (sets of literals, each a conjunction), disjoined; contradictions and subsumed dropped.
-    An empty tuple means false. NormalFormTooLarge when more than `limit` terms arise."""
-    return _normal(to_nnf(f), False, limit)
+    An empty tuple means false. NormalFormTooLarge when more than `limit` terms arise or the
+    work exceeds WORK_LIMIT set operations."""
+    return _normal(to_nnf(f), False, limit, _Budget(WORK_LIMIT))
 
 
 def entailed_literals(f: Formula) -> frozenset[Lit]:

@@ -1,33 +1,201 @@
-"""Small file helpers shared by every writer: atomic writes and JSON reading with clear errors."""
+"""File helpers shared by every reader and writer.
+
+Inputs: `-` is standard input; any other path must name a regular file (a FIFO, a device or a
+directory is bad input, never a hang); JSON is parsed with bounded nesting and finite numbers.
+Outputs: `-` is standard output; a symlink is written through to its target; a character device
+or a FIFO (`/dev/null`, `/dev/stdout`) is written straight through; a regular file is replaced
+atomically (temporary file beside it, then rename), so readers never see a partial file.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
+import math
 import os
+import stat
+import sys
 import tempfile
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 from sgplan.errors import InputError
 
+STDIO = "-"  # the path that means standard input or standard output
+MAX_INT_DIGITS = 30  # an id or count with more digits is not a number sgplan can use
+
+
+def is_stdio(path: str | Path) -> bool:
+    return str(path) == STDIO
+
+
+# --- inputs ------------------------------------------------------------------------------
+def _check_name(path: str | Path, error: type[InputError]) -> str:
+    name = str(path)
+    if not name:
+        raise error("empty path")
+    if "\0" in name:
+        raise error(f"{name!r}: a path cannot contain a NUL byte")
+    return name
+
+
+def _stat(name: str, error: type[InputError]) -> os.stat_result:
+    try:
+        return os.stat(name)
+    except FileNotFoundError:
+        raise error(f"{name}: no such file") from None
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise error(f"{name}: symbolic link loop") from None
+        raise error(f"{name}: cannot read ({e.strerror or e})") from None
+    except ValueError as e:  # a path too long for the OS, for instance
+        raise error(f"{name}: invalid path ({e})") from None
+
+
+def check_input_file(path: str | Path, error: type[InputError] = InputError) -> None:
+    """InputError unless `path` names an existing regular file (or is `-`)."""
+    name = _check_name(path, error)
+    if name == STDIO:
+        return
+    mode = _stat(name, error).st_mode
+    if stat.S_ISDIR(mode):
+        raise error(f"{name}: is a directory, not a file")
+    if not stat.S_ISREG(mode):
+        kind = "a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket"
+        raise error(f"{name}: is {kind}, not a regular file")
+
+
+def read_bytes(path: str | Path, error: type[InputError] = InputError) -> bytes:
+    """The contents of a regular file, or of standard input for `-`."""
+    check_input_file(path, error)
+    name = str(path)
+    try:
+        if name == STDIO:
+            return sys.stdin.buffer.read()
+        with open(name, "rb") as f:
+            return f.read()
+    except OSError as e:
+        raise error(f"{name}: cannot read ({e.strerror or e})") from None
+
+
+def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
+    try:
+        return read_bytes(path, error).decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise error(f"{path}: not UTF-8 text (byte {e.start})") from None
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError(f"number {text[:20]}{'...' if len(text) > 20 else ''} is out of range")
+    return v
+
+
+def _short_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise ValueError(f"integer of {len(text)} digits is out of range")
+    return int(text)
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def parse_json(text: str, name: str, error: type[InputError] = InputError) -> Any:
+    """Parse JSON text; nesting past Python's recursion limit, non-finite or overlong numbers
+    and NaN/Infinity are bad input (`error`) with a one-line message naming `name`."""
+    try:
+        return json.loads(text, parse_float=_finite_float, parse_int=_short_int, parse_constant=_no_constant)
+    except json.JSONDecodeError as e:
+        raise error(f"{name}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    except ValueError as e:
+        raise error(f"{name}: malformed JSON: {e}") from None
+    except RecursionError:
+        raise error(f"{name}: JSON nested too deeply") from None
+
+
+def read_json(path: str | Path, error: type[InputError] = InputError) -> Any:
+    """Parse a JSON file (or standard input for `-`); every failure is `error`, one line."""
+    return parse_json(read_text(path, error), str(path), error)
+
+
+# --- outputs -----------------------------------------------------------------------------
+def output_target(path: str | Path) -> Path | None:
+    """Where writing `path` must go: None for standard output, else the symlink-resolved path.
+    InputError for an empty path, a NUL byte, a symlink loop or a directory."""
+    name = _check_name(path, InputError)
+    if name == STDIO:
+        return None
+    real = Path(os.path.realpath(name))
+    try:
+        mode = os.stat(real).st_mode
+    except FileNotFoundError:
+        return real
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise InputError(f"{name}: symbolic link loop") from None
+        raise
+    if stat.S_ISDIR(mode):
+        raise InputError(f"{name}: is a directory, not a file")
+    return real
+
+
+def _is_stream(path: Path) -> bool:
+    """An existing character device, FIFO or socket: written straight through, never replaced."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return False
+    return not stat.S_ISREG(mode)
+
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write to a temporary file beside `path`, then rename: readers never see a partial file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    """Write `data` to `path` (see the module docstring for `-`, symlinks and devices)."""
+    target = output_target(path)
+    if target is None:
+        out = sys.stdout.buffer
+        out.write(data)
+        out.flush()
+        return
+    if _is_stream(target):
+        with open(target, "wb") as f:  # /dev/full fails here with ENOSPC, as it should
+            f.write(data)
+        return
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with _temp_beside(target, data) as tmp:
+        os.replace(tmp, target)
+
+
+@contextlib.contextmanager
+def _temp_beside(target: Path, data: bytes) -> Iterator[str]:
+    """A complete temporary copy of `data` in target's directory; removed unless renamed."""
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
         # mkstemp creates 0600 files; give the result the mode a plain open() would.
         os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
+        yield tmp
+    finally:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+
+
+def write_file_set(directory: str | Path, files: Mapping[str, bytes]) -> None:
+    """Replace the files of `directory` as one set: every new file is written in full first,
+    then all are renamed into place, so a failure never leaves new files beside old ones."""
+    name = _check_name(directory, InputError)
+    d = Path(os.path.realpath(name))
+    if d.exists() and not d.is_dir():
+        raise InputError(f"{name}: exists and is not a directory")
+    d.mkdir(parents=True, exist_ok=True)
+    with contextlib.ExitStack() as stack:
+        temps = {fname: stack.enter_context(_temp_beside(d / fname, data)) for fname, data in files.items()}
+        for fname, tmp in temps.items():  # renames within one directory: cannot run out of space
+            os.replace(tmp, d / fname)
 
 
 def _umask() -> int:
@@ -38,20 +206,3 @@ def _umask() -> int:
 
 def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def read_json(path: str | Path, error: type[InputError] = InputError) -> Any:
-    """Parse a JSON file; every failure becomes `error` with a one-line message naming the file."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise error(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise error(f"{path}: is a directory, not a file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise error(f"{path}: cannot read ({e.__class__.__name__}: {e})") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as e:
-        raise error(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None

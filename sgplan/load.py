@@ -14,9 +14,10 @@ from sgplan.scene.model import SceneGraph
 def load_any(path: str | Path) -> tuple[SceneGraph, Problem | None]:
     """Return the scene and, if the file is a problem, the problem."""
     path = Path(path)
-    if path.suffix != ".sparkdsg":
-        data = read_json(path, InputError)
-        if is_problem_document(data):
-            prob = load_problem(path)
-            return prob.scene, prob
-    return load_scene(path), None
+    if path.suffix == ".sparkdsg":
+        return load_scene(path), None
+    data = read_json(path, InputError)  # read once: `-` (standard input) cannot be read twice
+    if is_problem_document(data):
+        prob = load_problem(path, data=data)
+        return prob.scene, prob
+    return load_scene(path, data=data), None

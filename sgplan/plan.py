@@ -42,7 +42,14 @@ class PlaceObject:
     type: Literal["Place"] = "Place"
 
 
-MotionStep = Union[FollowPath, InspectObject, Pick, PlaceObject]
+@dataclass(frozen=True)
+class Report:
+    """reportHome executed: valid only while the robot's centre is in one of the problem's home places."""
+
+    type: Literal["Report"] = "Report"
+
+
+MotionStep = Union[FollowPath, InspectObject, Pick, PlaceObject, Report]
 
 
 @dataclass(frozen=True)
@@ -78,22 +85,38 @@ class Plan:
         return _FLAT_LIST.sub(lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text)
 
 
-def _r(v: float) -> float:
-    return round(float(v), 6)
-
-
 def _step_to_dict(s: MotionStep) -> dict[str, Any]:
+    # Coordinates are written unrounded (shortest repr, exact on reading back): the plan that
+    # was verified is exactly the plan that `validate` reads.
     if isinstance(s, FollowPath):
-        return {"type": s.type, "path": [[_r(x), _r(y)] for x, y in s.path]}
+        return {"type": s.type, "path": [[float(x), float(y)] for x, y in s.path]}
     if isinstance(s, PlaceObject):
-        return {"type": s.type, "object": s.object, "position": [_r(s.position[0]), _r(s.position[1])]}
+        return {"type": s.type, "object": s.object, "position": [float(s.position[0]), float(s.position[1])]}
+    if isinstance(s, Report):
+        return {"type": s.type}
     return {"type": s.type, "object": s.object}
 
 
 def _xy(v: Any, what: str) -> XY:
     if not isinstance(v, (list, tuple)) or len(v) < 2 or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in v[:2]):
-        raise InputError(f"{what}: expected [x, y], got {v!r}")
-    return (float(v[0]), float(v[1]))
+        raise InputError(f"{what}: expected [x, y], got {str(v)[:60]}")
+    try:
+        return (float(v[0]), float(v[1]))
+    except OverflowError:
+        raise InputError(f"{what}: coordinate out of range in {str(v)[:60]}") from None
+
+
+def _list(d: dict[str, Any], key: str) -> list[Any]:
+    v = d.get(key, [])
+    if not isinstance(v, list):
+        raise InputError(f"{key!r} must be a list, got {str(v)[:40]}")
+    return v
+
+
+def _id(v: Any, what: str) -> str:
+    if not isinstance(v, (str, int)) or isinstance(v, bool):
+        raise InputError(f"{what}: expected an id, got {str(v)[:40]}")
+    return str(v)
 
 
 def plan_from_dict(d: Any) -> Plan:
@@ -103,7 +126,7 @@ def plan_from_dict(d: Any) -> Plan:
     if status not in STATUSES:
         raise InputError(f"plan status must be one of {', '.join(STATUSES)}, got {status!r}")
     steps: list[MotionStep] = []
-    for i, s in enumerate(d.get("motion", [])):
+    for i, s in enumerate(_list(d, "motion")):
         if not isinstance(s, dict):
             raise InputError(f"motion[{i}]: expected an object")
         t = s.get("type")
@@ -114,20 +137,25 @@ def plan_from_dict(d: Any) -> Plan:
                     raise InputError(f"motion[{i}]: FollowPath needs a non-empty path")
                 steps.append(FollowPath(tuple(_xy(p, f"motion[{i}].path") for p in path)))
             elif t == "InspectObject":
-                steps.append(InspectObject(str(s["object"])))
+                steps.append(InspectObject(_id(s["object"], f"motion[{i}].object")))
             elif t == "Pick":
-                steps.append(Pick(str(s["object"])))
+                steps.append(Pick(_id(s["object"], f"motion[{i}].object")))
             elif t == "Place":
-                steps.append(PlaceObject(str(s["object"]), _xy(s["position"], f"motion[{i}].position")))
+                steps.append(PlaceObject(_id(s["object"], f"motion[{i}].object"), _xy(s["position"], f"motion[{i}].position")))
+            elif t == "Report":
+                steps.append(Report())
             else:
                 raise InputError(f"motion[{i}]: unknown step type {t!r}")
         except KeyError as e:
             raise InputError(f"motion[{i}]: missing field {e.args[0]!r}") from None
     actions = []
-    for a in d.get("actions", []):
+    for a in _list(d, "actions"):
         if not isinstance(a, dict) or "name" not in a:
-            raise InputError(f"actions: malformed entry {a!r}")
-        actions.append(Action(str(a["name"]), tuple(str(x) for x in a.get("args", []))))
+            raise InputError(f"actions: malformed entry {str(a)[:60]}")
+        args = a.get("args", [])
+        if not isinstance(args, list):
+            raise InputError(f"actions: 'args' of {str(a['name'])[:40]!r} must be a list, got {str(args)[:40]}")
+        actions.append(Action(str(a["name"]), tuple(str(x) for x in args)))
     stats = d.get("stats", {})
     return Plan(status=status, actions=tuple(actions), motion=tuple(steps), stats=stats if isinstance(stats, dict) else {}, message=str(d.get("message", "")))
 

@@ -13,6 +13,7 @@ from typing import Any
 from sgplan.errors import ProblemError, SceneError
 from sgplan.io import read_json
 from sgplan.scene.load import load_scene
+from sgplan.scene.native import MAX_COORD
 from sgplan.scene.model import Place, SceneGraph
 
 FORMAT = "sgplan-problem/1"
@@ -140,7 +141,21 @@ def _with_mesh(scene: SceneGraph, mesh: MeshRef | None, robot: Robot) -> SceneGr
 def _float(v: Any, what: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ProblemError(f"{what}: expected a number, got {v!r}")
-    return float(v)
+    try:
+        x = float(v)
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x) or abs(x) > MAX_COORD:
+        raise ProblemError(f"{what}: {str(v)[:20]} is out of range (|value| <= {MAX_COORD:g})")
+    return x
+
+
+def _traversable(v: Any) -> list[str] | None:
+    if v is None:
+        return None
+    if not isinstance(v, list) or not all(isinstance(t, str) for t in v):
+        raise ProblemError(f"traversable must be a list of terrain names, got {str(v)[:40]}")
+    return v
 
 
 def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None = None) -> Problem:
@@ -148,11 +163,12 @@ def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None
         raise ProblemError(f"not a {FORMAT} document (format={data.get('format') if isinstance(data, dict) else None!r})")
     if "scene" not in data and scene is None:
         raise ProblemError("missing field 'scene'")
-    scene_path = (base / str(data["scene"])).resolve() if "scene" in data else None
+    # abspath, not resolve(): a symlink loop or a NUL byte is then reported by the scene loader
+    scene_path = Path(os.path.abspath(base / str(data["scene"]))) if "scene" in data else None
     if scene is None:
         assert scene_path is not None
         try:
-            scene = load_scene(scene_path, traversable=data.get("traversable"))
+            scene = load_scene(scene_path, traversable=_traversable(data.get("traversable")))
         except SceneError as e:
             raise ProblemError(f"scene: {e}") from None
     rd = data.get("robot")
@@ -201,10 +217,12 @@ def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None
     )
 
 
-def load_problem(path: str | Path, scene: SceneGraph | None = None) -> Problem:
-    """Read and validate a problem file; every error names the file."""
+def load_problem(path: str | Path, scene: SceneGraph | None = None, data: Any = None) -> Problem:
+    """Read and validate a problem file (`-`: standard input, scene paths relative to the
+    current directory); `data` is its already parsed JSON, if read; every error names the file."""
     path = Path(path)
-    data = read_json(path, ProblemError)
+    if data is None:
+        data = read_json(path, ProblemError)
     try:
         prob = problem_from_dict(data, path.parent, scene)
     except ProblemError as e:

@@ -190,8 +190,11 @@ def render(
     ax.set_ylabel("y [m]")
     ax.tick_params(labelsize=8)
     counts_txt = f"{len(scene.places):,} places, {len(scene.edges):,} edges, {len(scene.objects):,} objects"
-    ax.set_title(f"{title or scene.name}\n{counts_txt}", fontsize=10)
-    ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    # Names come from files and perception labels: plain text, never mathtext (`$\frac{$`).
+    ax.set_title(f"{title or scene.name}\n{counts_txt}", fontsize=10, parse_math=False)
+    leg = ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    for text in leg.get_texts():
+        text.set_parse_math(False)
     fig.tight_layout()
 
     buf = io.BytesIO()

@@ -1,5 +1,5 @@
 """The plan verifier: replays a plan's motion sequence on the FULL scene graph and checks the
-execution semantics of DESIGN.md ("Execution semantics"), independently of the motion planner.
+execution semantics (README, "Execution semantics"), independently of the motion planner.
 
 State: robot position, held object, object positions, safe set, visited places. Free space is
 the union of traversable place polygons, minus each (not held) object's footprint or disk grown
@@ -13,6 +13,11 @@ Tolerance policy (one number, `tolerance`): contact is allowed (a segment may to
 along a boundary), a path may leave traversable space by at most `tolerance` of length (float
 noise between adjacent polygons), and a place counts as visited only when the path reaches more
 than `tolerance` deep into its interior, so a path along a shared boundary visits neither side.
+The tolerance must be finite and within [0, MAX_TOLERANCE]: a larger slack would accept plans that
+clip walls and hazards.
+
+`Reported` holds only after a `Report` motion step executed while the robot's centre is in one of
+the problem's `home` places; the action list is the planner's account and proves nothing.
 """
 
 from __future__ import annotations
@@ -28,13 +33,14 @@ from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
+from sgplan.errors import InputError
 from sgplan.motion.freespace import MESH_PREFIX, object_obstacle, scene_obstacles
-from sgplan.plan import FollowPath, InspectObject, Pick, Plan, PlaceObject
+from sgplan.plan import FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph, SceneObject
 
 XY = tuple[float, float]
-REPORT_ACTIONS = ("reporthome",)
+MAX_TOLERANCE = 0.01  # metres
 
 
 @dataclass(frozen=True)
@@ -213,6 +219,7 @@ class _Replay:
         self.obj_tree = STRtree(self.shapes) if len(self.static) else None
         self.state = _State(pos=problem.robot.start_xy, positions={o.id: o.xy for o in objs})
         self.moved: set[str] = set()  # objects whose position differs from the scene's
+        self.reported = False
 
     # --- free space ----------------------------------------------------------------------
     def _object_hits(self, segs: list[BaseGeometry]) -> dict[int, tuple[str, float, float]]:
@@ -354,6 +361,16 @@ class _Replay:
         st.positions[m.object] = pos
         st.held = None
 
+    def report(self, step: int) -> None:
+        pos = Point(self.state.pos)
+        home = [self.scene.place_index[h] for h in self.problem.home]
+        if not home:
+            raise _Violation(step, f"step {step} (Report): the problem has no home place to report at")
+        if not any(p.traversable and p.polygon.distance(pos) <= self.tol for p in home):
+            names = ", ".join(self.problem.home[:5])
+            raise _Violation(step, f"step {step} (Report): robot at {_fmt(self.state.pos)} is in no home place ({names})")
+        self.reported = True
+
     def final_positions(self) -> dict[str, XY]:
         st = self.state
         out = dict(st.positions)
@@ -371,7 +388,7 @@ def _overlap(a: SceneObject, pa: XY, b: SceneObject, pb: XY, tol: float) -> bool
     return bool(ga.intersects(gb)) and not ga.is_empty
 
 
-def _true_atoms(rep: _Replay, reported: bool) -> set[Any]:
+def _true_atoms(rep: _Replay) -> set[Any]:
     from sgplan.goals import Atom
 
     st = rep.state
@@ -385,7 +402,7 @@ def _true_atoms(rep: _Replay, reported: bool) -> set[Any]:
         oi, pi = rep.geo.tree.query(pts, predicate="intersects")
         for o, p in zip(oi.tolist(), pi.tolist()):
             atoms.add(Atom("ObjectAtPlace", (ids[o], scene.places[p].id)))
-    if reported:
+    if rep.reported:
         atoms.add(Atom("Reported", ()))
     return atoms
 
@@ -394,14 +411,13 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6) -> Ver
     """Replay `plan` on the full scene of `problem`; the Verdict names the first violation."""
     from sgplan.goals import check_goal, evaluate, parse_goal
 
+    if not (isinstance(tolerance, (int, float)) and 0 <= tolerance <= MAX_TOLERANCE):  # NaN fails too
+        raise InputError(f"tolerance must be a finite number in [0, {MAX_TOLERANCE:g}] m, got {tolerance!r}")
     formula = parse_goal(problem.goal)  # a bad goal is bad input (GoalError), not an invalid plan
     check_goal(formula, problem.scene, problem.suspicious)
-    rep = _Replay(problem, tolerance)
+    rep = _Replay(problem, float(tolerance))
     st = rep.state
-    reported = any(a.name.lower() in REPORT_ACTIONS for a in plan.actions)
     notes: list[str] = []
-    if reported:
-        notes.append("Reported is true: the plan's actions contain reportHome")
 
     # Time 0: the start place(s) whose interior holds the start; on a shared boundary, the
     # places covering it (the compiler treats the start place as visited in any case).
@@ -420,7 +436,7 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6) -> Ver
             visited=tuple(rep.scene.places[i].id for i in st.visited),
             safe=tuple(st.safe_order),
             goal_satisfied=goal_ok,
-            reported=reported,
+            reported=rep.reported,
             steps=len(plan.motion),
             notes=tuple(notes),
         )
@@ -437,12 +453,16 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6) -> Ver
                 rep.pick(k, m)
             elif isinstance(m, PlaceObject):
                 rep.place(k, m)
+            elif isinstance(m, Report):
+                rep.report(k)
             else:  # pragma: no cover - plan.py only builds the four kinds
                 raise _Violation(k, f"step {k}: unknown motion step {m!r}")
     except _Violation as v:
         return verdict(v.message, v.step, False)
 
-    ok = bool(evaluate(formula, _true_atoms(rep, reported)))
+    if rep.reported:
+        notes.append("Reported is true: the robot reported from a home place")
+    ok = bool(evaluate(formula, _true_atoms(rep)))
     if not ok:
         goal = " ".join(problem.goal.split())
         goal = goal if len(goal) <= 120 else goal[:117] + "..."

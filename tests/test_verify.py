@@ -181,13 +181,34 @@ def test_place_outside_traversable_space(scene):
     assert not v.valid and v.step == 3 and "traversable" in v.violation
 
 
-def test_reported_counts_only_with_reporthome(scene):
-    from sgplan.plan import Action
+def _with_home(scene, goal, home):
+    return Problem(scene=scene, robot=Robot(start=(1.0, 1.0, 0.0), radius=0.3, inspect_range=3.0, reach=1.0),
+                   goal=goal, suspicious={"S1": 1.5}, home=home)
+
+
+def test_reported_needs_a_report_step_at_a_home_place(scene):
+    from sgplan.plan import Report
+
+    goal = "(and (VisitedPlace B) (Reported))"
+    to_b = fp((1, 1), (6.0, 1.0))
+    assert verify_plan(plan(to_b, Report()), _with_home(scene, goal, ("B",))).valid
+    assert verify_plan(plan(Report(), to_b), _with_home(scene, goal, ("A",))).valid  # reported at the start, in A
+    v = verify_plan(plan(to_b, Report()), _with_home(scene, goal, ("A",)))
+    assert not v.valid and v.step == 1 and "in no home place" in v.violation
+
+
+def test_forged_report_is_rejected(scene):
+    """The action list is the planner's account: a reportHome there proves nothing, and a
+    problem without `home` cannot report at all."""
+    from sgplan.plan import Action, Report
 
     goal = "(and (VisitedPlace A) (Reported))"
-    assert not verify_plan(plan(), problem(scene, goal)).valid
-    v = verify_plan(plan(actions=(Action("reportHome", ("A",)),)), problem(scene, goal))
-    assert v.valid and v.reported
+    forged = plan(actions=(Action("reportHome", ("q0", "p-a")),))
+    v = verify_plan(forged, problem(scene, goal))
+    assert not v.valid and not v.reported and "goal not satisfied" in v.violation
+    assert not verify_plan(forged, _with_home(scene, goal, ("A",))).valid
+    v = verify_plan(plan(Report()), problem(scene, goal))
+    assert not v.valid and v.step == 0 and "no home place" in v.violation
 
 
 def test_bad_goal_is_input_error(scene):

@@ -8,7 +8,10 @@ from pathlib import Path
 
 import click
 
+from sgplan.commands._options import SEED, FiniteFloat, example
 from sgplan.errors import InputError
+
+ENCODINGS = ("relaxed", "direct")
 
 PRESETS = {
     # name: (problem file, encodings, number of goals)
@@ -17,15 +20,16 @@ PRESETS = {
 }
 
 
-@click.command()
+@click.command(epilog=example("sgplan bench office --goals 2"))
 @click.argument("experiment", type=click.Choice(sorted(PRESETS)))
 @click.option("--problem", default=None, type=click.Path(dir_okay=False), help="Problem file to use instead of the preset's.")
-@click.option("--goals", type=int, default=None, help="Number of sampled goals.")
-@click.option("--clauses", type=int, default=3, show_default=True)
-@click.option("--literals", type=int, default=3, show_default=True)
-@click.option("--encodings", default=None, help="Comma-separated encodings (default per preset).")
-@click.option("--time-limit", type=float, default=120.0, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--goals", type=click.IntRange(1, 10_000), default=None, help="Number of sampled goals, 1-10000.")
+@click.option("--clauses", type=click.IntRange(1, 1000), default=3, show_default=True)
+@click.option("--literals", type=click.IntRange(1, 100), default=3, show_default=True)
+@click.option("--encodings", default=None, help="Comma-separated encodings: relaxed, direct (default per preset).")
+@click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=120.0, show_default=True,
+              help="Seconds per solve, (0, 86400].")
+@click.option("--seed", type=SEED, default=0, show_default=True)
 @click.option("--results", default="bench-results", show_default=True, type=click.Path(file_okay=False),
               help="Directory for results; each run gets a new timestamped file, nothing is overwritten.")
 @click.option("--plot", default=None, type=click.Path(dir_okay=False), help="Also draw solve times per encoding (PNG).")
@@ -38,12 +42,17 @@ def command(experiment: str, problem: str | None, goals: int | None, clauses: in
     from sgplan.bench.experiments import Experiment, record_dict, run_experiment, summarize
 
     prob, encs, n = PRESETS[experiment]
+    if encodings is not None:
+        encs = tuple(e.strip() for e in encodings.split(",") if e.strip())
+        bad = [e for e in encs if e not in ENCODINGS] or ([] if encs else ["(none)"])
+        if bad:
+            raise InputError(f"--encodings: unknown encoding {bad[0]!r} (known: {', '.join(ENCODINGS)})")
     prob = problem or prob
     if not Path(prob).is_file():
         raise InputError(f"{prob}: no such problem file (run from the repository root or pass --problem)")
     exp = Experiment(
         name=experiment, problem=prob, clauses=clauses, literals=literals, goals=goals or n,
-        encodings=tuple(e.strip() for e in encodings.split(",")) if encodings else encs, time_limit=time_limit, seed=seed,
+        encodings=encs, time_limit=time_limit, seed=seed,
     )
     out_dir = Path(results)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import click
 
+from sgplan.commands._options import example
+from sgplan.errors import InputError
 
-@click.command()
+
+@click.command(epilog=example("sgplan compile problems/alley.problem.json -o alley-pddl"))
 @click.argument("problem_file", metavar="PROBLEM", type=click.Path(dir_okay=False))
 @click.option("--encoding", "-e", type=click.Choice(["direct", "relaxed"]), default="relaxed", show_default=True)
 @click.option("--objects", default="goal", show_default=True,
@@ -20,6 +23,8 @@ def command(problem_file: str, encoding: str, objects: str, goal_text: str | Non
     from sgplan.compile import compile_problem
     from sgplan.problem import load_problem
 
+    if not output:
+        raise InputError("-o: empty directory name")
     problem = load_problem(problem_file)
     if goal_text is not None:
         problem = dataclasses.replace(problem, goal=goal_text)

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import click
 
+from sgplan.commands._options import example
 from sgplan.scene.load import load_scene
 from sgplan.scene.native import write_scene
 
 
-@click.command()
+@click.command(epilog=example("sgplan convert problems/scenes/b45_mesh_places.json -o b45.scene.json"))
 @click.argument("src", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output scene JSON.")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output scene JSON; '-' for stdout.")
 @click.option("--traversable", default=None, help="Comma-separated terrain classes to treat as traversable (Hydra input).")
 def command(src: str, output: str, traversable: str | None) -> None:
-    """Convert SRC (native or Hydra / Spark-DSG) to the native scene format."""
+    """Convert SRC (native or Hydra / Spark-DSG; `-`: stdin) to the native scene format."""
     trav = None if traversable is None else [t.strip() for t in traversable.split(",") if t.strip()]
     scene = load_scene(src, traversable=trav)
     write_scene(scene, output)

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import click
 
+from sgplan.commands._options import SEED, example
 from sgplan.scene.generators import KINDS
 
 
-@click.command()
+@click.command(epilog=example("sgplan generate grid --seed 1 -o grid.scene.json"))
 @click.argument("kind", type=click.Choice(KINDS))
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed; same seed, same file.")
-@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True, help="Scene JSON to write.")
-@click.option("--size", type=click.IntRange(min=1), default=None, help="Side length in cells (grid only; default 10).")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1; same seed, same file.")
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True, help="Scene JSON to write; '-' for stdout.")
+@click.option("--size", type=click.IntRange(1, 200), default=None, help="Side length in cells, 1-200 (grid only; default 10).")
 def command(kind: str, seed: int, output: str, size: int | None) -> None:
     """Generate a map of KIND (alley, grid, office, city) and write it as sgplan-scene/1 JSON."""
     from sgplan.scene.generators import generate
@@ -22,4 +23,4 @@ def command(kind: str, seed: int, output: str, size: int | None) -> None:
     scene = generate(kind, seed=seed, size=size)
     write_scene(scene, output)
     c = scene.counts() if len(scene.places) < 5000 else {"places": len(scene.places), "objects": len(scene.objects)}
-    click.echo(f"wrote {output}: {kind} seed={seed}, " + ", ".join(f"{k}={v}" for k, v in c.items()))
+    click.echo(f"wrote {output}: {kind} seed={seed}, " + ", ".join(f"{k}={v}" for k, v in c.items()), err=True)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import click
 
+from sgplan.commands._options import example
 
-@click.command()
+
+@click.command(epilog=example("sgplan show problems/alley.problem.json -o alley.png"))
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="PNG file to write.")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="PNG file to write; '-' for stdout.")
 @click.option("--plan", "plan_file", type=click.Path(dir_okay=False), help="Draw this plan's trajectory too.")
 @click.option("--title", help="Figure title (default: the scene name).")
 @click.option("--dpi", type=click.IntRange(30, 600), default=150, show_default=True)
@@ -23,4 +25,4 @@ def command(file: str, output: str, plan_file: str | None, title: str | None, dp
     if plan is not None and not title:
         title = f"{problem.name if problem else scene.name}: plan {plan.status}"
     render(scene, output, problem=problem, plan=plan, title=title, dpi=dpi)
-    click.echo(f"wrote {output}")
+    click.echo(f"wrote {output}", err=True)

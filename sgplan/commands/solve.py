@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
 
+from sgplan.commands._options import SEED, FiniteFloat, example
 from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
 from sgplan.load import load_any
 from sgplan.problem import Problem, Robot
+from sgplan.scene.native import MAX_COORD
+
+MAX_TIME = 86_400.0  # seconds: one day
 
 
 def _parse_xy(text: str) -> tuple[float, float, float]:
@@ -17,6 +20,8 @@ def _parse_xy(text: str) -> tuple[float, float, float]:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
         raise InputError(f"--start: expected X,Y numbers, got {text!r}") from None
+    if not all(abs(v) <= MAX_COORD for v in vals):  # NaN fails this too
+        raise InputError(f"--start: coordinates must be finite, |value| <= {MAX_COORD:g}, got {text!r}")
     if len(vals) not in (2, 3):
         raise InputError(f"--start: expected X,Y, got {text!r}")
     return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
@@ -39,25 +44,29 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
         raise ProblemError(f"{file}: {e}") from None
 
 
-@click.command()
+@click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json --png plan.png",
+                              "sgplan solve problems/scenes/alley.scene.json --start 1,1.5 --goal '(VisitedPlace P6)' -o -"))
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
 @click.option("--png", default=None, type=click.Path(dir_okay=False), help="Also draw the plan on the scene.")
 @click.option("--encoding", type=click.Choice(["relaxed", "direct"]), default="relaxed", show_default=True)
 @click.option("--objects", default="incremental", show_default=True, help="incremental | all | goal | O1,O2,...")
-@click.option("--time-limit", type=float, default=60.0, show_default=True, help="Overall limit in seconds.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--time-limit", type=FiniteFloat(0.0, MAX_TIME, low_open=True), default=60.0, show_default=True,
+              help="Overall limit in seconds, (0, 86400].")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1.")
 @click.option("--search", default="lama-first", show_default=True, help="Fast Downward alias, or a --search string.")
-@click.option("--max-skeletons", type=int, default=5, show_default=True, help="Skeletons per task before new facts are required.")
-@click.option("--samples", type=int, default=3, show_default=True, help="Samples per optimistic pose.")
+@click.option("--max-skeletons", type=click.IntRange(1, 1000), default=5, show_default=True,
+              help="Skeletons per task before new facts are required, 1-1000.")
+@click.option("--samples", type=click.IntRange(1, 100), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")
 @click.option("--state-space", type=click.Choice(["rv2", "dubins", "reedsshepp"]), default="rv2", show_default=True, help="OMPL state space for repairs.")
 @click.option("--planner", "driver", default=None, type=click.Path(dir_okay=False), help="Fast Downward driver (fast-downward.py); default: the one up-fast-downward installs.")
 @click.option("--start", default=None, help="Scene input: robot start X,Y.")
 @click.option("--goal", default=None, help="Scene input: goal formula in PDDL syntax over scene ids.")
 @click.option("--suspicious", default=None, help="Scene input: comma-separated suspicious object ids.")
-@click.option("--hazard-radius", type=float, default=1.0, show_default=True, help="Scene input: hazard radius of suspicious objects.")
-@click.option("--radius", type=float, default=0.3, show_default=True, help="Scene input: robot footprint radius.")
-@click.option("--inspect-range", type=float, default=3.0, show_default=True, help="Scene input: inspection range.")
+@click.option("--hazard-radius", type=FiniteFloat(0.0, 1000.0), default=1.0, show_default=True,
+              help="Scene input: hazard radius of suspicious objects, 0-1000 m (below --inspect-range).")
+@click.option("--radius", type=FiniteFloat(0.0, 100.0), default=0.3, show_default=True, help="Scene input: robot footprint radius, 0-100 m.")
+@click.option("--inspect-range", type=FiniteFloat(0.0, 1000.0), default=3.0, show_default=True, help="Scene input: inspection range, 0-1000 m.")
 def command(file: str, output: str | None, png: str | None, encoding: str, objects: str, time_limit: float, seed: int, search: str,
             max_skeletons: int, samples: int, state_space: str, driver: str | None, start: str | None, goal: str | None, suspicious: str | None,
             hazard_radius: float, radius: float, inspect_range: float) -> None:
@@ -70,8 +79,13 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     from sgplan.plan import write_plan
     from sgplan.solve import OBJECT_MODES, SolveOptions, solve
 
-    if time_limit <= 0:
-        raise InputError("--time-limit must be positive")
+    from sgplan.io import output_target
+
+    if output is not None and output == png:
+        raise InputError(f"-o and --png name the same output {output!r}")
+    for out in (output, png):  # an unwritable name is reported before the work, not after
+        if out is not None:
+            output_target(out)
     obj_sel: str | tuple[str, ...] = objects if objects in OBJECT_MODES else tuple(o.strip() for o in objects.split(",") if o.strip())
     problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range)
     if isinstance(obj_sel, tuple):
@@ -85,10 +99,8 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     with console.status("solving", spinner="dots") as status:
         result = solve(problem, opts, progress=lambda msg: status.update(msg))
     plan = result.plan
-    if output == "-":
-        sys.stdout.write(plan.to_json() + "\n")
-    elif output:
-        write_plan(plan, output)
+    if output is not None:
+        write_plan(plan, output)  # '-' is stdout
     if png:
         from sgplan.render import render
 

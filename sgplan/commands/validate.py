@@ -6,16 +6,21 @@ import json
 
 import click
 
+from sgplan.commands._options import FiniteFloat, example
 from sgplan.errors import InvalidPlan
+from sgplan.verify import MAX_TOLERANCE
 
 
-@click.command()
+@click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json",
+                              "sgplan validate plan.json problems/alley.problem.json"))
 @click.argument("plan_file", metavar="PLAN", type=click.Path(dir_okay=False))
 @click.argument("problem_file", metavar="PROBLEM", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the verdict as one JSON object.")
-@click.option("--tolerance", type=float, default=1e-6, show_default=True, help="Geometric tolerance in metres.")
+@click.option("--tolerance", type=FiniteFloat(0.0, MAX_TOLERANCE), default=1e-6, show_default=True,
+              help="Geometric tolerance in metres, 0 to 0.01.")
 def command(plan_file: str, problem_file: str, as_json: bool, tolerance: float) -> None:
-    """Exit 0 if PLAN is a valid solution of PROBLEM, 1 naming the first violation otherwise."""
+    """Exit 0 if PLAN is a valid solution of PROBLEM, 1 naming the first violation otherwise
+    (`-` reads one of them from stdin)."""
     from sgplan.plan import load_plan
     from sgplan.problem import load_problem
     from sgplan.verify import verify_plan

@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 from sgplan.compile.names import SymbolMap
 from sgplan.goals import Formula, format_goal
-from sgplan.io import atomic_write_text
+from sgplan.io import write_file_set
 
 SYMBOLS_FORMAT = "sgplan-symbols/1"
 
@@ -95,9 +95,10 @@ class CompiledTask:
         }
 
     def write(self, directory: str | Path) -> None:
-        """domain.pddl, problem.pddl and symbols.json, each written atomically."""
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(d / "domain.pddl", self.domain_pddl)
-        atomic_write_text(d / "problem.pddl", self.problem_pddl)
-        atomic_write_text(d / "symbols.json", json.dumps(self.symbols_json(), indent=1) + "\n")
+        """domain.pddl, problem.pddl and symbols.json, replaced as one set (never a new domain
+        beside an old symbol map)."""
+        write_file_set(directory, {
+            "domain.pddl": self.domain_pddl.encode("utf-8"),
+            "problem.pddl": self.problem_pddl.encode("utf-8"),
+            "symbols.json": (json.dumps(self.symbols_json(), indent=1) + "\n").encode("utf-8"),
+        })

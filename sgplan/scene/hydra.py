@@ -12,7 +12,7 @@ Place footprints, by what the file holds:
   position, plus half of a corridor along each place-place edge.
 A corridor is split at its midpoint and each half is folded into the polygon of its end place
 (the halves overlap around the midpoint), so the free space (the union of traversable place
-polygons, DESIGN.md) contains every corridor and two places sharing an edge overlap.
+polygons, see the README) contains every corridor and two places sharing an edge overlap.
 
 z is dropped: a multi-floor graph becomes overlapping 2D polygons (kept simple on purpose).
 """
@@ -40,6 +40,7 @@ from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import SceneError
+from sgplan.scene.native import MAX_COORD
 from sgplan.scene.model import Place, Region, SceneGraph, SceneObject
 
 # Terrain names that a ground robot cannot drive on; every other terrain is traversable by
@@ -216,10 +217,7 @@ class _IdMaker:
 
 
 def _has_layer(graph: Any, layer: int, partition: int) -> bool:
-    try:
-        return bool(graph.has_layer(layer, partition))
-    except Exception:
-        return False
+    return bool(graph.has_layer(layer, partition))  # False for absent layers; no error to catch
 
 
 def _place_layer(graph: Any) -> tuple[int, int]:
@@ -232,16 +230,19 @@ def _place_layer(graph: Any) -> tuple[int, int]:
 
 
 def _labelspace(graph: Any, layer: int, partition: int) -> dict[int, str]:
+    # An absent labelspace is an empty one; one that cannot be read would silently turn every
+    # place into traversable floor, so it is an error that says so.
     try:
         ls = graph.get_labelspace(layer, partition)
         names = ls.labels_to_names
         return {int(k): str(v) for k, v in (names() if callable(names) else names).items()}
-    except Exception:
-        return {}
+    except (RuntimeError, TypeError, ValueError, AttributeError) as e:
+        raise SceneError(f"cannot read the labelspace of layer {layer} partition {partition}: {e}") from None
 
 
 def _finite(v: Any) -> bool:
-    return v is not None and all(math.isfinite(float(c)) for c in v)
+    """Finite and within MAX_COORD metres: beyond that, geometry overflows (GEOS, matplotlib)."""
+    return v is not None and all(abs(float(c)) <= MAX_COORD for c in v)
 
 
 def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
@@ -250,7 +251,7 @@ def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
         a = n.attributes
         pos = np.asarray(a.position, dtype=float)
         if pos.shape[0] < 2 or not _finite(pos[:2]):
-            raise SceneError(f"place {n.id.str()} has a non-finite position")
+            raise SceneError(f"place {n.id.str()} has a non-finite or out-of-range position")
         boundary: tuple[tuple[float, float], ...] = ()
         distance = None
         if is_mesh:
@@ -258,6 +259,8 @@ def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
             boundary = tuple(p for p in pts if _finite(p))
         else:
             d = float(getattr(a, "distance", 0.0))
+            if math.isfinite(d) and abs(d) > MAX_COORD:
+                raise SceneError(f"place {n.id.str()}: distance {d:g} is out of range (<= {MAX_COORD:g} m)")
             distance = d if math.isfinite(d) else 0.0
         out.append(
             _PlaceNode(
@@ -490,15 +493,13 @@ def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Plac
 
 def _object_radius(attrs: Any) -> float:
     """Half the bounding box's xy diagonal: the disk covers the box from every heading."""
-    try:
-        bb = attrs.bounding_box
-        if bb.is_valid():
-            dx, dy = (float(v) for v in list(bb.dimensions)[:2])
-            r = 0.5 * math.hypot(dx, dy)
-            if math.isfinite(r) and r > 0:
-                return r
-    except Exception:
-        pass
+    bb = getattr(attrs, "bounding_box", None)  # object nodes without one get the default disk
+    if bb is not None and bb.is_valid():
+        dx, dy = (float(v) for v in list(bb.dimensions)[:2])
+        r = 0.5 * math.hypot(dx, dy)
+        if math.isfinite(r) and r > 0:
+            return r
+    _log.debug("object without a usable bounding box: radius %g m", DEFAULT_OBJECT_RADIUS)
     return DEFAULT_OBJECT_RADIUS
 
 

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import tempfile
 from collections.abc import Collection
 from pathlib import Path
+from typing import Any
 
 from sgplan.errors import SceneError
-from sgplan.io import read_json
+from sgplan.io import check_input_file, is_stdio, read_json
 from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import FORMAT, scene_from_dict
 
@@ -18,8 +21,9 @@ def is_hydra_document(data: object) -> bool:
     )
 
 
-def load_scene(path: str | Path, traversable: Collection[str] | None = None) -> SceneGraph:
-    """Load any supported scene file: `sgplan-scene/1` JSON, or Hydra / Spark-DSG JSON or binary.
+def load_scene(path: str | Path, traversable: Collection[str] | None = None, data: Any = None) -> SceneGraph:
+    """Load any supported scene file: `sgplan-scene/1` JSON, or Hydra / Spark-DSG JSON or binary
+    (`-` reads JSON from standard input; `data`, if given, is the file's already parsed JSON).
 
     `traversable` names the terrain classes the robot may drive on (Hydra files only; the
     native format stores the flag per place).
@@ -28,17 +32,29 @@ def load_scene(path: str | Path, traversable: Collection[str] | None = None) -> 
 
     path = Path(path)
     if path.suffix == ".sparkdsg":
-        if not path.is_file():
-            raise SceneError(f"{path}: no such file")
+        check_input_file(path, SceneError)
         return _prefixed(path, lambda: load_hydra(path, traversable=traversable))
-    data = read_json(path, SceneError)
+    if data is None:
+        data = read_json(path, SceneError)
     if isinstance(data, dict) and data.get("format") == FORMAT:
         return _prefixed(path, lambda: scene_from_dict(data))
     if is_hydra_document(data):
+        if is_stdio(path):
+            return _prefixed(path, lambda: _hydra_from_stdin(data, traversable))
         return _prefixed(path, lambda: load_hydra(path, traversable=traversable))
     if isinstance(data, dict) and "format" in data:
         raise SceneError(f"{path}: unsupported format {data['format']!r} (expected {FORMAT!r} or Hydra JSON)")
     raise SceneError(f"{path}: neither an {FORMAT} scene nor a Hydra / Spark-DSG scene graph")
+
+
+def _hydra_from_stdin(data: Any, traversable: Collection[str] | None) -> SceneGraph:
+    """spark_dsg reads only files: hand it the document through a temporary one."""
+    from sgplan.scene.hydra import load_hydra
+
+    with tempfile.TemporaryDirectory(prefix="sgplan-stdin-") as d:
+        tmp = Path(d) / "stdin.json"
+        tmp.write_text(json.dumps(data), encoding="utf-8")
+        return load_hydra(tmp, traversable=traversable)
 
 
 def _prefixed(path: Path, fn):  # type: ignore[no-untyped-def]

@@ -15,10 +15,21 @@ from sgplan.scene.model import Place, Region, SceneGraph, SceneObject
 FORMAT = "sgplan-scene/1"
 
 
+MAX_COORD = 1e7  # metres (|value|): larger numbers are bad input, not geometry GEOS can handle
+
+
 def _num(v: Any, what: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise SceneError(f"{what}: expected a finite number, got {v!r}")
+    if not abs(v) <= MAX_COORD:  # also NaN, inf and integers too large for a float
+        raise SceneError(f"{what}: {str(v)[:20]} is out of range (|value| <= {MAX_COORD:g})")
     return float(v)
+
+
+def _flag(v: Any, what: str) -> bool:
+    if not isinstance(v, bool):
+        raise SceneError(f"{what}: expected true or false, got {str(v)[:20]}")
+    return v
 
 
 def _point(v: Any, what: str) -> tuple[float, float]:
@@ -79,7 +90,7 @@ def scene_from_dict(data: dict[str, Any]) -> SceneGraph:
                     id=pid,
                     polygon=Polygon(ring, holes),
                     terrain=str(p.get("terrain", "floor")),
-                    traversable=bool(p.get("traversable", True)),
+                    traversable=_flag(p.get("traversable", True), f"place {pid!r} traversable"),
                     region=None if p.get("region") is None else str(p["region"]),
                 )
             )

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from sgplan.compile import CompiledTask, PoseSymbol
 from sgplan.motion import MotionPlanner, MotionResult, inspection_poses, sample_poses_in_place
-from sgplan.plan import FollowPath, InspectObject, MotionStep
+from sgplan.plan import FollowPath, InspectObject, MotionStep, Report
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
 
@@ -147,7 +147,8 @@ class _Refiner:
                 obj = self.task.symbols.scene_id(act.args[0])
                 safe = safe | {obj}
                 steps = steps + (InspectObject(obj),)
-            # Other actions (reportHome) have no motion; the plan's action list carries them.
+            elif act.name.lower() == "reporthome":  # the robot is at a home pose: report from there
+                steps = steps + (Report(),)
             i += 1
         if i == len(self.skeleton):
             return steps, places

@@ -1,0 +1,45 @@
+"""Option types shared by the subcommands: numbers with a documented, enforced range."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import click
+
+
+class FiniteFloat(click.ParamType):
+    """A finite float in [low, high] (or (low, high] with `low_open`); NaN and inf are rejected,
+    which click.FloatRange lets through (every comparison with NaN is false)."""
+
+    name = "float"
+
+    def __init__(self, low: float, high: float, *, low_open: bool = False) -> None:
+        self.low, self.high, self.low_open = low, high, low_open
+
+    def _range(self) -> str:
+        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}]"
+
+    def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
+        return f"FLOAT{self._range()}"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> float:
+        if isinstance(value, float):
+            v = value
+        else:
+            try:
+                v = float(str(value))
+            except ValueError:
+                self.fail(f"{value!r} is not a number", param, ctx)
+        above = v > self.low if self.low_open else v >= self.low
+        if not (math.isfinite(v) and above and v <= self.high):
+            self.fail(f"{value!r} is not a finite number in {self._range()}", param, ctx)
+        return v
+
+
+SEED = click.IntRange(0, 2**32 - 1)  # what every random generator sgplan uses accepts
+
+
+def example(*lines: str) -> str:
+    """An epilog with commands a user can paste from the repository root (shipped files)."""
+    return "\b\nExample:\n" + "\n".join(f"  {line}" for line in lines)
