@@ -161,8 +161,11 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         out.flush()
         return
     if _is_stream(target):
-        with open(target, "wb") as f:  # /dev/full fails here with ENOSPC, as it should
-            f.write(data)
+        try:
+            with open(target, "wb") as f:  # /dev/full fails here with ENOSPC, as it should
+                f.write(data)
+        except OSError as e:
+            raise OSError(e.errno, e.strerror, str(path)) from None
         return
     target.parent.mkdir(parents=True, exist_ok=True)
     with _temp_beside(target, data) as tmp:
