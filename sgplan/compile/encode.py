@@ -119,9 +119,9 @@ def compile_problem(
         "pose": list(poses),
         "obj": [O(o) for o in kept_objs],
     }
-    domain = domain_text(encoding)
+    domain = domain_text(encoding, problem.domain)
     pname = "sgplan-" + re.sub(r"[^a-z0-9_-]+", "-", problem.name.lower())
-    text = problem_text(pname, encoding, objs, init, goal_text, domain_requirements(domain))
+    text = problem_text(pname, encoding, objs, init, goal_text, domain_requirements(domain), problem.domain)
     return CompiledTask(
         encoding=encoding,
         domain_pddl=domain,
@@ -136,6 +136,7 @@ def compile_problem(
         task_goal=sel.goal,
         start_pose=START_POSE,
         feedback=feedback,
+        domain=problem.domain,
     )
 
 

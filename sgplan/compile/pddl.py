@@ -6,10 +6,12 @@ import importlib.metadata
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
+from sgplan.compile.actions import ACTIONS, domain_file
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Formula, format_goal
 
 ENCODINGS = ("direct", "relaxed")
+DOMAINS = tuple(dict.fromkeys(d for d, _e in ACTIONS))
 
 
 def _domain_dirs() -> list[Path]:
@@ -26,10 +28,12 @@ def _domain_dirs() -> list[Path]:
     return dirs
 
 
-def domain_path(encoding: str) -> Path:
+def domain_path(encoding: str, domain: str = "inspection") -> Path:
     if encoding not in ENCODINGS:
         raise InputError(f"unknown encoding {encoding!r} (known: {', '.join(ENCODINGS)})")
-    name = f"inspection-{encoding}.pddl"
+    if domain not in DOMAINS:
+        raise InputError(f"unknown domain {domain!r} (known: {', '.join(DOMAINS)})")
+    name = domain_file(domain, encoding)
     for d in _domain_dirs():
         p = d / name
         if p.is_file():
@@ -37,8 +41,8 @@ def domain_path(encoding: str) -> Path:
     raise PlannerError(f"domain file {name} not found (looked in {', '.join(str(d) for d in _domain_dirs())})")
 
 
-def domain_text(encoding: str) -> str:
-    return domain_path(encoding).read_text(encoding="utf-8")
+def domain_text(encoding: str, domain: str = "inspection") -> str:
+    return domain_path(encoding, domain).read_text(encoding="utf-8")
 
 
 def domain_requirements(domain_pddl: str) -> tuple[str, ...]:
@@ -49,8 +53,8 @@ def domain_requirements(domain_pddl: str) -> tuple[str, ...]:
     return tuple(m.group(1).split()) if m else ()
 
 
-def domain_name(encoding: str) -> str:
-    return f"inspection-{encoding}"
+def domain_name(encoding: str, domain: str = "inspection") -> str:
+    return f"{domain}-{encoding}"
 
 
 def format_formula(f: Formula) -> str:
@@ -79,10 +83,11 @@ def problem_text(
     init: Iterable[tuple[str, ...]],
     goal: str,
     requirements: Sequence[str] = (),
+    domain: str = "inspection",
 ) -> str:
     """A PDDL problem: `objects` maps type -> names; `init` holds (predicate, *args) facts.
     `requirements` repeats the domain's: strict readers check the goal against the problem's own."""
-    out = [f"(define (problem {name})", f"  (:domain {domain_name(encoding)})"]
+    out = [f"(define (problem {name})", f"  (:domain {domain_name(encoding, domain)})"]
     if requirements:
         out.append(f"  (:requirements {' '.join(requirements)})")
     out.append("  (:objects")

@@ -9,6 +9,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal
 
+from sgplan.compile.actions import ActionSpec, spec_of
 from sgplan.compile.names import SymbolMap
 from sgplan.goals import Formula, format_goal
 from sgplan.io import write_file_set
@@ -57,10 +58,15 @@ class CompiledTask:
     task_goal: Formula | bool = True  # the goal the PDDL encodes (after pruning), over scene ids
     start_pose: str = "q0"
     feedback: Feedback = field(default_factory=Feedback)
+    domain: str = "inspection"
 
     def __post_init__(self) -> None:
         for k in ("place_reasons", "dropped_places", "poses"):
             object.__setattr__(self, k, _frozen(getattr(self, k)))
+
+    def action(self, name: str) -> ActionSpec:
+        """What the ground action `name` means (its domain and encoding are this task's)."""
+        return spec_of(name, self.domain, self.encoding)
 
     def place_of(self, pddl_name: str) -> str:
         return self.symbols.scene_id(pddl_name, "place")
@@ -82,6 +88,7 @@ class CompiledTask:
     def symbols_json(self) -> dict[str, Any]:
         return {
             "format": SYMBOLS_FORMAT,
+            "domain": self.domain,
             "encoding": self.encoding,
             "symbols": self.symbols.to_json(),
             "poses": {n: {"kind": p.kind, "place": p.place, "object": p.object} for n, p in self.poses.items()},

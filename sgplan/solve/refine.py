@@ -22,7 +22,6 @@ from sgplan.task import GroundAction
 
 XY = tuple[float, float]
 CERTAIN_FAILURES = frozenset({"blocked", "no place path"})
-MOVE_ACTIONS = frozenset({"moverelaxed", "moverelaxedtoinspect", "move", "movetoinspect"})
 
 
 @dataclass(frozen=True)
@@ -141,19 +140,21 @@ class _Refiner:
         self, i: int, here: XY, safe: frozenset[str], steps: tuple[MotionStep, ...], places: tuple[str, ...]
     ) -> _Move | tuple[tuple[MotionStep, ...], tuple[str, ...]]:
         """Apply the actions without choices from step i on; stop at the next move or the end."""
-        while i < len(self.skeleton) and self.skeleton[i].name.lower() not in MOVE_ACTIONS:
+        while i < len(self.skeleton) and not self.task.action(self.skeleton[i].name).is_move:
             act = self.skeleton[i]
-            if act.name.lower() == "inspect":
-                obj = self.task.symbols.scene_id(act.args[0])
+            spec = self.task.action(act.name)
+            if spec.yields == "InspectObject":
+                assert spec.object is not None
+                obj = self.task.symbols.scene_id(act.args[spec.object])
                 safe = safe | {obj}
                 steps = steps + (InspectObject(obj),)
-            elif act.name.lower() == "reporthome":  # the robot is at a home pose: report from there
+            elif spec.yields == "Report":  # the robot is at a home pose: report from there
                 steps = steps + (Report(),)
             i += 1
         if i == len(self.skeleton):
             return steps, places
         act = self.skeleton[i]
-        target = self.task.poses[act.args[1]]
+        target = self.task.poses[_arg(act, self.task.action(act.name).target)]
         hazards = {o: r for o, r in self.problem.suspicious.items() if o not in safe}
         cands = self._candidates(target, here, hazards)
         return _Move(i, here, safe, steps, places, act, target, hazards, cands)
@@ -178,7 +179,8 @@ class _Refiner:
         """
         if move.moved:
             return
-        q1, q2 = move.action.args[0], move.action.args[1]
+        spec = self.task.action(move.action.name)
+        q1, q2 = _arg(move.action, spec.source), _arg(move.action, spec.target)
         if not move.candidates:
             self.uncertain = True
             self.reason = f"step {move.index + 1} {move.action}: no free pose for {q2}"
@@ -190,6 +192,11 @@ class _Refiner:
                 self.outside.add((q1, q2))
         if not move.blockers:
             self.failed.add((q1, q2))
+
+
+def _arg(act: GroundAction, position: int | None) -> str:
+    assert position is not None, f"{act.name} has no such argument"
+    return act.args[position]
 
 
 def refine(
@@ -204,7 +211,7 @@ def refine(
     """Bind `skeleton`; `cache` carries planned motions from one call to the next."""
     t0 = time.perf_counter()
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
-    moves = sum(1 for a in skeleton if a.name.lower() in MOVE_ACTIONS)
+    moves = sum(1 for a in skeleton if task.action(a.name).is_move)
     r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache)
     found = r.run()
     steps, places = found if found is not None else (None, ())

@@ -7,7 +7,6 @@ failed motions) and a new task. Every plan is verified on the full scene before 
 
 from __future__ import annotations
 
-import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -23,7 +22,7 @@ from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.reachability import reachable_goal
-from sgplan.solve.refine import MOVE_ACTIONS, RefineOptions, RefineOutcome, refine
+from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, iter_skeletons
 from sgplan.verify import verify_plan
 
@@ -100,28 +99,23 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
     true |= {a for a, v in static_goal_values(task.goal, problem).items() if v}
     params: set[str] = set()
     for act in skeleton:
-        name = act.name.lower()
-        if name in MOVE_ACTIONS:
-            sym = task.poses[act.args[1]]
-            if sym.place is not None:
-                true.add(Atom("VisitedPlace", (sym.place,)))
-                params.add(sym.place)
-        elif name == "inspect":
-            true.add(Atom("Safe", (task.symbols.scene_id(act.args[0]),)))
-        elif name == "reporthome":
+        spec = task.action(act.name)
+        arg = lambda pos: task.symbols.scene_id(act.args[pos])  # noqa: E731
+        if spec.visits is not None:
+            true.add(Atom("VisitedPlace", (arg(spec.visits),)))
+            params.add(arg(spec.visits))
+        if spec.effect == "inspect" and spec.object is not None:
+            true.add(Atom("Safe", (arg(spec.object),)))
+        if spec.effect == "report":
             true.add(Atom("Reported", ()))
-            params.add(task.symbols.scene_id(act.args[1]))
+        if spec.place is not None:
+            params.add(arg(spec.place))
     return true, params
 
 
-def _action_spellings(domain_pddl: str) -> dict[str, str]:
-    """Lower-case action name -> its spelling in the domain file (Fast Downward lower-cases)."""
-    return {m.lower(): m for m in re.findall(r"\(:action\s+([^\s()]+)", domain_pddl, flags=re.IGNORECASE)}
-
-
 def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Action, ...]:
-    names = _action_spellings(task.domain_pddl)
-    return tuple(Action(names.get(a.name.lower(), a.name), tuple(a.args)) for a in skeleton)
+    # Fast Downward lower-cases names; the plan spells them as the domain file does.
+    return tuple(Action(task.action(a.name).name, tuple(a.args)) for a in skeleton)
 
 
 def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Progress | None = None) -> SolveResult:

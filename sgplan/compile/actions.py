@@ -1,0 +1,105 @@
+"""What every action of every domain and encoding means to sgplan, in one table.
+
+Compilation, refinement, the solver's symbolic final state and the verifier read these
+descriptions; no other module names an action or an argument position. A test parses the real
+domain files and fails when a file and this table disagree (a missing action, another arity).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from sgplan.errors import InputError
+
+Effect = Literal["move", "inspect", "pick", "place", "report"]
+Primitive = Literal["FollowPath", "InspectObject", "Pick", "Place", "Report"]
+
+
+@dataclass(frozen=True)
+class ActionSpec:
+    """One PDDL action: its parameter types and which argument plays which part.
+
+    Positions index the ground action's arguments. `source`/`target`: the poses a move leaves and
+    reaches; `at`: the pose a non-move action needs the robot at; `visits`: the place a move marks
+    visited; `place`: the place a non-move action names (a report's base, a placement's
+    destination); `object`: the object acted on, which must lie within `needs` of the robot;
+    `carries`: "take" when the hand starts holding the object, "release" when it lets go;
+    `yields`: the motion primitive refinement emits.
+    """
+
+    name: str  # spelling in the domain file; Fast Downward lower-cases it
+    params: tuple[str, ...]  # PDDL types, in order
+    effect: Effect
+    source: int | None = None
+    target: int | None = None
+    at: int | None = None
+    visits: int | None = None
+    place: int | None = None
+    object: int | None = None
+    needs: Literal["inspect_range", "reach"] | None = None
+    carries: Literal["take", "release"] | None = None
+    yields: Primitive | None = None
+
+    @property
+    def arity(self) -> int:
+        return len(self.params)
+
+    @property
+    def is_move(self) -> bool:
+        return self.effect == "move"
+
+
+def _move(name: str, last: str, visits: bool) -> ActionSpec:
+    """A move (q1 q2 X): X is the target's place (marked visited) or the object it serves."""
+    return ActionSpec(name, ("pose", "pose", last), "move", source=0, target=1, visits=2 if visits else None, yields="FollowPath")
+
+
+_INSPECT = ActionSpec("inspect", ("obj", "pose"), "inspect", at=1, object=0, needs="inspect_range", yields="InspectObject")
+_REPORT = ActionSpec("reportHome", ("pose", "place"), "report", at=0, place=1, yields="Report")
+
+_INSPECTION = {
+    "relaxed": (
+        _move("moveRelaxed", "place", True),
+        _move("moveRelaxedToInspect", "obj", False),
+        _INSPECT,
+        _REPORT,
+    ),
+    "direct": (
+        _move("move", "place", True),
+        _move("moveToInspect", "obj", False),
+        _INSPECT,
+        _REPORT,
+    ),
+}
+
+ACTIONS: dict[tuple[str, str], tuple[ActionSpec, ...]] = {
+    ("inspection", enc): specs for enc, specs in _INSPECTION.items()
+}
+
+
+def domain_file(domain: str, encoding: str) -> str:
+    """The file name under domains/ that holds `domain` in `encoding`."""
+    return f"{domain}-{encoding}.pddl"
+
+
+def actions_of(domain: str, encoding: str) -> tuple[ActionSpec, ...]:
+    try:
+        return ACTIONS[(domain, encoding)]
+    except KeyError:
+        known = ", ".join(f"{d}/{e}" for d, e in ACTIONS)
+        raise InputError(f"no actions for domain {domain!r} in encoding {encoding!r} (known: {known})") from None
+
+
+def action_index(domain: str, encoding: str) -> dict[str, ActionSpec]:
+    """Lower-case name -> description (PDDL names are case-insensitive)."""
+    return {a.name.lower(): a for a in actions_of(domain, encoding)}
+
+
+def spec_of(name: str, domain: str, encoding: str) -> ActionSpec:
+    """The description of a ground action's name; InputError for a name the domain lacks."""
+    spec = action_index(domain, encoding).get(name.lower())
+    if spec is None:
+        raise InputError(f"action {name!r} is not in the {domain} domain ({encoding} encoding)")
+    return spec
+
