@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+import signal
 import sys
 import warnings
 from typing import Any, NoReturn
@@ -105,7 +106,18 @@ def cli(verbose: int) -> None:
     logging.basicConfig(level=level, stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
 
 
+def _exit_on_signal(signum: int, _frame: object) -> None:
+    """SIGTERM / SIGHUP end sgplan as an exception would: ``with`` blocks close the planner
+    workers, which kill what they run and remove their directories, before the process exits."""
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_IGN)  # a second signal must not cut the clean-up short
+    click.echo(f"sgplan: error: stopped by {signal.Signals(signum).name}", err=True)
+    raise SystemExit(128 + signum)
+
+
 def main() -> None:
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _exit_on_signal)
     cli(prog_name="sgplan")
 
 

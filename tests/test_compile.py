@@ -19,13 +19,21 @@ from pddl.parser.problem import ProblemParser, ProblemTransformer
 from sgplan.task import locate_driver
 from sgplan.compile import CompiledTask, Feedback, compile_problem, decode, pddl_name
 from sgplan.compile.names import NAME_RE, SymbolMap
-from sgplan.errors import InputError
+from sgplan.errors import InputError, PlannerError
 from sgplan.goals import format_goal, parse_goal, sample_goal
 from sgplan.problem import Problem, Robot, load_problem
 from sgplan.scene.native import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
-DRIVER = locate_driver()
+
+
+def fd_driver() -> Path:
+    """The installed Fast Downward driver, located when a test needs it: without the planner
+    those tests skip and the rest of the module still runs."""
+    try:
+        return locate_driver()
+    except PlannerError as exc:
+        pytest.skip(str(exc))
 
 
 # --- helpers -------------------------------------------------------------------------------
@@ -73,7 +81,7 @@ def check_readers(task: CompiledTask, directory: Path, *, unified_planning: bool
     _StrictProblemParser()(prob.read_text())
     if unified_planning:
         PDDLReader().parse_problem(str(dom), str(prob))
-    r = subprocess.run([sys.executable, str(DRIVER), "--translate", str(dom), str(prob)],
+    r = subprocess.run([sys.executable, str(fd_driver()), "--translate", str(dom), str(prob)],
                        cwd=directory, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
 
@@ -81,7 +89,7 @@ def check_readers(task: CompiledTask, directory: Path, *, unified_planning: bool
 def fd_plan(task: CompiledTask, directory: Path) -> list[tuple[str, ...]]:
     task.write(directory)
     r = subprocess.run(
-        [sys.executable, str(DRIVER), "--plan-file", "plan.txt", "--alias", "lama-first",
+        [sys.executable, str(fd_driver()), "--plan-file", "plan.txt", "--alias", "lama-first",
          "domain.pddl", "problem.pddl"], cwd=directory, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout[-2000:]
     steps = []

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import shlex
+import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -23,6 +24,7 @@ from sgplan.task import (
     PlannerConfig,
     PlannerResult,
     PlannerStatus,
+    TaskPlanner,
     enumerate_skeletons,
     forbid_plans,
     iter_skeletons,
@@ -54,7 +56,9 @@ def validate(domain: str, problem: str, plan) -> str:
 
 
 def work_dir(result: PlannerResult) -> Path:
-    return Path(result.command[result.command.index("--plan-file") + 1]).parent
+    words = shlex.split(result.commands[0])
+    assert words[0] == "cd"
+    return Path(words[1])
 
 
 def mv(a: str, b: str) -> GroundAction:
@@ -107,8 +111,18 @@ def test_search_string_config_runs_an_optimal_search():
     )
     assert r.status is PlannerStatus.SOLVED
     assert r.plan in ((mv("a", "b"), mv("b", "c")), (mv("a", "c"), mv("c", "b")))
+    assert "--search 'astar(blind())'" in r.commands[0]
+
+
+def test_a_driver_gets_search_after_the_input_files(tmp_path):
     # --search is a component option: it must follow the input files; --alias precedes them.
-    assert r.command.index("--search") > r.command.index(str(work_dir(r) / "problem.pddl"))
+    r = run_fast_downward(
+        pddl("visit-domain.pddl"), pddl("visit-two.pddl"), PlannerConfig(search="astar(blind())", driver=locate_driver())
+    )
+    assert r.status is PlannerStatus.SOLVED, r.message
+    words = shlex.split(r.commands[0])
+    assert words.index("--search") > words.index("problem.pddl")
+    assert r.plan in ((mv("a", "b"), mv("b", "c")), (mv("a", "c"), mv("c", "b")))
 
 
 def test_proved_unsolvable():
@@ -210,6 +224,7 @@ def test_locate_driver_finds_the_installed_planner():
 
 
 def test_parallel_calls_never_share_files(tmp_path, monkeypatch):
+    # Eight threads share one pool: eight workers, eight private directories, eight right plans.
     monkeypatch.chdir(tmp_path)  # FD's defaults (sas_plan, output.sas) would land here
     dom = pddl("visit-domain.pddl")
     places = [f"p{i}" for i in range(8)]
@@ -218,8 +233,8 @@ def test_parallel_calls_never_share_files(tmp_path, monkeypatch):
         f" (:init (at a) (visited a)) (:goal (visited {p})))"
         for i, p in enumerate(places)
     ]
-    with ThreadPoolExecutor(max_workers=8) as pool:
-        results = list(pool.map(lambda prob: run_fast_downward(dom, prob), problems))
+    with TaskPlanner() as planner, ThreadPoolExecutor(max_workers=8) as pool:
+        results = list(pool.map(lambda prob: run_fast_downward(dom, prob, planner=planner), problems))
     for p, r in zip(places, results):
         assert r.status is PlannerStatus.SOLVED, r.message
         assert r.plan == (mv("a", p),)
@@ -235,18 +250,25 @@ def test_planner_output_stays_off_our_stdout(capfd):
     assert out == "" and "Translating" not in err
 
 
-def test_command_line_is_logged_copyably(caplog):
+def test_command_line_is_logged_and_re_runs_by_hand(caplog, tmp_path):
+    dom, prob = pddl("visit-domain.pddl"), pddl("visit-two.pddl")
     with caplog.at_level(logging.INFO, logger="sgplan.task.fd"):
-        r = run_fast_downward(pddl("visit-domain.pddl"), pddl("visit-two.pddl"))
+        r = run_fast_downward(dom, prob)
     lines = [rec.getMessage() for rec in caplog.records if rec.name == "sgplan.task.fd"]
     assert len(lines) == 1
-    logged = shlex.split(lines[0].split(": ", 1)[1])
-    assert tuple(logged) == r.command
-    assert logged[:2] == [sys.executable, str(locate_driver())]
-    assert logged[logged.index("--alias") + 1] == "lama-first"
-    assert logged.index("--alias") < logged.index(str(work_dir(r) / "domain.pddl"))
-    assert logged[logged.index("--overall-time-limit") + 1] == "30s"
-    assert logged[logged.index("--overall-memory-limit") + 1] == "2000M"
+    assert "limits 30s CPU, 2000 MB" in lines[0]
+    line = lines[0].split(": ", 1)[1]
+    assert line == r.commands[0]
+    words = shlex.split(line)
+    assert words[2:3] == ["&&"] and words[3] == sys.executable
+    assert words[4:7] == ["-m", "fast_downward.translate", "domain.pddl"]
+    assert words[words.index("--search") + 1].startswith("let(hlm,")  # lama-first, expanded
+    # The line is what a user pastes: in a directory with the same two files it gives the same plan.
+    (tmp_path / "domain.pddl").write_text(dom)
+    (tmp_path / "problem.pddl").write_text(prob)
+    rerun = line.replace(f"cd {shlex.quote(str(work_dir(r)))}", f"cd {shlex.quote(str(tmp_path))}")
+    subprocess.run(["bash", "-c", rerun], check=True, capture_output=True)
+    assert parse_plan((tmp_path / "plan").read_text())[0] == r.plan
 
 
 @pytest.mark.slow

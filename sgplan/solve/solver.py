@@ -23,7 +23,7 @@ from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.reachability import reachable_goal
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
-from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, iter_skeletons
+from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons
 from sgplan.verify import verify_plan
 
 OBJECT_MODES = ("incremental", "all", "goal")
@@ -37,8 +37,9 @@ class SolveOptions:
     time_limit: float = 60.0
     seed: int = 0
     search: str = "lama-first"
-    planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left
+    planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left of time_limit
     max_skeletons: int = 5  # per compiled task, before giving up on it
+    distinct: str = "actions"  # how skeletons of one task differ (sgplan.task.DISTINCT)
     samples: int = 3  # per optimistic pose, first try
     max_samples: int = 12  # adaptive: doubled up to this before a skeleton's motions are given up
     motion_budget: int = 60
@@ -118,8 +119,19 @@ def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Acti
     return tuple(Action(task.action(a.name).name, tuple(a.args)) for a in skeleton)
 
 
-def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Progress | None = None) -> SolveResult:
-    """Solve `problem`; the returned plan's status is solved, infeasible or timeout."""
+def solve(
+    problem: Problem, options: SolveOptions = SolveOptions(), progress: Progress | None = None,
+    task_planner: TaskPlanner | None = None,
+) -> SolveResult:
+    """Solve `problem`; the returned plan's status is solved, infeasible or timeout.
+
+    ``task_planner``: the Fast Downward worker pool to use (a benchmark shares one over many solves);
+    without it the solve starts its own and closes it before returning.
+    """
+    if task_planner is None:
+        with TaskPlanner() as own:
+            own.prestart()  # the worker starts up while the goal is checked and the task compiled
+            return solve(problem, options, progress, own)
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
     deadline = t0 + options.time_limit
@@ -161,17 +173,22 @@ def solve(problem: Problem, options: SolveOptions = SolveOptions(), progress: Pr
         stats.tasks_compiled += 1
         say(f"task {stats.tasks_compiled}: {len(task.places)} places, {len(task.objects)} objects ({options.encoding})")
         learnt: Feedback | None = None
-        remaining = deadline - time.perf_counter()
-        config = PlannerConfig(search=options.search, time_limit=max(1.0, min(options.planner_time_limit, remaining)), driver=options.driver)
-        for res in iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=options.max_skeletons):
-            stats.planner_calls += 1
+        config = PlannerConfig(search=options.search, time_limit=options.planner_time_limit, driver=options.driver)
+        skeletons = iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=options.max_skeletons,
+                                   planner=task_planner, budget=lambda: deadline - time.perf_counter(), distinct=options.distinct)
+        for res in skeletons:
+            if res.commands:  # a call was made (not "no time left")
+                stats.planner_calls += 1
             stats.time_task += res.wall_time
             if res.status == PlannerStatus.TIMEOUT:
-                return finish("timeout", f"Fast Downward reached its time limit ({config.time_limit:g} s)")
+                return finish("timeout", f"time limit reached at the task level ({res.message})")
             if res.status == PlannerStatus.UNSOLVABLE:
                 break
+            if res.status == PlannerStatus.INCOMPLETE:
+                stats.failures.append(f"the task planner gave up without a plan ({res.message})")
+                break
             if res.status != PlannerStatus.SOLVED or res.plan is None:
-                raise PlannerError(f"Fast Downward {res.status.value}: {res.message}")
+                raise PlannerError(res.message)
             skeleton = tuple(res.plan)
             stats.skeletons_tried += 1
             say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")

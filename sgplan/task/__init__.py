@@ -9,13 +9,16 @@ from sgplan.task.fd import (
     parse_plan,
     run_fast_downward,
 )
-from sgplan.task.skeletons import enumerate_skeletons, forbid_plans, iter_skeletons
+from sgplan.task.runner import TaskPlanner
+from sgplan.task.skeletons import DISTINCT, enumerate_skeletons, forbid_plans, iter_skeletons
 
 __all__ = [
+    "DISTINCT",
     "GroundAction",
     "PlannerConfig",
     "PlannerResult",
     "PlannerStatus",
+    "TaskPlanner",
     "enumerate_skeletons",
     "forbid_plans",
     "iter_skeletons",

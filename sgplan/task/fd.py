@@ -1,9 +1,10 @@
 """Run the real Fast Downward planner (PyPI ``up-fast-downward``) on PDDL text.
 
-Every call runs in its own temporary directory (FD writes its SAS and plan files to disk, and two
-runs sharing a directory corrupt each other), in its own process group (so a wall-clock backstop
-can kill the driver, the translator and the search binary together), with its output captured in
-files in that directory (so the translator's chatter never reaches our stdout).
+Calls go through a planner worker (``sgplan.task.worker``, via ``TaskPlanner``) that imported the
+translator once: per call it translates in a fresh forked child and runs the ``downward`` search
+binary as its own process, each in the call's private directory under CPU and memory limits, so a
+call costs milliseconds instead of the driver's start-up. With a driver given (``--planner``), or
+an alias the driver resolves to a portfolio, the worker runs ``fast-downward.py`` itself.
 """
 
 from __future__ import annotations
@@ -11,31 +12,30 @@ from __future__ import annotations
 import ast
 import importlib.util
 import logging
-import math
-import os
 import re
 import shlex
 import signal
-import subprocess
-import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
+from typing import Any
 
 from sgplan.errors import PlannerError
+from sgplan.task.runner import TaskPlanner
 
 log = logging.getLogger(__name__)
 
-#: Seconds the wall-clock backstop waits beyond the time limit FD enforces itself (FD's limit is
-#: CPU time, set with setrlimit; a loaded machine or a hung child needs the wall clock too).
+#: Seconds a driver (``--planner``) gets beyond its time limit before its process group is killed
+#: (the driver's limit is CPU time; a loaded machine or a hung child needs the wall clock too), and
+#: the client waits for a worker beyond that.
 BACKSTOP_GRACE_S = 5.0
 
 
 class PlannerStatus(str, Enum):
     SOLVED = "solved"
-    UNSOLVABLE = "unsolvable"
+    UNSOLVABLE = "unsolvable"  # proved: the task has no plan
+    INCOMPLETE = "incomplete"  # an incomplete search gave up: no plan found, nothing proved
     TIMEOUT = "timeout"
     OUT_OF_MEMORY = "out_of_memory"
     UNSUPPORTED = "unsupported"
@@ -69,9 +69,11 @@ class PlannerResult:
     plan: tuple[GroundAction, ...] | None
     cost: float | None
     wall_time: float
-    command: tuple[str, ...]
+    commands: tuple[str, ...]  # shell lines that re-run the call by hand (``cd WORK && ...``)
     returncode: int | None
     message: str
+    time_translate: float = 0.0
+    time_search: float = 0.0
 
 
 # FD exit codes (driver/returncodes.py of FD 26.x).
@@ -82,7 +84,8 @@ _EXIT_STATUS = {
     3: PlannerStatus.SOLVED,
     10: PlannerStatus.UNSOLVABLE,  # translator proved it
     11: PlannerStatus.UNSOLVABLE,
-    12: PlannerStatus.UNSOLVABLE,  # search space exhausted by an incomplete search
+    12: PlannerStatus.INCOMPLETE,  # search space exhausted by an incomplete search
+    13: PlannerStatus.INCOMPLETE,  # unsolvable within a cost bound: not a proof without one
     20: PlannerStatus.OUT_OF_MEMORY,
     21: PlannerStatus.TIMEOUT,
     22: PlannerStatus.OUT_OF_MEMORY,
@@ -95,7 +98,8 @@ _EXIT_STATUS = {
 _EXIT_TEXT = {
     10: "translator proved the task unsolvable",
     11: "search proved the task unsolvable",
-    12: "search space exhausted without a plan (incomplete search)",
+    12: "search gave up without a plan (incomplete search: not a proof of unsolvability)",
+    13: "search found no plan within the cost bound",
     20: "translator ran out of memory",
     21: "translator ran out of time",
     22: "search ran out of memory",
@@ -143,20 +147,6 @@ def parse_plan(text: str) -> tuple[tuple[GroundAction, ...], float | None]:
     return tuple(steps), cost
 
 
-def _plan_text(plan_file: Path) -> str | None:
-    """The plan FD wrote: ``plan_file``, or the last of ``plan_file.N`` (anytime configs)."""
-    if plan_file.is_file():
-        return plan_file.read_text()
-    numbered = []
-    for p in plan_file.parent.glob(plan_file.name + ".*"):
-        suffix = p.name[len(plan_file.name) + 1 :]
-        if suffix.isdigit():
-            numbered.append((int(suffix), p))
-    if not numbered:
-        return None
-    return max(numbered)[1].read_text()
-
-
 # Driver lines that say nothing about why FD failed.
 _NOISE = ("INFO ", "Driver aborting", "translate exit code", "search exit code", "Remove intermediate")
 
@@ -179,112 +169,100 @@ def _diagnostic(stderr: str, stdout: str) -> str:
     return "(no output)"
 
 
-def _build_command(driver: Path, work: Path, config: PlannerConfig) -> list[str]:
-    t = max(1, math.ceil(config.time_limit))  # the driver takes whole seconds only
-    cmd = [
-        sys.executable,
-        str(driver),
-        "--overall-time-limit",
-        f"{t}s",
-        "--overall-memory-limit",
-        f"{int(config.memory_limit_mb)}M",
-        "--plan-file",
-        str(work / "plan"),
-        "--sas-file",
-        str(work / "output.sas"),
-    ]
-    files = [str(work / "domain.pddl"), str(work / "problem.pddl")]
-    # Driver options come before the input files, component options (--search) after them.
-    if "(" in config.search:
-        return cmd + files + ["--search", config.search]
-    return cmd + ["--alias", config.search] + files
+
+def _shell_line(work: str, commands: list[list[str]]) -> str:
+    """One line a user can paste: ``cd WORK && translate && search < output.sas``."""
+    parts = [shlex.join(cmd[: cmd.index("<")]) + " < " + shlex.quote(cmd[-1]) if "<" in cmd else shlex.join(cmd)
+             for cmd in commands]
+    return " && ".join([f"cd {shlex.quote(work)}", *parts])
 
 
-def _kill_group(proc: subprocess.Popen[bytes]) -> None:
+def _signal_name(rc: int) -> str:
     try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
+        return signal.Signals(-rc).name
+    except ValueError:
+        return f"signal {-rc}"
+
+
+def _failure(reply: dict[str, Any], rc: int, status: PlannerStatus, who: str) -> str:
+    if rc < 0:
+        return f"Fast Downward {who} crashed (killed by {_signal_name(rc)}): {_diagnostic(reply.get('err', ''), reply.get('out', ''))}"
+    if status in (PlannerStatus.ERROR, PlannerStatus.UNSUPPORTED):
+        return f"Fast Downward {who} exited {rc}: {_diagnostic(reply.get('err', ''), reply.get('out', ''))}"
+    return _EXIT_TEXT.get(rc, f"Fast Downward {who} exited {rc}")
+
+
+def _solved(reply: dict[str, Any], rc: int, base: dict[str, Any], who: str) -> PlannerResult:
+    if reply.get("plan_error"):
+        return PlannerResult(PlannerStatus.ERROR, None, None, **base, returncode=rc,
+                             message=f"unreadable Fast Downward output: {reply['plan_error']}")
+    if reply.get("plan") is None:
+        return PlannerResult(PlannerStatus.ERROR, None, None, **base, returncode=rc,
+                             message=f"Fast Downward {who} exited {rc} without a plan file: "
+                                     f"{_diagnostic(reply.get('err', ''), reply.get('out', ''))}")
+    try:
+        plan, cost = parse_plan(reply["plan"])
+    except PlannerError as exc:
+        return PlannerResult(PlannerStatus.ERROR, None, None, **base, returncode=rc, message=str(exc))
+    text = f"plan of {len(plan)} steps" + (f", cost {cost:g}" if cost is not None else "")
+    return PlannerResult(PlannerStatus.SOLVED, plan, cost, **base, returncode=rc, message=text)
+
+
+def _result(reply: dict[str, Any], config: PlannerConfig, driver: Path, wall: float, commands: tuple[str, ...]) -> PlannerResult:
+    """Map a worker's answer to a result, with the statuses of FD's exit codes."""
+    base: dict[str, Any] = {"wall_time": wall, "commands": commands,
+                            "time_translate": reply.get("t_translate", 0.0), "time_search": reply.get("t_search", 0.0)}
+    if "error" in reply:
+        return PlannerResult(PlannerStatus.ERROR, None, None, **base, returncode=None,
+                             message=f"the planner worker failed: {reply['error']}")
+    if reply.get("backstop") or reply.get("wall_killed"):
+        return PlannerResult(PlannerStatus.TIMEOUT, None, None, **base, returncode=None,
+                             message=f"Fast Downward killed after {wall:.1f} s wall clock (limit {config.time_limit:g} s)")
+    rc = int(reply["rc"])
+    who = {"translate": "translator", "search": "search", "driver": f"driver {driver}"}[reply["stage"]]
+    status = _EXIT_STATUS.get(rc, PlannerStatus.ERROR)
+    if reply["stage"] == "driver" and rc in (-signal.SIGXCPU, 256 - signal.SIGXCPU):
+        status = PlannerStatus.TIMEOUT  # the driver's translator dies of the CPU rlimit's signal
+    if reply["stage"] == "translate" and status is PlannerStatus.SOLVED:
+        status = PlannerStatus.ERROR  # the translator exits 0 or fails; 1-3 are search codes
+    if status is PlannerStatus.SOLVED:
+        return _solved(reply, rc, base, who)
+    return PlannerResult(status, None, None, **base, returncode=rc, message=_failure(reply, rc, status, who))
+
+
+def _request(domain_pddl: str, problem_pddl: str, config: PlannerConfig, driver: Path) -> dict[str, Any]:
+    return {"domain": domain_pddl, "problem": problem_pddl, "driver": str(driver), "fast": config.driver is None,
+            "search": config.search, "time_limit": config.time_limit, "memory_limit_mb": int(config.memory_limit_mb),
+            "grace": BACKSTOP_GRACE_S}
 
 
 def run_fast_downward(
-    domain_pddl: str, problem_pddl: str, config: PlannerConfig = PlannerConfig()
+    domain_pddl: str, problem_pddl: str, config: PlannerConfig = PlannerConfig(), planner: TaskPlanner | None = None
 ) -> PlannerResult:
-    """Plan with Fast Downward; never raises for planner failures, reports them in the status."""
+    """Plan with Fast Downward; never raises for planner failures, reports them in the status.
+
+    ``planner``: the worker pool to use (a solve keeps one for all its calls); without it a pool
+    is started for this call alone, which adds the worker's start-up (tens of milliseconds).
+    """
+    if planner is None:
+        with TaskPlanner() as own:
+            return run_fast_downward(domain_pddl, problem_pddl, config, own)
     start = time.monotonic()
     try:
-        driver = config.driver if config.driver is not None else locate_driver()
+        driver = Path(config.driver).absolute() if config.driver is not None else locate_driver()
     except PlannerError as exc:
         return PlannerResult(PlannerStatus.ERROR, None, None, 0.0, (), None, str(exc))
-    driver = Path(driver).absolute()  # FD runs with cwd = its temp dir
     if not driver.is_file():
-        return PlannerResult(
-            PlannerStatus.ERROR, None, None, 0.0, (), None,
-            f"Fast Downward driver not found: {driver}",
-        )
+        return PlannerResult(PlannerStatus.ERROR, None, None, 0.0, (), None, f"Fast Downward driver not found: {driver}")
+    commands: list[str] = []
 
-    with tempfile.TemporaryDirectory(prefix="sgplan-fd-") as tmp:
-        work = Path(tmp)
-        (work / "domain.pddl").write_text(domain_pddl)
-        (work / "problem.pddl").write_text(problem_pddl)
-        cmd = _build_command(driver, work, config)
-        log.info("fast downward: %s", shlex.join(cmd))
-        out_path, err_path = work / "stdout.log", work / "stderr.log"
-        timed_out = False
-        with open(out_path, "wb") as out, open(err_path, "wb") as err:
-            try:
-                proc = subprocess.Popen(
-                    cmd, cwd=work, stdin=subprocess.DEVNULL, stdout=out, stderr=err,
-                    start_new_session=True,  # own process group: the backstop kills all of it
-                )
-            except OSError as exc:
-                return PlannerResult(
-                    PlannerStatus.ERROR, None, None, time.monotonic() - start, tuple(cmd), None,
-                    f"cannot start Fast Downward driver {driver}: {exc}",
-                )
-            try:
-                proc.wait(timeout=config.time_limit + BACKSTOP_GRACE_S)
-            except subprocess.TimeoutExpired:
-                timed_out = True
-                _kill_group(proc)
-                proc.wait()
-            except BaseException:
-                # A KeyboardInterrupt must not leave FD running.
-                _kill_group(proc)
-                proc.wait()
-                raise
-        wall = time.monotonic() - start
-        rc = proc.returncode
-        if timed_out:
-            return PlannerResult(
-                PlannerStatus.TIMEOUT, None, None, wall, tuple(cmd), None,
-                f"Fast Downward killed after {wall:.1f} s wall clock (limit {config.time_limit} s)",
-            )
-        stdout = out_path.read_text(errors="replace")
-        stderr = err_path.read_text(errors="replace")
-        status = _EXIT_STATUS.get(rc, PlannerStatus.ERROR)
-        if rc in (-signal.SIGXCPU, 256 - signal.SIGXCPU):
-            # The translator (Python) dies of the CPU rlimit's signal instead of exiting 21.
-            status = PlannerStatus.TIMEOUT
-        if status is PlannerStatus.SOLVED:
-            text = _plan_text(work / "plan")
-            if text is None:
-                return PlannerResult(
-                    PlannerStatus.ERROR, None, None, wall, tuple(cmd), rc,
-                    f"Fast Downward ({driver}) exited {rc} without a plan file: "
-                    f"{_diagnostic(stderr, stdout)}",
-                )
-            try:
-                plan, cost = parse_plan(text)
-            except PlannerError as exc:
-                return PlannerResult(PlannerStatus.ERROR, None, None, wall, tuple(cmd), rc, str(exc))
-            return PlannerResult(
-                status, plan, cost, wall, tuple(cmd), rc,
-                f"plan of {len(plan)} steps, cost {cost:g}" if cost is not None
-                else f"plan of {len(plan)} steps",
-            )
-        if status is PlannerStatus.ERROR or status is PlannerStatus.UNSUPPORTED:
-            msg = f"Fast Downward ({driver}) exited {rc}: {_diagnostic(stderr, stdout)}"
-        else:
-            msg = _EXIT_TEXT.get(rc, f"killed by the CPU time limit (exit code {rc})")
-        return PlannerResult(status, None, None, wall, tuple(cmd), rc, msg)
+    def started(msg: dict[str, Any]) -> None:
+        commands.append(_shell_line(msg["work"], msg["commands"]))
+        log.info("fast downward (limits %gs CPU, %d MB): %s", config.time_limit, config.memory_limit_mb, commands[0])
+
+    try:
+        reply = planner.call(_request(domain_pddl, problem_pddl, config, driver), started,
+                             config.time_limit + 2 * BACKSTOP_GRACE_S)
+    except PlannerError as exc:
+        reply = {"error": str(exc)}
+    return _result(reply, config, driver, time.monotonic() - start, tuple(commands))

@@ -8,6 +8,12 @@ action deletes the marker, and executing a_i while ``(fstep_k fs_{i-1})`` holds 
 with π as prefix is new. The goal adds ``(not (fstep_k fs_n))``: exactly the action sequence π is
 excluded, every other plan of the original task stays a plan, with the same cost.
 
+With ``distinct="actions"`` a plan is forbidden together with every plan that uses all of its
+actions: in any order, or with more actions (such as a detour loop) in between. Executing the j-th
+distinct action of π adds ``(fused_k fs_j)``, and the goal adds ``(not (and (fused_k fs_1) …))``
+(a disjunctive goal, which Fast Downward turns into axioms), so every later skeleton leaves out at
+least one action of every earlier one.
+
 One unary marker predicate per plan over step constants ``fs_0 … fs_N`` (not one nullary fact per
 step): with nullary facts FD's invariant synthesis explored subsets of the step facts and took
 seconds per forbidden plan. Parameters that could take a step constant (type ``object`` or
@@ -20,7 +26,8 @@ forbidden plan names are moved from the problem's ``:objects`` to the domain's `
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, replace
 
 from sgplan.errors import InputError, PlannerError
 from sgplan.task.fd import (
@@ -30,9 +37,12 @@ from sgplan.task.fd import (
     PlannerStatus,
     run_fast_downward,
 )
+from sgplan.task.runner import TaskPlanner
 from sgplan.task.sexpr import SExpr, dumps, is_list, parse, typed_list, untyped_list
 
 _REQUIREMENTS = (":conditional-effects", ":negative-preconditions", ":equality")
+#: How later skeletons must differ from earlier ones (see the module docstring).
+DISTINCT = ("plans", "actions")
 
 
 def _sections(tree: tuple[SExpr, ...], kind: str, source: str) -> tuple[str, list[SExpr]]:
@@ -76,22 +86,33 @@ def _conj(items: Sequence[SExpr]) -> SExpr:
     return items[0] if len(items) == 1 else ("and", *items)
 
 
-def forbid_plans(
-    domain_pddl: str, problem_pddl: str, plans: Sequence[Sequence[GroundAction]]
-) -> tuple[str, str]:
-    """Return (domain, problem) PDDL whose plans are the original plans minus ``plans``.
+Params = tuple[tuple[str, "SExpr | None"], ...]
 
-    InputError when a plan step names an action schema or object the task does not have.
-    """
-    if not plans:
-        return domain_pddl, problem_pddl
-    dom_tree = parse(domain_pddl, "domain")
-    prob_tree = parse(problem_pddl, "problem")
-    dom_name, dom = _sections(dom_tree, "domain", "domain")
-    prob_name, prob = _sections(prob_tree, "problem", "problem")
 
-    # Action schemas and their parameter names.
-    schemas: dict[str, tuple[tuple[str, SExpr | None], ...]] = {}
+@dataclass(frozen=True)
+class _Task:
+    """A PDDL domain and problem parsed once, with what plan checking and forbidding need."""
+
+    dom_name: str
+    dom: tuple[SExpr, ...]
+    prob_name: str
+    prob: tuple[SExpr, ...]
+    schemas: dict[str, Params]  # lower-case action name -> typed parameters
+    objects: tuple[tuple[str, SExpr | None], ...]  # the problem's objects
+    constants: tuple[tuple[str, SExpr | None], ...]  # the domain's constants
+    spelling: dict[str, str]  # lower-case object or constant -> its spelling
+    parents: dict[str, str]  # lower-case type -> its parent type
+    types: dict[str, SExpr | None]  # lower-case object or constant -> its declared type
+
+    @property
+    def const_names(self) -> set[str]:
+        return {n.lower() for n, _ in self.constants}
+
+
+def _parse_task(domain_pddl: str, problem_pddl: str) -> _Task:
+    dom_name, dom = _sections(parse(domain_pddl, "domain"), "domain", "domain")
+    prob_name, prob = _sections(parse(problem_pddl, "problem"), "problem", "problem")
+    schemas: dict[str, Params] = {}
     for s in dom:
         if is_list(s, ":action"):
             assert isinstance(s, tuple)
@@ -100,100 +121,154 @@ def forbid_plans(
             if not isinstance(params, tuple):
                 raise InputError(f"domain: action {name}: :parameters is not a list")
             schemas[name.lower()] = tuple(typed_list(params))
-
-    # Objects: the problem's, and the domain's constants (case-insensitive, spelling kept).
-    obj_i = _find(prob, ":objects")
+    obj_i, const_i = _find(prob, ":objects"), _find(dom, ":constants")
     objects = typed_list(prob[obj_i][1:]) if obj_i is not None else []  # type: ignore[index]
-    const_i = _find(dom, ":constants")
     constants = typed_list(dom[const_i][1:]) if const_i is not None else []  # type: ignore[index]
     spelling = {n.lower(): n for n, _ in objects}
     spelling.update({n.lower(): n for n, _ in constants})
-    const_names = {n.lower() for n, _ in constants}
+    types_i = _find(dom, ":types")
+    parents = {}
+    if types_i is not None:
+        parents = {n.lower(): t.lower() for n, t in typed_list(dom[types_i][1:]) if isinstance(t, str)}  # type: ignore[index]
+    types = {n.lower(): t for n, t in (*objects, *constants)}
+    return _Task(dom_name, tuple(dom), prob_name, tuple(prob), schemas, tuple(objects), tuple(constants), spelling, parents, types)
 
+
+def _fits(task: _Task, kind: SExpr | None, wanted: SExpr | None) -> bool:
+    """Whether an object of type ``kind`` can fill a parameter of type ``wanted``."""
+    if wanted is None or _takes_object(wanted):
+        return True
+    if is_list(wanted, "either"):
+        return any(_fits(task, kind, w) for w in wanted[1:])  # type: ignore[index]
+    seen = set()
+    t = kind.lower() if isinstance(kind, str) else None
+    while t is not None and t not in seen:
+        if t == str(wanted).lower():
+            return True
+        seen.add(t)
+        t = task.parents.get(t)
+    return False
+
+
+def plan_violation(task: _Task, plan: Sequence[GroundAction]) -> str | None:
+    """Why ``plan`` cannot be a plan of ``task`` (an unknown action or object, a wrong number of
+    arguments), or None when every step names a schema and objects the task has."""
+    for i, step in enumerate(plan, start=1):
+        params = task.schemas.get(step.name.lower())
+        if params is None:
+            return f"step {i} {step}: no action schema {step.name!r}"
+        if len(params) != len(step.args):
+            return f"step {i} {step}: {len(step.args)} arguments, {step.name} takes {len(params)}"
+        for a, (param, wanted) in zip(step.args, params):
+            if a.lower() not in task.spelling:
+                return f"step {i} {step}: no object {a!r}"
+            if not _fits(task, task.types.get(a.lower()), wanted):
+                return f"step {i} {step}: {a} cannot be the {param} of {step.name}"
+    return None
+
+
+@dataclass(frozen=True)
+class _Names:
+    """Fresh names for the compilation's predicates, step constants and step type."""
+
+    prefix: str
+    index_pred: str
+    steps: tuple[str, ...]
+    step_type: str | None
+
+    def fact(self, k: int, i: int, kind: str = "") -> tuple[str, str]:
+        return (f"{self.prefix}{kind}_{k}", self.steps[i])
+
+
+def _names(task: _Task, length: int) -> _Names:
+    dom = list(task.dom)
     pred_i = _find(dom, ":predicates")
-    taken = set()
+    taken: set[str] = set()
     if pred_i is not None:
         taken = {p[0].lower() for p in dom[pred_i][1:] if is_list(p) and isinstance(p[0], str)}  # type: ignore[index]
-    prefix = _fresh_prefix(taken, "fstep")
-    index_pred = f"{prefix}-is-index"
-    step_prefix = _fresh_prefix(set(spelling), "fs")
-    types_i = _find(dom, ":types")
-    req_i = _find(dom, ":requirements")
+    prefix = _fresh_prefix(taken | {"fused"}, "fstep")
+    step_prefix = _fresh_prefix(set(task.spelling), "fs")
+    types_i, req_i = _find(dom, ":types"), _find(dom, ":requirements")
     reqs = {r.lower() for r in dom[req_i][1:] if isinstance(r, str)} if req_i is not None else set()  # type: ignore[index]
-    typed = types_i is not None or ":typing" in reqs
     type_names: set[str] = set()
     if types_i is not None:
         for name, parent in typed_list(dom[types_i][1:]):  # type: ignore[index]
             type_names.add(name.lower())
             if isinstance(parent, str):
                 type_names.add(parent.lower())
+    typed = types_i is not None or ":typing" in reqs
     step_type = _fresh_prefix(type_names, "fstep-index") if typed else None
-    length = max(len(plan) for plan in plans)
-    steps = [f"{step_prefix}_{i}" for i in range(length + 1)]
+    steps = tuple(f"{step_prefix}_{i}" for i in range(length + 1))
+    return _Names(prefix, f"{prefix}-is-index", steps, step_type)
 
-    def fact(k: int, i: int) -> tuple[str, str]:
-        return (f"{prefix}_{k}", steps[i])
 
-    moved: set[str] = set()  # lower-cased problem objects that become domain constants
-    extra: dict[str, list[SExpr]] = {name: [] for name in schemas}
-    for k, plan in enumerate(plans):
-        for i, step in enumerate(plan, start=1):
-            params = schemas.get(step.name.lower())
-            if params is None:
-                raise InputError(f"forbidden plan {k} step {i}: no action schema {step.name!r}")
-            if len(params) != len(step.args):
-                raise InputError(
-                    f"forbidden plan {k} step {i}: {step} has {len(step.args)} arguments, "
-                    f"{step.name} takes {len(params)}"
-                )
-            args = []
-            params = tuple(name for name, _ in params)
-            for a in step.args:
-                if a.lower() not in spelling:
-                    raise InputError(f"forbidden plan {k} step {i}: {step}: no object {a!r}")
-                if a.lower() not in const_names:
-                    moved.add(a.lower())
-                args.append(spelling[a.lower()])
-            eqs = [("=", p, a) for p, a in zip(params, args)]
-            # Conditions read the state before the action: the marker moves on from step i-1.
-            extra[step.name.lower()].append(("when", _conj([fact(k, i - 1), *eqs]), fact(k, i)))
-        # Every action drops the marker (the advance above re-adds the next one: in FD, VAL and
-        # unified_planning an atom both added and deleted ends up true). Unconditional deletes are
-        # cheap for the translator, unlike one conditional "mismatch" effect per argument.
-        for effects in extra.values():
-            effects.extend(("not", fact(k, i)) for i in range(len(plan) + 1))
+def _step_match(task: _Task, step: GroundAction, moved: set[str]) -> list[SExpr]:
+    """``(= ?param obj)`` conditions that hold exactly when an action instance is ``step``."""
+    params = tuple(name for name, _ in task.schemas[step.name.lower()])
+    args = []
+    for a in step.args:
+        if a.lower() not in task.const_names:
+            moved.add(a.lower())
+        args.append(task.spelling[a.lower()])
+    return [("=", p, a) for p, a in zip(params, args)]
 
-    # Domain: requirements, types, constants, predicates, effects.
-    if req_i is None:
-        base: list[SExpr] = [":strips"]
-        if typed:
-            base.append(":typing")
-        dom.insert(0, (":requirements", *base))
+
+def _sequence_markers(task: _Task, names: _Names, k: int, plan: Sequence[GroundAction], extra: dict[str, list[SExpr]], moved: set[str]) -> tuple[list[SExpr], SExpr]:
+    """Effects tracking "the actions so far are exactly plan[:i]"; returns (init facts, goal part)."""
+    for i, step in enumerate(plan, start=1):
+        # Conditions read the state before the action: the marker moves on from step i-1.
+        cond = _conj([names.fact(k, i - 1), *_step_match(task, step, moved)])
+        extra[step.name.lower()].append(("when", cond, names.fact(k, i)))
+    # Every action drops the marker (the advance above re-adds the next one: in FD, VAL and
+    # unified_planning an atom both added and deleted ends up true). Unconditional deletes are
+    # cheap for the translator, unlike one conditional "mismatch" effect per argument.
+    for effects in extra.values():
+        effects.extend(("not", names.fact(k, i)) for i in range(len(plan) + 1))
+    return [names.fact(k, 0)], ("not", names.fact(k, len(plan)))
+
+
+def _set_markers(task: _Task, names: _Names, k: int, plan: Sequence[GroundAction], extra: dict[str, list[SExpr]], moved: set[str]) -> tuple[list[SExpr], SExpr]:
+    """Effects recording which of plan's distinct actions were used; the goal wants one unused."""
+    distinct = list(dict.fromkeys(plan))
+    for j, step in enumerate(distinct, start=1):
+        cond = _conj(_step_match(task, step, moved))
+        extra[step.name.lower()].append(("when", cond, names.fact(k, j, "-used")))
+    return [], ("not", ("and", *(names.fact(k, j, "-used") for j in range(1, len(distinct) + 1))))
+
+
+def _with_requirements(dom: list[SExpr], typed: bool, needed: Sequence[str]) -> int:
     req_i = _find(dom, ":requirements")
-    assert req_i is not None
-    dom[req_i] = (*dom[req_i], *(r for r in _REQUIREMENTS if r not in reqs))  # type: ignore[misc]
+    if req_i is None:
+        dom.insert(0, (":requirements", ":strips", *((":typing",) if typed else ())))
+        req_i = 0
+    reqs = {r.lower() for r in dom[req_i][1:] if isinstance(r, str)}  # type: ignore[index]
+    dom[req_i] = (*dom[req_i], *(r for r in needed if r not in reqs))  # type: ignore[misc]
+    return req_i
 
-    if step_type is not None:
+
+def _declare(task: _Task, dom: list[SExpr], prob: list[SExpr], names: _Names, moved: set[str], preds: list[str]) -> None:
+    """Requirements, the step type, constants (moved objects and steps) and marker predicates."""
+    needed = list(_REQUIREMENTS) + ([":disjunctive-preconditions"] if any("-used" in p for p in preds) else [])
+    req_i = _with_requirements(dom, names.step_type is not None, needed)
+    if names.step_type is not None:
         types_i = _find(dom, ":types")
         if types_i is None:
             types_i = req_i + 1
             dom.insert(types_i, (":types",))
-        dom[types_i] = (*dom[types_i], step_type)  # type: ignore[misc]
-
-    new_consts = [(n, t) for n, t in objects if n.lower() in moved]
-    new_consts += [(name, step_type) for name in steps]
+        dom[types_i] = (*dom[types_i], names.step_type)  # type: ignore[misc]
+    new_consts = [(n, t) for n, t in task.objects if n.lower() in moved]
+    new_consts += [(name, names.step_type) for name in names.steps]
     const_i = _find(dom, ":constants")
     if const_i is None:
         types_i = _find(dom, ":types")
         const_i = (types_i if types_i is not None else req_i) + 1
         dom.insert(const_i, (":constants",))
-    dom[const_i] = (":constants", *untyped_list([*constants, *new_consts]))
-    objects = [(n, t) for n, t in objects if n.lower() not in moved]
+    dom[const_i] = (":constants", *untyped_list([*task.constants, *new_consts]))
+    obj_i = _find(prob, ":objects")
     if obj_i is not None:
-        prob[obj_i] = (":objects", *untyped_list(objects))
-
-    var: tuple[SExpr, ...] = ("?i", "-", step_type) if step_type is not None else ("?i",)
-    new_preds = [(f"{prefix}_{k}", *var) for k in range(len(plans))] + [(index_pred, *var)]
+        prob[obj_i] = (":objects", *untyped_list([(n, t) for n, t in task.objects if n.lower() not in moved]))
+    var: tuple[SExpr, ...] = ("?i", "-", names.step_type) if names.step_type is not None else ("?i",)
+    new_preds = [(p, *var) for p in preds] + [(names.index_pred, *var)]
     pred_i = _find(dom, ":predicates")
     if pred_i is None:
         pred_i = _find(dom, ":constants")
@@ -202,36 +277,36 @@ def forbid_plans(
         dom.insert(pred_i, (":predicates",))
     dom[pred_i] = (*dom[pred_i], *new_preds)  # type: ignore[misc]
 
+
+def _takes_object(t: SExpr | None) -> bool:
+    if t is None or (isinstance(t, str) and t.lower() == "object"):
+        return True
+    return is_list(t, "either") and any(isinstance(x, str) and x.lower() == "object" for x in t[1:])  # type: ignore[index]
+
+
+def _extended(value: SExpr | None, added: Sequence[SExpr]) -> SExpr:
+    """``value`` (an effect or precondition, maybe absent) conjoined with ``added``."""
+    if value is None or value == ():
+        return _conj(added) if added else ()
+    if not added:
+        return value
+    if is_list(value, "and"):
+        return (*value, *added)  # type: ignore[misc]
+    return ("and", value, *added)
+
+
+def _rewrite_actions(task: _Task, dom: list[SExpr], names: _Names, extra: dict[str, list[SExpr]]) -> None:
     for j, s in enumerate(dom):
         if not is_list(s, ":action"):
             continue
         assert isinstance(s, tuple)
         name, fields = _action_fields(s, "domain")
-        effect = fields.get(":effect")
-        added = extra[name.lower()]
-        if effect is None or effect == ():
-            merged: SExpr = ("and", *added)
-        elif is_list(effect, "and"):
-            merged = (*effect, *added)  # type: ignore[misc]
-        else:
-            merged = ("and", effect, *added)
-        fields[":effect"] = merged
+        fields[":effect"] = _extended(fields.get(":effect"), extra[name.lower()]) or ("and",)
         # A parameter of type object (or untyped) could now take a step constant: forbid it, so
         # the compiled task has no action the original did not have.
-        guards: list[SExpr] = [
-            ("not", (index_pred, p))
-            for p, t in schemas[name.lower()]
-            if t is None or (isinstance(t, str) and t.lower() == "object")
-            or (is_list(t, "either") and any(isinstance(x, str) and x.lower() == "object" for x in t[1:]))  # type: ignore[union-attr]
-        ]
+        guards: list[SExpr] = [("not", (names.index_pred, p)) for p, t in task.schemas[name.lower()] if _takes_object(t)]
         if guards:
-            pre = fields.get(":precondition")
-            if pre is None or pre == ():
-                fields[":precondition"] = _conj(guards)
-            elif is_list(pre, "and"):
-                fields[":precondition"] = (*pre, *guards)  # type: ignore[misc]
-            else:
-                fields[":precondition"] = ("and", pre, *guards)
+            fields[":precondition"] = _extended(fields.get(":precondition"), guards)
         flat: list[SExpr] = [":action", name]
         if ":parameters" not in fields:
             flat.extend((":parameters", ()))
@@ -239,25 +314,79 @@ def forbid_plans(
             flat.extend((key, value))
         dom[j] = tuple(flat)
 
-    # Problem: initial markers and the goal.
-    init_i = _find(prob, ":init")
-    goal_i = _find(prob, ":goal")
+
+def _check_forbidden(task: _Task, plans: Sequence[Sequence[GroundAction]]) -> None:
+    for k, plan in enumerate(plans):
+        why = plan_violation(task, plan)
+        if why is not None:
+            raise InputError(f"forbidden plan {k} {why}")
+
+
+def _forbid(task: _Task, plans: Sequence[Sequence[GroundAction]], distinct: str) -> tuple[str, str]:
+    _check_forbidden(task, plans)
+    dom, prob = list(task.dom), list(task.prob)
+    names = _names(task, max(len(dict.fromkeys(p)) if distinct == "actions" else len(p) for p in plans))
+    markers = _sequence_markers if distinct == "plans" else _set_markers
+    kind = "" if distinct == "plans" else "-used"
+    moved: set[str] = set()  # lower-cased problem objects that become domain constants
+    extra: dict[str, list[SExpr]] = {name: [] for name in task.schemas}
+    init: list[SExpr] = []
+    goals: list[SExpr] = []
+    for k, plan in enumerate(plans):
+        facts, goal = markers(task, names, k, plan, extra, moved)
+        init += facts
+        goals.append(goal)
+    _declare(task, dom, prob, names, moved, [f"{names.prefix}{kind}_{k}" for k in range(len(plans))])
+    _rewrite_actions(task, dom, names, extra)
+    init_i, goal_i = _find(prob, ":init"), _find(prob, ":goal")
     if init_i is None or goal_i is None:
         raise InputError("problem: needs :init and :goal sections")
-    markers = [fact(k, 0) for k in range(len(plans))] + [(index_pred, name) for name in steps]
-    prob[init_i] = (*prob[init_i], *markers)  # type: ignore[misc]
+    prob[init_i] = (*prob[init_i], *init, *((names.index_pred, name) for name in names.steps))  # type: ignore[misc]
     goal_sec = prob[goal_i]
     assert isinstance(goal_sec, tuple)
     if len(goal_sec) != 2:
         raise InputError("problem: (:goal ...) must hold one formula")
     goal = goal_sec[1]
     parts = list(goal[1:]) if is_list(goal, "and") else ([goal] if goal != () else [])  # type: ignore[index]
-    parts += [("not", fact(k, len(plan))) for k, plan in enumerate(plans)]
-    prob[goal_i] = (":goal", ("and", *parts))
-
-    new_dom = ("define", ("domain", dom_name), *dom)
-    new_prob = ("define", ("problem", prob_name), *prob)
+    prob[goal_i] = (":goal", ("and", *parts, *goals))
+    new_dom = ("define", ("domain", task.dom_name), *dom)
+    new_prob = ("define", ("problem", task.prob_name), *prob)
     return dumps(new_dom) + "\n", dumps(new_prob) + "\n"
+
+
+def forbid_plans(
+    domain_pddl: str, problem_pddl: str, plans: Sequence[Sequence[GroundAction]], distinct: str = "plans"
+) -> tuple[str, str]:
+    """Return (domain, problem) PDDL whose plans are the original plans minus ``plans`` (with
+    ``distinct="actions"``: minus every plan that uses all actions of one of ``plans``).
+
+    InputError when a plan step names an action schema or object the task does not have.
+    """
+    if distinct not in DISTINCT:
+        raise InputError(f"distinct must be one of {', '.join(DISTINCT)}, got {distinct!r}")
+    if not plans:
+        return domain_pddl, problem_pddl
+    return _forbid(_parse_task(domain_pddl, problem_pddl), plans, distinct)
+
+
+Budget = Callable[[], float]
+
+
+def _call(task: _Task, domain: str, problem: str, config: PlannerConfig, planner: TaskPlanner, budget: Budget | None) -> PlannerResult:
+    """One planner call within what is left of ``budget``; a plan the task cannot have (an unknown
+    action or object, a missing argument) is an error result, not a skeleton."""
+    if budget is not None:
+        left = budget()
+        if left <= 0:
+            return PlannerResult(PlannerStatus.TIMEOUT, None, None, 0.0, (), None, "no time left for another planner call")
+        config = replace(config, time_limit=min(config.time_limit, left))
+    result = run_fast_downward(domain, problem, config, planner)
+    if result.status is PlannerStatus.SOLVED:
+        assert result.plan is not None
+        why = plan_violation(task, result.plan)
+        if why is not None:
+            return replace(result, status=PlannerStatus.ERROR, plan=None, message=f"Fast Downward returned a plan the task cannot have: {why}")
+    return result
 
 
 def iter_skeletons(
@@ -265,17 +394,29 @@ def iter_skeletons(
     problem_pddl: str,
     config: PlannerConfig = PlannerConfig(),
     max_skeletons: int = 10,
+    *,
+    planner: TaskPlanner | None = None,
+    budget: Budget | None = None,
+    distinct: str = "plans",
 ) -> Iterator[PlannerResult]:
     """Yield planner results lazily, each plan different from all earlier ones.
 
-    Each ``next()`` is one planner call on the task with all earlier plans forbidden. Yields up to
-    ``max_skeletons`` SOLVED results; a result of any other status (unsolvable: no further
-    skeleton exists; timeout; error) is yielded last and ends the iteration.
+    Each ``next()`` is one planner call on the task with all earlier plans forbidden (``distinct``:
+    see ``forbid_plans``), with ``config.time_limit`` capped by ``budget()`` (seconds left overall).
+    Yields up to ``max_skeletons`` SOLVED results; a result of any other status (unsolvable: no
+    further skeleton exists; timeout; error) is yielded last and ends the iteration.
     """
+    if distinct not in DISTINCT:
+        raise InputError(f"distinct must be one of {', '.join(DISTINCT)}, got {distinct!r}")
+    if planner is None:
+        with TaskPlanner() as own:
+            yield from iter_skeletons(domain_pddl, problem_pddl, config, max_skeletons, planner=own, budget=budget, distinct=distinct)
+        return
+    task = _parse_task(domain_pddl, problem_pddl)  # once: checks every plan, forbids found ones
     found: list[tuple[GroundAction, ...]] = []
     while len(found) < max_skeletons:
-        domain, problem = forbid_plans(domain_pddl, problem_pddl, found)
-        result = run_fast_downward(domain, problem, config)
+        domain, problem = _forbid(task, found, distinct) if found else (domain_pddl, problem_pddl)
+        result = _call(task, domain, problem, config, planner, budget)
         if result.status is PlannerStatus.SOLVED:
             assert result.plan is not None
             if result.plan in found:  # the compilation must exclude it: a bug, not bad input
@@ -287,14 +428,14 @@ def iter_skeletons(
 
 
 def enumerate_skeletons(
-    domain_pddl: str, problem_pddl: str, k: int, config: PlannerConfig = PlannerConfig()
+    domain_pddl: str, problem_pddl: str, k: int, config: PlannerConfig = PlannerConfig(), *, distinct: str = "plans"
 ) -> list[tuple[GroundAction, ...]]:
     """Up to ``k`` distinct plans, fewer when the task has no more (or time/memory ran out).
 
     PlannerError when the planner fails (error, unsupported feature) instead of answering.
     """
     plans: list[tuple[GroundAction, ...]] = []
-    for r in iter_skeletons(domain_pddl, problem_pddl, config, max_skeletons=k):
+    for r in iter_skeletons(domain_pddl, problem_pddl, config, max_skeletons=k, distinct=distinct):
         if r.status is PlannerStatus.SOLVED and r.plan is not None:
             plans.append(r.plan)
         elif r.status in (PlannerStatus.ERROR, PlannerStatus.UNSUPPORTED):

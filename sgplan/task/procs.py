@@ -1,0 +1,137 @@
+"""Process control for planner processes on Linux: limits, parent-death signals, reaping orphans.
+
+Used inside the planner worker (``sgplan.task.worker``), which is the parent of every translator
+and search process sgplan starts. Standard library only: the worker must start fast.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import resource
+import select
+import signal
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+_PR_SET_PDEATHSIG = 1
+_PR_SET_CHILD_SUBREAPER = 36
+
+
+def _prctl(option: int, value: int) -> None:
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(option, value, 0, 0, 0) != 0:
+        err = ctypes.get_errno()
+        raise OSError(err, f"prctl({option}) failed: {os.strerror(err)}")
+
+
+def become_subreaper() -> None:
+    """Orphaned descendants (a planner's child whose parent exited, or that called setsid) are
+    re-parented to this process instead of init, so it can find and kill them."""
+    _prctl(_PR_SET_CHILD_SUBREAPER, 1)
+
+
+def die_with_parent() -> None:
+    """In a freshly forked child: SIGKILL when the parent dies (the worker is single-threaded,
+    so "the thread that forked us" is the worker itself)."""
+    _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def set_limits(time_limit: float, memory_limit_mb: int) -> None:
+    """CPU seconds (soft: SIGXCPU, hard one second later: SIGKILL) and address space, as FD's
+    driver sets them on its components."""
+    cpu = max(1, math.ceil(time_limit))
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
+    mem = int(memory_limit_mb) * 1024 * 1024
+    resource.setrlimit(resource.RLIMIT_AS, (mem, mem))
+
+
+@dataclass(frozen=True)
+class Exit:
+    """How a child ended: ``returncode`` as subprocess reports it (negative: killed by that
+    signal), its CPU seconds, and whether the wall-clock limit killed it."""
+
+    returncode: int
+    cpu: float
+    wall_killed: bool
+
+
+def children() -> list[int]:
+    """Pids of this (single-threaded) process's children, orphans re-parented to it included."""
+    path = Path(f"/proc/self/task/{os.getpid()}/children")
+    try:
+        return [int(p) for p in path.read_text().split()]
+    except FileNotFoundError:  # kernel without CONFIG_PROC_CHILDREN: scan /proc
+        return _children_by_scan()
+
+
+def _children_by_scan() -> list[int]:
+    me, found = os.getpid(), []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = Path(f"/proc/{entry}/stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == me:
+                found.append(int(entry))
+    return found
+
+
+def _kill(pid: int, group: bool) -> None:
+    try:
+        if group:
+            os.killpg(pid, signal.SIGKILL)
+        else:
+            os.kill(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def kill_all_children() -> None:
+    """SIGKILL every child and reap it, until none is left (a killed child's own orphans come to
+    us as it dies). Children run in their own process groups: the group goes too."""
+    for _ in range(100):
+        pids = children()
+        if not pids:
+            return
+        for pid in pids:
+            _kill(pid, group=True)
+            _kill(pid, group=False)
+        for pid in pids:
+            try:
+                os.waitpid(pid, 0)
+            except ChildProcessError:
+                pass
+
+
+def wait(pid: int, wall_limit: float, watch_fd: int) -> Exit | None:
+    """Wait for child ``pid``; SIGKILL its process group at ``wall_limit`` seconds.
+
+    Returns None (after killing the child) when ``watch_fd`` becomes readable first: the client
+    went away or cancelled, so the call is abandoned.
+    """
+    pidfd = os.pidfd_open(pid)
+    deadline = time.monotonic() + wall_limit
+    killed = False
+    try:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 and not killed:
+                _kill(pid, group=True)
+                _kill(pid, group=False)
+                killed = True
+            ready, _, _ = select.select([pidfd, watch_fd], [], [], None if killed else max(left, 0))
+            if pidfd in ready:
+                break
+            if watch_fd in ready:
+                _kill(pid, group=True)
+                _kill(pid, group=False)
+                os.wait4(pid, 0)
+                return None
+    finally:
+        os.close(pidfd)
+    _, status, usage = os.wait4(pid, 0)
+    return Exit(os.waitstatus_to_exitcode(status), usage.ru_utime + usage.ru_stime, killed)

@@ -1,0 +1,319 @@
+"""The planner worker: one long-lived process that runs Fast Downward calls for one sgplan process.
+
+It imports Fast Downward's translator once, then for every request (a JSON line on stdin) makes a
+private ``sgplan-fd-*`` directory, forks a child that translates there (fresh state per call, CPU
+and address-space limits, killed with the worker) and runs the ``downward`` search binary on the
+result as its own process with the remaining limits, then answers with a JSON line on stdout and
+removes the directory. A request for a driver (``--planner``, or an alias that is a portfolio)
+runs ``fast-downward.py`` instead, under the same supervision.
+
+Nothing it starts outlives it: children die with it (parent-death signal), it is a subreaper so
+orphaned grandchildren (a planner that forked and exited, a child that called setsid) come back to
+it and are killed after every call, and when its stdin closes (sgplan exited, even by SIGKILL) it
+kills what runs, removes the directory and exits. Started as ``python -S worker.py PATH...`` (the
+paths to import sgplan and the translator from) so that its start-up stays short.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+if __name__ == "__main__":  # a script run with -S: find sgplan and fast_downward, not this dir
+    sys.path[0:1] = sys.argv[1:]
+
+from sgplan.task import procs  # noqa: E402
+
+_TAIL = 4000  # bytes of each log sent back for diagnostics
+
+# The translator's exit codes (FD's driver/returncodes.py).
+_T_OUT_OF_MEMORY, _T_OUT_OF_TIME, _T_CRITICAL, _T_INPUT = 20, 21, 30, 31
+_S_OUT_OF_TIME = 23
+
+
+class _Client:
+    """The request pipe: JSON lines in on fd 0, out on fd 1."""
+
+    def __init__(self) -> None:
+        self.buf = b""
+
+    def read(self) -> dict[str, Any] | None:
+        while b"\n" not in self.buf:
+            chunk = os.read(0, 1 << 20)
+            if not chunk:
+                return None
+            self.buf += chunk
+        line, self.buf = self.buf.split(b"\n", 1)
+        return json.loads(line)
+
+    @staticmethod
+    def send(msg: dict[str, Any]) -> None:
+        data = (json.dumps(msg) + "\n").encode()
+        while data:
+            data = data[os.write(1, data):]
+
+
+def _aliases(downward_dir: Path) -> tuple[dict[str, list[str]], set[str]]:
+    """The driver's search aliases and portfolio names, read from its own ``driver/aliases.py``."""
+    sys.path.insert(0, str(downward_dir))
+    try:
+        from driver import aliases  # type: ignore[import-not-found]
+    finally:
+        sys.path.remove(str(downward_dir))
+    return dict(aliases.ALIASES), set(aliases.PORTFOLIOS)
+
+
+def _redirect(work: Path, name: str, stdin: Path | None = None) -> None:
+    """In a child: stdin from ``stdin`` (else /dev/null), stdout/stderr to ``name``.out/.err."""
+    fd_in = os.open(stdin if stdin is not None else os.devnull, os.O_RDONLY)
+    os.dup2(fd_in, 0)
+    for fd, suffix in ((1, "out"), (2, "err")):
+        f = os.open(work / f"{name}.{suffix}", os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(f, fd)
+        os.close(f)
+    os.close(fd_in)
+
+
+def _child_setup(work: Path, name: str, time_limit: float, memory_mb: int, stdin: Path | None = None) -> None:
+    procs.die_with_parent()
+    os.setpgid(0, 0)  # its own group: killing the call kills what it started
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    os.chdir(work)
+    _redirect(work, name, stdin)
+    procs.set_limits(time_limit, memory_mb)
+
+
+def _translate_child(work: Path, time_limit: float, memory_mb: int) -> None:
+    """Runs in the forked child; never returns."""
+    code = _T_CRITICAL
+    try:
+        _child_setup(work, "translate", time_limit, memory_mb)
+        import gc
+
+        gc.disable()  # a short-lived child: collecting only touches (and copies) shared pages
+        from fast_downward.translate import main, options, pddl_parser
+
+        signal.signal(signal.SIGXCPU, lambda *_: os._exit(_T_OUT_OF_TIME))
+        options.set_options(["domain.pddl", "problem.pddl", "--sas-file", "output.sas"])
+        try:
+            main.main()
+            code = 0
+        except MemoryError:  # no reserve as FD's own main keeps: allocating it costs more than a call
+            code = _T_OUT_OF_MEMORY
+        except pddl_parser.ParseError as exc:
+            print(exc)
+            code = _T_INPUT
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else _T_CRITICAL
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
+
+
+def _fork(body: Any, *args: Any) -> int:
+    pid = os.fork()
+    if pid == 0:
+        body(*args)
+        os._exit(_T_CRITICAL)  # not reached
+    return pid
+
+
+def _exec_child(work: Path, name: str, argv: list[str], time_limit: float, memory_mb: int, stdin: Path | None) -> None:
+    try:
+        _child_setup(work, name, time_limit, memory_mb, stdin)
+        os.execv(argv[0], argv)
+    except BaseException as exc:
+        os.write(2, f"cannot run {argv[0]}: {exc}\n".encode())
+    os._exit(127)
+
+
+def _tail(path: Path) -> str:
+    try:
+        with open(path, "rb") as f:
+            f.seek(max(0, path.stat().st_size - _TAIL))
+            return f.read().decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def _plan_text(plan_file: Path) -> tuple[str | None, str | None]:
+    """(plan text, None), (None, None) without a plan, or (None, why) when it is not text. Anytime
+    configs write ``plan.1``, ``plan.2``, …: the last is the best."""
+    path = plan_file
+    if not path.is_file():
+        numbered = sorted(
+            (int(p.name[len(plan_file.name) + 1:]), p)
+            for p in plan_file.parent.glob(plan_file.name + ".*")
+            if p.name[len(plan_file.name) + 1:].isdigit()
+        )
+        if not numbered:
+            return None, None
+        path = numbered[-1][1]
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8"), None
+    except UnicodeDecodeError as exc:
+        return None, f"the plan file is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})"
+
+
+class Worker:
+    def __init__(self) -> None:
+        self.client = _Client()
+        self.aliases: dict[Path, tuple[dict[str, list[str]], set[str]]] = {}
+
+    def _search_args(self, driver: Path, search: str) -> list[str] | None:
+        """``--search`` options for the binary, or None when only the driver can run ``search``
+        (a portfolio, or a name the driver must reject itself)."""
+        if "(" in search:
+            return ["--search", search]
+        if driver.parent not in self.aliases:
+            self.aliases[driver.parent] = _aliases(driver.parent)
+        table, _portfolios = self.aliases[driver.parent]
+        if search not in table:
+            return None
+        return [x.replace(" ", "").replace("\n", "") for x in table[search]]
+
+    def _run(self, pid: int, wall: float) -> procs.Exit | None:
+        try:
+            return procs.wait(pid, wall, 0)
+        finally:
+            procs.kill_all_children()
+
+    def fast(self, req: dict[str, Any], work: Path, search_args: list[str]) -> dict[str, Any]:
+        start = time.monotonic()
+        limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
+        binary = Path(req["driver"]).parent / "builds" / "release" / "bin" / "downward"
+        search_argv = [str(binary), *search_args, "--internal-plan-file", "plan"]
+        self.client.send({"event": "started", "work": str(work), "commands": [
+            [sys.executable, "-m", "fast_downward.translate", "domain.pddl", "problem.pddl", "--sas-file", "output.sas"],
+            search_argv + ["<", "output.sas"],
+        ]})
+        done = self._run(_fork(_translate_child, work, limit, mem), limit)
+        t_translate = time.monotonic() - start
+        if done is None:
+            return {"cancelled": True}
+        reply: dict[str, Any] = {"t_translate": t_translate, "t_search": 0.0, "stage": "translate"}
+        rc = done.returncode
+        if rc in (-signal.SIGXCPU, -signal.SIGKILL) and done.cpu >= limit - 0.05:
+            rc = _T_OUT_OF_TIME
+        elif rc == 1:
+            rc = _T_CRITICAL  # a translator that died without its own exit code, as the driver says
+        left = limit - t_translate
+        if rc != 0 or done.wall_killed or left <= 0:
+            return {**reply, "rc": _T_OUT_OF_TIME if rc == 0 else rc,
+                    "wall_killed": done.wall_killed or left <= 0,
+                    "out": _tail(work / "translate.out"), "err": _tail(work / "translate.err")}
+        sdone = self._run(_fork(_exec_child, work, "search", search_argv, left, mem, work / "output.sas"), left)
+        if sdone is None:
+            return {"cancelled": True}
+        rc = sdone.returncode
+        if rc in (-signal.SIGXCPU, -signal.SIGKILL) and sdone.cpu >= left - 0.05:
+            rc = _S_OUT_OF_TIME
+        plan, plan_error = _plan_text(work / "plan")
+        return {**reply, "stage": "search", "rc": rc, "wall_killed": sdone.wall_killed,
+                "t_search": time.monotonic() - start - t_translate, "plan": plan, "plan_error": plan_error,
+                "out": _tail(work / "search.out"), "err": _tail(work / "search.err")}
+
+    def driver(self, req: dict[str, Any], work: Path) -> dict[str, Any]:
+        limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
+        argv = [sys.executable, req["driver"], "--overall-time-limit", f"{max(1, int(-(-limit // 1)))}s",
+                "--overall-memory-limit", f"{mem}M", "--plan-file", "plan", "--sas-file", "output.sas"]
+        files = ["domain.pddl", "problem.pddl"]
+        argv += files + ["--search", req["search"]] if "(" in req["search"] else ["--alias", req["search"], *files]
+        self.client.send({"event": "started", "work": str(work), "commands": [argv]})
+        # The driver sets its own limits on its components; ours (looser) bound the driver itself.
+        done = self._run(_fork(_exec_child, work, "driver", argv, limit + 5, mem + 512, None), limit + float(req["grace"]))
+        if done is None:
+            return {"cancelled": True}
+        plan, plan_error = _plan_text(work / "plan")
+        return {"stage": "driver", "rc": done.returncode, "wall_killed": done.wall_killed, "plan": plan,
+                "plan_error": plan_error, "out": _tail(work / "driver.out"), "err": _tail(work / "driver.err")}
+
+    def handle(self, req: dict[str, Any]) -> dict[str, Any]:
+        work = Path(tempfile.mkdtemp(prefix="sgplan-fd-"))
+        try:
+            (work / "domain.pddl").write_text(req["domain"])
+            (work / "problem.pddl").write_text(req["problem"])
+            driver = Path(req["driver"])
+            search_args = self._search_args(driver, req["search"]) if req["fast"] else None
+            if search_args is None:
+                return self.driver(req, work)
+            return self.fast(req, work, search_args)
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+
+    def serve(self) -> None:
+        while True:
+            req = self.client.read()
+            if req is None:
+                return
+            try:
+                reply = self.handle(req)
+            except Exception as exc:  # reported to the client, which turns it into an error status
+                reply = {"error": f"{exc.__class__.__name__}: {exc}"}
+            if reply.get("cancelled"):
+                return  # the client went away mid-call
+            self.client.send({"event": "done", **reply})
+
+
+# A tiny task with the features sgplan's tasks use (typing, negative and disjunctive conditions,
+# forall, conditional effects, equality, an or-goal that becomes axioms), to warm the translator.
+_WARM_DOMAIN = """(define (domain warm)
+  (:requirements :typing :negative-preconditions :disjunctive-preconditions :universal-preconditions
+                 :conditional-effects :equality)
+  (:types t o) (:constants c - t)
+  (:predicates (at ?x - t) (seen ?x - t) (link ?x ?y - t) (safe ?o - o) (blocks ?o - o ?x - t))
+  (:action go :parameters (?a ?b - t)
+    :precondition (and (at ?a) (link ?a ?b) (not (= ?a ?b)) (forall (?o - o) (or (not (blocks ?o ?b)) (safe ?o))))
+    :effect (and (not (at ?a)) (at ?b) (seen ?b) (when (seen c) (seen ?a))))
+  (:action fix :parameters (?o - o ?a - t) :precondition (and (at ?a) (not (safe ?o))) :effect (safe ?o)))"""
+_WARM_PROBLEM = """(define (problem warm) (:domain warm) (:objects a b - t x - o)
+  (:init (at a) (link a b) (link b c) (link c a) (blocks x c))
+  (:goal (and (or (seen c) (and (seen b) (safe x))) (not (at a)))))"""
+
+
+def _warm_up() -> None:
+    """Import the translator and run it once on a tiny task, so the code paths and caches a first
+    run sets up are in memory before any fork (each call would pay for them otherwise); then
+    freeze the heap so forked children do not copy it when the collector walks it."""
+    import gc
+    import io
+    from contextlib import redirect_stdout
+
+    try:
+        from fast_downward.translate import main as translate, options
+    except ImportError:
+        return  # driver requests still work; a fast request reports the import error itself
+    with tempfile.TemporaryDirectory(prefix="sgplan-fd-") as tmp:
+        work = Path(tmp)
+        (work / "d.pddl").write_text(_WARM_DOMAIN)
+        (work / "p.pddl").write_text(_WARM_PROBLEM)
+        options.set_options([str(work / "d.pddl"), str(work / "p.pddl"), "--sas-file", str(work / "o.sas")])
+        with redirect_stdout(io.StringIO()):
+            translate.main()
+    gc.freeze()
+
+
+def main() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is sgplan's to handle
+    procs.become_subreaper()
+    _warm_up()
+    Worker().serve()
+    procs.kill_all_children()
+
+
+if __name__ == "__main__":
+    main()
