@@ -494,3 +494,53 @@ def test_enumeration_raises_when_the_planner_fails():
 def test_enumeration_returns_what_it_found_when_time_runs_out():
     plans = enumerate_skeletons(pddl("counter-domain.pddl"), pddl("counter-40.pddl"), 3, PlannerConfig(time_limit=1))
     assert plans == []
+
+
+# --- skeletons distinct as action sets ---------------------------------------------------------
+
+
+def test_action_set_skeletons_are_valid_and_never_repeat_an_earlier_one_with_a_detour():
+    dom, prob = pddl("visit-domain.pddl"), pddl("visit-or.pddl")
+    results = list(iter_skeletons(dom, prob, max_skeletons=10, distinct="actions"))
+    assert [r.status for r in results] == [PlannerStatus.SOLVED] * 4 + [PlannerStatus.UNSOLVABLE]
+    skeletons = [r.plan for r in results[:4]]
+    assert {frozenset(s) for s in skeletons} == {
+        frozenset({mv("a", "c")}), frozenset({mv("a", "d")}),
+        frozenset({mv("a", "b"), mv("b", "c")}), frozenset({mv("a", "b"), mv("b", "d")}),
+    }
+    for i, plan in enumerate(skeletons):
+        assert validate(dom, prob, plan) == "VALID"
+        assert not any(set(earlier) <= set(plan) for earlier in skeletons[:i])
+
+
+def test_on_a_line_every_other_plan_is_the_first_plus_detours():
+    # Plan forbidding alone returns the first tour plus back-and-forth loops; as action sets
+    # there is exactly one skeleton, and the planner proves there is no other.
+    dom, prob = pddl("inspect-domain.pddl"), pddl("inspect-line.pddl")
+    by_plan = enumerate_skeletons(dom, prob, 3)
+    assert all(set(by_plan[0]) <= set(p) for p in by_plan[1:])
+    results = list(iter_skeletons(dom, prob, max_skeletons=3, distinct="actions"))
+    assert [r.status for r in results] == [PlannerStatus.SOLVED, PlannerStatus.UNSOLVABLE]
+    assert results[0].plan == by_plan[0]
+
+
+def test_forbidden_action_sets_pass_a_strict_pddl_parser(tmp_path):
+    import pddl as strict
+
+    # A problem that states its requirements (as sgplan's do) gets the disjunctive goal's too.
+    dom = pddl("visit-domain.pddl")
+    prob = pddl("visit-two.pddl").replace("(:domain visit)", "(:domain visit) (:requirements :strips :typing)")
+    fdom, fprob = forbid_plans(dom, prob, [(mv("a", "c"),), (mv("a", "b"), mv("b", "d"))], distinct="actions")
+    (tmp_path / "d.pddl").write_text(fdom)
+    (tmp_path / "p.pddl").write_text(fprob)
+    strict.parse_domain(tmp_path / "d.pddl")
+    strict.parse_problem(tmp_path / "p.pddl")
+    assert validate(fdom, fprob, (mv("a", "b"), mv("b", "c"))) == "VALID"
+    assert validate(fdom, fprob, (mv("a", "b"), mv("b", "a"), mv("a", "c"), mv("c", "b"))) == "INVALID"  # all of plan 0
+    assert validate(fdom, fprob, (mv("a", "b"), mv("b", "d"), mv("d", "c"))) == "INVALID"  # all of plan 1
+    assert validate(fdom, fprob, (mv("a", "d"), mv("d", "b"), mv("b", "c"))) == "VALID"
+
+
+def test_unknown_distinct_mode_is_an_input_error():
+    with pytest.raises(InputError, match="distinct"):
+        forbid_plans(pddl("visit-domain.pddl"), pddl("visit-or.pddl"), [(mv("a", "c"),)], distinct="places")

@@ -250,6 +250,8 @@ def _declare(task: _Task, dom: list[SExpr], prob: list[SExpr], names: _Names, mo
     """Requirements, the step type, constants (moved objects and steps) and marker predicates."""
     needed = list(_REQUIREMENTS) + ([":disjunctive-preconditions"] if any("-used" in p for p in preds) else [])
     req_i = _with_requirements(dom, names.step_type is not None, needed)
+    if _find(prob, ":requirements") is not None:  # a problem that states requirements states these too
+        _with_requirements(prob, names.step_type is not None, needed)
     if names.step_type is not None:
         types_i = _find(dom, ":types")
         if types_i is None:
