@@ -3,7 +3,8 @@ checks against a scene, and a seeded sampler of DNF goals.
 
 Syntax (PDDL goal style, case-insensitive keywords and predicates):
     (and F...) (or F...) (not F) (imply F G)
-    (VisitedPlace p) (Safe o) (ObjectAtPlace o p) (Reported)
+    (VisitedPlace p) (Safe o) (ObjectAtPlace o p) (Reported) (VisitedRegion r) (ObjectInRegion o r)
+The region atoms are shorthand: `expand_regions` rewrites them over the region's places.
 Ids are bare tokens, or double-quoted strings (``"a b"``, with ``\\"`` and ``\\\\`` escapes) when
 they contain spaces, parentheses, semicolons or quotes. The printer quotes exactly those ids, so
 ``parse_goal(format_goal(f)) == f`` for every formula.
@@ -28,7 +29,11 @@ PREDICATES: dict[str, tuple[str, ...]] = {
     "Safe": ("object",),
     "ObjectAtPlace": ("object", "place"),
     "Reported": (),
+    "VisitedRegion": ("region",),
+    "ObjectInRegion": ("object", "region"),
 }
+# region atom -> the place atom it stands for, one per place of the region (argument order kept)
+REGION_ATOMS = {"VisitedRegion": "VisitedPlace", "ObjectInRegion": "ObjectAtPlace"}
 _CANON = {k.lower(): k for k in PREDICATES}
 
 
@@ -275,8 +280,38 @@ def check_goal(f: Formula, scene: SceneGraph, suspicious: Iterable[str] | Mappin
                 raise GoalError(f"unknown place id {v!r} in {format_goal(a)}")
             if kind == "object" and v not in scene.object_index:
                 raise GoalError(f"unknown object id {v!r} in {format_goal(a)}")
+            if kind == "region" and v not in scene.region_index:
+                raise GoalError(f"unknown region id {v!r} in {format_goal(a)}")
         if a.pred == "Safe" and a.args[0] not in susp:
             raise GoalError(f"Safe({a.args[0]}): {a.args[0]} is not suspicious")
+
+
+def read_goal(text: str, scene: SceneGraph, suspicious: Iterable[str] | Mapping[str, object] = ()) -> Formula:
+    """Parse, check against the scene and expand region atoms: the goal every stage plans for."""
+    f = parse_goal(text)
+    check_goal(f, scene, suspicious)
+    return expand_regions(f, scene)
+
+
+def expand_regions(f: Formula, scene: SceneGraph) -> Formula:
+    """`f` with each region atom replaced by the disjunction of its place atoms: (VisitedRegion R)
+    is (or (VisitedPlace p) ...) over R's places, (ObjectInRegion O R) the same with ObjectAtPlace.
+    GoalError for a region without places (the atom could never hold)."""
+    if isinstance(f, Atom):
+        place_pred = REGION_ATOMS.get(f.pred)
+        if place_pred is None:
+            return f
+        *head, region = f.args
+        places = [p.id for p in scene.places if p.region == region]
+        if not places:
+            raise GoalError(f"region {region!r} in {format_goal(f)} has no places")
+        atoms = tuple(Atom(place_pred, (*head, p)) for p in places)
+        return atoms[0] if len(atoms) == 1 else Or(atoms)
+    if isinstance(f, Not):
+        return Not(expand_regions(f.arg, scene))
+    if isinstance(f, Imply):
+        return Imply(expand_regions(f.left, scene), expand_regions(f.right, scene))
+    return type(f)(tuple(expand_regions(a, scene) for a in f.args))
 
 
 # --- normal forms --------------------------------------------------------------------------

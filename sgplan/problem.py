@@ -17,7 +17,7 @@ from sgplan.scene.native import MAX_COORD
 from sgplan.scene.model import Place, SceneGraph
 
 FORMAT = "sgplan-problem/1"
-DOMAINS = ("inspection",)
+DOMAINS = ("inspection", "retrieval")
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,7 @@ class Problem:
     suspicious: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     home: tuple[str, ...] = ()
     domain: str = "inspection"
+    movable: tuple[str, ...] = ()  # objects the retrieval domain may pick; the rest are fixed
     scene_path: Path | None = None
     path: Path | None = None
     name: str = "problem"
@@ -92,6 +93,11 @@ def _validate(p: Problem) -> None:
             raise ProblemError(
                 f"suspicious object {oid!r}: hazard_radius {hz:g} must be below inspect_range {r.inspect_range:g}"
             )
+    if p.movable and p.domain != "retrieval":
+        raise ProblemError(f"movable objects need the retrieval domain, not {p.domain!r}")
+    for oid in p.movable:
+        if oid not in p.scene.object_index:
+            raise ProblemError(f"movable object {oid!r} is not in the scene")
     for h in p.home:
         if h not in p.scene.place_index:
             raise ProblemError(f"home place {h!r} is not in the scene")
@@ -204,6 +210,9 @@ def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None
     home = data.get("home", [])
     if not isinstance(home, list):
         raise ProblemError("home must be a list of place ids")
+    movable = data.get("movable", [])
+    if not isinstance(movable, list):
+        raise ProblemError("movable must be a list of object ids")
     return Problem(
         scene=scene,
         robot=robot,
@@ -211,6 +220,7 @@ def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None
         suspicious=suspicious,
         home=tuple(str(h) for h in home),
         domain=str(data.get("domain", "inspection")),
+        movable=tuple(dict.fromkeys(str(o) for o in movable)),
         scene_path=scene_path,
         name=str(data.get("name", "problem")),
         mesh=mesh,
@@ -256,6 +266,8 @@ def problem_to_dict(p: Problem, relative_to: Path | None = None) -> dict[str, An
         out["mesh"] = {"path": path, "floor": p.mesh.floor}
     if p.home:
         out["home"] = list(p.home)
+    if p.movable:
+        out["movable"] = list(p.movable)
     return out
 
 

@@ -330,6 +330,10 @@ class _Replay:
         self._object(step, "Pick", m.object)
         if st.held is not None:
             raise _Violation(step, f"step {step} (Pick): the hand already holds {st.held!r}")
+        if m.object not in self.problem.movable:
+            raise _Violation(step, f"step {step} (Pick): object {m.object!r} is not movable")
+        if m.object in self.problem.suspicious and m.object not in st.safe:
+            raise _Violation(step, f"step {step} (Pick): object {m.object!r} is suspicious and not inspected")
         d = math.dist(st.pos, st.positions[m.object])
         reach = self.problem.robot.reach
         if d > reach + self.tol:
@@ -372,11 +376,9 @@ class _Replay:
         self.reported = True
 
     def final_positions(self) -> dict[str, XY]:
+        """Where each object stands at the end; a held object stands in no place."""
         st = self.state
-        out = dict(st.positions)
-        if st.held is not None:
-            out[st.held] = st.pos
-        return out
+        return {o: xy for o, xy in st.positions.items() if o != st.held}
 
 
 def _overlap(a: SceneObject, pa: XY, b: SceneObject, pb: XY, tol: float) -> bool:
@@ -409,12 +411,12 @@ def _true_atoms(rep: _Replay) -> set[Any]:
 
 def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6) -> Verdict:
     """Replay `plan` on the full scene of `problem`; the Verdict names the first violation."""
-    from sgplan.goals import check_goal, evaluate, parse_goal
+    from sgplan.goals import evaluate, read_goal
 
     if not (isinstance(tolerance, (int, float)) and 0 <= tolerance <= MAX_TOLERANCE):  # NaN fails too
         raise InputError(f"tolerance must be a finite number in [0, {MAX_TOLERANCE:g}] m, got {tolerance!r}")
-    formula = parse_goal(problem.goal)  # a bad goal is bad input (GoalError), not an invalid plan
-    check_goal(formula, problem.scene, problem.suspicious)
+    # a bad goal is bad input (GoalError), not an invalid plan
+    formula = read_goal(problem.goal, problem.scene, problem.suspicious)
     rep = _Replay(problem, float(tolerance))
     st = rep.state
     notes: list[str] = []

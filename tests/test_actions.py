@@ -53,7 +53,7 @@ def test_description_matches_domain_file(key: tuple[str, str]) -> None:
 
 @pytest.mark.parametrize("key", sorted(ACTIONS), ids=lambda k: f"{k[0]}-{k[1]}")
 def test_positions_name_arguments_of_the_right_type(key: tuple[str, str]) -> None:
-    kinds = {"source": "pose", "target": "pose", "at": "pose", "visits": "place", "place": "place", "object": "obj"}
+    kinds = {"source": "pose", "target": "pose", "at": "pose", "visits": "place", "place": "place", "object": "obj", "object_place": "place"}
     for a in ACTIONS[key]:
         for field, typ in kinds.items():
             pos = getattr(a, field)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import json
 import subprocess
 import sys
@@ -152,6 +154,11 @@ def test_path_along_shared_boundary_visits_neither_side(scene):
     assert v.visited == ("A",)
 
 
+def retrieval(scene, goal, movable=("O1",)):
+    """The same robot in the retrieval domain, where `movable` objects can be picked."""
+    return replace(problem(scene, goal), domain="retrieval", movable=movable)
+
+
 def test_start_is_visited_at_time_zero(scene):
     v = verify_plan(plan(), problem(scene, "(VisitedPlace A)"))
     assert v.valid and v.visited == ("A",)
@@ -160,24 +167,24 @@ def test_start_is_visited_at_time_zero(scene):
 def test_pick_and_place(scene):
     goal = "(ObjectAtPlace O1 A)"
     p = plan(fp((1, 1), (6.0, 2.4)), Pick("O1"), fp((6.0, 2.4), (3.0, 2.0)), PlaceObject("O1", (2.5, 2.8)))
-    v = verify_plan(p, problem(scene, goal))
+    v = verify_plan(p, retrieval(scene, goal))
     assert v.valid, v.violation
     # the held object is no obstacle; after placing, it is one at its new position
     back = plan(*p.motion, fp((3.0, 2.0), (2.5, 2.5)))
-    v = verify_plan(back, problem(scene, goal))
+    v = verify_plan(back, retrieval(scene, goal))
     assert not v.valid and v.step == 4 and "O1" in v.violation
 
 
 def test_pick_out_of_reach_and_place_not_held(scene):
-    v = verify_plan(plan(fp((1, 1), (5, 1)), Pick("O1")), problem(scene, "(VisitedPlace B)"))
+    v = verify_plan(plan(fp((1, 1), (5, 1)), Pick("O1")), retrieval(scene, "(VisitedPlace B)"))
     assert not v.valid and v.step == 1 and "reach" in v.violation
-    v = verify_plan(plan(PlaceObject("O1", (1.5, 1.5))), problem(scene, "(VisitedPlace A)"))
+    v = verify_plan(plan(PlaceObject("O1", (1.5, 1.5))), retrieval(scene, "(VisitedPlace A)"))
     assert not v.valid and v.step == 0 and "not held" in v.violation
 
 
 def test_place_outside_traversable_space(scene):
     p = plan(fp((1, 1), (6.0, 2.4)), Pick("O1"), fp((6.0, 2.4), (6.0, 3.0)), PlaceObject("O1", (6.0, 3.85)))
-    v = verify_plan(p, problem(scene, "(VisitedPlace B)"))
+    v = verify_plan(p, retrieval(scene, "(VisitedPlace B)"))
     assert not v.valid and v.step == 3 and "traversable" in v.violation
 
 

@@ -22,8 +22,9 @@ class ActionSpec:
 
     Positions index the ground action's arguments. `source`/`target`: the poses a move leaves and
     reaches; `at`: the pose a non-move action needs the robot at; `visits`: the place a move marks
-    visited; `place`: the place a non-move action names (a report's base, a placement's
-    destination); `object`: the object acted on, which must lie within `needs` of the robot;
+    visited; `place`: the place a non-move action needs the robot in (a report's base; never
+    forbidden to the motion level); `object`: the object acted on, which must lie within `needs`
+    of the robot; `object_place`: the place the object leaves (pick) or is put into (place);
     `carries`: "take" when the hand starts holding the object, "release" when it lets go;
     `yields`: the motion primitive refinement emits.
     """
@@ -37,6 +38,7 @@ class ActionSpec:
     visits: int | None = None
     place: int | None = None
     object: int | None = None
+    object_place: int | None = None
     needs: Literal["inspect_range", "reach"] | None = None
     carries: Literal["take", "release"] | None = None
     yields: Primitive | None = None
@@ -50,9 +52,10 @@ class ActionSpec:
         return self.effect == "move"
 
 
-def _move(name: str, last: str, visits: bool) -> ActionSpec:
-    """A move (q1 q2 X): X is the target's place (marked visited) or the object it serves."""
-    return ActionSpec(name, ("pose", "pose", last), "move", source=0, target=1, visits=2 if visits else None, yields="FollowPath")
+def _move(name: str, last: str, visits: bool, *more: str) -> ActionSpec:
+    """A move (q1 q2 X ...): X is the target's place (marked visited) or the object it serves."""
+    params = ("pose", "pose", last, *more)
+    return ActionSpec(name, params, "move", source=0, target=1, visits=2 if visits else None, yields="FollowPath")
 
 
 _INSPECT = ActionSpec("inspect", ("obj", "pose"), "inspect", at=1, object=0, needs="inspect_range", yields="InspectObject")
@@ -73,8 +76,32 @@ _INSPECTION = {
     ),
 }
 
+_PICK = ActionSpec(
+    "pick", ("obj", "pose", "place"), "pick", at=1, object=0, object_place=2, needs="reach", carries="take", yields="Pick"
+)
+_PLACE = ActionSpec(
+    "place", ("obj", "pose", "place"), "place", at=1, object=0, object_place=2, needs="reach", carries="release", yields="Place"
+)
+_RETRIEVAL = {
+    "relaxed": (
+        *_INSPECTION["relaxed"],
+        _move("moveRelaxedToGrasp", "obj", False),
+        _move("moveRelaxedToPlace", "obj", False, "place"),
+        _PICK,
+        _PLACE,
+    ),
+    "direct": (
+        *_INSPECTION["direct"],
+        _move("moveToGrasp", "obj", False),
+        _move("moveToPlace", "obj", False, "place"),
+        _PICK,
+        _PLACE,
+    ),
+}
+
 ACTIONS: dict[tuple[str, str], tuple[ActionSpec, ...]] = {
-    ("inspection", enc): specs for enc, specs in _INSPECTION.items()
+    **{("inspection", enc): specs for enc, specs in _INSPECTION.items()},
+    **{("retrieval", enc): specs for enc, specs in _RETRIEVAL.items()},
 }
 
 

@@ -3,24 +3,24 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 from shapely.geometry import Point
 
 from sgplan.compile.names import START_POSE, SymbolMap, pddl_name
 from sgplan.compile.pddl import ENCODINGS, domain_requirements, domain_text, format_formula, problem_text
-from sgplan.compile.prune import PlaceSelection, direct_places, relaxed_places
+from sgplan.compile.prune import PlaceSelection, direct_places, relaxed_places, with_places
 from sgplan.compile.task import CompiledTask, Feedback, PoseSymbol
 from sgplan.errors import InputError
-from sgplan.goals import Atom, Formula, Imply, Not, objects_of, parse_goal, check_goal, visited
+from sgplan.goals import PREDICATES, Atom, Formula, Imply, Not, atoms_of, objects_of, read_goal, visited
 from sgplan.problem import Problem
 
 
 def _rename(f: Formula, symbols: SymbolMap) -> Formula:
     """The formula over PDDL names."""
     if isinstance(f, Atom):
-        kinds = {"VisitedPlace": ("place",), "Safe": ("object",), "Reported": ()}[f.pred]
-        return Atom(f.pred, tuple(symbols.name(k, a) for k, a in zip(kinds, f.args)))
+        return Atom(f.pred, tuple(symbols.name(k, a) for k, a in zip(PREDICATES[f.pred], f.args)))
     if isinstance(f, Not):
         return Not(_rename(f.arg, symbols))
     if isinstance(f, Imply):
@@ -30,11 +30,13 @@ def _rename(f: Formula, symbols: SymbolMap) -> Formula:
 
 def _kept_objects(problem: Problem, goal: Formula, objects: str | Sequence[str], feedback: Feedback) -> tuple[str, ...]:
     scene = problem.scene
-    goal_objs = [o for o in objects_of(goal) if o in problem.suspicious]  # Safe needs suspicious
+    # Safe needs a suspicious object; ObjectAtPlace of a movable one is dynamic
+    acting = [*problem.suspicious, *problem.movable]
+    goal_objs = [o for o in objects_of(goal) if o in acting]
     if objects == "goal":
         chosen: list[str] = list(goal_objs)
     elif objects == "all":
-        chosen = list(problem.suspicious)
+        chosen = acting
     elif isinstance(objects, str):
         raise InputError(f"objects must be 'goal', 'all' or a list of object ids, got {objects!r}")
     else:
@@ -48,6 +50,59 @@ def _kept_objects(problem: Problem, goal: Formula, objects: str | Sequence[str],
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class _Hand:
+    """Movable objects of a retrieval task: the place each starts in and where it may be put."""
+
+    start: Mapping[str, str]
+    targets: Mapping[str, tuple[str, ...]]
+
+    def places(self) -> dict[str, str]:
+        """Places the hand's static facts name, with the reason they are kept."""
+        out = {p: "static:PlacePose" for ts in self.targets.values() for p in ts}
+        out.update({p: "static:ObjectAtPlace" for p in self.start.values()})
+        return out
+
+
+def _hand(problem: Problem, goal: Formula, objs: Sequence[str], dropped: Mapping[str, str]) -> _Hand:
+    """Targets: the goal's places for the object, its own place and that place's neighbours (to
+    set an obstruction aside); never a place pruned by Remark 1, which the robot must not enter."""
+    scene = problem.scene
+    start: dict[str, str] = {}
+    targets: dict[str, tuple[str, ...]] = {}
+    if problem.domain != "retrieval":
+        return _Hand(start, targets)
+    wanted = [a.args for a in atoms_of(goal) if a.pred == "ObjectAtPlace"]
+    for o in objs:
+        home = scene.place_at(*scene.object_index[o].xy) if o in problem.movable else None
+        if home is None:
+            continue
+        start[o] = home.id
+        cand = [p for oo, p in wanted if oo == o] + [home.id, *scene.neighbors(home.id)]
+        targets[o] = tuple(p for p in dict.fromkeys(cand) if scene.place_index[p].traversable and p not in dropped)
+    return _Hand(start, targets)
+
+
+@dataclass
+class _Symbols:
+    """Names and optimistic poses of one task, filled in order."""
+
+    entries: dict[str, tuple[str, str]] = field(default_factory=dict)
+    poses: dict[str, PoseSymbol] = field(default_factory=dict)
+
+    def add(self, kind: str, scene_id: str) -> str:
+        name = pddl_name(kind, scene_id)
+        if name in self.entries and self.entries[name] != (kind, scene_id):
+            raise InputError(f"{kind} {scene_id!r} and {self.entries[name][1]!r} share the PDDL name {name!r}")
+        self.entries[name] = (kind, scene_id)
+        return name
+
+    def pose(self, kind: str, scene_id: str, sym_kind: str, place: str | None, obj: str | None) -> str:
+        q = self.add(kind, scene_id)
+        self.poses[q] = PoseSymbol(q, sym_kind, place, obj)  # type: ignore[arg-type]
+        return q
+
+
 def compile_problem(
     problem: Problem,
     encoding: str = "relaxed",
@@ -57,70 +112,27 @@ def compile_problem(
     """Encode `problem` as PDDL with the `encoding` domain (direct | relaxed)."""
     if encoding not in ENCODINGS:
         raise InputError(f"unknown encoding {encoding!r} (known: {', '.join(ENCODINGS)})")
-    scene = problem.scene
-    goal = parse_goal(problem.goal)
-    check_goal(goal, scene, problem.suspicious)
+    goal = read_goal(problem.goal, problem.scene, problem.suspicious)
     sel: PlaceSelection = relaxed_places(problem, goal) if encoding == "relaxed" else direct_places(problem, goal)
     kept_objs = _kept_objects(problem, goal, objects, feedback)
+    hand = _hand(problem, goal, kept_objs, sel.dropped)
+    sel = with_places(sel, hand.places())
+    syms, init = _symbols_and_init(problem, sel, kept_objs, hand, encoding, feedback)
+    symbols = SymbolMap(syms.entries)
     start = problem.start_place.id
-    pidx = scene.place_index
-
-    entries: dict[str, tuple[str, str]] = {}
-    poses: dict[str, PoseSymbol] = {START_POSE: PoseSymbol(START_POSE, "start", start, None)}
-    entries[START_POSE] = ("start-pose", start)
-    place_pose: dict[str, str] = {}
-    for p in sel.places:
-        entries[pddl_name("place", p)] = ("place", p)
-        if pidx[p].traversable:  # the robot can never stand in a non-traversable place
-            q = pddl_name("pose", p)
-            entries[q] = ("pose", p)
-            poses[q] = PoseSymbol(q, "place", p, None)
-            place_pose[p] = q
-    inspect_pose: dict[str, str] = {}
-    for o in kept_objs:
-        entries[pddl_name("object", o)] = ("object", o)
-        q = pddl_name("inspect-pose", o)
-        entries[q] = ("inspect-pose", o)
-        poses[q] = PoseSymbol(q, "inspect", None, o)
-        inspect_pose[o] = q
-    symbols = SymbolMap(entries)
-    P = lambda p: symbols.name("place", p)  # noqa: E731
-    O = lambda o: symbols.name("object", o)  # noqa: E731
-
-    init: list[tuple[str, ...]] = [("AtPose", START_POSE), ("PoseIn", START_POSE, P(start)), ("VisitedPlace", P(start))]
-    init += [("PoseIn", q, P(p)) for p, q in place_pose.items()]
-    for o in kept_objs:
-        if o in problem.suspicious:
-            init.append(("Suspicious", O(o)))
-        init.append(("InspectPose", O(o), inspect_pose[o]))
-    init += [("HomeBase", P(h)) for h in dict.fromkeys(problem.home)]
-
-    def check_pose(name: str, what: str) -> str:
-        if name.lower() not in poses:
-            raise InputError(f"feedback {what}: {name!r} is not a pose of the compiled task")
-        return name.lower()
-
-    for o, qa, qb in sorted(feedback.blocks):
-        init.append(("Blocks", O(o), check_pose(qa, "blocks"), check_pose(qb, "blocks")))
-    failed = {(check_pose(a, "failed motion"), check_pose(b, "failed motion")) for a, b in feedback.failed_motions}
-    if encoding == "relaxed":
-        init += [("MotionFailed", a, b) for a, b in sorted(failed)]
-    else:
-        init += [("Motion", a, b) for a, b in _direct_motions(problem, place_pose, inspect_pose) if (a, b) not in failed]
-
     if isinstance(sel.goal, bool):
         # (VisitedPlace start) holds initially: a trivially true goal; its negation cannot be reached
         g: Formula = visited(start) if sel.goal else Not(visited(start))
     else:
         g = sel.goal
-    goal_text = format_formula(_rename(g, symbols))
     objs = {
-        "place": [P(p) for p in sel.places],
-        "pose": list(poses),
-        "obj": [O(o) for o in kept_objs],
+        "place": [symbols.name("place", p) for p in sel.places],
+        "pose": list(syms.poses),
+        "obj": [symbols.name("object", o) for o in kept_objs],
     }
     domain = domain_text(encoding, problem.domain)
     pname = "sgplan-" + re.sub(r"[^a-z0-9_-]+", "-", problem.name.lower())
+    goal_text = format_formula(_rename(g, symbols))
     text = problem_text(pname, encoding, objs, init, goal_text, domain_requirements(domain), problem.domain)
     return CompiledTask(
         encoding=encoding,
@@ -131,7 +143,7 @@ def compile_problem(
         place_reasons=sel.reasons,
         dropped_places=sel.dropped,
         objects=kept_objs,
-        poses=poses,
+        poses=syms.poses,
         goal=goal,
         task_goal=sel.goal,
         start_pose=START_POSE,
@@ -140,8 +152,82 @@ def compile_problem(
     )
 
 
-def _direct_motions(problem: Problem, place_pose: dict[str, str], inspect_pose: dict[str, str]) -> list[tuple[str, str]]:
-    """Motion facts of the direct encoding, both directions, without repeats."""
+def _symbols_and_init(
+    problem: Problem, sel: PlaceSelection, kept_objs: Sequence[str], hand: _Hand, encoding: str, feedback: Feedback
+) -> tuple[_Symbols, list[tuple[str, ...]]]:
+    syms = _Symbols()
+    start = problem.start_place.id
+    syms.entries[START_POSE] = ("start-pose", start)
+    syms.poses[START_POSE] = PoseSymbol(START_POSE, "start", start, None)
+    place_pose: dict[str, str] = {}
+    for p in sel.places:
+        syms.add("place", p)
+        if problem.scene.place_index[p].traversable:  # the robot can never stand in a non-traversable place
+            place_pose[p] = syms.pose("pose", p, "place", p, None)
+    P = lambda p: syms.add("place", p)  # noqa: E731
+    O = lambda o: syms.add("object", o)  # noqa: E731
+    init: list[tuple[str, ...]] = [("AtPose", START_POSE), ("PoseIn", START_POSE, P(start)), ("VisitedPlace", P(start))]
+    init += [("PoseIn", q, P(p)) for p, q in place_pose.items()]
+    special: dict[str, tuple[str, ...]] = {}  # pose -> places a direct move may come from
+    for o in kept_objs:
+        O(o)
+        if o in problem.suspicious:
+            init.append(("Suspicious", O(o)))
+        if o in problem.suspicious or problem.domain == "inspection":
+            q = syms.pose("inspect-pose", o, "inspect", None, o)
+            init.append(("InspectPose", O(o), q))
+            special[q] = _places_near(problem, Point(problem.scene.object_index[o].xy), problem.robot.inspect_range)
+    init += _hand_facts(problem, hand, syms, special)
+    init += [("HomeBase", P(h)) for h in dict.fromkeys(problem.home)]
+    init += _motion_facts(problem, syms, place_pose, special, encoding, feedback)
+    return syms, init
+
+
+def _hand_facts(problem: Problem, hand: _Hand, syms: _Symbols, special: dict[str, tuple[str, ...]]) -> list[tuple[str, ...]]:
+    """The hand starts empty; each movable object has a grasp pose and one pose per target."""
+    if problem.domain != "retrieval":
+        return []
+    facts: list[tuple[str, ...]] = [("HandEmpty",)]
+    reach = problem.robot.reach
+    for o, home in hand.start.items():
+        ob = syms.add("object", o)
+        qg = syms.pose("grasp-pose", o, "grasp", None, o)
+        special[qg] = _places_near(problem, Point(problem.scene.object_index[o].xy), reach)
+        facts += [("Movable", ob), ("GraspPose", ob, qg), ("ObjectAtPlace", ob, syms.add("place", home))]
+        for p in hand.targets[o]:
+            qp = syms.pose("put-pose", f"{o}@{p}", "put", p, o)
+            special[qp] = _places_near(problem, problem.scene.place_index[p].polygon, reach)
+            facts.append(("PlacePose", ob, syms.add("place", p), qp))
+    return facts
+
+
+def _places_near(problem: Problem, geom, distance: float) -> tuple[str, ...]:  # type: ignore[no-untyped-def]
+    return tuple(p.id for p in problem.scene.places_near(geom, distance))
+
+
+def _motion_facts(
+    problem: Problem, syms: _Symbols, place_pose: Mapping[str, str], special: Mapping[str, Sequence[str]], encoding: str, feedback: Feedback
+) -> list[tuple[str, ...]]:
+    """Blocks facts learnt so far, and MotionFailed (relaxed) or the Motion graph (direct)."""
+
+    def check_pose(name: str, what: str) -> str:
+        if name.lower() not in syms.poses:
+            raise InputError(f"feedback {what}: {name!r} is not a pose of the compiled task")
+        return name.lower()
+
+    init: list[tuple[str, ...]] = []
+    for o, qa, qb in sorted(feedback.blocks):
+        init.append(("Blocks", syms.add("object", o), check_pose(qa, "blocks"), check_pose(qb, "blocks")))
+    failed = {(check_pose(a, "failed motion"), check_pose(b, "failed motion")) for a, b in feedback.failed_motions}
+    if encoding == "relaxed":
+        return init + [("MotionFailed", a, b) for a, b in sorted(failed)]
+    motions = _direct_motions(problem, place_pose, special)
+    return init + [("Motion", a, b) for a, b in motions if (a, b) not in failed]
+
+
+def _direct_motions(problem: Problem, place_pose: Mapping[str, str], special: Mapping[str, Sequence[str]]) -> list[tuple[str, str]]:
+    """Motion facts of the direct encoding, both directions, without repeats: along place-graph
+    edges, and between each inspection, grasp or placement pose and the places near it."""
     scene = problem.scene
     out: dict[tuple[str, str], None] = {}
 
@@ -158,12 +244,10 @@ def _direct_motions(problem: Problem, place_pose: dict[str, str], inspect_pose: 
     for nb in scene.graph.adj[start]:
         if nb in place_pose:
             both(START_POSE, place_pose[nb])
-    r = problem.robot.inspect_range
-    for o, qi in inspect_pose.items():
-        near = scene.places_near(Point(scene.object_index[o].xy), r)
+    for qs, near in special.items():
         for p in near:
-            if p.id in place_pose:
-                both(qi, place_pose[p.id])
-                if p.id == start:
-                    both(qi, START_POSE)
+            if p in place_pose:
+                both(qs, place_pose[p])
+                if p == start:
+                    both(qs, START_POSE)
     return list(out)

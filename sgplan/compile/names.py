@@ -20,7 +20,7 @@ from typing import Any
 from sgplan.errors import InputError
 
 # kind -> prefix; prefixes are distinct and none contains '-', so the first '-' ends it
-PREFIX = {"place": "p", "object": "o", "pose": "q", "inspect-pose": "qi"}
+PREFIX = {"place": "p", "object": "o", "pose": "q", "inspect-pose": "qi", "grasp-pose": "qg", "put-pose": "qp"}
 _KIND = {v: k for k, v in PREFIX.items()}
 START_POSE = "q0"  # no '-': cannot collide with any escaped name
 NAME_RE = re.compile(r"[a-z][a-z0-9_-]*")
@@ -68,7 +68,7 @@ def unescape(text: str) -> str:
 
 
 def pddl_name(kind: str, scene_id: str) -> str:
-    """The PDDL name of scene id `scene_id` of `kind` (place, object, pose, inspect-pose)."""
+    """The PDDL name of scene id `scene_id` of `kind` (a key of PREFIX)."""
     return f"{PREFIX[kind]}-{escape(scene_id)}"
 
 

@@ -39,13 +39,22 @@ class PlaceSelection:
     goal: Formula | bool  # over scene ids, what the PDDL goal says
 
 
-def static_goal_values(goal: Formula, problem: Problem) -> dict[Atom, bool]:
-    """ObjectAtPlace atoms are static in the inspection domain (nothing moves objects): their
-    value is whether the object's position lies in the place's polygon."""
+def with_places(sel: PlaceSelection, extra: Mapping[str, str]) -> PlaceSelection:
+    """`sel` plus the places of `extra` (place -> reason) it lacks, e.g. those static facts name."""
+    reasons = dict(sel.reasons)
+    for p, why in extra.items():
+        _prefer(reasons, p, why)
+    return PlaceSelection(tuple(reasons), reasons, sel.dropped, sel.goal)
+
+
+def static_goal_values(goal: Formula, problem: Problem, *, initially: bool = False) -> dict[Atom, bool]:
+    """ObjectAtPlace atoms of objects nothing moves (every object in the inspection domain, the
+    fixed ones in retrieval) are static: their value is whether the object's position lies in the
+    place's polygon. `initially`: the values at time 0 of the movable objects' atoms instead."""
     scene = problem.scene
     out: dict[Atom, bool] = {}
     for a in atoms_of(goal):
-        if a.pred == "ObjectAtPlace":
+        if a.pred == "ObjectAtPlace" and (a.args[0] in problem.movable) == initially:
             o, p = a.args
             out[a] = bool(scene.place_index[p].polygon.contains(Point(scene.object_index[o].xy)))
     return out

@@ -31,10 +31,11 @@ class Feedback:
 
 @dataclass(frozen=True)
 class PoseSymbol:
-    """An optimistic pose: the start pose, a pose somewhere in `place`, or one that inspects `object`."""
+    """An optimistic pose: the start pose, a pose somewhere in `place`, one that inspects or grasps
+    `object`, or one from which `object` can be put into `place`."""
 
     name: str
-    kind: Literal["start", "place", "inspect"]
+    kind: Literal["start", "place", "inspect", "grasp", "put"]
     place: str | None = None
     object: str | None = None
 

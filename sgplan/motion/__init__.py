@@ -3,13 +3,17 @@ repair (low level), blocking feedback for the incremental solver, and pose strea
 
 from sgplan.motion.places import PlaceIndex, place_path
 from sgplan.motion.planner import MotionPlanner, MotionResult
-from sgplan.motion.streams import inspection_poses, sample_poses_in_place
+from sgplan.motion.streams import clear_of_placed, grasp_poses, inspection_poses, placed_obstacles, placements, sample_poses_in_place
 
 __all__ = [
     "MotionPlanner",
     "MotionResult",
     "PlaceIndex",
+    "clear_of_placed",
+    "grasp_poses",
     "inspection_poses",
+    "placed_obstacles",
+    "placements",
     "place_path",
     "sample_poses_in_place",
 ]

@@ -10,7 +10,7 @@ import math
 import random
 from collections.abc import Mapping
 
-from sgplan.motion.freespace import point_free
+from sgplan.motion.freespace import Obstacle, object_obstacle, point_free
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
 
@@ -107,3 +107,132 @@ def _pt(xy: XY):
 
 def _xy(p) -> XY:
     return (float(p.x), float(p.y))
+
+
+# --- manipulation ------------------------------------------------------------------------------
+Placed = Mapping[str, XY]  # objects moved so far -> where they stand now (held ones are absent)
+
+
+def placed_obstacles(scene: SceneGraph, robot: Robot, placed: Placed) -> list[Obstacle]:
+    """The moved objects as obstacles where they stand now (their footprints translated)."""
+    obs = [object_obstacle(scene.object(o), robot, at) for o, at in sorted(placed.items())]
+    return [ob for ob in obs if ob is not None]
+
+
+def clear_of_placed(scene: SceneGraph, robot: Robot, xy: XY, placed: Placed) -> bool:
+    """The robot at `xy` keeps its clearance from every moved object at its new position."""
+    return not any(ob.hits(xy) for ob in placed_obstacles(scene, robot, placed))
+
+
+def _robot_free(scene: SceneGraph, robot: Robot, xy: XY, hazards: Mapping[str, float], held: frozenset[str], placed: Placed, forbidden: frozenset[str]) -> bool:
+    return point_free(scene, robot, xy, hazards=hazards, carried=held, forbidden=forbidden, moved=placed)
+
+
+def _ring(rng: random.Random, centre: XY, r_in: float, r_out: float) -> XY:
+    a = rng.uniform(0.0, 2 * math.pi)
+    r = rng.uniform(r_in, r_out)
+    return (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a))
+
+
+def _inner(scene: SceneGraph, robot: Robot, object_id: str) -> float:
+    """No robot position closer than this to the object's centre can be free."""
+    obj = scene.object(object_id)
+    return obj.radius + robot.radius + 1e-3 if obj.footprint is None else robot.radius
+
+
+def grasp_poses(
+    scene: SceneGraph,
+    robot: Robot,
+    object_id: str,
+    *,
+    hazards: Mapping[str, float],
+    held: frozenset[str],
+    placed: Placed,
+    from_xy: XY,
+    rng: random.Random,
+    n: int,
+    forbidden: frozenset[str] = frozenset(),
+    attempts: int = 60,
+) -> list[XY]:
+    """Free robot positions within `reach` of the object's centre, nearest to `from_xy` first."""
+    r_in, r_out = _inner(scene, robot, object_id), robot.reach - 1e-3
+    if n <= 0 or r_out <= r_in:
+        return []
+    centre = scene.object(object_id).xy
+    out = [c for c in (_ring(rng, centre, r_in, r_out) for _ in range(attempts)) if _robot_free(scene, robot, c, hazards, held, placed, forbidden)]
+    out.sort(key=lambda p: math.dist(p, from_xy))
+    return out[:n]
+
+
+def placements(
+    scene: SceneGraph,
+    robot: Robot,
+    object_id: str,
+    place_id: str,
+    *,
+    hazards: Mapping[str, float],
+    held: frozenset[str],
+    placed: Placed,
+    rng: random.Random,
+    n: int,
+    forbidden: frozenset[str] = frozenset(),
+    attempts: int = 80,
+) -> list[tuple[XY, XY]]:
+    """(robot position, object position) pairs for putting the held object into the place.
+
+    The object's centre lies in the place and its outline inside traversable space, clear of
+    every other object where it stands now; the robot position is free, within `reach` and clear
+    of the object put down. Spots far from the place's borders with its neighbours come first:
+    paths cross a place through those borders, so a spot away from them keeps the way open.
+    """
+    place = scene.place(place_id)
+    if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - 1e-3:
+        return []
+    borders = _borders(scene, place_id)
+    x0, y0, x1, y1 = place.polygon.bounds
+    scored: list[tuple[float, XY, XY]] = []
+    for _ in range(attempts):
+        spot = (rng.uniform(x0, x1), rng.uniform(y0, y1))
+        if not _spot_free(scene, object_id, place.polygon, spot, placed):
+            continue
+        stand = _stand_for(scene, robot, object_id, spot, hazards, held, {**placed, object_id: spot}, forbidden, rng)
+        if stand is not None:
+            scored.append((-borders.distance(_pt(spot)) if not borders.is_empty else 0.0, stand, spot))
+    scored.sort(key=lambda t: t[0])
+    return [(stand, spot) for _s, stand, spot in scored[:n]]
+
+
+def _borders(scene: SceneGraph, place_id: str):  # type: ignore[no-untyped-def]
+    import shapely
+
+    poly = scene.place(place_id).polygon
+    parts = [poly.boundary.intersection(scene.place(nb).polygon.buffer(1e-6)) for nb in scene.neighbors(place_id)]
+    return shapely.union_all(parts)  # empty for a place without neighbours
+
+
+def _spot_free(scene: SceneGraph, object_id: str, poly, spot: XY, placed: Placed) -> bool:  # type: ignore[no-untyped-def]
+    """The object at `spot`: centre in the place, outline in traversable space, no overlap."""
+    import shapely
+
+    if not poly.contains(_pt(spot)):
+        return False
+    shape = scene.object(object_id).outline_at(spot)
+    ground = [p.polygon for p in scene.places_intersecting(shape) if p.traversable]
+    if not ground or not shapely.union_all(ground).covers(shape):
+        return False
+    margin = 1e-3  # keep a hair between objects: the verifier allows contact only up to its tolerance
+    others = [o for o in scene.objects_intersecting(shape, margin=margin) if o.id != object_id and o.id not in placed]
+    if any(o.outline_at().distance(shape) <= margin for o in others):
+        return False
+    return all(o == object_id or scene.object(o).outline_at(at).distance(shape) > margin for o, at in placed.items())
+
+
+def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, hazards: Mapping[str, float], held: frozenset[str], placed: Placed, forbidden: frozenset[str], rng: random.Random, tries: int = 12) -> XY | None:  # type: ignore[no-untyped-def]
+    """A free robot position within reach of `spot` and clear of the object put there
+    (`placed` already holds it at `spot`; the hand no longer does)."""
+    r_in = _inner(scene, robot, object_id)
+    for _ in range(tries):
+        cand = _ring(rng, spot, r_in, robot.reach - 1e-3)
+        if _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden):
+            return cand
+    return None

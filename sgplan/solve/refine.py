@@ -12,11 +12,23 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+from shapely.geometry import LineString, Point
 
 from sgplan.compile import CompiledTask, PoseSymbol
-from sgplan.motion import MotionPlanner, MotionResult, inspection_poses, sample_poses_in_place
-from sgplan.plan import FollowPath, InspectObject, MotionStep, Report
+from sgplan.motion import (
+    MotionPlanner,
+    MotionResult,
+    clear_of_placed,
+    grasp_poses,
+    inspection_poses,
+    placed_obstacles,
+    placements,
+    sample_poses_in_place,
+)
+from sgplan.motion.freespace import Obstacle, object_obstacle
+from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
 
@@ -48,13 +60,35 @@ class RefineOutcome:
     time_total: float
 
 
+@dataclass(frozen=True)
+class _World:
+    """What the actions so far changed: inspected objects, the held one, the ones put down."""
+
+    safe: frozenset[str] = frozenset()
+    held: str | None = None
+    placed: tuple[tuple[str, XY], ...] = ()  # moved objects at their new positions
+
+    @property
+    def carried(self) -> frozenset[str]:
+        """Objects no longer at their scene position (the motion planner ignores them there)."""
+        return frozenset([o for o, _ in self.placed] + ([self.held] if self.held else []))
+
+    @property
+    def placed_at(self) -> dict[str, XY]:
+        return dict(self.placed)
+
+    @property
+    def held_set(self) -> frozenset[str]:
+        return frozenset([self.held] if self.held else [])
+
+
 @dataclass
 class _Move:
     """One move of the skeleton being bound: the state before it and the candidates left."""
 
     index: int
     here: XY
-    safe: frozenset[str]
+    world: _World
     steps: tuple[MotionStep, ...]
     places: tuple[str, ...]
     action: GroundAction
@@ -80,6 +114,7 @@ class _Refiner:
     # Motions already planned in this solve, failed ones included: like a called stream instance
     # in PDDLStream, a query is never planned twice.
     cache: dict[tuple, MotionResult]
+    spots: dict[tuple[str, XY], XY] = field(default_factory=dict)  # (object, robot xy) -> where it is put
     new_objects: set[str] = field(default_factory=set)
     blocks: set[tuple[str, str, str]] = field(default_factory=set)
     failed: set[tuple[str, str]] = field(default_factory=set)
@@ -94,7 +129,7 @@ class _Refiner:
     def run(self) -> tuple[tuple[MotionStep, ...], tuple[str, ...]] | None:
         # Depth-first over candidate poses with an explicit stack: direct-encoding skeletons
         # can have more moves than Python's recursion limit.
-        first = self._enter(0, self.problem.robot.start_xy, frozenset(), (), ())
+        first = self._enter(0, self.problem.robot.start_xy, _World(), (), ())
         if not isinstance(first, _Move):
             return first
         stack = [first]
@@ -110,67 +145,116 @@ class _Refiner:
                 self.uncertain = True
                 self.reason = self.reason or f"motion budget of {self.budget} queries spent"
                 return None
-            key = (move.here, cand, frozenset(move.hazards.items()), self.forbidden)
-            res = self.cache.get(key)
-            if res is None:
-                self.calls += 1
-                res = self.planner.plan(move.here, cand, hazards=move.hazards, forbidden=self.forbidden)
-                self.cache[key] = res
-                self.time_mid += res.time_mid
-                self.time_low += res.time_low
-                self.ompl_calls += int(res.used_ompl)
+            res = self._query(move, cand)
             if not res.ok:
                 self.reason = f"step {move.index + 1} {move.action}: {res.reason}"
                 # "blocked" and "no place path" are facts of the geometry; the rest may be luck.
                 self.uncertain |= res.reason not in CERTAIN_FAILURES
-                # An object cannot be made safe before reaching the pose that inspects it.
-                own = {move.target.object} if move.target.kind == "inspect" else set()
+                # An object cannot be made safe or moved before reaching the pose that serves it.
+                own = {move.target.object} if move.target.kind in ("inspect", "grasp") else set()
                 move.blockers |= set(res.blockers) - own
                 continue
             move.moved = True
             step = (FollowPath(res.path),) if len(res.path) > 1 else ()
             places = move.places + res.places[1:] if move.places else res.places
-            nxt = self._enter(move.index + 1, cand, move.safe, move.steps + step, places)
+            nxt = self._enter(move.index + 1, cand, move.world, move.steps + step, places)
             if not isinstance(nxt, _Move):
                 return nxt
             stack.append(nxt)
         return None
 
+    def _query(self, move: _Move, cand: XY) -> MotionResult:
+        w = move.world
+        key = (move.here, cand, frozenset(move.hazards.items()), self.forbidden, w.carried, w.placed)
+        res = self.cache.get(key)
+        if res is None:
+            res = self._plan(move.here, cand, move.hazards, w, w.carried)
+            if not res.ok and not res.blockers and res.reason == "blocked":
+                res = self._movable_blockers(move.here, cand, move.hazards, w, res)
+            self.cache[key] = res
+        return res
+
+    def _plan(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, carried: frozenset[str]) -> MotionResult:
+        """One motion query; a path through an object put down earlier is a failure."""
+        self.calls += 1
+        res = self.planner.plan(a, b, hazards=hazards, forbidden=self.forbidden, carried=carried)
+        self.time_mid += res.time_mid
+        self.time_low += res.time_low
+        self.ompl_calls += int(res.used_ompl)
+        if res.ok and _touches(placed_obstacles(self.problem.scene, self.problem.robot, w.placed_at), res.path):
+            return replace(res, ok=False, path=(), reason="path meets an object put down earlier")
+        return res
+
+    def _movable_blockers(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, failed: MotionResult) -> MotionResult:
+        """A motion the fixed scene blocks: would it pass with the movable objects out of the way?
+        Then a small set of movable objects on that path are its blockers, which the solver learns
+        (greedy, as for hazards: put each one back and keep it when the way stays open)."""
+        p = self.problem
+        unmoved = frozenset(p.movable) - w.carried
+        if not unmoved:
+            return failed
+        res = self._plan(a, b, hazards, w, w.carried | unmoved)
+        if not res.ok:
+            return failed
+        obs = [ob for ob in (object_obstacle(p.scene.object(o), p.robot) for o in sorted(unmoved)) if ob is not None]
+        removed = {ob.id for ob in obs if _touches([ob], res.path)}
+        for o in sorted(removed):
+            if len(removed) > 1 and self._plan(a, b, hazards, w, w.carried | (removed - {o})).ok:
+                removed.discard(o)
+        return replace(failed, blockers=frozenset(removed)) if removed else failed
+
     def _enter(
-        self, i: int, here: XY, safe: frozenset[str], steps: tuple[MotionStep, ...], places: tuple[str, ...]
+        self, i: int, here: XY, world: _World, steps: tuple[MotionStep, ...], places: tuple[str, ...]
     ) -> _Move | tuple[tuple[MotionStep, ...], tuple[str, ...]]:
         """Apply the actions without choices from step i on; stop at the next move or the end."""
         while i < len(self.skeleton) and not self.task.action(self.skeleton[i].name).is_move:
-            act = self.skeleton[i]
-            spec = self.task.action(act.name)
-            if spec.yields == "InspectObject":
-                assert spec.object is not None
-                obj = self.task.symbols.scene_id(act.args[spec.object])
-                safe = safe | {obj}
-                steps = steps + (InspectObject(obj),)
-            elif spec.yields == "Report":  # the robot is at a home pose: report from there
-                steps = steps + (Report(),)
+            world, step = self._act(self.skeleton[i], here, world)
+            steps = steps + step
             i += 1
         if i == len(self.skeleton):
             return steps, places
         act = self.skeleton[i]
         target = self.task.poses[_arg(act, self.task.action(act.name).target)]
-        hazards = {o: r for o, r in self.problem.suspicious.items() if o not in safe}
-        cands = self._candidates(target, here, hazards)
-        return _Move(i, here, safe, steps, places, act, target, hazards, cands)
+        hazards = {o: r for o, r in self.problem.suspicious.items() if o not in world.safe}
+        cands = self._candidates(target, here, hazards, world)
+        return _Move(i, here, world, steps, places, act, target, hazards, cands)
 
-    def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float]) -> list[XY]:
+    def _act(self, act: GroundAction, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
+        """A non-move action's primitive and the world after it."""
+        spec = self.task.action(act.name)
+        if spec.yields is None:
+            return world, ()
+        if spec.yields == "Report":  # the robot is at a home pose: report from there
+            return world, (Report(),)
+        obj = self.task.symbols.scene_id(_arg(act, spec.object))
+        if spec.yields == "InspectObject":
+            return replace(world, safe=world.safe | {obj}), (InspectObject(obj),)
+        if spec.yields == "Pick":
+            return replace(world, held=obj), (Pick(obj),)
+        # Place: the robot stands at a placement pose, whose stream chose the spot with it
+        spot = self.spots[(obj, here)]
+        return replace(world, held=None, placed=world.placed + ((obj, spot),)), (PlaceObject(obj, spot),)
+
+    def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float], w: _World) -> list[XY]:
         p = self.problem
+        common = dict(hazards=hazards, rng=self.rng, n=self.samples, forbidden=self.forbidden)
+        if sym.kind == "grasp":
+            assert sym.object is not None
+            return grasp_poses(p.scene, p.robot, sym.object, held=w.held_set, placed=w.placed_at, from_xy=here, **common)  # type: ignore[arg-type]
+        if sym.kind == "put":
+            assert sym.object is not None and sym.place is not None
+            pairs = placements(p.scene, p.robot, sym.object, sym.place, held=w.held_set, placed=w.placed_at, **common)  # type: ignore[arg-type]
+            self.spots.update({(sym.object, stand): spot for stand, spot in pairs})
+            return [stand for stand, _spot in pairs]
         if sym.kind == "start":
-            return [p.robot.start_xy]
-        if sym.kind == "place":
+            cands = [p.robot.start_xy]
+        elif sym.kind == "place":
             assert sym.place is not None
-            return sample_poses_in_place(p.scene, p.robot, sym.place, hazards=hazards, rng=self.rng, n=self.samples, forbidden=self.forbidden)
-        assert sym.object is not None
-        return inspection_poses(
-            p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0),
-            hazards=hazards, from_xy=here, rng=self.rng, n=self.samples, forbidden=self.forbidden,
-        )
+            cands = sample_poses_in_place(p.scene, p.robot, sym.place, **common)  # type: ignore[arg-type]
+        else:
+            assert sym.object is not None
+            cands = inspection_poses(p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0), from_xy=here, **common)  # type: ignore[arg-type]
+        return [c for c in cands if clear_of_placed(p.scene, p.robot, c, w.placed_at)]
 
     def _conclude(self, move: _Move) -> None:
         """Learn from a move whose candidates are all spent.
@@ -192,6 +276,12 @@ class _Refiner:
                 self.outside.add((q1, q2))
         if not move.blockers:
             self.failed.add((q1, q2))
+
+
+def _touches(obstacles: list[Obstacle], path: tuple[XY, ...]) -> bool:
+    """Whether the path comes closer to one of the obstacles than its clearance."""
+    line = LineString(path) if len(path) > 1 else Point(path[0])
+    return any(ob.shape.distance(line) < ob.radius - 1e-9 for ob in obstacles)
 
 
 def _arg(act: GroundAction, position: int | None) -> str:

@@ -16,7 +16,7 @@ from typing import Any
 from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import Atom, Formula, check_goal, format_goal, parse_goal
+from sgplan.goals import Atom, Formula, format_goal, read_goal
 from sgplan.motion import MotionPlanner, MotionResult
 from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
@@ -96,8 +96,9 @@ class _Stats:
 def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, problem: Problem) -> tuple[set[Atom], set[str]]:
     """Atoms (over scene ids) the skeleton makes true, and the places it names as parameters."""
     true: set[Atom] = {Atom("VisitedPlace", (problem.start_place.id,))}
-    # Nothing moves objects in the inspection domain: ObjectAtPlace keeps its initial value.
+    # ObjectAtPlace of a fixed object keeps its scene value; a movable one's changes with pick/place
     true |= {a for a, v in static_goal_values(task.goal, problem).items() if v}
+    true |= {a for a, v in static_goal_values(task.goal, problem, initially=True).items() if v}
     params: set[str] = set()
     for act in skeleton:
         spec = task.action(act.name)
@@ -111,6 +112,10 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
             true.add(Atom("Reported", ()))
         if spec.place is not None:
             params.add(arg(spec.place))
+        if spec.carries == "take" and spec.object is not None:
+            true = {a for a in true if not (a.pred == "ObjectAtPlace" and a.args[0] == arg(spec.object))}
+        if spec.carries == "release" and spec.object is not None and spec.object_place is not None:
+            true.add(Atom("ObjectAtPlace", (arg(spec.object), arg(spec.object_place))))
     return true, params
 
 
@@ -135,8 +140,7 @@ def solve(
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
     deadline = t0 + options.time_limit
-    original = parse_goal(problem.goal)
-    check_goal(original, problem.scene, problem.suspicious)
+    original = read_goal(problem.goal, problem.scene, problem.suspicious)
     if isinstance(options.objects, str) and options.objects not in OBJECT_MODES:
         raise InputError(f"objects must be one of {', '.join(OBJECT_MODES)} or a list of object ids, got {options.objects!r}")
     mode = options.objects if isinstance(options.objects, str) else "explicit"
@@ -214,11 +218,11 @@ def solve(
             if time.perf_counter() >= deadline:
                 return finish("timeout", f"time limit of {options.time_limit:g} s reached")
         if learnt is None:
-            rest = frozenset(problem.suspicious) - set(task.objects)
+            rest = frozenset([*problem.suspicious, *problem.movable]) - set(task.objects)
             if mode == "incremental" and rest:
                 # Stuck with nothing to blame: the paper's solver ends with every object in the
                 # task, so a blocker the motion level could not name still gets its chance.
-                say(f"no progress: adding the {len(rest)} remaining suspicious objects")
+                say(f"no progress: adding the {len(rest)} remaining suspicious or movable objects")
                 stats.objects_added.extend(sorted(rest))
                 feedback = feedback.merge(Feedback(objects=rest))
                 continue
