@@ -166,3 +166,66 @@ def test_bad_footprints_are_exit_2_with_one_line(tmp_path, bad, message):
     out = subprocess.run([sys.executable, "-m", "sgplan.cli", "info", str(path)], capture_output=True, text=True)
     assert out.returncode == 2
     assert out.stderr.startswith("sgplan: error:") and out.stderr.count("\n") == 1 and message in out.stderr
+
+
+# --- the Hydra loader: footprints from oriented bounding boxes ---------------------------------
+
+
+def _dsg_with_boxes(boxes):
+    """A real spark_dsg graph: one 2D place (its boundary at z = 0.3) and objects with boxes
+    given as (centre xyz, dimensions, yaw in degrees)."""
+    import numpy as np
+    import spark_dsg
+
+    g = spark_dsg.DynamicSceneGraph()
+    g.add_layer(3, 1, "MESH_PLACES")
+    a = spark_dsg.Place2dNodeAttributes()
+    a.position = np.array([5.0, 5.0, 0.3])
+    a.boundary = [np.array([x, y, 0.3]) for x, y in ((0, 0), (10, 0), (10, 10), (0, 10))]
+    assert g.add_node(3, spark_dsg.NodeSymbol("P", 1), a, 1)
+    for k, (centre, dims, yaw) in enumerate(boxes):
+        t = math.radians(yaw)
+        rot = np.array([[math.cos(t), -math.sin(t), 0], [math.sin(t), math.cos(t), 0], [0, 0, 1]], dtype=np.float32)
+        o = spark_dsg.ObjectNodeAttributes()
+        o.position = np.array(centre, dtype=float)
+        o.bounding_box = spark_dsg.BoundingBox(spark_dsg.BoundingBoxType.OBB, np.array(dims, dtype=np.float32),
+                                               np.array(centre, dtype=np.float32), rot)
+        assert g.add_node(2, spark_dsg.NodeSymbol("O", k), o)
+    return g
+
+
+def test_hydra_objects_get_their_oriented_box_and_height_above_the_floor(tmp_path):
+    from sgplan.scene.load import load_scene
+
+    g = _dsg_with_boxes([((3.0, 4.0, 0.7), (2.0, 0.4, 0.8), 30.0), ((7.0, 7.0, 2.3), (1.0, 0.5, 0.4), 0.0)])
+    path = tmp_path / "boxes.json"
+    g.save(str(path), False)
+    scene = load_scene(path)
+    desk, shelf = scene.objects
+    want = shapely.Polygon(box(3.0, 4.0, 2.0, 0.4, 30.0))
+    assert shapely.Polygon(desk.footprint).symmetric_difference(want).area < 1e-5
+    assert desk.z_range == pytest.approx((0.0, 0.8), abs=1e-5)  # floor: the place boundary's z
+    assert shelf.z_range == pytest.approx((1.8, 2.2), abs=1e-5)
+    robot = Robot(start=(1.0, 1.0, 0.0), radius=0.3)
+    assert object_obstacle(desk, robot) is not None and object_obstacle(shelf, robot) is None
+    assert object_obstacle(shelf, Robot(start=(1.0, 1.0, 0.0), height=2.0)) is not None
+
+
+def test_real_hydra_objects_keep_their_axis_aligned_boxes():
+    from pathlib import Path
+
+    import spark_dsg
+    from sgplan.scene.load import load_scene
+
+    path = Path(__file__).parent / "data" / "real" / "b45_mesh_places.json"
+    scene = load_scene(path)
+    g = spark_dsg.DynamicSceneGraph.load(str(path))
+    for n in g.get_layer(2).nodes:
+        o = scene.object(f"O{n.id.category_id}")
+        bb = n.attributes.bounding_box
+        lo, hi = [float(v) for v in bb.min], [float(v) for v in bb.max]
+        assert shapely.Polygon(o.footprint).symmetric_difference(shapely.box(lo[0], lo[1], hi[0], hi[1])).area < 1e-6
+        assert o.z_range[1] - o.z_range[0] == pytest.approx(hi[2] - lo[2], abs=1e-5)
+    # signs on the walls and the like: objects, but no obstacle for a 1 m robot
+    above = [o for o in scene.objects if o.z_range[0] >= 1.0]
+    assert 0 < len(above) < len(scene.objects)

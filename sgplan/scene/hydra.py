@@ -71,6 +71,7 @@ class _PlaceNode:
     xy: tuple[float, float]
     distance: float | None  # 3D places only
     boundary: tuple[tuple[float, float], ...]  # 2D places only; may be empty
+    floor: float  # z of the floor under the place (see _place_floor)
     label: int
     parents: tuple[int, ...]
 
@@ -173,7 +174,7 @@ def scene_from_dsg(graph: Any, name: str = "hydra", traversable: Collection[str]
         region = next((room_of[p] for p in n.parents if p in room_of), None)
         places.append(Place(id=n.id, polygon=poly, terrain=terrain, traversable=ok, region=region))
 
-    objects = _objects(graph, ids, index, places)
+    objects = _objects(graph, ids, index, places, nodes)
     edge_ids = tuple((nodes[a].id, nodes[b].id) for a, b in edges)
     meta = {
         "source": "hydra",
@@ -255,13 +256,16 @@ def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
         boundary: tuple[tuple[float, float], ...] = ()
         distance = None
         if is_mesh:
-            pts = [tuple(map(float, p[:2])) for p in getattr(a, "boundary", [])]
-            boundary = tuple(p for p in pts if _finite(p))
+            pts3 = [tuple(map(float, p[:3])) for p in getattr(a, "boundary", [])]
+            pts3 = [p for p in pts3 if _finite(p)]
+            boundary = tuple(p[:2] for p in pts3)
         else:
             d = float(getattr(a, "distance", 0.0))
             if math.isfinite(d) and abs(d) > MAX_COORD:
                 raise SceneError(f"place {n.id.str()}: distance {d:g} is out of range (<= {MAX_COORD:g} m)")
             distance = d if math.isfinite(d) else 0.0
+            pts3 = []
+        floor = _place_floor(pos, distance, pts3)
         out.append(
             _PlaceNode(
                 key=n.id.value,
@@ -269,11 +273,24 @@ def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
                 xy=(float(pos[0]), float(pos[1])),
                 distance=distance,
                 boundary=boundary,
+                floor=floor,
                 label=int(a.semantic_label),
                 parents=tuple(int(p) for p in n.parents()),
             )
         )
     return out
+
+
+def _place_floor(pos: np.ndarray, distance: float | None, boundary: list[tuple[float, ...]]) -> float:
+    """The floor under a place. A 2D (mesh) place lies on the ground mesh: the median z of its
+    boundary, else its position's z. A 3D place is the centre of a free sphere of radius
+    `distance`, which the floor bounds from below: position z minus distance."""
+    z = float(pos[2]) if pos.shape[0] >= 3 and math.isfinite(float(pos[2])) else 0.0
+    if distance is not None:
+        return z - distance
+    if boundary:
+        return float(np.median([p[2] for p in boundary]))
+    return z
 
 
 def _place_edges(layer: Any, index: dict[int, int]) -> list[tuple[int, int]]:
@@ -462,11 +479,12 @@ def _connect_edges(polys: list[Polygon], edges: list[tuple[int, int]], half_widt
 # --- objects ------------------------------------------------------------------------------------
 
 
-def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Place]) -> list[SceneObject]:
+def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Place], nodes: list[_PlaceNode]) -> list[SceneObject]:
     if not _has_layer(graph, _OBJECTS, 0):
         return []
     ls = _labelspace(graph, _OBJECTS, 0)
-    tree: STRtree | None = None
+    tree = STRtree([p.polygon for p in places])
+    floors = _Floors(nodes, tree)
     out = []
     for n in sorted(graph.get_layer(_OBJECTS, 0).nodes, key=lambda n: n.id.value):
         a = n.attributes
@@ -474,33 +492,82 @@ def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Plac
         pos = np.asarray(a.position, dtype=float)
         if pos.shape[0] < 3 or not _finite(pos[:3]):
             raise SceneError(f"object {n.id.str()} has a non-finite position")
+        x, y = float(pos[0]), float(pos[1])
         place = next((places[index[p]].id for p in n.parents() if p in index), None)
         if place is None:
-            if tree is None:
-                tree = STRtree([p.polygon for p in places])
-            place = _place_containing(tree, places, float(pos[0]), float(pos[1]))
+            place = _place_containing(tree, places, x, y)
+        corners = _box_corners(a)
+        footprint, z_range = None, None
+        if corners is not None and len(_footprint(corners)) >= 3:
+            footprint = _footprint(corners)
+            floor = floors.under(x, y)
+            z_range = (float(corners[:, 2].min()) - floor, float(corners[:, 2].max()) - floor)
         out.append(
             SceneObject(
                 id=oid,
                 label=_label_name(ls, int(a.semantic_label), a),
-                position=(float(pos[0]), float(pos[1]), float(pos[2])),
-                radius=_object_radius(a),
+                position=(x, y, float(pos[2])),
+                radius=_object_radius(corners),
                 place=place,
+                footprint=footprint,
+                z_range=z_range,
             )
         )
     return out
 
 
-def _object_radius(attrs: Any) -> float:
-    """Half the bounding box's xy diagonal: the disk covers the box from every heading."""
-    bb = getattr(attrs, "bounding_box", None)  # object nodes without one get the default disk
-    if bb is not None and bb.is_valid():
-        dx, dy = (float(v) for v in list(bb.dimensions)[:2])
-        r = 0.5 * math.hypot(dx, dy)
-        if math.isfinite(r) and r > 0:
-            return r
-    _log.debug("object without a usable bounding box: radius %g m", DEFAULT_OBJECT_RADIUS)
-    return DEFAULT_OBJECT_RADIUS
+class _Floors:
+    """The floor under a point: for 3D places the lowest floor of the places whose ground disk
+    covers it (else of the 3 nearest places); for 2D places that of the place containing it
+    (else of the nearest place)."""
+
+    def __init__(self, nodes: list[_PlaceNode], tree: STRtree) -> None:
+        self.tree = tree
+        self.xy = np.array([n.xy for n in nodes], dtype=float)
+        self.floor = np.array([n.floor for n in nodes], dtype=float)
+        self.is_3d = bool(nodes) and nodes[0].distance is not None
+        self.reach = np.array([max(n.distance or 0.0, MIN_PLACE_RADIUS) for n in nodes], dtype=float)
+
+    def under(self, x: float, y: float) -> float:
+        d = np.hypot(self.xy[:, 0] - x, self.xy[:, 1] - y)
+        if self.is_3d:
+            cover = d <= self.reach
+            return float(self.floor[cover].min() if cover.any() else self.floor[np.argsort(d)[:3]].min())
+        hits = sorted(int(i) for i in self.tree.query(Point(x, y), predicate="intersects"))
+        return float(self.floor[hits].min() if hits else self.floor[int(np.argmin(d))])
+
+
+def _box_corners(attrs: Any) -> np.ndarray | None:
+    """The 8 corners (world frame) of the object's bounding box, oriented or axis-aligned."""
+    bb = getattr(attrs, "bounding_box", None)
+    if bb is None or not bb.is_valid():
+        return None
+    dims = np.asarray(bb.dimensions, dtype=float).reshape(-1)
+    centre = np.asarray(bb.world_P_center, dtype=float).reshape(-1)
+    rot = np.asarray(bb.world_R_center, dtype=float).reshape(3, 3)
+    if dims.shape[0] != 3 or centre.shape[0] != 3 or not (np.isfinite(dims).all() and np.isfinite(centre).all() and np.isfinite(rot).all()):
+        return None
+    if (dims <= 0).any():
+        return None
+    signs = np.array([[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) for sz in (-0.5, 0.5)])
+    return centre + (signs * dims) @ rot.T
+
+
+def _footprint(corners: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The xy-projection of the box: a rectangle for an upright box, a hexagon for a tilted one."""
+    hull = MultiPoint([tuple(c[:2]) for c in corners]).convex_hull
+    ring = list(hull.exterior.coords)[:-1] if isinstance(hull, Polygon) else []
+    return tuple((float(x), float(y)) for x, y in ring)
+
+
+def _object_radius(corners: np.ndarray | None) -> float:
+    """Half the box's xy diagonal: a disk that covers the box from every heading."""
+    if corners is None:  # object nodes without a usable box get the default disk
+        _log.debug("object without a usable bounding box: radius %g m", DEFAULT_OBJECT_RADIUS)
+        return DEFAULT_OBJECT_RADIUS
+    c = corners[:, :2]
+    r = 0.5 * float(np.max(np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))))
+    return r if math.isfinite(r) and r > 0 else DEFAULT_OBJECT_RADIUS
 
 
 def _place_containing(tree: STRtree, places: list[Place], x: float, y: float) -> str | None:
