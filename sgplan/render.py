@@ -139,13 +139,12 @@ def render(
     # --- objects and hazards ------------------------------------------------------------
     susp = dict(problem.suspicious) if problem is not None else {}
     inspected = _inspected(plan)
-    if scene.objects:
-        xy = np.array([o.xy for o in scene.objects])
-        d = np.array([max(2 * o.radius, 1e-3) for o in scene.objects])
-        ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=xy,
-                                            offset_transform=ax.transData, facecolors="#8b4513",
-                                            edgecolors="black", linewidths=0.2, zorder=5))
-        legend.append(Patch(facecolor="#8b4513", edgecolor="black", label=f"objects ({len(scene.objects)})"))
+    height = problem.robot.height if problem is not None else 1.0
+    legend += _draw_objects(ax, scene, height)
+    if scene.mesh_obstacles:
+        ax.add_patch(_compound_patch(scene.mesh_obstacles, facecolor="#303040", edgecolor="#101018",
+                                     linewidth=0.3, zorder=4.5))
+        legend.append(Patch(facecolor="#303040", label=f"mesh obstacles ({scene.mesh_obstacle_count})"))
     if susp:
         objs = [scene.object(o) for o in susp]
         xy = np.array([o.xy for o in objs])
@@ -200,6 +199,51 @@ def render(
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     atomic_write_bytes(out, buf.getvalue())  # temp file beside `out`, then os.replace
+
+
+def _draw_objects(ax, scene: SceneGraph, height: float) -> list:  # type: ignore[no-untyped-def]
+    """Disks as circles, footprints as polygons; objects above the robot's height hollow."""
+    import numpy as np
+    from matplotlib.collections import EllipseCollection, PolyCollection
+    from matplotlib.patches import Patch
+
+    if not scene.objects:
+        return []
+    legend = []
+    low = [o for o in scene.objects if o.blocks_below(height)]
+    high = [o for o in scene.objects if not o.blocks_below(height)]
+    for group, face, z in ((low, "#8b4513", 5), (high, "none", 5.1)):
+        disks = [o for o in group if o.footprint is None]
+        if disks:
+            d = np.array([max(2 * o.radius, 1e-3) for o in disks])
+            ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=np.array([o.xy for o in disks]),
+                                                offset_transform=ax.transData, facecolors=face,
+                                                edgecolors="black" if face != "none" else "#8b4513", linewidths=0.2, zorder=z))
+        boxes = [np.asarray(o.footprint) for o in group if o.footprint is not None]
+        if boxes:
+            ax.add_collection(PolyCollection(boxes, facecolors=face, edgecolors="black" if face != "none" else "#8b4513",
+                                             linewidths=0.3 if face != "none" else 0.8, zorder=z))
+    legend.append(Patch(facecolor="#8b4513", edgecolor="black", label=f"objects ({len(low)})"))
+    if high:
+        legend.append(Patch(facecolor="none", edgecolor="#8b4513", label=f"objects above {height:g} m ({len(high)})"))
+    return legend
+
+
+def _compound_patch(polygons, **style):  # type: ignore[no-untyped-def]
+    """One patch for many polygons with holes (exteriors counter-clockwise, holes clockwise)."""
+    import numpy as np
+    import shapely
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MplPath
+
+    verts, codes = [], []
+    for poly in polygons:
+        poly = shapely.orient_polygons(poly)
+        for ring in (poly.exterior, *poly.interiors):
+            xy = np.asarray(ring.coords)[:, :2]
+            verts.append(xy)
+            codes.append(np.r_[MplPath.MOVETO, np.full(len(xy) - 2, MplPath.LINETO), MplPath.CLOSEPOLY])
+    return PathPatch(MplPath(np.concatenate(verts), np.concatenate(codes)), **style)
 
 
 def _trajectory(plan: Plan | None) -> list[list[tuple[float, float]]]:

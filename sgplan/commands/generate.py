@@ -1,6 +1,9 @@
-"""`sgplan generate KIND --seed N -o FILE [--size N]`: write a procedural sgplan-scene/1 map."""
+"""`sgplan generate KIND --seed N -o FILE [--size N] [--mesh FILE]`: write a procedural
+sgplan-scene/1 map (and, for office and city, a mesh of its walls)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import click
 
@@ -13,14 +16,29 @@ from sgplan.scene.generators import KINDS
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1; same seed, same file.")
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True, help="Scene JSON to write; '-' for stdout.")
 @click.option("--size", type=click.IntRange(1, 200), default=None, help="Side length in cells, 1-200 (grid only; default 10).")
-def command(kind: str, seed: int, output: str, size: int | None) -> None:
+@click.option("--mesh", "mesh_out", type=click.Path(dir_okay=False), default=None,
+              help="Also write the walls (office) or buildings (city) as a mesh: .ply, .obj, .glb or .stl.")
+def command(kind: str, seed: int, output: str, size: int | None, mesh_out: str | None) -> None:
     """Generate a map of KIND (alley, grid, office, city) and write it as sgplan-scene/1 JSON."""
-    from sgplan.scene.generators import generate
+    from sgplan.errors import InputError
+    from sgplan.scene.generators import MESH_KINDS, generate, generate_mesh
+    from sgplan.scene.mesh import MESH_SUFFIXES
     from sgplan.scene.native import write_scene
 
     if size is not None and kind != "grid":
         raise click.UsageError(f"--size applies to the grid kind only, not {kind!r}")
+    if mesh_out is not None and kind not in MESH_KINDS:
+        raise InputError(f"--mesh applies to {' and '.join(MESH_KINDS)} only, not {kind!r}")
+    if mesh_out is not None and Path(mesh_out).suffix.lower() not in MESH_SUFFIXES:
+        raise InputError(f"--mesh {mesh_out}: the name must end in one of {', '.join(MESH_SUFFIXES)}")
     scene = generate(kind, seed=seed, size=size)
+    mesh = generate_mesh(kind, scene) if mesh_out is not None else None  # build all before writing
     write_scene(scene, output)
+    if mesh_out is not None:
+        from sgplan.io import atomic_write_bytes
+        from sgplan.scene.generators.meshes import mesh_bytes
+
+        atomic_write_bytes(mesh_out, mesh_bytes(mesh, Path(mesh_out).suffix))
+        click.echo(f"wrote {mesh_out}: {len(mesh.faces):,} triangles", err=True)
     c = scene.counts() if len(scene.places) < 5000 else {"places": len(scene.places), "objects": len(scene.objects)}
     click.echo(f"wrote {output}: {kind} seed={seed}, " + ", ".join(f"{k}={v}" for k, v in c.items()), err=True)

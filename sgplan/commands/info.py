@@ -14,11 +14,14 @@ from sgplan.load import load_any
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the counts as one JSON object.")
 def command(file: str, as_json: bool) -> None:
-    """Print places, edges, objects, regions, components and traversable area of FILE (`-`: stdin)."""
+    """Print places, edges, objects, regions, components and traversable area of FILE (`-`: stdin;
+    for a problem with a mesh, also the number of obstacles cut from it)."""
     scene, prob = load_any(file)
     counts = scene.counts()
     if prob is not None:
         counts = {**counts, "suspicious": len(prob.suspicious), "start_place": prob.start_place.id}
+        if prob.mesh is not None:  # connected obstacles cut from the mesh at the robot's height
+            counts["mesh_obstacles"] = scene.mesh_obstacle_count
     if as_json:
         click.echo(json.dumps(counts))
         return

@@ -170,6 +170,13 @@ class SceneGraph:
     def mesh_tree(self) -> STRtree:
         return STRtree(list(self.mesh_obstacles))
 
+    @cached_property
+    def mesh_obstacle_count(self) -> int:
+        """Connected mesh obstacles (the stored pieces are tiles of them)."""
+        if not self.mesh_obstacles:
+            return 0
+        return len(shapely.get_parts(shapely.union_all(list(self.mesh_obstacles))))
+
     def places_intersecting(self, geom: BaseGeometry) -> list[Place]:
         """Places whose polygon intersects `geom` (boundary contact included)."""
         idx = self._tree.query(geom, predicate="intersects")

@@ -13,6 +13,7 @@ from sgplan.errors import InputError
 from sgplan.scene.model import SceneGraph
 
 KINDS = ("alley", "grid", "office", "city")
+MESH_KINDS = ("office", "city")  # the kinds whose module has `mesh(scene)`
 
 
 def generate(kind: str, seed: int = 0, size: int | None = None) -> SceneGraph:
@@ -25,4 +26,11 @@ def generate(kind: str, seed: int = 0, size: int | None = None) -> SceneGraph:
     return module.generate(seed, size)
 
 
-__all__ = ["KINDS", "generate"]
+def generate_mesh(kind: str, scene: SceneGraph):  # type: ignore[no-untyped-def]
+    """The trimesh of the walls / buildings of a scene that `generate(kind, ...)` built."""
+    if kind not in MESH_KINDS:
+        raise InputError(f"kind {kind!r} has no mesh (only {', '.join(MESH_KINDS)})")
+    return importlib.import_module(f"sgplan.scene.generators.{kind}").mesh(scene)
+
+
+__all__ = ["KINDS", "MESH_KINDS", "generate", "generate_mesh"]

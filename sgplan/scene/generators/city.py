@@ -210,3 +210,17 @@ def _roadside(rng, owner, terrain, region, CS, RS, both, nh, nv) -> list[ObjectS
 
 def _inside(c: tuple[int, int], ny: int, nx: int) -> bool:
     return 0 <= c[0] < ny and 0 <= c[1] < nx
+
+
+BUILDING_HEIGHT = 12.0  # m
+MESH_EDGE = 4.0  # m: faces subdivided to this size, as a reconstructed mesh would be
+
+
+def mesh(scene: SceneGraph):  # type: ignore[no-untyped-def]
+    """The city's buildings (every cell without a place) and the street-level floor plate, as
+    one trimesh subdivided like a reconstructed mesh."""
+    from sgplan.scene.generators.meshes import cell_boxes, empty_cells, floor_plate, to_mesh
+
+    x0, y0, _x1, _y1 = scene.bounds
+    buildings = cell_boxes(empty_cells(scene, UNIT), UNIT, (x0, y0), 0.0, BUILDING_HEIGHT)
+    return to_mesh([floor_plate(scene), *buildings], max_edge=MESH_EDGE)

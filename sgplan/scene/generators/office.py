@@ -86,3 +86,21 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
             continue
         objects.append(ObjectSpec(label, float(px), float(py), radius))
     return build_scene("office", tiling, specs, UNIT, regions, objects, metadata={"generator": f"office seed={seed}"})
+
+
+WALL_HEIGHT = 2.5  # m
+LINTEL = (2.1, WALL_HEIGHT)  # a door's opening ends 2.1 m above the floor
+
+
+def mesh(scene: SceneGraph):  # type: ignore[no-untyped-def]
+    """The office's walls (every cell without a place, and a ring around the floor), a lintel
+    over each door (above any robot's height band) and the floor plate, as one trimesh."""
+    from sgplan.scene.generators.meshes import Box, cell_boxes, empty_cells, floor_plate, to_mesh
+
+    x0, y0, x1, y1 = scene.bounds
+    walls = cell_boxes(empty_cells(scene, UNIT), UNIT, (x0, y0), 0.0, WALL_HEIGHT)
+    t = WALL * UNIT
+    ring = [Box(x0 - t, y0 - t, x1 + t, y0, 0.0, WALL_HEIGHT), Box(x0 - t, y1, x1 + t, y1 + t, 0.0, WALL_HEIGHT),
+            Box(x0 - t, y0, x0, y1, 0.0, WALL_HEIGHT), Box(x1, y0, x1 + t, y1, 0.0, WALL_HEIGHT)]
+    lintels = [Box(*p.polygon.bounds[:2], *p.polygon.bounds[2:], *LINTEL) for p in scene.places if p.terrain == "door"]
+    return to_mesh([floor_plate(scene), *walls, *ring, *lintels])
