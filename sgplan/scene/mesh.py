@@ -8,6 +8,7 @@ area, so segments are grown by `EDGE_PAD`; the union of the pieces is returned a
 from __future__ import annotations
 
 import struct
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +31,17 @@ MESH_SUFFIXES = (".ply", ".obj", ".glb", ".stl")
 _READ_ERRORS = (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError, EOFError, struct.error)
 
 
-def load_mesh(path: str | Path) -> Any:
-    """A `trimesh.Trimesh` with at least one triangle; SceneError (one line) otherwise."""
+@dataclass(frozen=True)
+class MeshData:
+    """Triangles as plain arrays: vertices (n, 3) in metres, faces (m, 3) vertex indices."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+
+def load_mesh(path: str | Path) -> MeshData:
+    """The mesh's triangles (every geometry of a scene file, placed); SceneError (one line) when
+    it cannot be read or holds no triangle."""
     import trimesh
 
     path = Path(path)
@@ -40,13 +50,28 @@ def load_mesh(path: str | Path) -> Any:
     if not path.is_file():
         raise SceneError(f"{path}: no such mesh file")
     try:
-        mesh = trimesh.load(str(path), force="mesh", process=False)  # no vertex merging: not needed to slice
+        # process=False: no vertex merging or validation copies, which slicing does not need
+        loaded = trimesh.load(str(path), process=False, maintain_order=True)
+        parts = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
     except _READ_ERRORS as e:
         raise SceneError(f"{path}: cannot read mesh ({type(e).__name__}: {e})".splitlines()[0]) from None
-    faces = getattr(mesh, "faces", None)
-    if faces is None or len(faces) == 0:
+    mesh = _stack([p for p in parts if isinstance(p, trimesh.Trimesh)])
+    if len(mesh.faces) == 0:
         raise SceneError(f"{path}: mesh has no triangles")
     return mesh
+
+
+def _stack(parts: list[Any]) -> MeshData:
+    verts, faces, base = [], [], 0
+    for p in parts:
+        v = np.asarray(p.vertices, dtype=float).view(np.ndarray).reshape(-1, 3)
+        f = np.asarray(p.faces, dtype=np.int64).view(np.ndarray).reshape(-1, 3)
+        verts.append(v)
+        faces.append(f + base)
+        base += len(v)
+    if not verts:
+        return MeshData(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
+    return MeshData(np.concatenate(verts), np.concatenate(faces))
 
 
 def slab_triangles(mesh: Any, floor: float, height: float) -> np.ndarray:
@@ -61,7 +86,8 @@ def slab_triangles(mesh: Any, floor: float, height: float) -> np.ndarray:
     if hi <= lo or len(faces) == 0:
         return np.zeros((0, 3, 3))
     fz = verts[:, 2][faces]
-    zmin, zmax = fz.min(axis=1), fz.max(axis=1)
+    zmin = np.minimum(np.minimum(fz[:, 0], fz[:, 1]), fz[:, 2])
+    zmax = np.maximum(np.maximum(fz[:, 0], fz[:, 1]), fz[:, 2])
     inside = (zmin >= lo) & (zmax <= hi)
     crossing = ~inside & (zmax >= lo) & (zmin <= hi)
     kept = verts[faces[inside]]

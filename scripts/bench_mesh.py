@@ -1,0 +1,119 @@
+"""Benchmark the mesh layer on the generated city: read its mesh, cut it to the robot's height
+band, and take it out of free space.
+
+    python scripts/bench_mesh.py [--runs 3] [--seed 0] [--json] [--db bench.sqlite]
+
+The city scene and its mesh (`sgplan generate city --mesh`, PLY) are written once; each run then
+happens in a fresh process (sgplan.bench.fresh) so its peak resident memory belongs to that run:
+read the mesh with trimesh, slice it to the slab and project it (`mesh_footprint`), then subtract
+the obstacles grown by the robot radius from the union of the traversable places. Reports the
+median over the runs. Target: read + slice + subtract <= 2 s, peak memory <= 1 GiB (the import
+of trimesh and shapely is a once-per-process cost, reported apart as import_s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from sgplan.bench import Limits, record_component, run_fresh
+
+TIME_LIMIT_S = 2.0
+MEMORY_LIMIT_MIB = 1024.0
+ROBOT_RADIUS, ROBOT_HEIGHT = 0.3, 1.0
+
+
+def one_run(scene_path: str, mesh_path: str) -> dict[str, float]:
+    t_import = time.perf_counter()
+    import shapely
+    import trimesh  # noqa: F401  (imported before the clock starts; its import is reported apart)
+    import trimesh.exchange.ply  # noqa: F401
+
+    from sgplan.motion.freespace import _grown
+    from sgplan.scene.load import load_scene
+    from sgplan.scene.mesh import load_mesh, project, slab_triangles, tiles
+
+    import_s = time.perf_counter() - t_import
+    scene = load_scene(scene_path)
+    free_before = scene.traversable_union  # the places' union is not part of the mesh's cost
+    t0 = time.perf_counter()
+    mesh = load_mesh(mesh_path)
+    t1 = time.perf_counter()
+    tri = slab_triangles(mesh, 0.0, ROBOT_HEIGHT)
+    pieces = tiles(project(tri))
+    t2 = time.perf_counter()
+    # Free space for a robot of this radius: the pieces' union grown as the obstacles are.
+    grown = shapely.buffer(shapely.union_all(pieces), _grown(ROBOT_RADIUS), quad_segs=8)
+    free = free_before.difference(grown)
+    t3 = time.perf_counter()
+    return {
+        "import_s": import_s,
+        "read_s": t1 - t0,
+        "slice_s": t2 - t1,
+        "subtract_s": t3 - t2,
+        "total_s": t3 - t0,
+        "triangles": float(len(mesh.faces)),
+        "slab_triangles": float(len(tri)),
+        "obstacle_pieces": float(len(pieces)),
+        "free_area_m2": float(free.area),
+        "free_area_before_m2": float(free_before.area),
+    }
+
+
+def run(seed: int, runs: int) -> dict[str, float]:
+    from sgplan.io import atomic_write_bytes
+    from sgplan.scene.generators import generate, generate_mesh
+    from sgplan.scene.generators.meshes import mesh_bytes
+    from sgplan.scene.native import write_scene
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scene_path, mesh_path = Path(tmp) / "city.scene.json", Path(tmp) / "city.ply"
+        scene = generate("city", seed=seed)
+        write_scene(scene, scene_path)
+        atomic_write_bytes(mesh_path, mesh_bytes(generate_mesh("city", scene), ".ply"))
+        mesh_mib = mesh_path.stat().st_size / 2**20
+        results = []
+        for _ in range(runs):  # a clean interpreter per run: fair memory peaks
+            m = run_fresh(one_run, {"scene_path": str(scene_path), "mesh_path": str(mesh_path)}, Limits(time_s=300, memory_mb=None))
+            if m.status != "ok":
+                raise SystemExit(f"benchmark run failed: {m.status} {m.error}")
+            results.append({**m.value, "peak_rss_mib": m.peak_mb})
+    med = {k: statistics.median(r[k] for r in results) for k in results[0]}
+    return {**med, "mesh_file_mib": mesh_mib}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--json", action="store_true", help="print the medians as one JSON object")
+    ap.add_argument("--db", default=None, help="also store the medians in this results database (suite components)")
+    args = ap.parse_args()
+    med = run(args.seed, args.runs)
+    if args.db:
+        record_component(args.db, "mesh", {"map": "city", "seed": args.seed, "runs": args.runs}, med, peak_mb=med["peak_rss_mib"])
+    ok = med["total_s"] <= TIME_LIMIT_S and med["peak_rss_mib"] <= MEMORY_LIMIT_MIB
+    if args.json:
+        print(json.dumps({"map": "city", "seed": args.seed, "runs": args.runs, **med, "within_targets": ok}))
+    else:
+        from rich.console import Console
+        from rich.table import Table
+
+        t = Table(title=f"city seed={args.seed} mesh: median of {args.runs} runs")
+        t.add_column("measure")
+        t.add_column("median", justify="right")
+        t.add_column("target", justify="right")
+        targets = {"total_s": "<= 2 s", "peak_rss_mib": "<= 1024 MiB"}
+        for k, v in med.items():
+            t.add_row(k, f"{v:.3f}" if k.endswith(("_s", "_mib")) else f"{v:,.0f}", targets.get(k, ""))
+        Console().print(t)
+        print("within targets" if ok else "OUTSIDE TARGETS")
+    raise SystemExit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
