@@ -224,7 +224,7 @@ def test_real_hydra_objects_keep_their_axis_aligned_boxes():
         o = scene.object(f"O{n.id.category_id}")
         bb = n.attributes.bounding_box
         lo, hi = [float(v) for v in bb.min], [float(v) for v in bb.max]
-        assert shapely.Polygon(o.footprint).symmetric_difference(shapely.box(lo[0], lo[1], hi[0], hi[1])).area < 1e-6
+        assert shapely.Polygon(o.footprint).hausdorff_distance(shapely.box(lo[0], lo[1], hi[0], hi[1])) < 1e-5  # float32 boxes
         assert o.z_range[1] - o.z_range[0] == pytest.approx(hi[2] - lo[2], abs=1e-5)
     # signs on the walls and the like: objects, but no obstacle for a 1 m robot
     above = [o for o in scene.objects if o.z_range[0] >= 1.0]
