@@ -58,7 +58,7 @@ def main() -> None:
     robot = Robot(start=(0.0, 0.0, 0.0), radius=0.3, inspect_range=3.0, reach=1.0)
     mp = MotionPlanner(scene, robot, seed=args.seed, state_space=args.state_space)
     t = time.perf_counter()
-    mp.index, mp.object_edges  # one-off per-scene preparation, reported separately
+    mp.index, mp.pieces  # one-off per-scene preparation, reported separately
     t_prep = time.perf_counter() - t
 
     rng = random.Random(args.seed)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping
+from typing import TypeVar
 
 import shapely
 from shapely.geometry.base import BaseGeometry
@@ -76,50 +77,67 @@ class PlaceIndex:
         """
         banned = set(forbidden)
         gx, gy = goal_xy
-        xy = self.xy
-        best: dict[int, float] = {}
-        parent: dict[int, int] = {}
-        heap: list[tuple[float, float, int]] = []
-        for s, c in sources.items():
-            if s in banned or not self.traversable[s]:
-                continue
-            if c < best.get(s, math.inf):
-                best[s] = c
-                parent[s] = -1
-                x, y = xy[s]
-                heapq.heappush(heap, (c + math.hypot(x - gx, y - gy), c, s))
-        done: set[int] = set()
-        finish: dict[int, float] = {}
-        while heap:
-            f, g, u = heapq.heappop(heap)
-            if u == -2:  # the virtual goal node: every cheaper alternative has been expanded
-                return _unwind(parent, int(g))  # g carries the target index here
-            if u in done or g > best.get(u, math.inf):
-                continue
-            done.add(u)
-            if u in targets:
-                total = g + targets[u]
-                if total < finish.get(-2, math.inf):
-                    finish[-2] = total
-                    heapq.heappush(heap, (total, float(u), -2))
-            for v, w in self.adj[u]:
-                if v in banned or v in done:
-                    continue
-                if blocked and edge_key(u, v) in blocked:
-                    continue
-                nv = g + w
-                if nv < best.get(v, math.inf):
-                    best[v] = nv
-                    parent[v] = u
-                    x, y = xy[v]
-                    heapq.heappush(heap, (nv + math.hypot(x - gx, y - gy), nv, v))
-        return None
+        xy, adj, trav = self.xy, self.adj, self.traversable
+
+        def expand(u: int) -> Iterator[tuple[int, float]]:
+            for v, w in adj[u]:
+                if v not in banned and not (blocked and edge_key(u, v) in blocked):
+                    yield v, w
+
+        src = {s: c for s, c in sources.items() if s not in banned and trav[s]}
+        return search(src, targets, lambda u: math.hypot(xy[u][0] - gx, xy[u][1] - gy), expand)
 
 
-def _unwind(parent: Mapping[int, int], last: int) -> list[int]:
+N = TypeVar("N", bound=Hashable)
+
+
+def search(
+    sources: Mapping[N, float],
+    targets: Mapping[N, float],
+    h: Callable[[N], float],
+    expand: Callable[[N], Iterable[tuple[N, float]]],
+) -> list[N] | None:
+    """A* from any source (initial cost) to any target (final cost) over a lazily expanded graph.
+
+    A target is only returned once no open node could still lead to a cheaper finish, so the
+    result is optimal when `h` never overestimates the cost to finish.
+    """
+    best: dict[N, float] = {}
+    parent: dict[N, N | None] = {}
+    heap: list[tuple[float, float, int, N | None, N | None]] = []
+    tie = 0  # nodes need not be comparable: an insertion counter breaks the last ties
+    for s, c in sources.items():
+        if c < best.get(s, math.inf):
+            best[s], parent[s] = c, None
+            heapq.heappush(heap, (c + h(s), -c, tie, s, None))
+            tie += 1
+    done: set[N] = set()
+    finish = math.inf
+    while heap:
+        _f, neg_g, _t, u, last = heapq.heappop(heap)
+        g = -neg_g
+        if u is None:  # the virtual goal: every cheaper alternative has been expanded
+            return _unwind(parent, last)
+        if u in done or g > best.get(u, math.inf):
+            continue
+        done.add(u)
+        if u in targets and g + targets[u] < finish:
+            finish = g + targets[u]
+            heapq.heappush(heap, (finish, -finish, tie, None, u))
+            tie += 1
+        for v, w in expand(u):
+            nv = g + w
+            if v not in done and nv < best.get(v, math.inf):
+                best[v], parent[v] = nv, u
+                heapq.heappush(heap, (nv + h(v), -nv, tie, v, None))
+                tie += 1
+    return None
+
+
+def _unwind(parent: Mapping[N, N | None], last: N) -> list[N]:
     out = [last]
-    while parent[out[-1]] != -1:
-        out.append(parent[out[-1]])
+    while (up := parent[out[-1]]) is not None:
+        out.append(up)
     out.reverse()
     return out
 

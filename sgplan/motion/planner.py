@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 
 import shapely
 from shapely.geometry.base import BaseGeometry
@@ -17,19 +17,17 @@ from shapely.geometry.base import BaseGeometry
 from sgplan.errors import InputError
 from sgplan.motion.blocking import component_at, find_blockers
 from sgplan.motion.freespace import (
-    Obstacle,
     hazard_obstacles,
     obstacles_near,
     point_free,
-    scene_obstacles,
     union_of,
 )
 from sgplan.motion.ompl_plan import STATE_SPACES, ompl_path
-from sgplan.motion.places import Edge, PlaceIndex, edge_key
+from sgplan.motion.pieces import Cuts, FreePieces, Node
+from sgplan.motion.places import PlaceIndex
 from sgplan.motion.trajectory import (
     border_point,
     corridor_geometry,
-    corridor_places,
     crop_for_repair,
     segments_covered,
     shortcut,
@@ -40,6 +38,10 @@ from sgplan.scene.model import SceneGraph
 XY = tuple[float, float]
 
 
+POSE_CUT_OFF = "pose cut off"  # other poses of the same places connect: resample, do not conclude
+MAX_EXCLUSIONS = 8  # pieces the low level may give up per query before the query fails
+
+
 @dataclass(frozen=True)
 class MotionResult:
     ok: bool
@@ -48,25 +50,44 @@ class MotionResult:
     reason: str = ""  # "" when ok
     blockers: frozenset[str] = frozenset()  # hazard ids whose removal makes the motion feasible
     used_ompl: bool = False
+    # Place sequences given up, in order. After "blocked" none of them admits a trajectory
+    # under the query's obstacles; after a low-level failure OMPL found none in its time.
+    tried: tuple[tuple[str, ...], ...] = ()
     time_mid: float = 0.0
     time_low: float = 0.0
 
 
-@dataclass
+@dataclass(frozen=True)
+class _Query:
+    start: XY
+    goal: XY
+    cuts: Cuts
+    src: list[int]  # allowed places holding the start
+    dst: list[int]  # allowed places holding the goal
+    banned: set[int]  # forbidden places
+
+
+@dataclass(frozen=True)
 class _Low:
-    """Outcome of the low level on one place sequence."""
+    """Outcome of the low level on one piece chain; `bad` is the piece it could not cross."""
 
     ok: bool
     path: tuple[XY, ...] = ()
     reason: str = ""
-    blockers: frozenset[str] = frozenset()
     used_ompl: bool = False
-    disconnected: bool = False
-    extra: dict = field(default_factory=dict)
+    bad: Node | None = None
 
 
-def _tiny(g: BaseGeometry) -> bool:
-    return g.is_empty or (g.area < 1e-9 and g.length < 1e-6 and g.geom_type not in ("Point", "MultiPoint"))
+def _places(chain: Sequence[Node]) -> list[int]:
+    return list(dict.fromkeys(i for i, _k in chain))
+
+
+def _owner(chain: Sequence[Node], raw: Sequence[XY], a: XY, b: XY) -> Node:
+    """The piece a failed segment crosses: segment raw[m] -> raw[m + 1] lies in chain[m]."""
+    for m in range(min(len(raw) - 1, len(chain))):
+        if raw[m] == a and raw[m + 1] == b:
+            return chain[m]
+    return chain[0]
 
 
 class MotionPlanner:
@@ -89,9 +110,7 @@ class MotionPlanner:
         self.state_space = state_space
         self.turning_radius = turning_radius
         self._index: PlaceIndex | None = None
-        self._object_edges: dict[Edge, tuple[str, ...]] | None = None
-        self._obstacles: dict[str, Obstacle] | None = None
-        self._cover_cache: dict[tuple, bool] = {}
+        self._pieces: FreePieces | None = None
 
     # --- cached scene structures ---------------------------------------------------------
     @property
@@ -100,60 +119,11 @@ class MotionPlanner:
             self._index = PlaceIndex(self.scene)
         return self._index
 
-    def _edges_touching(self, poly: BaseGeometry) -> list[Edge]:
-        idx = self.index
-        near = [idx.pos[p.id] for p in self.scene.places_intersecting(poly) if p.traversable]
-        s = set(near)
-        out = []
-        for u in near:
-            for v, _w in idx.adj[u]:
-                if v in s and u < v:
-                    out.append((u, v))
-        return out
-
     @property
-    def obstacles(self) -> dict[str, Obstacle]:
-        """The scene's static obstacles for this robot (objects and mesh pieces), by id."""
-        if self._obstacles is None:
-            self._obstacles = {ob.id: ob for ob in scene_obstacles(self.scene, self.robot)}
-        return self._obstacles
-
-    @property
-    def object_edges(self) -> dict[Edge, tuple[str, ...]]:
-        """Edges whose two places both meet some obstacle's clearance region, with those obstacles."""
-        if self._object_edges is None:
-            acc: dict[Edge, list[str]] = {}
-            for ob in self.obstacles.values():
-                for e in self._edges_touching(ob.polygon):
-                    acc.setdefault(e, []).append(ob.id)
-            self._object_edges = {e: tuple(v) for e, v in acc.items()}
-        return self._object_edges
-
-    def _covered(self, e: Edge, obstacles: Sequence[Obstacle]) -> bool:
-        """Whether the obstacles leave no free crossing on the shared border of edge e."""
-        key = (e, tuple(sorted((o.id, o.radius) for o in obstacles)))
-        hit = self._cover_cache.get(key)
-        if hit is None:
-            border = self.index.border(*e)
-            if border.is_empty or not obstacles:
-                hit = False
-            else:
-                hit = _tiny(border.difference(union_of(obstacles)))
-            self._cover_cache[key] = hit
-        return hit
-
-    def _blocked_edges(self, hz: Sequence[Obstacle], carried: frozenset[str], with_hazards: bool) -> frozenset[Edge]:
-        objs = self.object_edges
-        cand: dict[Edge, list[Obstacle]] = {}
-        for e, ids in objs.items():
-            lst = [self.obstacles[i] for i in ids if i not in carried]
-            if lst:
-                cand[e] = lst
-        if with_hazards:
-            for h in hz:
-                for e in self._edges_touching(h.polygon):
-                    cand.setdefault(e, []).append(h)
-        return frozenset(e for e, obs in cand.items() if self._covered(e, obs))
+    def pieces(self) -> FreePieces:
+        if self._pieces is None:
+            self._pieces = FreePieces(self.index, self.robot)
+        return self._pieces
 
     # --- queries -------------------------------------------------------------------------
     def free_at(
@@ -166,14 +136,9 @@ class MotionPlanner:
     ) -> bool:
         return point_free(self.scene, self.robot, xy, hazards=hazards, carried=carried, forbidden=forbidden)
 
-    def _end_places(self, xy: XY, forbidden: frozenset[str]) -> dict[int, float]:
-        idx = self.index
-        out = {}
-        for p in self.scene.places_at(*xy):
-            if p.traversable and p.id not in forbidden:
-                i = idx.pos[p.id]
-                out[i] = math.dist(xy, idx.xy[i])
-        return out
+    def _places_at(self, xy: XY, forbidden: frozenset[str]) -> list[int]:
+        pos = self.index.pos
+        return [pos[p.id] for p in self.scene.places_at(*xy) if p.traversable and p.id not in forbidden]
 
     def plan(
         self,
@@ -184,11 +149,17 @@ class MotionPlanner:
         forbidden: frozenset[str] = frozenset(),
         carried: frozenset[str] = frozenset(),
     ) -> MotionResult:
+        """A trajectory from start to goal in free space, or why there is none.
+
+        Complete over the place graph: a piece chain (places cut by the obstacles of this query)
+        exists exactly when a free trajectory does; a chain whose trajectory the low level cannot
+        build loses the piece where it failed and the search runs again.
+        """
         t0 = time.perf_counter()
         start = (float(start[0]), float(start[1]))
         goal = (float(goal[0]), float(goal[1]))
         hazards = {k: float(v) for k, v in hazards.items() if k not in carried}
-        hz = hazard_obstacles(self.scene, hazards)
+        hz = tuple(hazard_obstacles(self.scene, hazards))
         for what, xy in (("start", start), ("goal", goal)):
             if not self.free_at(xy, hazards=hazards, carried=carried, forbidden=forbidden):
                 inside = frozenset(h.id for h in hz if math.dist(h.xy, xy) <= h.radius + 1e-6)
@@ -199,111 +170,102 @@ class MotionPlanner:
                     blockers=inside if free_wo else frozenset(),
                     time_mid=time.perf_counter() - t0,
                 )
-        idx = self.index
-        sources, targets = self._end_places(start, forbidden), self._end_places(goal, forbidden)
-        banned = {idx.pos[p] for p in forbidden if p in idx.pos}
-        if set(sources) & set(targets):  # same place: the sequence is that one place
-            common = min(set(sources) & set(targets), key=lambda i: sources[i] + targets[i])
-            tiers = [[common]]
-        else:
-            tiers = []
-        expect_blocked = False
-        seq = None
-        if not tiers:
-            seq = idx.astar(sources, targets, goal, forbidden=banned, blocked=self._blocked_edges(hz, carried, True))
-            if seq is None:
-                expect_blocked = True
-                seq = idx.astar(sources, targets, goal, forbidden=banned, blocked=self._blocked_edges(hz, carried, False))
-                if seq is None:
-                    free_seq = idx.astar(sources, targets, goal, forbidden=banned)
-                    t_mid = time.perf_counter() - t0
-                    if free_seq is None:
-                        return MotionResult(False, reason="no place path", time_mid=t_mid)
-                    return MotionResult(
-                        False,
-                        places=tuple(idx.ids[i] for i in free_seq),
-                        reason="blocked",
-                        time_mid=t_mid,
-                    )
-            tiers = [seq]
-        seq = tiers[0]
-        t1 = time.perf_counter()
-        low = self._low(seq, start, goal, hz, banned, forbidden, carried, rings=1)
-        if not low.ok and low.disconnected and not expect_blocked:
-            low, seq = self._detour(low, seq, start, goal, hz, banned, forbidden, carried, sources, targets)
-        t2 = time.perf_counter()
-        return MotionResult(
-            low.ok,
-            path=low.path,
-            places=tuple(idx.ids[i] for i in seq),
-            reason=low.reason,
-            blockers=low.blockers,
-            used_ompl=low.used_ompl,
-            time_mid=t1 - t0,
-            time_low=t2 - t1,
-        )
+        q = _Query(start, goal, self.pieces.cuts(hz, forbidden, carried), self._places_at(start, forbidden), self._places_at(goal, forbidden),
+                   {self.index.pos[p] for p in forbidden if p in self.index.pos})
+        fp = self.pieces
+        chain = fp.chain(fp.ends(start, q.src, q.cuts), fp.ends(goal, q.dst, q.cuts), goal, q.cuts, q.banned)
+        if chain is None:
+            return replace(self._why_not(q), time_mid=time.perf_counter() - t0)
+        return self._follow(q, chain, t0)
 
-    def _detour(self, first, seq, start, goal, hz, banned, forbidden, carried, sources, targets):
-        """The corridor of `seq` is cut inside a place (not on a border A* could see): block
-        the first unreachable crossing and search again, a few times; if no detour works, the
-        blockers of the first (cheapest) route are the answer."""
-        idx = self.index
-        blocked = set(self._blocked_edges(hz, carried, True))
-        low, first_seq = first, seq
-        for _attempt in range(4):
-            cut = low.extra.get("cut")
-            if cut is None:
-                low = self._low(seq, start, goal, hz, banned, forbidden, carried, rings=2)
+    def _why_not(self, q: _Query) -> MotionResult:
+        """No piece chain: name the hazards that close the way, or say what else does.
+
+        Every place path reported in `tried` admits no trajectory under the query's obstacles
+        (no place path does)."""
+        fp, idx = self.pieces, self.index
+        bare = q.cuts.without_hazards()
+        chain = fp.chain(fp.ends(q.start, q.src, bare), fp.ends(q.goal, q.dst, bare), q.goal, bare, q.banned)
+        if chain is not None:
+            seq = _places(chain)
+            base = self._base(seq, q.banned, q.cuts.forbidden, q.cuts.carried)
+            blockers = find_blockers(base, q.cuts.hazards, q.start, q.goal)
+            names = tuple(idx.ids[i] for i in seq)
+            return MotionResult(False, places=names, reason="blocked", blockers=blockers, tried=(names,))
+        # Other poses of the same places may still be connected: then the samples are to blame.
+        anywhere = fp.chain(fp.every_piece(q.src, bare, q.start), fp.every_piece(q.dst, bare, q.goal), q.goal, bare, q.banned)
+        if anywhere is not None:
+            return MotionResult(False, reason=POSE_CUT_OFF)
+        empty = bare.without_objects()
+        free_seq = fp.chain(fp.ends(q.start, q.src, empty), fp.ends(q.goal, q.dst, empty), q.goal, empty, q.banned)
+        if free_seq is None:
+            return MotionResult(False, reason="no place path")
+        names = tuple(idx.ids[i] for i in _places(free_seq))
+        return MotionResult(False, places=names, reason="blocked", tried=(names,))
+
+    def _follow(self, q: _Query, chain: list[Node], t0: float) -> MotionResult:
+        """Build the trajectory along the chain; when the low level fails on a piece, exclude
+        that piece and search again (each round removes one piece, so this ends)."""
+        fp, idx = self.pieces, self.index
+        excluded: set[Node] = set()
+        tried: list[tuple[str, ...]] = []
+        t_mid = time.perf_counter() - t0
+        t_low = 0.0
+        used = False
+        while True:
+            names = tuple(idx.ids[i] for i in _places(chain))
+            tl = time.perf_counter()
+            low = self._low(q, chain)
+            t_low += time.perf_counter() - tl
+            used |= low.used_ompl
+            if low.ok:
+                return MotionResult(True, path=low.path, places=names, used_ompl=used, tried=tuple(tried),
+                                    time_mid=t_mid, time_low=t_low)
+            tried.append(names)
+            if low.bad is None or len(excluded) >= MAX_EXCLUSIONS:
                 break
-            blocked.add(cut)
-            nxt = idx.astar(sources, targets, goal, forbidden=banned, blocked=frozenset(blocked))
+            excluded.add(low.bad)
+            tm = time.perf_counter()
+            nxt = fp.chain(fp.ends(q.start, q.src, q.cuts), fp.ends(q.goal, q.dst, q.cuts), q.goal, q.cuts, q.banned, frozenset(excluded))
+            t_mid += time.perf_counter() - tm
             if nxt is None:
                 break
-            seq = nxt
-            low = self._low(seq, start, goal, hz, banned, forbidden, carried, rings=1)
-            if low.ok or not low.disconnected:
-                return low, seq
-        return (low, seq) if low.ok else (first, first_seq)
+            chain = nxt
+        return MotionResult(False, places=tried[-1], reason=low.reason, used_ompl=used, tried=tuple(tried),
+                            time_mid=t_mid, time_low=t_low)
 
     # --- low level -----------------------------------------------------------------------
-    def _low(
-        self,
-        seq: list[int],
-        start: XY,
-        goal: XY,
-        hz: Sequence[Obstacle],
-        banned: set[int],
-        forbidden: frozenset[str],
-        carried: frozenset[str],
-        rings: int,
-    ) -> _Low:
-        scene, idx = self.scene, self.index
-        cplaces = corridor_places(idx, seq, banned, rings)
-        corridor = corridor_geometry(scene, cplaces, forbidden)
-        objs = obstacles_near(scene, self.robot, corridor, carried)
-        base = corridor.difference(union_of(objs)) if objs else corridor
-        near_hz = [h for h in hz if h.polygon.intersects(base)]
-        free = base.difference(union_of(near_hz)) if near_hz else base
-        comp = component_at(free, start)
-        if comp is None or not shapely.intersects_xy(comp, goal[0], goal[1]):
-            blockers = find_blockers(base, near_hz, start, goal)
-            cut = None
-            if comp is not None:
-                for a, b in zip(seq, seq[1:]):
-                    if border_point(idx.border(a, b), comp) is None:
-                        cut = edge_key(a, b)
-                        break
-                else:
-                    cut = edge_key(seq[-2], seq[-1]) if len(seq) > 1 else None
-            return _Low(False, reason="blocked", blockers=blockers, disconnected=True, extra={"cut": cut})
-        shapely.prepare(comp)
-        pts: list[XY] = [start]
-        for a, b in zip(seq, seq[1:]):
-            p = border_point(idx.border(a, b), comp)
+    def _base(self, seq: list[int], banned: set[int], forbidden: frozenset[str], carried: frozenset[str]) -> BaseGeometry:
+        """The corridor of a place sequence (its places and their neighbours) minus objects."""
+        ring = (j for i in seq for j, _w in self.pieces.neighbours(i) if j not in banned)
+        corridor = corridor_geometry(self.scene, dict.fromkeys([*seq, *ring]), forbidden)
+        objs = obstacles_near(self.scene, self.robot, corridor, carried)
+        return corridor.difference(union_of(objs)) if objs else corridor
+
+    def _waypoints(self, q: _Query, chain: list[Node], comp: BaseGeometry) -> list[XY]:
+        """Start, one free point on each crossing of the chain, goal."""
+        pts: list[XY] = [q.start]
+        for u, v in zip(chain, chain[1:]):
+            p = self.pieces.via(u, v, q.cuts)
+            if p is None:
+                p = border_point(self.index.border(u[0], v[0]), comp)
             if p is not None:
                 pts.append(p)
-        pts.append(goal)
-        pts, bad = shortcut(comp, pts)
+        pts.append(q.goal)
+        return pts
+
+    def _low(self, q: _Query, chain: list[Node]) -> _Low:
+        seq = _places(chain)
+        base = self._base(seq, q.banned, q.cuts.forbidden, q.cuts.carried)
+        near_hz = [h for h in q.cuts.hazards if h.polygon.intersects(base)]
+        free = base.difference(union_of(near_hz)) if near_hz else base
+        comp = component_at(free, q.start)
+        if comp is None or not shapely.intersects_xy(comp, q.goal[0], q.goal[1]):
+            # The chain says connected, the corridor's geometry disagrees (rounding at a cut).
+            return _Low(False, reason="corridor disconnected", bad=chain[-1] if len(chain) > 1 else None)
+        shapely.prepare(comp)
+        raw = self._waypoints(q, chain, comp)
+        pts, bad = shortcut(comp, raw)
         used = False
         if bad:
             used = True
@@ -314,7 +276,7 @@ class MotionPlanner:
                 if k in badset:
                     piece = self._repair(comp, a, b)
                     if piece is None:
-                        return _Low(False, reason="low-level planner failed", used_ompl=True)
+                        return _Low(False, reason="low-level planner failed", used_ompl=True, bad=_owner(chain, raw, a, b))
                     repaired.extend(piece[1:])
                 else:
                     repaired.append(b)
@@ -324,7 +286,7 @@ class MotionPlanner:
                 if bad:
                     return _Low(False, reason="low-level planner failed", used_ompl=True)
         # Final exact check on the full corridor free space (comp is a part of it).
-        if pts[0] != start or pts[-1] != goal or not bool(segments_covered(free, pts).all()):
+        if pts[0] != q.start or pts[-1] != q.goal or not bool(segments_covered(free, pts).all()):
             return _Low(False, reason="path failed the final collision check", used_ompl=used)
         return _Low(True, path=tuple(pts), used_ompl=used)
 

@@ -16,26 +16,11 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion.freespace import FORBIDDEN_PAD
-from sgplan.motion.places import PlaceIndex
 from sgplan.scene.model import SceneGraph
 
 XY = tuple[float, float]
 
 WINDOW = 24  # how many vertices ahead string pulling looks from each vertex
-
-
-def corridor_places(index: PlaceIndex, path: Sequence[int], banned: set[int], rings: int = 1) -> list[int]:
-    seen = dict.fromkeys(path)
-    frontier = list(path)
-    for _ in range(rings):
-        nxt = []
-        for u in frontier:
-            for v, _w in index.adj[u]:
-                if v not in seen and v not in banned:
-                    seen[v] = None
-                    nxt.append(v)
-        frontier = nxt
-    return list(seen)
 
 
 def corridor_geometry(scene: SceneGraph, places: Iterable[int], forbidden: frozenset[str]) -> BaseGeometry:

@@ -1,0 +1,273 @@
+"""Free pieces: the place graph refined by the obstacles of one motion query.
+
+Obstacles (object disks, hazard disks, forbidden places) cut a place into connected free
+pieces. Two pieces of places that meet (an edge of the scene or not) are linked where the free part of their shared border has
+positive length or area. Start and goal are connected in the free space of the allowed places
+exactly when their pieces are connected here (a chain of overlapping connected pieces is
+connected, and any free trajectory crosses from piece to piece through such borders), so a
+search over pieces cannot miss a trajectory that the places admit, nor be fooled by a cut
+inside a place.
+
+Everything that depends only on the scene and the robot is cached across queries: the objects
+near a place, the pieces for one set of cuts and the links for two such sets. A border narrower
+than the robot is no obstacle here: the places are where the robot's centre may be (execution
+semantics), and only obstacles grown by the robot's radius close a crossing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, scene_obstacles
+from sgplan.motion.places import PlaceIndex, search
+from sgplan.problem import Robot
+
+XY = tuple[float, float]
+Node = tuple[int, int]  # (place index, piece number)
+TOUCH = 1e-7  # metres: a border point this close to a piece belongs to it (rounding of cuts)
+MIN_LENGTH = 1e-9  # a free border piece shorter than this (and without area) is no crossing
+
+
+@dataclass(frozen=True)
+class Cuts:
+    """What cuts the places in one query, built by `FreePieces.cuts`: which places each hazard
+    and forbidden place meets, and whether object obstacles count (no: the bare place graph)."""
+
+    hazards: tuple[Obstacle, ...] = ()
+    forbidden: frozenset[str] = frozenset()
+    carried: frozenset[str] = frozenset()
+    objects: bool = True
+    hazard_hits: Mapping[int, tuple[Obstacle, ...]] = field(default_factory=dict)
+    forbidden_hits: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
+
+    def without_hazards(self) -> Cuts:
+        return replace(self, hazards=(), hazard_hits={})
+
+    def without_objects(self) -> Cuts:
+        return replace(self, objects=False)
+
+
+def _polygons(geom: BaseGeometry) -> tuple[Polygon, ...]:
+    parts = getattr(geom, "geoms", [geom])
+    return tuple(g for g in parts if g.geom_type == "Polygon" and g.area > 0)
+
+
+def _crossings(geom: BaseGeometry) -> list[XY]:
+    """One point on each free piece of a border that a robot centre can cross through."""
+    out: list[XY] = []
+    for g in getattr(geom, "geoms", [geom]):
+        if g.geom_type in ("LineString", "LinearRing") and g.length > MIN_LENGTH:
+            p = g.interpolate(0.5, normalized=True)
+        elif g.geom_type == "Polygon" and g.area > 0:
+            p = g.point_on_surface()
+        elif g.geom_type.startswith("Multi") or g.geom_type == "GeometryCollection":
+            out.extend(_crossings(g))
+            continue
+        else:
+            continue
+        out.append((p.x, p.y))
+    return out
+
+
+class FreePieces:
+    """The piece graph of one scene and robot, with caches shared by all queries."""
+
+    def __init__(self, index: PlaceIndex, robot: Robot) -> None:
+        self.index = index
+        self.scene = index.scene
+        self.robot = robot
+        polys = np.array([p.polygon for p in self.scene.places], dtype=object)
+        self._nbrs = _crossable(index, polys)
+        self._overlapping: dict[int, tuple[int, ...]] = {}
+        self._objects: list[tuple[str, ...]] = [() for _ in polys]  # static obstacle ids per place
+        self._obstacle: dict[str, Obstacle] = {}
+        for o in scene_obstacles(self.scene, robot):
+            self._obstacle[o.id] = o
+            for p in self.scene.places_intersecting(o.polygon):
+                i = index.pos[p.id]
+                self._objects[i] += (o.id,)
+        self._has_objects = [bool(obs) for obs in self._objects]
+        self._pads: dict[int, BaseGeometry] = {}
+        self._pieces: dict[tuple, tuple[Polygon, ...]] = {}
+        self._links: dict[tuple, tuple[tuple[int, int, XY | None], ...]] = {}
+        self._cut_geoms: dict[tuple, BaseGeometry | None] = {}
+
+    # --- what cuts a place ---------------------------------------------------------------
+    def cuts(self, hazards: tuple[Obstacle, ...], forbidden: frozenset[str], carried: frozenset[str]) -> Cuts:
+        pos = self.index.pos
+        hz: dict[int, tuple[Obstacle, ...]] = {}
+        for h in hazards:
+            for p in self.scene.places_intersecting(h.polygon):
+                hz[pos[p.id]] = hz.get(pos[p.id], ()) + (h,)
+        fb: dict[int, tuple[int, ...]] = {}
+        for j in sorted(pos[f] for f in forbidden if f in pos):
+            for i in self._overlaps(j):
+                fb[i] = fb.get(i, ()) + (j,)
+        return Cuts(hazards, forbidden, carried, True, hz, fb)
+
+    def _cut(self, i: int, cuts: Cuts) -> bool:
+        return (cuts.objects and self._has_objects[i]) or i in cuts.hazard_hits or i in cuts.forbidden_hits
+
+    def _key(self, i: int, cuts: Cuts) -> tuple:
+        """What cuts place i: (place, static obstacle ids, hazards as (id, xy, radius), forbidden places)."""
+        obs = self._objects[i] if cuts.objects else ()
+        if cuts.carried:
+            obs = tuple(o for o in obs if o not in cuts.carried)
+        hz = tuple((h.id, h.xy, h.radius) for h in cuts.hazard_hits.get(i, ()))
+        return (i, obs, hz, cuts.forbidden_hits.get(i, ()))
+
+    def _cut_geometry(self, key: tuple) -> BaseGeometry | None:
+        got = self._cut_geoms.get(key, False)
+        if got is False:
+            _i, obs, hz, forb = key
+            polys = [self._obstacle[o].polygon for o in obs] + [Obstacle(h, xy, r, True).polygon for h, xy, r in hz]
+            polys += [self._pad(j) for j in forb]
+            got = self._cut_geoms[key] = shapely.union_all(polys) if polys else None
+        return got
+
+    def _overlaps(self, j: int) -> tuple[int, ...]:
+        """The other places that forbidden place j's padded polygon meets."""
+        got = self._overlapping.get(j)
+        if got is None:
+            pos = self.index.pos
+            got = self._overlapping[j] = tuple(pos[p.id] for p in self.scene.places_intersecting(self._pad(j)) if pos[p.id] != j)
+        return got
+
+    def _pad(self, j: int) -> BaseGeometry:
+        got = self._pads.get(j)
+        if got is None:
+            got = self._pads[j] = self.scene.places[j].polygon.buffer(FORBIDDEN_PAD)
+        return got
+
+    # --- pieces and links ----------------------------------------------------------------
+    def pieces(self, i: int, cuts: Cuts) -> tuple[Polygon, ...]:
+        poly = self.scene.places[i].polygon
+        if not self._cut(i, cuts):
+            return (poly,)
+        key = self._key(i, cuts)
+        got = self._pieces.get(key)
+        if got is None:
+            cut = self._cut_geometry(key)
+            got = (poly,) if cut is None else _polygons(poly.difference(cut))
+            for g in got:
+                shapely.prepare(g)
+            self._pieces[key] = got
+        return got
+
+    def _edge_links(self, i: int, j: int, cuts: Cuts) -> tuple[tuple[int, int, XY | None], ...]:
+        """(piece of i, piece of j, crossing point) for every free crossing of the border (i < j)."""
+        ki, kj = self._key(i, cuts), self._key(j, cuts)
+        got = self._links.get((ki, kj))
+        if got is None:
+            got = self._links[(ki, kj)] = self._compute_links(i, j, ki, kj, cuts)
+        return got
+
+    def _compute_links(self, i: int, j: int, ki: tuple, kj: tuple, cuts: Cuts) -> tuple[tuple[int, int, XY | None], ...]:
+        cut = [g for g in (self._cut_geometry(ki), self._cut_geometry(kj)) if g is not None]
+        free = self.index.border(i, j)
+        if cut:
+            free = free.difference(shapely.union_all(cut))
+        pi, pj = self.pieces(i, cuts), self.pieces(j, cuts)
+        out: list[tuple[int, int, XY | None]] = []
+        for xy in _crossings(free):
+            pt = Point(xy)
+            for a in _touching(pi, pt):
+                out.extend((a, b, xy) for b in _touching(pj, pt))
+        return tuple(dict.fromkeys(out))
+
+    def neighbours(self, i: int) -> tuple[tuple[int, float], ...]:
+        """Traversable places whose polygons meet place i's along a line or an area, edge or no
+        edge: free space is the union of the places, so the robot may pass wherever they meet."""
+        return self._nbrs[i]
+
+    def links(self, u: Node, cuts: Cuts, banned: set[int]) -> Iterator[tuple[Node, float, XY | None]]:
+        """(piece, cost, crossing point) for every piece that piece u is linked to."""
+        i, k = u
+        cut_i = self._cut(i, cuts)
+        for j, w in self._nbrs[i]:
+            if j in banned:
+                continue
+            if not cut_i and not self._cut(j, cuts):
+                yield (j, 0), w, None  # two uncut places: the whole border is free
+                continue
+            lo = i < j
+            for a, b, via in self._edge_links(min(i, j), max(i, j), cuts):
+                mine, theirs = (a, b) if lo else (b, a)
+                if mine == k:
+                    yield (j, theirs), w, via
+
+    def ends(self, xy: XY, places: Iterable[int], cuts: Cuts) -> dict[Node, float]:
+        """The pieces that hold the point, with the cost of reaching their place's centroid."""
+        pt = Point(xy)
+        out: dict[Node, float] = {}
+        for i in places:
+            for k in _touching(self.pieces(i, cuts), pt):
+                out[(i, k)] = math.dist(xy, self.index.xy[i])
+        return out
+
+    def every_piece(self, places: Iterable[int], cuts: Cuts, xy: XY) -> dict[Node, float]:
+        """All pieces of the places (a pose anywhere in them), costed from `xy`."""
+        return {(i, k): math.dist(xy, self.index.xy[i]) for i in places for k in range(len(self.pieces(i, cuts)))}
+
+    def chain(
+        self, sources: dict[Node, float], targets: dict[Node, float], goal: XY, cuts: Cuts,
+        banned: set[int], excluded: frozenset[Node] = frozenset(),
+    ) -> list[Node] | None:
+        """Cheapest piece chain from a source to a target avoiding `excluded` pieces."""
+        xy = self.index.xy
+        gx, gy = goal
+
+        def expand(u: Node) -> Iterator[tuple[Node, float]]:
+            for v, w, _via in self.links(u, cuts, banned):
+                if v not in excluded:
+                    yield v, w
+
+        src = {n: c for n, c in sources.items() if n not in excluded}
+        return search(src, targets, lambda u: math.hypot(xy[u[0]][0] - gx, xy[u[0]][1] - gy), expand)
+
+    def via(self, u: Node, v: Node, cuts: Cuts) -> XY | None:
+        """The crossing point from piece u to piece v (None: any point of the uncut border)."""
+        i, j = u[0], v[0]
+        if not self._cut(i, cuts) and not self._cut(j, cuts):
+            return None
+        for a, b, xy in self._edge_links(min(i, j), max(i, j), cuts):
+            if (a, b) == ((u[1], v[1]) if i < j else (v[1], u[1])):
+                return xy
+        return None
+
+
+def _crossable(index: PlaceIndex, polys: np.ndarray) -> list[tuple[tuple[int, float], ...]]:
+    """Per place: the traversable places it can be crossed to, as (place, centroid distance):
+    its scene edges, and other places it meets along a line or an area (not at a corner)."""
+    n = len(polys)
+    nbrs = [list(index.adj[i]) for i in range(n)]
+    a, b = shapely.STRtree(polys).query(polys, predicate="intersects")
+    trav = np.asarray(index.traversable, dtype=bool)
+    bounds = shapely.bounds(polys)
+    # Places that meet only at a corner have boxes that meet at a point: skip them cheaply.
+    extent = np.minimum(bounds[a, 2:], bounds[b, 2:]) - np.maximum(bounds[a, :2], bounds[b, :2])
+    pick = (a < b) & trav[a] & trav[b] & (extent.max(axis=1) > MIN_LENGTH)
+    a, b = a[pick], b[pick]
+    known = np.array([min(i, j) * n + max(i, j) for i in range(n) for j, _w in index.adj[i] if i < j], dtype=np.int64)
+    new = ~np.isin(a.astype(np.int64) * n + b, known)
+    a, b = a[new], b[new]
+    if len(a):
+        inter = shapely.intersection(polys[a], polys[b])
+        ok = (shapely.area(inter) > 0) | (shapely.length(inter) > MIN_LENGTH)
+        xy = index.xy
+        for i, j in zip(a[ok].tolist(), b[ok].tolist()):
+            w = math.dist(xy[i], xy[j])
+            nbrs[i].append((j, w))
+            nbrs[j].append((i, w))
+    return [tuple(v) for v in nbrs]
+
+
+def _touching(pieces: tuple[Polygon, ...], pt: Point) -> list[int]:
+    return [k for k, g in enumerate(pieces) if shapely.dwithin(g, pt, TOUCH)]
