@@ -38,7 +38,6 @@ from sgplan.scene.model import SceneGraph
 XY = tuple[float, float]
 
 
-POSE_CUT_OFF = "pose cut off"  # other poses of the same places connect: resample, do not conclude
 MAX_EXCLUSIONS = 8  # pieces the low level may give up per query before the query fails
 
 
@@ -53,6 +52,8 @@ class MotionResult:
     # Place sequences given up, in order. After "blocked" none of them admits a trajectory
     # under the query's obstacles; after a low-level failure OMPL found none in its time.
     tried: tuple[tuple[str, ...], ...] = ()
+    # The failure is the poses': other points of the same places are connected (resample).
+    cut_off: bool = False
     time_mid: float = 0.0
     time_low: float = 0.0
 
@@ -194,14 +195,12 @@ class MotionPlanner:
             return MotionResult(False, places=names, reason="blocked", blockers=blockers, tried=(names,))
         # Other poses of the same places may still be connected: then the samples are to blame.
         anywhere = fp.chain(fp.every_piece(q.src, bare, q.start), fp.every_piece(q.dst, bare, q.goal), q.goal, bare, q.banned)
-        if anywhere is not None:
-            return MotionResult(False, reason=POSE_CUT_OFF)
         empty = bare.without_objects()
         free_seq = fp.chain(fp.ends(q.start, q.src, empty), fp.ends(q.goal, q.dst, empty), q.goal, empty, q.banned)
         if free_seq is None:
             return MotionResult(False, reason="no place path")
         names = tuple(idx.ids[i] for i in _places(free_seq))
-        return MotionResult(False, places=names, reason="blocked", tried=(names,))
+        return MotionResult(False, places=names, reason="blocked", tried=(names,), cut_off=anywhere is not None)
 
     def _follow(self, q: _Query, chain: list[Node], t0: float) -> MotionResult:
         """Build the trajectory along the chain; when the low level fails on a piece, exclude

@@ -148,8 +148,9 @@ class _Refiner:
             res = self._query(move, cand)
             if not res.ok:
                 self.reason = f"step {move.index + 1} {move.action}: {res.reason}"
-                # "blocked" and "no place path" are facts of the geometry; the rest may be luck.
-                self.uncertain |= res.reason not in CERTAIN_FAILURES
+                # "blocked" and "no place path" are facts of the geometry, unless only the sampled
+                # poses are cut off from the rest of their places; the rest may be luck.
+                self.uncertain |= res.reason not in CERTAIN_FAILURES or res.cut_off
                 # An object cannot be made safe or moved before reaching the pose that serves it.
                 own = {move.target.object} if move.target.kind in ("inspect", "grasp") else set()
                 move.blockers |= set(res.blockers) - own
