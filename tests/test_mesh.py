@@ -11,13 +11,15 @@ import numpy as np
 import pytest
 import shapely
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
 from sgplan.errors import ProblemError
 from sgplan.motion import MotionPlanner
 from sgplan.motion.freespace import point_free
-from sgplan.plan import load_plan
-from sgplan.problem import load_problem, problem_to_dict
+from sgplan.plan import FollowPath, Plan, load_plan
+from sgplan.problem import Problem, load_problem, problem_to_dict
 from sgplan.scene.mesh import EDGE_PAD, merge_collinear, mesh_footprint, project, slab_triangles
 from sgplan.verify import verify_plan
 
@@ -194,3 +196,27 @@ def test_a_start_too_close_to_the_mesh_is_bad_input(tmp_path):
     path = write_corridor(tmp_path, mesh)
     with pytest.raises(ProblemError, match="within the robot radius of the mesh"):
         load_problem(path)
+
+
+@settings(max_examples=20)
+@given(st.lists(st.tuples(st.floats(0.5, 9.0), st.floats(-0.5, 2.5), st.floats(0.1, 1.0), st.floats(0.1, 1.5)), min_size=1, max_size=4),
+       st.floats(0.2, 9.8), st.floats(0.2, 2.8))
+def test_validate_and_the_motion_level_agree_on_mesh_obstacles(tmp_path_factory, walls, px, py):
+    tmp = tmp_path_factory.mktemp("mesh")
+    mesh = trimesh.util.concatenate([box(x, y, x + w, y + h, 0.0, 2.0) for x, y, w, h in walls])
+    prob = load_problem(write_corridor(tmp, None))
+    pieces = project(slab_triangles(mesh, 0.0, prob.robot.height))
+    scene = prob.scene.with_mesh_obstacles(pieces)
+    gap = shapely.union_all(pieces).distance(Point(px, py)) - prob.robot.radius
+    if abs(gap) > 1e-4:
+        assert point_free(scene, prob.robot, (px, py), hazards={}) == (gap > 0)
+    ends = [(1.0, 1.5), (9.0, 1.5)]
+    if not all(point_free(scene, prob.robot, xy, hazards={}) for xy in ends):
+        return
+    res = MotionPlanner(scene, prob.robot).plan(*ends)
+    if res.ok:  # a trajectory of the motion level is one validate accepts
+        walled = Problem(scene=scene, robot=prob.robot, goal=prob.goal)
+        verdict = verify_plan(Plan(status="solved", motion=(FollowPath(res.path),)), walled)
+        assert verdict.valid, verdict.violation
+    else:  # the walls leave no way: no straight line either
+        assert LineString(ends).distance(shapely.union_all(pieces)) < prob.robot.radius + 1e-6
