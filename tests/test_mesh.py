@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +21,7 @@ from sgplan.motion import MotionPlanner
 from sgplan.motion.freespace import point_free
 from sgplan.plan import FollowPath, Plan, load_plan
 from sgplan.problem import Problem, load_problem, problem_to_dict
+from sgplan.scene.generators.office import furniture
 from sgplan.scene.mesh import EDGE_PAD, merge_collinear, mesh_footprint, project, slab_triangles
 from sgplan.verify import verify_plan
 
@@ -125,7 +127,7 @@ def test_collinear_pieces_merge_into_one_segment():
     assert len(merge_collinear(segs)) == 3 and merged.equals(want)
 
 
-def test_the_office_mesh_has_its_walls_and_not_its_lintels(tmp_path):
+def test_the_office_mesh_has_its_walls_and_tables_and_not_its_lintels(tmp_path):
     r = sgplan("generate", "office", "-o", "office.json", "--mesh", "walls.ply", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     prob = {"format": "sgplan-problem/1", "scene": "office.json", "mesh": {"path": "walls.ply"},
@@ -133,14 +135,24 @@ def test_the_office_mesh_has_its_walls_and_not_its_lintels(tmp_path):
     (tmp_path / "p.json").write_text(json.dumps(prob))
     p = load_problem(tmp_path / "p.json")
     scene = p.scene
-    walls = shapely.union_all(list(scene.mesh_obstacles))
+    tables = shapely.union_all([shapely.box(b.x0, b.y0, b.x1, b.y1) for b in furniture(scene)]).buffer(2 * EDGE_PAD)
+    walls = shapely.union_all(list(scene.mesh_obstacles)).difference(tables)
     places = shapely.union_all([q.polygon for q in scene.places])
     # the walls are where the places are not: they touch the places but never enter them
-    # (beyond the padding given to a vertical face's projection)
+    # (beyond the padding given to a vertical face's projection); the tables stand inside
     assert not walls.intersects(places.buffer(-2 * EDGE_PAD))
     assert walls.intersects(places)
     doors = [q for q in scene.places if q.terrain == "door"]
     assert doors and all(point_free(scene, p.robot, q.centroid, hazards={}) for q in doors)
+    # a table (top at 0.72 m on four legs) is an obstacle for a 1 m robot; a 0.5 m one passes
+    # under it, between the legs, but not through a leg
+    top, leg = furniture(scene)[:2]
+    under = ((top.x0 + top.x1) / 2, (top.y0 + top.y1) / 2)
+    assert not point_free(scene, p.robot, under, hazards={})
+    low_robot = replace(p.robot, radius=0.1, height=0.5)
+    low = scene.with_mesh_obstacles(mesh_footprint(tmp_path / "walls.ply", 0.0, low_robot.height))
+    assert point_free(low, low_robot, under, hazards={})
+    assert not point_free(low, low_robot, (leg.x0 + 0.02, leg.y0 + 0.02), hazards={})
     info = sgplan("info", "p.json", "--json", cwd=tmp_path)
     assert info.returncode == 0 and json.loads(info.stdout)["mesh_obstacles"] == scene.mesh_obstacle_count >= 1
     shown = sgplan("show", "p.json", "-o", "p.png", cwd=tmp_path)

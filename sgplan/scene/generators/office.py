@@ -92,9 +92,14 @@ WALL_HEIGHT = 2.5  # m
 LINTEL = (2.1, WALL_HEIGHT)  # a door's opening ends 2.1 m above the floor
 
 
+TABLE = (1.2, 0.5, 0.72, 0.04, 0.05)  # length, depth, top height, top thickness, leg side (m)
+
+
 def mesh(scene: SceneGraph):  # type: ignore[no-untyped-def]
     """The office's walls (every cell without a place, and a ring around the floor), a lintel
-    over each door (above any robot's height band) and the floor plate, as one trimesh."""
+    over each door (above any robot's height band), a table in the corner of each room farthest
+    from its door (a top on four legs: a robot lower than the top passes between the legs) and
+    the floor plate, as one trimesh."""
     from sgplan.scene.generators.meshes import Box, cell_boxes, empty_cells, floor_plate, to_mesh
 
     x0, y0, x1, y1 = scene.bounds
@@ -103,4 +108,39 @@ def mesh(scene: SceneGraph):  # type: ignore[no-untyped-def]
     ring = [Box(x0 - t, y0 - t, x1 + t, y0, 0.0, WALL_HEIGHT), Box(x0 - t, y1, x1 + t, y1 + t, 0.0, WALL_HEIGHT),
             Box(x0 - t, y0, x0, y1, 0.0, WALL_HEIGHT), Box(x1, y0, x1 + t, y1, 0.0, WALL_HEIGHT)]
     lintels = [Box(*p.polygon.bounds[:2], *p.polygon.bounds[2:], *LINTEL) for p in scene.places if p.terrain == "door"]
-    return to_mesh([floor_plate(scene), *walls, *ring, *lintels])
+    return to_mesh([floor_plate(scene), *walls, *ring, *lintels, *furniture(scene)])
+
+
+def furniture(scene: SceneGraph) -> list:  # list[Box]
+    """The tables of the office's mesh: per room a top (first) and its four legs."""
+    return [b for room in _rooms(scene) for b in _table(*room)]
+
+
+def _rooms(scene: SceneGraph) -> list[tuple[tuple[float, float, float, float], tuple[float, float]]]:
+    """(bounds of the room's floor, centre of its door) for every room with a door."""
+    floor: dict[str, list] = {}
+    doors: dict[str, tuple[float, float]] = {}
+    for p in scene.places:
+        if p.region is None:
+            continue
+        if p.terrain == "door":
+            doors[p.region] = p.centroid
+        else:
+            floor.setdefault(p.region, []).append(p.polygon)
+    import shapely
+
+    return [(tuple(shapely.union_all(floor[r]).bounds), d) for r, d in sorted(doors.items()) if r in floor]  # type: ignore[misc]
+
+
+def _table(bounds: tuple[float, float, float, float], door: tuple[float, float]):  # type: ignore[no-untyped-def]
+    from sgplan.scene.generators.meshes import Box
+
+    length, depth, top, thick, leg = TABLE
+    x0, y0, x1, y1 = bounds
+    right = abs(door[0] - x1) > abs(door[0] - x0)  # the corner away from the door
+    up = abs(door[1] - y1) > abs(door[1] - y0)
+    tx0 = x1 - length if right else x0
+    ty0 = y1 - depth if up else y0
+    tx1, ty1 = tx0 + length, ty0 + depth
+    legs = [Box(x, y, x + leg, y + leg, 0.0, top) for x in (tx0, tx1 - leg) for y in (ty0, ty1 - leg)]
+    return [Box(tx0, ty0, tx1, ty1, top, top + thick), *legs]
