@@ -76,7 +76,7 @@
                        (or (not (Suspicious ?o)) (Safe ?o)))
     :effect (and (not (HandEmpty)) (Holding ?o) (Moved ?o) (not (ObjectAtPlace ?o ?p))))
 
-  (:action place
+  (:action putDown
     :parameters (?o - obj ?q - pose ?p - place)
     :precondition (and (AtPose ?q) (Holding ?o) (PlacePose ?o ?p ?q))
     :effect (and (not (Holding ?o)) (HandEmpty) (ObjectAtPlace ?o ?p)))

@@ -164,6 +164,8 @@ def render(
                        linewidths=1.8, zorder=8)
             legend.append(Line2D([], [], marker="o", ls="", mfc="none", mec="#00a000", mew=1.8, label="inspected"))
 
+    legend += _draw_manipulation(ax, scene, plan, problem)
+
     # --- trajectory and start -----------------------------------------------------------
     if trajectory:
         ax.add_collection(LineCollection([np.asarray(p) for p in trajectory if len(p) >= 2], colors="#d00000",
@@ -252,6 +254,51 @@ def _trajectory(plan: Plan | None) -> list[list[tuple[float, float]]]:
     from sgplan.plan import FollowPath
 
     return [list(m.path) for m in plan.motion if isinstance(m, FollowPath)]
+
+
+def _hand_steps(plan: Plan | None, start: tuple[float, float]) -> tuple[list, list]:
+    """(robot xy, object) of each Pick and (robot xy, object, placed xy) of each Place, in order."""
+    from sgplan.plan import FollowPath, Pick, PlaceObject
+
+    picks: list = []
+    places: list = []
+    here = start
+    for m in plan.motion if plan is not None else ():
+        if isinstance(m, FollowPath):
+            here = m.path[-1]
+        elif isinstance(m, Pick):
+            picks.append((here, m.object))
+        elif isinstance(m, PlaceObject):
+            places.append((here, m.object, m.position))
+    return picks, places
+
+
+def _draw_manipulation(ax, scene: SceneGraph, plan: Plan | None, problem: Problem | None) -> list:  # type: ignore[no-untyped-def]
+    """Picked objects' old spots (hollow), where they were put (filled), the move between, and
+    the robot's positions at each pick and place; returns the legend entries."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle
+
+    if problem is None:
+        return []
+    picks, places = _hand_steps(plan, problem.robot.start_xy)
+    if not picks:
+        return []
+    for _here, oid in picks:
+        o = scene.object(oid)
+        ax.add_patch(Circle(o.xy, max(o.radius, 0.05), facecolor="none", edgecolor="#1f4fd1", ls="--", lw=1.0, zorder=8))
+    for _here, oid, pos in places:
+        o = scene.object(oid)
+        ax.add_patch(Circle(pos, max(o.radius, 0.05), facecolor="#1f4fd1", edgecolor="black", lw=0.6, zorder=8))
+        ax.annotate("", xy=pos, xytext=o.xy, arrowprops=dict(arrowstyle="->", color="#1f4fd1", lw=1.0), zorder=8)
+    ax.scatter([h[0] for h, _ in picks], [h[1] for h, _ in picks], marker="^", s=40, c="#1f4fd1", zorder=9.5)
+    if places:
+        ax.scatter([h[0] for h, _o, _p in places], [h[1] for h, _o, _p in places], marker="v", s=40, c="#1f4fd1", zorder=9.5)
+    return [
+        Line2D([], [], marker="o", ls="--", mfc="none", mec="#1f4fd1", label="picked from"),
+        Line2D([], [], marker="o", ls="", mfc="#1f4fd1", mec="black", label=f"placed ({len(places)})"),
+        Line2D([], [], marker="^", ls="", color="#1f4fd1", label="robot at pick / place (v)"),
+    ]
 
 
 def _inspected(plan: Plan | None) -> set[str]:

@@ -74,7 +74,7 @@ def test_object_at_place_goal_is_solved_and_validated(scene, encoding: str) -> N
     place = next(m for m in plan.motion if isinstance(m, PlaceObject))
     assert place.object == "G" and scene.place("D").polygon.contains(Point(place.position))
     names = [a.name for a in plan.actions]
-    assert "pick" in names and "place" in names
+    assert "pick" in names and "putDown" in names
 
 
 @pytest.mark.parametrize("encoding", ["relaxed", "direct"])

@@ -80,7 +80,7 @@ _PICK = ActionSpec(
     "pick", ("obj", "pose", "place"), "pick", at=1, object=0, object_place=2, needs="reach", carries="take", yields="Pick"
 )
 _PLACE = ActionSpec(
-    "place", ("obj", "pose", "place"), "place", at=1, object=0, object_place=2, needs="reach", carries="release", yields="Place"
+    "putDown", ("obj", "pose", "place"), "place", at=1, object=0, object_place=2, needs="reach", carries="release", yields="Place"
 )
 _RETRIEVAL = {
     "relaxed": (

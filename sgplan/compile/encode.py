@@ -50,6 +50,9 @@ def _kept_objects(problem: Problem, goal: Formula, objects: str | Sequence[str],
     return tuple(out)
 
 
+_HAND_REASONS = ("static:PlacePose", "static:ObjectAtPlace")
+
+
 @dataclass(frozen=True)
 class _Hand:
     """Movable objects of a retrieval task: the place each starts in and where it may be put."""
@@ -59,14 +62,15 @@ class _Hand:
 
     def places(self) -> dict[str, str]:
         """Places the hand's static facts name, with the reason they are kept."""
-        out = {p: "static:PlacePose" for ts in self.targets.values() for p in ts}
-        out.update({p: "static:ObjectAtPlace" for p in self.start.values()})
+        out = {p: _HAND_REASONS[0] for ts in self.targets.values() for p in ts}
+        out.update({p: _HAND_REASONS[1] for p in self.start.values()})
         return out
 
 
 def _hand(problem: Problem, goal: Formula, objs: Sequence[str], dropped: Mapping[str, str]) -> _Hand:
-    """Targets: the goal's places for the object, its own place and that place's neighbours (to
-    set an obstruction aside); never a place pruned by Remark 1, which the robot must not enter."""
+    """Targets: the goal's places for the object or, for an object the goal does not place (an
+    obstruction to set aside), its own place and that place's neighbours; never a place pruned
+    by Remark 1, which the robot must not enter."""
     scene = problem.scene
     start: dict[str, str] = {}
     targets: dict[str, tuple[str, ...]] = {}
@@ -78,7 +82,7 @@ def _hand(problem: Problem, goal: Formula, objs: Sequence[str], dropped: Mapping
         if home is None:
             continue
         start[o] = home.id
-        cand = [p for oo, p in wanted if oo == o] + [home.id, *scene.neighbors(home.id)]
+        cand = [p for oo, p in wanted if oo == o] or [home.id, *scene.neighbors(home.id)]
         targets[o] = tuple(p for p in dict.fromkeys(cand) if scene.place_index[p].traversable and p not in dropped)
     return _Hand(start, targets)
 
@@ -162,7 +166,10 @@ def _symbols_and_init(
     place_pose: dict[str, str] = {}
     for p in sel.places:
         syms.add("place", p)
-        if problem.scene.place_index[p].traversable:  # the robot can never stand in a non-traversable place
+        # The robot never stands in a non-traversable place; in the relaxed encoding it need not
+        # stand in a place only the hand's facts name (it puts objects there from a put pose).
+        hand_only = encoding == "relaxed" and sel.reasons[p] in _HAND_REASONS
+        if problem.scene.place_index[p].traversable and not hand_only:
             place_pose[p] = syms.pose("pose", p, "place", p, None)
     P = lambda p: syms.add("place", p)  # noqa: E731
     O = lambda o: syms.add("object", o)  # noqa: E731

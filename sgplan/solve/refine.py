@@ -137,6 +137,10 @@ class _Refiner:
             move = stack[-1]
             if move.tried == len(move.candidates):
                 self._conclude(move)
+                if not move.moved and move.blockers & set(self.problem.movable):
+                    # Moving an object is a task-level decision: no other earlier pose makes
+                    # the way through it free, so hand the Blocks fact to the solver now.
+                    return None
                 stack.pop()
                 continue
             cand = move.candidates[move.tried]
