@@ -1,45 +1,176 @@
-"""`sgplan bench` runs real solves in worker processes and keeps every record."""
+"""`sgplan bench run SUITE --quick` and `sgplan bench report`, as users run them: real solves in
+fresh processes, rows in the SQLite database, the CSV and the paper's figures; resume after
+SIGKILL; the same rows through a Dask cluster as through local workers."""
 
 from __future__ import annotations
 
+import csv
 import json
+import os
+import signal
+import sqlite3
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import pytest
+
+from sgplan.plan import plan_from_dict
+from sgplan.problem import load_problem
+from sgplan.verify import verify_plan
+
 ROOT = Path(__file__).resolve().parents[1]
+STATUSES = {"solved", "infeasible", "timeout", "memout", "crash", "error"}
 
 
-def test_bench_office_records_each_run_and_a_summary(tmp_path: Path) -> None:
-    results = tmp_path / "results"
-    r = subprocess.run(
-        [sys.executable, "-m", "sgplan.cli", "bench", "office", "--goals", "1", "--results", str(results),
-         "--plot", str(tmp_path / "times.png")],
-        capture_output=True, text=True, cwd=ROOT, timeout=300,
-    )
+def bench(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "sgplan.cli", "bench", *args], capture_output=True, text=True, cwd=ROOT, timeout=timeout)
+
+
+def rows(db: Path, suite: str | None = None) -> list[dict]:
+    con = sqlite3.connect(db)
+    con.row_factory = sqlite3.Row
+    sql = "SELECT * FROM trials" + (" WHERE suite = ?" if suite else "")
+    return [dict(r) for r in con.execute(sql, (suite,) if suite else ())]
+
+
+@pytest.fixture(scope="module")
+def quick_db(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Every suite's quick size in one database (the time limit keeps the obstruction suite's
+    all-objects setting, which times out, short)."""
+    db = tmp_path_factory.mktemp("bench") / "bench.sqlite"
+    for suite, limit in (("scale", "60"), ("complexity", "60"), ("obstruction", "12"), ("real", "60")):
+        t0 = time.perf_counter()
+        r = bench("run", suite, "--quick", "--db", str(db), "--workers", "2", "--time-limit", limit)
+        assert r.returncode == 0, r.stderr
+        assert time.perf_counter() - t0 < 90, f"{suite} --quick took too long"
+    return db
+
+
+def _check_plan(row: dict, maps: Path) -> None:
+    """A solved row's plan is valid on the trial's own problem (start and goal of the trial)."""
+    import dataclasses
+
+    from sgplan.problem import Robot
+
+    params = json.loads(row["params"])
+    prob = load_problem(maps / f"{row['map']}.problem.json")
+    robot = prob.robot if params["start"] is None else Robot(start=(*params["start"], 0.0))
+    prob = dataclasses.replace(prob, robot=robot, goal=row["goal"], suspicious=prob.suspicious if params["suspicious"] else {})
+    verdict = verify_plan(plan_from_dict(json.loads(row["plan"])), prob)
+    assert verdict.valid, verdict.violation
+
+
+def test_scale_quick_compares_both_encodings_on_every_map(quick_db: Path) -> None:
+    rs = rows(quick_db, "scale")
+    assert {r["map"] for r in rs} == {"alley", "grid10", "office"}
+    assert {(r["setting"], r["encoding"]) for r in rs} >= {("visit-avoid", "relaxed"), ("visit-avoid", "direct"),
+                                                           ("inspection", "relaxed"), ("inspection", "direct")}
+    assert all(r["status"] in STATUSES and r["sgplan_version"] and r["machine"] and r["peak_mb"] > 0 for r in rs)
+    solved = [r for r in rs if r["status"] == "solved"]
+    assert solved and all(r["exit_code"] == 0 and r["time_total"] > 0 and r["planner_calls"] >= 1 for r in solved)
+    for r in solved:
+        _check_plan(r, quick_db.parent / "bench-maps")
+    # the relaxed task keeps a handful of places, the direct one the whole map
+    office = {r["encoding"]: r for r in solved if r["map"] == "office" and r["setting"] == "visit-avoid"}
+    assert office["relaxed"]["kept_places"] < 12 < office["direct"]["kept_places"]
+
+
+def test_complexity_quick_records_goal_symbols_and_what_auto_chose(quick_db: Path) -> None:
+    rs = rows(quick_db, "complexity")
+    assert {r["encoding"] for r in rs} == {"relaxed", "direct", "auto"}
+    assert {(r["clauses"], r["literals"]) for r in rs} == {(1, 5), (3, 5)}
+    assert all(1 <= r["goal_symbols"] <= r["clauses"] * r["literals"] for r in rs)
+    auto = [r for r in rs if r["encoding"] == "auto" and r["status"] == "solved"]
+    assert auto and all(r["chosen_encoding"] in ("relaxed", "direct") for r in auto)
+
+
+def test_obstruction_quick_needs_inspections_only_when_objects_are_suspicious(quick_db: Path) -> None:
+    rs = rows(quick_db, "obstruction")
+    by = {s: [r for r in rs if r["setting"] == s] for s in ("none", "all", "incremental")}
+    assert all(len(v) == 3 for v in by.values())
+    assert all(r["status"] == "solved" and r["inspections"] == 0 for r in by["none"])
+    inc = [r for r in by["incremental"] if r["status"] == "solved"]
+    # barrels close roads with no way round: some goal is reached only after an inspection,
+    # and the incremental solver brought the barrel into the task itself
+    assert any(r["inspections"] >= 1 and r["objects_added"] >= 1 for r in inc)
+    for r in inc:
+        _check_plan(r, quick_db.parent / "bench-maps")
+
+
+def test_real_quick_runs_both_encodings_on_a_perception_scene(quick_db: Path) -> None:
+    rs = rows(quick_db, "real")
+    assert {(r["map"], r["encoding"]) for r in rs} == {("apartment", "relaxed"), ("apartment", "direct")}
+    assert all(r["status"] == "solved" for r in rs)
+
+
+def test_report_writes_csv_and_non_trivial_figures(quick_db: Path, tmp_path: Path) -> None:
+    out_csv, plots = tmp_path / "trials.csv", tmp_path / "plots"
+    r = bench("report", "--db", str(quick_db), "--csv", str(out_csv), "--plots", str(plots))
     assert r.returncode == 0, r.stderr
-    (out,) = results.glob("office-*.jsonl")
-    lines = [json.loads(line) for line in out.read_text().splitlines()]
-    runs, summary = lines[:-1], lines[-1]["summary"]
-    assert {x["encoding"] for x in runs} == {"relaxed", "direct"}
-    assert all(x["status"] == "solved" for x in runs)
-    # The relaxed task keeps a handful of places; the direct one keeps the whole office.
-    rel = next(x for x in runs if x["encoding"] == "relaxed")
-    dire = next(x for x in runs if x["encoding"] == "direct")
-    assert rel["kept_places"] < 12 < dire["kept_places"]
-    assert summary["relaxed"]["solved"] == 1 and summary["direct_over_relaxed"] > 1
-    assert (tmp_path / "times.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "obstruction" in r.stdout and "crossover" in r.stdout
+    with out_csv.open() as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == len(rows(quick_db))
+    assert {"suite", "map", "encoding", "setting", "seed", "goal", "status"} <= set(table[0])
+    names = {"panel_a_scale.png", "panel_a_real.png", "panel_b_complexity.png", "obstruction.png"}
+    assert {p.name for p in plots.iterdir()} == names
+    for p in plots.iterdir():
+        data = p.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 15_000, p
 
 
-def test_bench_never_overwrites_earlier_results(tmp_path: Path) -> None:
-    results = tmp_path / "results"
-    results.mkdir()
-    keep = results / "office-20000101-000000.jsonl"
-    keep.write_text('{"earlier": true}\n')
-    r = subprocess.run(
-        [sys.executable, "-m", "sgplan.cli", "bench", "office", "--goals", "1", "--encodings", "relaxed", "--results", str(results)],
-        capture_output=True, text=True, cwd=ROOT, timeout=300,
-    )
+def test_rerun_skips_finished_trials(quick_db: Path) -> None:
+    before = rows(quick_db, "real")
+    r = bench("run", "real", "--quick", "--db", str(quick_db))
     assert r.returncode == 0, r.stderr
-    assert keep.read_text() == '{"earlier": true}\n'
-    assert len(list(results.glob("office-*.jsonl"))) == 2
+    assert "0 trials to run, 2 already" in r.stderr
+    assert rows(quick_db, "real") == before
+
+
+def test_sigkill_then_resume_keeps_every_finished_trial_exactly_once(tmp_path: Path) -> None:
+    db = tmp_path / "b.sqlite"
+    proc = subprocess.Popen([sys.executable, "-m", "sgplan.cli", "bench", "run", "complexity", "--quick", "--db", str(db)],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not db.exists() or len(rows(db)) < 2):
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = {r["key"]: r for r in rows(db)}
+    assert 2 <= len(finished) < 6, "the kill should land mid-run"
+    r = bench("run", "complexity", "--quick", "--db", str(db))
+    assert r.returncode == 0, r.stderr
+    after = rows(db)
+    keys = [row["key"] for row in after]
+    assert len(keys) == len(set(keys)) == 6
+    # finished rows were not run again
+    assert all(next(a for a in after if a["key"] == k)["finished_at"] == row["finished_at"] for k, row in finished.items())
+
+
+def test_dask_local_cluster_gives_the_rows_of_two_local_workers(tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    same = ("key", "suite", "map", "encoding", "setting", "seed", "goal", "status", "kept_places", "goal_symbols")
+    local = bench("run", "real", "--quick", "--db", str(tmp_path / "local.sqlite"), "--workers", "2")
+    assert local.returncode == 0, local.stderr
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", dashboard_address=None) as cluster:
+        dask = bench("run", "real", "--quick", "--db", str(tmp_path / "dask.sqlite"), "--scheduler", cluster.scheduler_address)
+    assert dask.returncode == 0, dask.stderr
+    a = sorted(tuple(r[c] for c in same) for r in rows(tmp_path / "local.sqlite"))
+    b = sorted(tuple(r[c] for c in same) for r in rows(tmp_path / "dask.sqlite"))
+    assert a == b and len(a) == 2
+
+
+def test_bad_input_is_one_line_with_exit_2(tmp_path: Path) -> None:
+    missing = bench("report", "--db", str(tmp_path / "none.sqlite"))
+    assert missing.returncode == 2 and missing.stderr.strip().count("\n") == 0 and "sgplan: error:" in missing.stderr
+    not_db = tmp_path / "x.sqlite"
+    not_db.write_text("not a database")
+    bad = bench("report", "--db", str(not_db))
+    assert bad.returncode == 2 and bad.stderr.startswith("sgplan: error:"), bad.stderr
+    workers = bench("run", "real", "--quick", "--db", str(tmp_path / "w.sqlite"), "--workers", "0")
+    assert workers.returncode == 2 and "--workers" in workers.stderr
+    unreachable = bench("run", "real", "--quick", "--db", str(tmp_path / "u.sqlite"), "--scheduler", "tcp://127.0.0.1:9")
+    assert unreachable.returncode == 2 and "cannot connect" in unreachable.stderr, unreachable.stderr

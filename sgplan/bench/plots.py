@@ -1,34 +1,117 @@
-"""Pictures of benchmark results: solve time per encoding, one dot per goal."""
+"""The paper's figures from a results database, as PNG files (written atomically).
+
+- panel A (scale suite): direct against relaxed solve time per trial, log-log, the y = x line,
+  one colour per map, hollow markers for the Inspection variant; a failure sits at its limit.
+- panel B (complexity suite): median time against unique goal symbols, one line per encoding,
+  the crossover marked.
+- the obstruction table (obstruction suite).
+"""
 
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
-from sgplan.bench.experiments import RunRecord
+from sgplan.bench.report import crossover, obstruction_table, paired_times, solve_time, symbol_curves
 from sgplan.io import atomic_write_bytes
 
+Row = Mapping[str, Any]
 
-def plot_times(records: Sequence[RunRecord], out: str | Path, title: str) -> None:
-    """Solve time per encoding on a log axis (solved runs only); written atomically."""
+
+def _figure(size: tuple[float, float]):  # type: ignore[no-untyped-def]
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    encodings = sorted({r.encoding for r in records})
-    fig = Figure(figsize=(5, 3.5))
+    fig = Figure(figsize=size)
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    for k, enc in enumerate(encodings):
-        times = [r.time for r in records if r.encoding == enc and r.status == "solved"]
-        if times:
-            ax.boxplot([times], positions=[k], widths=0.5, showfliers=False)
-            ax.scatter([k] * len(times), times, s=12, alpha=0.6)
-    ax.set_xticks(range(len(encodings)), [f"{e}\n({sum(r.status == 'solved' for r in records if r.encoding == e)} solved)" for e in encodings])
-    ax.set_yscale("log")
-    ax.set_ylabel("solve time [s]")
-    ax.set_title(title)
+    return fig
+
+
+def _save(fig: Any, path: Path) -> Path:
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
-    atomic_write_bytes(out, buf.getvalue())
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
+def panel_a(rows: Sequence[Row], path: Path) -> Path:
+    fig = _figure((5.5, 5))
+    ax = fig.add_subplot()
+    pairs = paired_times(rows)
+    maps = sorted({a["map"] for a, _ in pairs})
+    colours = {m: f"C{i}" for i, m in enumerate(maps)}
+    for a, b in pairs:
+        hollow = a["setting"] == "inspection"
+        ax.scatter(solve_time(a), solve_time(b), s=30, marker="o" if b["status"] == "solved" else "x",
+                   facecolors="none" if hollow else colours[a["map"]], edgecolors=colours[a["map"]])
+    for m in maps:
+        ax.scatter([], [], color=colours[m], label=m)
+    ax.scatter([], [], facecolors="none", edgecolors="k", label="Inspection goals")
+    ax.scatter([], [], marker="x", color="k", label="direct failed (at limit)")
+    times = [t for a, b in pairs for t in (solve_time(a), solve_time(b)) if t > 0] or [0.1, 1.0]
+    lo, hi = min(times) / 2, max(times) * 2
+    ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="y = x")
+    ax.set(xscale="log", yscale="log", xlim=(lo, hi), ylim=(lo, hi), xlabel="relaxed: solve time [s]",
+           ylabel="direct: solve time [s]", title="A: direct vs relaxed, per trial")
+    _plain_log_ticks(ax.xaxis, ax.yaxis)
+    ax.legend(fontsize=7, loc="upper left")
+    return _save(fig, path)
+
+
+def _plain_log_ticks(*axes: Any) -> None:
+    from matplotlib.ticker import LogFormatter, NullFormatter
+
+    for a in axes:
+        a.set_major_formatter(LogFormatter(labelOnlyBase=False))
+        a.set_minor_formatter(NullFormatter())
+
+
+def panel_b(rows: Sequence[Row], path: Path) -> Path:
+    fig = _figure((5.5, 4))
+    ax = fig.add_subplot()
+    for i, (enc, curve) in enumerate(sorted(symbol_curves(rows).items())):
+        xs = sorted(curve)
+        ax.plot(xs, [curve[x] for x in xs], marker="o", ms=3, label=enc, color=f"C{i}", ls="--" if enc == "auto" else "-")
+    x = crossover(rows)
+    if x is not None:
+        ax.axvline(x, color="grey", ls=":", lw=1)
+        ax.annotate(f"crossover ≈ {x:g}", (x, ax.get_ylim()[1]), textcoords="offset points", xytext=(4, -12), fontsize=8)
+    ax.set(yscale="log", xlabel="unique symbols in the goal", ylabel="median solve time [s]",
+           title="B: time against goal complexity (10x10 grid)")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def obstruction_figure(rows: Sequence[Row], path: Path) -> Path:
+    data = obstruction_table(rows)
+    fig = _figure((6.5, 1.2 + 0.35 * len(data)))
+    ax = fig.add_subplot()
+    ax.axis("off")
+    cells = [[d["setting"], f"{d['solved']}/{d['trials']}", str(d["with_inspection"]),
+              "-" if d["objects_added_mean"] is None else f"{d['objects_added_mean']:.1f} (max {d['objects_added_max']})",
+              "-" if d["median_s"] is None else f"{d['median_s']:.2f}"] for d in data]
+    table = ax.table(cellText=cells, colLabels=["setting", "solved", "with inspection", "objects added", "median s"], loc="center")
+    table.scale(1, 1.4)
+    ax.set_title("Obstruction: 13 suspicious barrels, each closing a road")
+    return _save(fig, path)
+
+
+def write_figures(rows: Sequence[Row], directory: str | Path) -> list[Path]:
+    """Every figure whose suite has rows; returns the files written."""
+    d = Path(directory)
+    by_suite: dict[str, list[Row]] = {}
+    for r in rows:
+        by_suite.setdefault(r["suite"], []).append(r)
+    out = []
+    if by_suite.get("scale"):
+        out.append(panel_a(by_suite["scale"], d / "panel_a_scale.png"))
+    if by_suite.get("real"):
+        out.append(panel_a(by_suite["real"], d / "panel_a_real.png"))
+    if by_suite.get("complexity"):
+        out.append(panel_b(by_suite["complexity"], d / "panel_b_complexity.png"))
+    if by_suite.get("obstruction"):
+        out.append(obstruction_figure(by_suite["obstruction"], d / "obstruction.png"))
+    return out

@@ -1,93 +1,100 @@
-"""`sgplan bench`: reproduce the paper's encoding comparison and record the results."""
+"""`sgplan bench run SUITE` and `sgplan bench report`: the paper's evaluation, in a results database."""
 
 from __future__ import annotations
 
-import json
-import time
 from pathlib import Path
 
 import click
 
-from sgplan.commands._options import SEED, FiniteFloat, example
+from sgplan.commands._options import FiniteFloat, example
 from sgplan.errors import InputError
 
-ENCODINGS = ("relaxed", "direct")
-
-PRESETS = {
-    # name: (problem file, encodings, number of goals)
-    "office": ("problems/office.problem.json", ("relaxed", "direct"), 10),
-    "city": ("problems/city.problem.json", ("relaxed",), 10),
-}
+SUITE_NAMES = ("scale", "complexity", "obstruction", "real")
 
 
-@click.command(epilog=example("sgplan bench office --goals 2"))
-@click.argument("experiment", type=click.Choice(sorted(PRESETS)))
-@click.option("--problem", default=None, type=click.Path(dir_okay=False), help="Problem file to use instead of the preset's.")
-@click.option("--goals", type=click.IntRange(1, 10_000), default=None, help="Number of sampled goals, 1-10000.")
-@click.option("--clauses", type=click.IntRange(1, 1000), default=3, show_default=True)
-@click.option("--literals", type=click.IntRange(1, 100), default=3, show_default=True)
-@click.option("--encodings", default=None, help="Comma-separated encodings: relaxed, direct (default per preset).")
-@click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=120.0, show_default=True,
-              help="Seconds per solve, (0, 86400].")
-@click.option("--seed", type=SEED, default=0, show_default=True)
-@click.option("--results", default="bench-results", show_default=True, type=click.Path(file_okay=False),
-              help="Directory for results; each run gets a new timestamped file, nothing is overwritten.")
-@click.option("--plot", default=None, type=click.Path(dir_okay=False), help="Also draw solve times per encoding (PNG).")
-def command(experiment: str, problem: str | None, goals: int | None, clauses: int, literals: int, encodings: str | None,
-            time_limit: float, seed: int, results: str, plot: str | None) -> None:
-    """Run EXPERIMENT (sampled visit/avoid goals), print medians, save every run as JSON lines."""
+@click.group()
+def command() -> None:
+    """Benchmark suites (scale, complexity, obstruction, real) and their report."""
+
+
+@command.command("run", epilog=example("sgplan bench run scale --quick --db bench.sqlite --workers 2"))
+@click.argument("suite", type=click.Choice(SUITE_NAMES))
+@click.option("--quick", is_flag=True, help="The small size (the test suite runs it).")
+@click.option("--db", default="bench.sqlite", show_default=True, type=click.Path(dir_okay=False), help="Results database (SQLite).")
+@click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True, help="Trials at once, each in its own process, 1-1024.")
+@click.option("--scheduler", default=None, help="Dask scheduler address (tcp://HOST:PORT): run the trials on that cluster.")
+@click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=60.0, show_default=True,
+              help="Seconds per trial, (0, 86400].")
+@click.option("--memory-limit", type=FiniteFloat(64.0, 2.0**20), default=4096.0, show_default=True,
+              help="MiB of address space per trial, [64, 1048576].")
+@click.option("--maps-dir", default=None, type=click.Path(file_okay=False), help="Where map files are written (default: beside the database).")
+@click.option("--real-dir", default="tests/data/real", show_default=True, type=click.Path(file_okay=False), help="The real scene graphs.")
+def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, time_limit: float, memory_limit: float,
+        maps_dir: str | None, real_dir: str) -> None:
+    """Run SUITE's trials that have no row in the database yet (a re-run resumes)."""
     from rich.console import Console
-    from rich.table import Table
 
-    from sgplan.bench.experiments import Experiment, record_dict, run_experiment, summarize
+    from sgplan.bench.db import ResultsDB
+    from sgplan.bench.runner import plan_run, run_trials
+    from sgplan.bench.suites import Context, trials_of
 
-    prob, encs, n = PRESETS[experiment]
-    if encodings is not None:
-        encs = tuple(e.strip() for e in encodings.split(",") if e.strip())
-        bad = [e for e in encs if e not in ENCODINGS] or ([] if encs else ["(none)"])
-        if bad:
-            raise InputError(f"--encodings: unknown encoding {bad[0]!r} (known: {', '.join(ENCODINGS)})")
-    prob = problem or prob
-    if not Path(prob).is_file():
-        raise InputError(f"{prob}: no such problem file (run from the repository root or pass --problem)")
-    exp = Experiment(
-        name=experiment, problem=prob, clauses=clauses, literals=literals, goals=goals or n,
-        encodings=encs, time_limit=time_limit, seed=seed,
-    )
-    out_dir = Path(results)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    out_file = out_dir / f"{experiment}-{stamp}.jsonl"
-    n_same = 1
-    while out_file.exists():  # two runs in one second must not share a file
-        out_file = out_dir / f"{experiment}-{stamp}-{n_same}.jsonl"
-        n_same += 1
+    results = ResultsDB(db)
+    maps = Path(maps_dir) if maps_dir else results.path.parent / f"{results.path.stem}-maps"
     console = Console(stderr=True)
+    with console.status("preparing maps and goals"):
+        plan = plan_run(trials_of(suite, Context(maps, Path(real_dir), time_limit, quick)), results)
+    console.print(f"{suite}{' (quick)' if quick else ''}: {len(plan.todo)} trials to run, {plan.skipped} already in {db}")
+    with _progress(console, len(plan.todo)) as on_row:
+        run_trials(plan.todo, results, workers=workers, scheduler=scheduler, memory_mb=memory_limit, on_row=on_row)
+    from sgplan.bench.report import print_summary
 
-    def on_record(rec) -> None:  # type: ignore[no-untyped-def]
-        # Appended as each run ends: an interrupted benchmark keeps what it measured.
-        with out_file.open("a") as f:
-            f.write(json.dumps(record_dict(rec)) + "\n")
-        console.print(f"goal {rec.goal_index} {rec.encoding}: {rec.status} {rec.time:.3f} s, peak {rec.peak_rss_mb:.0f} MB")
+    print_summary(console, results.rows(suite))
 
-    records = run_experiment(exp, on_record)
-    summary = summarize(records)
-    with out_file.open("a") as f:
-        f.write(json.dumps({"summary": summary, "experiment": experiment, "problem": prob}) + "\n")
-    t = Table(title=f"{experiment}: ({clauses},{literals}) goals, {exp.goals} samples")
-    for col in ("encoding", "solved", "median s", "peak MB", "kept places"):
-        t.add_column(col, justify="right")
-    for enc, s in summary.items():
-        if isinstance(s, dict):
-            med = "-" if s["median_time"] is None else f"{s['median_time']:.3f}"
-            peak = "-" if s["max_peak_rss_mb"] is None else f"{s['max_peak_rss_mb']:.0f}"
-            t.add_row(enc, f"{s['solved']}/{s['runs']}", med, peak, str(s["median_kept_places"]))
-    console.print(t)
-    if summary.get("direct_over_relaxed"):
-        console.print(f"direct / relaxed median time: {summary['direct_over_relaxed']:.1f}x")
-    if plot:
-        from sgplan.bench.plots import plot_times
 
-        plot_times(records, plot, f"{experiment}: ({clauses},{literals}) goals")
-        console.print(f"plot: {plot}")
-    console.print(f"results: {out_file}")
+def _progress(console, total: int):  # type: ignore[no-untyped-def]
+    """A rich progress bar (trials done, solved, failed, time left) and its per-row callback."""
+    from contextlib import contextmanager
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    @contextmanager
+    def bar():  # type: ignore[no-untyped-def]
+        counts = {"solved": 0, "failed": 0}
+        columns = (TextColumn("trials"), BarColumn(), MofNCompleteColumn(), TextColumn("solved {task.fields[solved]} failed {task.fields[failed]}"),
+                   TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
+        with Progress(*columns, console=console) as progress:
+            task = progress.add_task("trials", total=total, solved=0, failed=0)
+
+            def on_row(row) -> None:  # type: ignore[no-untyped-def]
+                counts["solved" if row["status"] == "solved" else "failed"] += 1
+                progress.update(task, advance=1, **counts)
+
+            yield on_row
+
+    return bar()
+
+
+@command.command("report", epilog=example("sgplan bench report --db bench.sqlite --csv trials.csv --plots figures"))
+@click.option("--db", default="bench.sqlite", show_default=True, type=click.Path(dir_okay=False), help="Results database.")
+@click.option("--csv", "csv_path", default=None, type=click.Path(dir_okay=False), help="Write one row per trial as CSV.")
+@click.option("--plots", default=None, type=click.Path(file_okay=False), help="Write the paper's figures (PNG) here.")
+def report(db: str, csv_path: str | None, plots: str | None) -> None:
+    """Summary tables of every suite in the database; optionally the CSV and the figures."""
+    from rich.console import Console
+
+    from sgplan.bench.db import ResultsDB
+    from sgplan.bench.report import print_summary, write_csv
+
+    if not Path(db).is_file():
+        raise InputError(f"{db}: no such results database")
+    rows = ResultsDB(db).rows()
+    print_summary(Console(), rows)  # the tables are the report: stdout
+    console = Console(stderr=True)
+    if csv_path:
+        write_csv(rows, csv_path)
+        console.print(f"wrote {csv_path}: {len(rows)} rows")
+    if plots:
+        from sgplan.bench.plots import write_figures
+
+        for path in write_figures(rows, plots):
+            console.print(f"wrote {path}")

@@ -15,18 +15,18 @@ from sgplan.scene.generators import KINDS
 @click.argument("kind", type=click.Choice(KINDS))
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1; same seed, same file.")
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True, help="Scene JSON to write; '-' for stdout.")
-@click.option("--size", type=click.IntRange(1, 200), default=None, help="Side length in cells, 1-200 (grid only; default 10).")
+@click.option("--size", type=click.IntRange(1, 200), default=None, help="1-200; grid: side length in cells (default 10); kitti: junctions per side (default 10).")
 @click.option("--mesh", "mesh_out", type=click.Path(dir_okay=False), default=None,
               help="Also write the walls (office) or buildings (city) as a mesh: .ply, .obj, .glb or .stl.")
 def command(kind: str, seed: int, output: str, size: int | None, mesh_out: str | None) -> None:
-    """Generate a map of KIND (alley, grid, office, city) and write it as sgplan-scene/1 JSON."""
+    """Generate a map of KIND (alley, grid, office, city, kitti) and write it as sgplan-scene/1 JSON."""
     from sgplan.errors import InputError
     from sgplan.scene.generators import MESH_KINDS, generate, generate_mesh
     from sgplan.scene.mesh import MESH_SUFFIXES
     from sgplan.scene.native import write_scene
 
-    if size is not None and kind != "grid":
-        raise click.UsageError(f"--size applies to the grid kind only, not {kind!r}")
+    if size is not None and kind not in ("grid", "kitti"):
+        raise click.UsageError(f"--size applies to the grid and kitti kinds only, not {kind!r}")
     if mesh_out is not None and kind not in MESH_KINDS:
         raise InputError(f"--mesh applies to {' and '.join(MESH_KINDS)} only, not {kind!r}")
     if mesh_out is not None and Path(mesh_out).suffix.lower() not in MESH_SUFFIXES:

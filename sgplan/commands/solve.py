@@ -49,7 +49,8 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
 @click.option("--png", default=None, type=click.Path(dir_okay=False), help="Also draw the plan on the scene.")
-@click.option("--encoding", type=click.Choice(["relaxed", "direct"]), default="relaxed", show_default=True)
+@click.option("--encoding", type=click.Choice(["relaxed", "direct", "auto"]), default="relaxed", show_default=True,
+              help="auto: direct or relaxed, chosen from the goal and the scene before planning.")
 @click.option("--objects", default="incremental", show_default=True, help="incremental | all | goal | O1,O2,...")
 @click.option("--time-limit", type=FiniteFloat(0.0, MAX_TIME, low_open=True), default=60.0, show_default=True,
               help="Overall limit in seconds, (0, 86400].")

@@ -32,7 +32,7 @@ Progress = Callable[[str], None]
 
 @dataclass(frozen=True)
 class SolveOptions:
-    encoding: str = "relaxed"
+    encoding: str = "relaxed"  # relaxed | direct | auto (sgplan.solve.auto chooses before planning)
     objects: str | tuple[str, ...] = "incremental"  # a mode or an explicit id list
     time_limit: float = 60.0
     seed: int = 0
@@ -58,6 +58,7 @@ class SolveResult:
 @dataclass
 class _Stats:
     # Running totals; written once into the plan's stats.
+    encoding: str = ""  # the one planned with (what `auto` chose)
     planner_calls: int = 0
     skeletons_tried: int = 0
     tasks_compiled: int = 0
@@ -74,6 +75,7 @@ class _Stats:
 
     def as_dict(self, total: float, task: CompiledTask | None) -> dict[str, Any]:
         return {
+            "encoding": self.encoding,
             "time_total": round(total, 4),
             "time_compile": round(self.time_compile, 4),
             "time_task": round(self.time_task, 4),
@@ -141,12 +143,16 @@ def solve(
     t0 = time.perf_counter()
     deadline = t0 + options.time_limit
     original = read_goal(problem.goal, problem.scene, problem.suspicious)
+    if options.encoding == "auto":
+        from sgplan.solve.auto import choose_encoding
+
+        options = replace(options, encoding=choose_encoding(problem, original))
     if isinstance(options.objects, str) and options.objects not in OBJECT_MODES:
         raise InputError(f"objects must be one of {', '.join(OBJECT_MODES)} or a list of object ids, got {options.objects!r}")
     mode = options.objects if isinstance(options.objects, str) else "explicit"
     base_objects: str | Sequence[str] = {"incremental": "goal", "goal": "goal", "all": "all"}.get(mode, options.objects)  # type: ignore[arg-type]
     planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time, state_space=options.state_space)
-    stats = _Stats()
+    stats = _Stats(encoding=options.encoding)
     motion_cache: dict[tuple, MotionResult] = {}  # every motion planned in this solve, failures too
     feedback = Feedback()
     task: CompiledTask | None = None

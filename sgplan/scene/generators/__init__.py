@@ -12,12 +12,12 @@ import importlib
 from sgplan.errors import InputError
 from sgplan.scene.model import SceneGraph
 
-KINDS = ("alley", "grid", "office", "city")
+KINDS = ("alley", "grid", "office", "city", "kitti")
 MESH_KINDS = ("office", "city")  # the kinds whose module has `mesh(scene)`
 
 
 def generate(kind: str, seed: int = 0, size: int | None = None) -> SceneGraph:
-    """Build the scene of `kind`; `size` is the side length of `grid` (others ignore it)."""
+    """Build the scene of `kind`; `size` is the side length of `grid` and the junctions per side of `kitti` (others ignore it)."""
     if kind not in KINDS:
         raise InputError(f"unknown scene kind {kind!r} (known: {', '.join(KINDS)})")
     if size is not None and size < 1:

@@ -1,0 +1,157 @@
+"""Tables of a results database: per suite, the numbers the paper reports.
+
+Times are the solver's own (`time_total`: every Fast Downward call, refinement and
+verification; not the scene loading nor the process start-up). A trial that did not solve
+counts at its time limit where a time is needed (panel A, the auto ratio)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import statistics
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
+
+from sgplan.bench.db import iter_csv_rows
+from sgplan.io import atomic_write_text
+
+Row = Mapping[str, Any]
+
+
+def solve_time(r: Row) -> float:
+    """The trial's time; its time limit when it did not solve."""
+    if r["status"] == "solved" and r["time_total"] is not None:
+        return float(r["time_total"])
+    return float(r["time_limit"] or 0.0)
+
+
+def _median(xs: Iterable[float]) -> float | None:
+    xs = list(xs)
+    return statistics.median(xs) if xs else None
+
+
+def _group(rows: Iterable[Row], key: Callable[[Row], Any]) -> dict[Any, list[Row]]:
+    out: dict[Any, list[Row]] = defaultdict(list)
+    for r in rows:
+        out[key(r)].append(r)
+    return dict(out)
+
+
+def encoding_table(rows: Sequence[Row]) -> list[dict[str, Any]]:
+    """scale / real: per map, setting and encoding — solved, median solve time and peak."""
+    out = []
+    for (m, s, e), rs in sorted(_group(rows, lambda r: (r["map"], r["setting"], r["encoding"])).items()):
+        solved = [r for r in rs if r["status"] == "solved"]
+        out.append({"map": m, "setting": s, "encoding": e, "trials": len(rs), "solved": len(solved),
+                    "timeouts": sum(r["status"] == "timeout" for r in rs),
+                    "median_s": _median(r["time_total"] for r in solved),
+                    "peak_mb": max((r["peak_mb"] for r in rs if r["peak_mb"] is not None), default=None)})
+    return out
+
+
+def paired_times(rows: Sequence[Row], a: str = "relaxed", b: str = "direct") -> list[tuple[Row, Row]]:
+    """Trials of encodings `a` and `b` on the same map, setting, seed and goal."""
+    by = _group(rows, lambda r: (r["map"], r["setting"], r["seed"], r["goal"]))
+    pairs = []
+    for rs in by.values():
+        ea = [r for r in rs if r["encoding"] == a]
+        eb = [r for r in rs if r["encoding"] == b]
+        if ea and eb:
+            pairs.append((ea[0], eb[0]))
+    return pairs
+
+
+def complexity_table(rows: Sequence[Row]) -> list[dict[str, Any]]:
+    """Per (N, K): median time (time limit for a failure) of each encoding, and auto / best."""
+    out = []
+    cells = _group(rows, lambda r: (r["clauses"], r["literals"]))
+    for (n, k), rs in sorted(cells.items()):
+        med = {e: _median(solve_time(r) for r in rs if r["encoding"] == e) for e in ("relaxed", "direct", "auto")}
+        best = min((v for e, v in med.items() if e != "auto" and v is not None), default=None)
+        chosen = [r["chosen_encoding"] for r in rs if r["encoding"] == "auto" and r["chosen_encoding"]]
+        out.append({"N": n, "K": k, "symbols": _median(r["goal_symbols"] for r in rs), "trials": len(rs),
+                    "solved": sum(r["status"] == "solved" for r in rs), **{f"{e}_s": v for e, v in med.items()},
+                    "auto_over_best": (med["auto"] / best) if med["auto"] is not None and best else None,
+                    "auto_chose": ",".join(f"{c}:{chosen.count(c)}" for c in sorted(set(chosen)))})
+    return out
+
+
+def crossover(rows: Sequence[Row]) -> float | None:
+    """Unique goal symbols from which the relaxed median exceeds the direct median for good."""
+    curve = symbol_curves(rows)
+    rel, dire = curve.get("relaxed", {}), curve.get("direct", {})
+    xs = sorted(set(rel) & set(dire))
+    below = [x for x in xs if rel[x] <= dire[x]]
+    above = [x for x in xs if x > max(below, default=-1) and rel[x] > dire[x]]
+    return float(above[0]) if above and below else None
+
+
+def symbol_curves(rows: Sequence[Row]) -> dict[str, dict[int, float]]:
+    """encoding -> {unique goal symbols: median time}."""
+    out: dict[str, dict[int, float]] = {}
+    for (e, n), rs in _group(rows, lambda r: (r["encoding"], r["goal_symbols"])).items():
+        out.setdefault(e, {})[int(n)] = statistics.median(solve_time(r) for r in rs)
+    return out
+
+
+def obstruction_table(rows: Sequence[Row]) -> list[dict[str, Any]]:
+    """Per setting: solved of all trials, how many plans inspect, objects added per trial."""
+    order = {"none": 0, "all": 1, "incremental": 2}
+    out = []
+    for s, rs in sorted(_group(rows, lambda r: r["setting"]).items(), key=lambda kv: order.get(kv[0], 9)):
+        solved = [r for r in rs if r["status"] == "solved"]
+        added = [r["objects_added"] for r in rs if r["objects_added"] is not None]
+        out.append({"setting": s, "trials": len(rs), "solved": len(solved),
+                    "with_inspection": sum((r["inspections"] or 0) > 0 for r in solved),
+                    "objects_added_mean": statistics.fmean(added) if added else None,
+                    "objects_added_max": max(added, default=None),
+                    "median_s": _median(r["time_total"] for r in solved),
+                    "statuses": ", ".join(f"{k} {len(v)}" for k, v in sorted(_group(rs, lambda r: r["status"]).items()))})
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.3g}" if abs(v) < 100 else f"{v:.0f}"
+    return str(v)
+
+
+def _table(console: Any, title: str, data: Sequence[Mapping[str, Any]]) -> None:
+    from rich.table import Table
+
+    if not data:
+        return
+    t = Table(title=title)
+    for col in data[0]:
+        t.add_column(col, justify="right")
+    for d in data:
+        t.add_row(*(_fmt(v) for v in d.values()))
+    console.print(t)
+
+
+def print_summary(console: Any, rows: Sequence[Row]) -> None:
+    """The rich tables of every suite present in `rows`."""
+    by_suite = _group(rows, lambda r: r["suite"])
+    for suite in ("scale", "real"):
+        if suite in by_suite:
+            _table(console, f"{suite}: relaxed vs direct", encoding_table(by_suite[suite]))
+    if "complexity" in by_suite:
+        _table(console, "complexity: median time per (N clauses, K literals); failures at the time limit",
+               complexity_table(by_suite["complexity"]))
+        console.print(f"crossover (relaxed slower than direct from): {_fmt(crossover(by_suite['complexity']))} unique goal symbols")
+    if "obstruction" in by_suite:
+        _table(console, "obstruction: 13 barrels that close roads", obstruction_table(by_suite["obstruction"]))
+    if "components" in by_suite:
+        console.print(f"components: {len(by_suite['components'])} measurements (in the CSV)")
+
+
+def write_csv(rows: Sequence[Row], path: str) -> None:
+    """One row per trial; written atomically."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    for line in iter_csv_rows(rows):
+        w.writerow(line)
+    atomic_write_text(path, buf.getvalue())
