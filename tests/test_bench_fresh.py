@@ -24,10 +24,12 @@ def fail() -> None:
 
 
 def test_peak_memory_is_the_fresh_process_own() -> None:
+    ballast = bytearray(300 * 2**20)  # the caller's own memory must not count
+    ballast[:: 4096] = b"x" * len(ballast[:: 4096])
     small = run_fresh(allocate, {"mb": 1})
     large = run_fresh(allocate, {"mb": 300})
     assert small.status == large.status == "ok" and large.value == 300 * 2**20
-    assert large.peak_mb - small.peak_mb > 200  # 300 MiB allocated, less what a page cache shares
+    assert small.peak_mb < 150 and large.peak_mb - small.peak_mb > 250
 
 
 def test_limits_become_statuses_not_exceptions() -> None:

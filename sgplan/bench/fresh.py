@@ -131,8 +131,19 @@ def _load(target: str) -> Callable[..., Any]:
 
 
 def peak_mb() -> float:
-    """Peak resident memory of this process and of its finished children, in MiB."""
-    return max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024.0
+    """Peak resident memory of this process and of its finished children, in MiB.
+
+    Our own peak is VmHWM, which starts afresh at exec; ru_maxrss of RUSAGE_SELF would also
+    count the parent's pages at the fork before exec. The children's ru_maxrss is theirs (their
+    fork-time share of us is at most our own peak)."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return max(float(line.split()[1]) / 1024.0, children)
+    except OSError:
+        pass  # no /proc (not Linux)
+    return max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, children)
 
 
 def _child(inp: Path, out: Path) -> int:
