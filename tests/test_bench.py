@@ -129,12 +129,20 @@ def test_rerun_skips_finished_trials(quick_db: Path) -> None:
     assert rows(quick_db, "real") == before
 
 
+def _count(db: Path) -> int:
+    """Rows so far; 0 while the bench has not created the file or its table yet."""
+    try:
+        return len(rows(db)) if db.exists() else 0
+    except sqlite3.OperationalError:
+        return 0
+
+
 def test_sigkill_then_resume_keeps_every_finished_trial_exactly_once(tmp_path: Path) -> None:
     db = tmp_path / "b.sqlite"
     proc = subprocess.Popen([sys.executable, "-m", "sgplan.cli", "bench", "run", "complexity", "--quick", "--db", str(db)],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and (not db.exists() or len(rows(db)) < 2):
+    while time.monotonic() < deadline and _count(db) < 2:
         time.sleep(0.2)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
