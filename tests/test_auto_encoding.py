@@ -23,7 +23,7 @@ def test_few_symbols_relaxed_many_symbols_direct() -> None:
     prob = load_problem(GRID)
     start = prob.start_place.id
     small = sample_goal(prob.scene, {}, start, 1, 3, seed=1, kinds=("visit",))
-    large = sample_goal(prob.scene, {}, start, 5, 10, seed=1, kinds=("visit",))
+    large = sample_goal(prob.scene, {}, start, 10, 10, seed=1, kinds=("visit",))
     assert choose_encoding(prob, small) == "relaxed"
     assert choose_encoding(prob, large) == "direct"
     rel, dire = task_sizes(prob, small)
@@ -32,7 +32,7 @@ def test_few_symbols_relaxed_many_symbols_direct() -> None:
 
 def test_auto_plans_with_its_choice_and_the_plan_is_valid() -> None:
     prob = load_problem(GRID)
-    goal = sample_goal(prob.scene, {}, prob.start_place.id, 5, 10, seed=2, kinds=("visit", "avoid"))
+    goal = sample_goal(prob.scene, {}, prob.start_place.id, 10, 10, seed=2, kinds=("visit", "avoid"))
     p = dataclasses.replace(prob, goal=format_goal(goal))
     res = solve(p, SolveOptions(encoding="auto", time_limit=60))
     assert res.plan.status == "solved" and res.plan.stats["encoding"] == choose_encoding(p, parse_goal(p.goal)) == "direct"

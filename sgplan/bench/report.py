@@ -135,6 +135,8 @@ def _table(console: Any, title: str, data: Sequence[Mapping[str, Any]]) -> None:
 def print_summary(console: Any, rows: Sequence[Row]) -> None:
     """The rich tables of every suite present in `rows`."""
     by_suite = _group(rows, lambda r: r["suite"])
+    for m, rs in sorted(_group(rows, lambda r: (r["machine"], r["sgplan_version"])).items()):
+        console.print(f"{len(rs)} rows measured on {m[0]} with sgplan {m[1]}")
     for suite in ("scale", "real"):
         if suite in by_suite:
             _table(console, f"{suite}: relaxed vs direct", encoding_table(by_suite[suite]))

@@ -10,6 +10,9 @@ from sgplan.commands._options import FiniteFloat, example
 from sgplan.errors import InputError
 
 SUITE_NAMES = ("scale", "complexity", "obstruction", "real")
+# seconds per trial unless --time-limit says otherwise: the obstruction suite's `all` setting
+# mostly times out (as in the paper), so its limit bounds the suite's length
+TIME_LIMITS = {"scale": 60.0, "complexity": 60.0, "obstruction": 30.0, "real": 60.0}
 
 
 @click.group()
@@ -18,37 +21,39 @@ def command() -> None:
 
 
 @command.command("run", epilog=example("sgplan bench run scale --quick --db bench.sqlite --workers 2"))
-@click.argument("suite", type=click.Choice(SUITE_NAMES))
+@click.argument("suite", type=click.Choice((*SUITE_NAMES, "all")))
 @click.option("--quick", is_flag=True, help="The small size (the test suite runs it).")
 @click.option("--db", default="bench.sqlite", show_default=True, type=click.Path(dir_okay=False), help="Results database (SQLite).")
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True, help="Trials at once, each in its own process, 1-1024.")
 @click.option("--scheduler", default=None, help="Dask scheduler address (tcp://HOST:PORT): run the trials on that cluster.")
-@click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=60.0, show_default=True,
-              help="Seconds per trial, (0, 86400].")
+@click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=None,
+              help="Seconds per trial, (0, 86400]; default 60, obstruction 30.")
 @click.option("--memory-limit", type=FiniteFloat(64.0, 2.0**20), default=4096.0, show_default=True,
               help="MiB of address space per trial, [64, 1048576].")
 @click.option("--maps-dir", default=None, type=click.Path(file_okay=False), help="Where map files are written (default: beside the database).")
 @click.option("--real-dir", default="tests/data/real", show_default=True, type=click.Path(file_okay=False), help="The real scene graphs.")
-def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, time_limit: float, memory_limit: float,
+def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, time_limit: float | None, memory_limit: float,
         maps_dir: str | None, real_dir: str) -> None:
-    """Run SUITE's trials that have no row in the database yet (a re-run resumes)."""
+    """Run SUITE's trials that have no row in the database yet (a re-run resumes); `all` runs
+    every suite in turn."""
     from rich.console import Console
 
     from sgplan.bench.db import ResultsDB
+    from sgplan.bench.report import print_summary
     from sgplan.bench.runner import plan_run, run_trials
     from sgplan.bench.suites import Context, trials_of
 
     results = ResultsDB(db)
     maps = Path(maps_dir) if maps_dir else results.path.parent / f"{results.path.stem}-maps"
     console = Console(stderr=True)
-    with console.status("preparing maps and goals"):
-        plan = plan_run(trials_of(suite, Context(maps, Path(real_dir), time_limit, quick)), results)
-    console.print(f"{suite}{' (quick)' if quick else ''}: {len(plan.todo)} trials to run, {plan.skipped} already in {db}")
-    with _progress(console, len(plan.todo)) as on_row:
-        run_trials(plan.todo, results, workers=workers, scheduler=scheduler, memory_mb=memory_limit, on_row=on_row)
-    from sgplan.bench.report import print_summary
-
-    print_summary(console, results.rows(suite))
+    for name in SUITE_NAMES if suite == "all" else (suite,):
+        ctx = Context(maps, Path(real_dir), time_limit or TIME_LIMITS[name], quick)
+        with console.status(f"{name}: preparing maps and goals"):
+            plan = plan_run(trials_of(name, ctx), results)
+        console.print(f"{name}{' (quick)' if quick else ''}: {len(plan.todo)} trials to run, {plan.skipped} already in {db}")
+        with _progress(console, len(plan.todo)) as on_row:
+            run_trials(plan.todo, results, workers=workers, scheduler=scheduler, memory_mb=memory_limit, on_row=on_row)
+        print_summary(console, results.rows(name))
 
 
 def _progress(console, total: int):  # type: ignore[no-untyped-def]
