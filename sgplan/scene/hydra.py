@@ -270,7 +270,7 @@ def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
             _PlaceNode(
                 key=n.id.value,
                 id=ids(n.id.value, "place"),
-                xy=(float(pos[0]), float(pos[1])),
+                xy=(_snap(pos[0]), _snap(pos[1])),
                 distance=distance,
                 boundary=boundary,
                 floor=floor,
@@ -279,6 +279,13 @@ def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
             )
         )
     return out
+
+
+def _snap(v: Any) -> float:
+    # Micrometres, as the native format writes: sub-micrometre offsets (e.g. 3e-80) between
+    # place positions make GEOS's overlay fail ("side location conflict").
+    x = round(float(v), 6)
+    return 0.0 if x == 0 else x
 
 
 def _place_floor(pos: np.ndarray, distance: float | None, boundary: list[tuple[float, ...]]) -> float:
