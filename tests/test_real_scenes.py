@@ -11,6 +11,7 @@ from pathlib import Path
 
 import networkx as nx
 import pytest
+from shapely.geometry import Point
 
 from sgplan.bench.realcases import case_problem, sample_cases
 from sgplan.goals import parse_goal, to_dnf
@@ -32,17 +33,21 @@ def _scene(name: str):
 
 
 def place_graph_allows(problem: Problem) -> bool:
-    """A walk over the place graph from the start place that visits and avoids what some clause asks."""
+    """Some clause has a walk over the place graph from the start that visits its places and
+    never enters its avoided ones (places whose interior holds the start are visited at time 0)."""
     scene = problem.scene
     g = scene.graph.subgraph(p.id for p in scene.places if p.traversable)
+    x, y = problem.robot.start_xy
+    inside = {p.id for p in scene.places if p.polygon.contains(Point(x, y))}
+    homes = {p.id for p in scene.places if p.polygon.intersects(Point(x, y)) and p.traversable}
     for clause in to_dnf(parse_goal(problem.goal)):
         visit = {lit.atom.args[0] for lit in clause if lit.positive}
         avoid = {lit.atom.args[0] for lit in clause if not lit.positive}
-        home = problem.start_place.id
-        if home in avoid:
+        if avoid & inside:
             continue
-        comp = nx.node_connected_component(g.subgraph(set(g) - avoid), home)
-        if visit <= comp:
+        rest = g.subgraph(set(g) - avoid)
+        reach = set().union(*(nx.node_connected_component(rest, h) for h in homes - avoid))
+        if visit <= reach:
             return True
     return False
 
@@ -61,3 +66,33 @@ def test_reported_mp3d_goal_is_solved_by_the_relaxed_encoding() -> None:
     goal = "(or (and (not (VisitedPlace p7219)) (VisitedPlace p7465)) (and (VisitedPlace p2705) (VisitedPlace p2234)))"
     problem = Problem(scene=scene, robot=Robot(start=(4.4935, -1.8872, 0.0), radius=0.2), goal=goal)
     assert _solved_and_valid(problem, "relaxed") == "solved"
+
+
+def _compare(name: str, goals: int, direct: int, time_limit: float) -> tuple[int, int]:
+    """Solve `goals` sampled cases relaxed (the first `direct` also direct): every plan validates,
+    and a goal direct solves is solved relaxed. Returns (allowed by the place graph, solved of those)."""
+    scene = _scene(name)
+    allowed = solved = 0
+    for case in sample_cases(scene, goals, seed=8):
+        problem = case_problem(scene, case)
+        relaxed = _solved_and_valid(problem, "relaxed", time_limit)
+        if case.index < direct and _solved_and_valid(problem, "direct", time_limit) == "solved":
+            assert relaxed == "solved", f"{name} #{case.index}: direct solved {case.goal}, relaxed {relaxed}"
+        if place_graph_allows(problem):
+            allowed += 1
+            solved += relaxed == "solved"
+    return allowed, solved
+
+
+def test_relaxed_solves_what_the_place_graph_allows_on_real_scenes() -> None:
+    # 5 goals a scene, pooled; the first also direct. The full protocol is the slow test below.
+    counts = [_compare(name, goals=5, direct=1, time_limit=30) for name in SCENES]
+    allowed, solved = (sum(c) for c in zip(*counts))
+    assert allowed >= 10 and solved >= 0.9 * allowed, counts
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(SCENES))
+def test_relaxed_never_loses_a_direct_plan_on_real_scenes(name: str) -> None:
+    allowed, solved = _compare(name, goals=20, direct=20, time_limit=60)
+    assert allowed >= 10 and solved >= 0.9 * allowed, (allowed, solved)

@@ -54,6 +54,13 @@ class Cuts:
         return replace(self, objects=False)
 
 
+def _union(polys: list[BaseGeometry]) -> BaseGeometry | None:
+    # Most places meet one obstacle: skip the union machinery for it.
+    if len(polys) < 2:
+        return polys[0] if polys else None
+    return shapely.union_all(polys)
+
+
 def _polygons(geom: BaseGeometry) -> tuple[Polygon, ...]:
     parts = getattr(geom, "geoms", [geom])
     return tuple(g for g in parts if g.geom_type == "Polygon" and g.area > 0)
@@ -129,7 +136,7 @@ class FreePieces:
             _i, obs, hz, forb = key
             polys = [self._obstacle[o].polygon for o in obs] + [Obstacle(h, xy, r, True).polygon for h, xy, r in hz]
             polys += [self._pad(j) for j in forb]
-            got = self._cut_geoms[key] = shapely.union_all(polys) if polys else None
+            got = self._cut_geoms[key] = _union(polys)
         return got
 
     def _overlaps(self, j: int) -> tuple[int, ...]:
@@ -173,7 +180,7 @@ class FreePieces:
         cut = [g for g in (self._cut_geometry(ki), self._cut_geometry(kj)) if g is not None]
         free = self.index.border(i, j)
         if cut:
-            free = free.difference(shapely.union_all(cut))
+            free = free.difference(_union(cut))
         pi, pj = self.pieces(i, cuts), self.pieces(j, cuts)
         out: list[tuple[int, int, XY | None]] = []
         for xy in _crossings(free):
