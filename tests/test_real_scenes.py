@@ -96,3 +96,13 @@ def test_relaxed_solves_what_the_place_graph_allows_on_real_scenes() -> None:
 def test_relaxed_never_loses_a_direct_plan_on_real_scenes(name: str) -> None:
     allowed, solved = _compare(name, goals=20, direct=20, time_limit=60)
     assert allowed >= 10 and solved >= 0.9 * allowed, (allowed, solved)
+
+
+def test_places_whose_interior_holds_the_start_are_visited_at_time_0() -> None:
+    # mp3d's 3D places overlap: the start lies inside p1842 (the start place), p1862 and p1890.
+    scene = _scene("mp3d")
+    robot = Robot(start=(1.0273695230738307, 7.207324555556558, 0.0), radius=0.2)
+    goal = "(or (and (not (VisitedPlace p1890)) (not (VisitedPlace p1862))) (and (VisitedPlace p2250) (VisitedPlace p1890)))"
+    assert _solved_and_valid(Problem(scene=scene, robot=robot, goal=goal), "relaxed") == "solved"
+    plan = solve(Problem(scene=scene, robot=robot, goal="(not (VisitedPlace p1890))"), SolveOptions()).plan
+    assert plan.status == "infeasible" and plan.stats["planner_calls"] == 0

@@ -13,10 +13,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from shapely.geometry import Point
+
 from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import Atom, Formula, format_goal, read_goal
+from sgplan.goals import Atom, Formula, format_goal, read_goal, substitute
 from sgplan.motion import MotionPlanner, MotionResult
 from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
@@ -121,6 +123,14 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
     return true, params
 
 
+def _visited_at_start(problem: Problem) -> dict[Atom, bool]:
+    """Every place whose interior holds the start is visited at time 0 (the verifier's rule with
+    its default tolerance), not only the start place the task level starts in."""
+    x, y = problem.robot.start_xy
+    pt = Point(x, y)
+    return {Atom("VisitedPlace", (p.id,)): True for p in problem.scene.places_at(x, y) if p.polygon.buffer(-1e-6).contains(pt)}
+
+
 def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Action, ...]:
     # Fast Downward lower-cases names; the plan spells them as the domain file does.
     return tuple(Action(task.action(a.name).name, tuple(a.args)) for a in skeleton)
@@ -167,7 +177,10 @@ def solve(
         )
         return SolveResult(plan=plan, task=task, place_path=tuple(places))
 
-    reachable = reachable_goal(original, problem.scene, problem.start_place.id)
+    at_start = substitute(original, _visited_at_start(problem))
+    if at_start is False:
+        return finish("infeasible", "no plan: every goal clause avoids a place whose interior holds the start")
+    reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id)
     if reachable is None:
         return finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
     goal: Formula = reachable
