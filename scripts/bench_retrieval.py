@@ -1,12 +1,14 @@
 """Retrieval benchmark: the b45 real-robot task and sampled city retrieval goals, both encodings.
 
-    python scripts/bench_retrieval.py [--goals 10] [--repeats 3] [--encodings relaxed,direct]
-                                      [--time-limit 60] [--write-problem]
+    python scripts/bench_retrieval.py [--goals 10] [--direct-goals N] [--repeats 3]
+                                      [--encodings relaxed,direct] [--time-limit 60] [--write-problem]
 
 Each city goal moves one trash bin into a place a few place-graph hops from where it stands,
 visits one place and avoids another, all within `--radius` metres of the robot start
 (`problems/city.problem.json`'s start and suspicious objects; every trash bin is movable).
-Times are in-process with the scene already loaded (solve + verification, as `stats.time_total`);
+Times are in-process with the scene already loaded (solve + verification, as `stats.time_total`;
+one Fast Downward call may use the whole time limit); `--direct-goals` runs the direct encoding on
+the first N city goals only (its task has every place of the city);
 every solved plan is checked again with the verifier. `--write-problem` writes the first sampled
 goal as problems/city-retrieval.problem.json.
 """
@@ -73,7 +75,8 @@ def sample_goal(problem: Problem, seed: int, radius: float) -> str:
 
 
 def run(problem: Problem, encoding: str, time_limit: float, seed: int = 0) -> tuple[str, float]:
-    r = solve(problem, SolveOptions(encoding=encoding, time_limit=time_limit, seed=seed))
+    opts = SolveOptions(encoding=encoding, time_limit=time_limit, planner_time_limit=time_limit, seed=seed)
+    r = solve(problem, opts)
     status = r.plan.status
     if status == "solved" and not verify_plan(r.plan, problem).valid:
         status = "invalid"
@@ -97,7 +100,9 @@ def report(name: str, encoding: str, results: list[tuple[str, float]]) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--goals", type=int, default=10)
+    ap.add_argument("--direct-goals", type=int, default=None, help="city goals for the direct encoding (default: all)")
     ap.add_argument("--repeats", type=int, default=3, help="runs of the b45 task (seeds 0..n-1)")
+    ap.add_argument("--skip-b45", action="store_true")
     ap.add_argument("--encodings", default="relaxed,direct")
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--radius", type=float, default=120.0)
@@ -105,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     encodings = a.encodings.split(",")
     b45 = load_problem(ROOT / "b45-retrieval.problem.json")
-    for enc in encodings:
+    for enc in encodings if not a.skip_b45 else ():
         report("b45", enc, [run(b45, enc, a.time_limit, seed) for seed in range(a.repeats)])
     city = city_problem()
     goals = [sample_goal(city, seed, a.radius) for seed in range(a.goals)]
@@ -113,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
         doc = problem_to_dict(replace(city, goal=goals[0]), relative_to=ROOT)
         atomic_write_text(ROOT / "city-retrieval.problem.json", json.dumps(doc, indent=1) + "\n")
     for enc in encodings:
-        report("city", enc, [run(replace(city, goal=g), enc, a.time_limit) for g in goals])
+        n = a.direct_goals if enc == "direct" and a.direct_goals is not None else len(goals)
+        report("city", enc, [run(replace(city, goal=g), enc, a.time_limit) for g in goals[:n]])
     return 0
 
 

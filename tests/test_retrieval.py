@@ -157,3 +157,16 @@ def test_cli_solves_and_validates_a_retrieval_problem(tmp_path: Path) -> None:
     assert placed["object"] == "M" and len(placed["position"]) == 2
     r = run("validate", "plan.json", "p.problem.json")
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_show_draws_picks_places_and_moved_objects(scene, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from sgplan.render import render
+
+    p = problem(scene, "(ObjectAtPlace G D)")
+    plan = solved(p)
+    moved, still = tmp_path / "moved.png", tmp_path / "still.png"
+    render(scene, moved, problem=p, plan=plan)
+    walk = Plan("solved", motion=tuple(m for m in plan.motion if isinstance(m, FollowPath)))
+    render(scene, still, problem=p, plan=walk)
+    assert moved.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert moved.read_bytes() != still.read_bytes()  # the same trajectory, plus the hand's marks
