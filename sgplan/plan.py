@@ -31,14 +31,20 @@ class InspectObject:
 
 @dataclass(frozen=True)
 class Pick:
+    """Take `object` into the hand; `robot` (optional) is where the robot's centre stands."""
+
     object: str
+    robot: XY | None = None
     type: Literal["Pick"] = "Pick"
 
 
 @dataclass(frozen=True)
 class PlaceObject:
+    """Put the held `object` down with its centre at `position`; `robot` as for Pick."""
+
     object: str
     position: XY
+    robot: XY | None = None
     type: Literal["Place"] = "Place"
 
 
@@ -90,11 +96,18 @@ def _step_to_dict(s: MotionStep) -> dict[str, Any]:
     # was verified is exactly the plan that `validate` reads.
     if isinstance(s, FollowPath):
         return {"type": s.type, "path": [[float(x), float(y)] for x, y in s.path]}
-    if isinstance(s, PlaceObject):
-        return {"type": s.type, "object": s.object, "position": [float(s.position[0]), float(s.position[1])]}
     if isinstance(s, Report):
         return {"type": s.type}
-    return {"type": s.type, "object": s.object}
+    out: dict[str, Any] = {"type": s.type, "object": s.object}
+    if isinstance(s, PlaceObject):
+        out["position"] = [float(s.position[0]), float(s.position[1])]
+    if isinstance(s, (Pick, PlaceObject)) and s.robot is not None:
+        out["robot"] = [float(s.robot[0]), float(s.robot[1])]
+    return out
+
+
+def _robot_at(step: dict[str, Any], i: int) -> XY | None:
+    return _xy(step["robot"], f"motion[{i}].robot") if "robot" in step else None
 
 
 def _xy(v: Any, what: str) -> XY:
@@ -139,9 +152,10 @@ def plan_from_dict(d: Any) -> Plan:
             elif t == "InspectObject":
                 steps.append(InspectObject(_id(s["object"], f"motion[{i}].object")))
             elif t == "Pick":
-                steps.append(Pick(_id(s["object"], f"motion[{i}].object")))
+                steps.append(Pick(_id(s["object"], f"motion[{i}].object"), _robot_at(s, i)))
             elif t == "Place":
-                steps.append(PlaceObject(_id(s["object"], f"motion[{i}].object"), _xy(s["position"], f"motion[{i}].position")))
+                place = _xy(s["position"], f"motion[{i}].position")
+                steps.append(PlaceObject(_id(s["object"], f"motion[{i}].object"), place, _robot_at(s, i)))
             elif t == "Report":
                 steps.append(Report())
             else:

@@ -325,9 +325,15 @@ class _Replay:
             st.safe.add(m.object)
             st.safe_order.append(m.object)
 
+    def _stands_at(self, step: int, kind: str, robot: XY | None) -> None:
+        """A Pick or Place that says where the robot stands must say where it is."""
+        if robot is not None and math.dist(robot, self.state.pos) > self.tol:
+            raise _Violation(step, f"step {step} ({kind}): robot given at {_fmt(robot)} but it is at {_fmt(self.state.pos)}")
+
     def pick(self, step: int, m: Pick) -> None:
         st = self.state
         self._object(step, "Pick", m.object)
+        self._stands_at(step, "Pick", m.robot)
         if st.held is not None:
             raise _Violation(step, f"step {step} (Pick): the hand already holds {st.held!r}")
         if m.object not in self.problem.movable:
@@ -346,6 +352,7 @@ class _Replay:
         self._object(step, "Place", m.object)
         if st.held != m.object:
             raise _Violation(step, f"step {step} (Place): object {m.object!r} is not held")
+        self._stands_at(step, "Place", m.robot)
         pos = m.position
         if not all(math.isfinite(c) for c in pos):
             raise _Violation(step, f"step {step} (Place): non-finite position {pos!r}")

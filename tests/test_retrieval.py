@@ -115,6 +115,12 @@ def test_placing_into_an_occupied_spot_is_refused(scene) -> None:  # type: ignor
     assert verify_plan(Plan("solved", motion=(*pick, PlaceObject("G", (2.2, 1.2)))), p).valid
 
 
+def test_a_pick_claiming_another_robot_position_is_refused(scene) -> None:  # type: ignore[no-untyped-def]
+    plan = Plan("solved", motion=(FollowPath(((1.0, 1.0), (2.0, 2.2))), Pick("G", (2.0, 2.0))))
+    v = verify_plan(plan, problem(scene, "(VisitedPlace A)"))
+    assert not v.valid and v.step == 1 and "robot given at" in v.violation
+
+
 def test_only_movable_objects_can_be_picked(scene) -> None:  # type: ignore[no-untyped-def]
     plan = Plan("solved", motion=(FollowPath(((1.0, 1.0), (2.0, 2.2))), Pick("G")))
     v = verify_plan(plan, problem(scene, "(VisitedPlace A)", movable=("M",)))
@@ -154,7 +160,9 @@ def test_cli_solves_and_validates_a_retrieval_problem(tmp_path: Path) -> None:
     steps = [m["type"] for m in plan["motion"] if m["type"] != "FollowPath"]
     assert steps == ["Pick", "Place"]
     placed = next(m for m in plan["motion"] if m["type"] == "Place")
-    assert placed["object"] == "M" and len(placed["position"]) == 2
+    assert placed["object"] == "M" and len(placed["position"]) == 2 and len(placed["robot"]) == 2
+    walked = [m for m in plan["motion"][: plan["motion"].index(placed)] if m["type"] == "FollowPath"]
+    assert placed["robot"] == walked[-1]["path"][-1]  # where the robot stands to put it down
     r = run("validate", "plan.json", "p.problem.json")
     assert r.returncode == 0, r.stdout + r.stderr
 

@@ -235,10 +235,10 @@ class _Refiner:
         if spec.yields == "InspectObject":
             return replace(world, safe=world.safe | {obj}), (InspectObject(obj),)
         if spec.yields == "Pick":
-            return replace(world, held=obj), (Pick(obj),)
+            return replace(world, held=obj), (Pick(obj, here),)
         # Place: the robot stands at a placement pose, whose stream chose the spot with it
         spot = self.spots[(obj, here)]
-        return replace(world, held=None, placed=world.placed + ((obj, spot),)), (PlaceObject(obj, spot),)
+        return replace(world, held=None, placed=world.placed + ((obj, spot),)), (PlaceObject(obj, spot, here),)
 
     def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float], w: _World) -> list[XY]:
         p = self.problem
