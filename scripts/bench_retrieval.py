@@ -6,7 +6,8 @@
 Each city goal moves one trash bin into a place a few place-graph hops from where it stands,
 visits one place and avoids another, all within `--radius` metres of the robot start
 (`problems/city.problem.json`'s start and suspicious objects; every trash bin is movable).
-Times are in-process with the scene already loaded (solve + verification, as `stats.time_total`;
+Times are in-process with the scene loaded and one Fast Downward worker pool shared by all solves
+(solve + verification, as `stats.time_total`;
 one Fast Downward call may use the whole time limit); `--direct-goals` runs the direct encoding on
 the first N city goals only (its task has every place of the city);
 every solved plan is checked again with the verifier. `--write-problem` writes the first sampled
@@ -30,6 +31,7 @@ from sgplan.goals import reachable_places
 from sgplan.io import atomic_write_text
 from sgplan.problem import Problem, load_problem, problem_to_dict
 from sgplan.solve import SolveOptions, solve
+from sgplan.task import TaskPlanner
 from sgplan.verify import verify_plan
 
 ROOT = Path(__file__).resolve().parent.parent / "problems"
@@ -74,9 +76,9 @@ def sample_goal(problem: Problem, seed: int, radius: float) -> str:
     return f"(and (ObjectAtPlace {obj} {target}) (VisitedPlace {visit}) (not (VisitedPlace {avoid})))"
 
 
-def run(problem: Problem, encoding: str, time_limit: float, seed: int = 0) -> tuple[str, float]:
+def run(problem: Problem, encoding: str, time_limit: float, planner: TaskPlanner, seed: int = 0) -> tuple[str, float]:
     opts = SolveOptions(encoding=encoding, time_limit=time_limit, planner_time_limit=time_limit, seed=seed)
-    r = solve(problem, opts)
+    r = solve(problem, opts, task_planner=planner)
     status = r.plan.status
     if status == "solved" and not verify_plan(r.plan, problem).valid:
         status = "invalid"
@@ -108,10 +110,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--radius", type=float, default=120.0)
     ap.add_argument("--write-problem", action="store_true")
     a = ap.parse_args(argv)
+    with TaskPlanner() as planner:  # one Fast Downward worker pool for every solve, as a service would
+        return _bench(a, planner)
+
+
+def _bench(a: argparse.Namespace, planner: TaskPlanner) -> int:
     encodings = a.encodings.split(",")
     b45 = load_problem(ROOT / "b45-retrieval.problem.json")
     for enc in encodings if not a.skip_b45 else ():
-        report("b45", enc, [run(b45, enc, a.time_limit, seed) for seed in range(a.repeats)])
+        report("b45", enc, [run(b45, enc, a.time_limit, planner, seed) for seed in range(a.repeats)])
     city = city_problem()
     goals = [sample_goal(city, seed, a.radius) for seed in range(a.goals)]
     if a.write_problem:
@@ -119,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         atomic_write_text(ROOT / "city-retrieval.problem.json", json.dumps(doc, indent=1) + "\n")
     for enc in encodings:
         n = a.direct_goals if enc == "direct" and a.direct_goals is not None else len(goals)
-        report("city", enc, [run(replace(city, goal=g), enc, a.time_limit) for g in goals[:n]])
+        report("city", enc, [run(replace(city, goal=g), enc, a.time_limit, planner) for g in goals[:n]])
     return 0
 
 
