@@ -58,3 +58,15 @@ def test_avoided_region_is_pruned_by_remark_1_and_never_entered(b45) -> None:  #
     assert r.plan.status == "solved", r.plan.message
     v = verify_plan(r.plan, p)
     assert v.valid and not set(v.visited) & set(room(b45, "R3"))
+
+
+def test_object_in_region_moves_the_object_into_the_room(b45) -> None:  # type: ignore[no-untyped-def]
+    p = load_problem(ROOT / "problems" / "b45-retrieval.problem.json")
+    p = replace(p, goal="(and (ObjectInRegion O27 R1) (not (VisitedRegion R3)))")
+    r = solve(p, SolveOptions(time_limit=60))
+    assert r.plan.status == "solved", r.plan.message
+    v = verify_plan(r.plan, p)
+    assert v.valid and not set(v.visited) & set(room(b45, "R3"))
+    placed = [m for m in r.plan.motion if getattr(m, "type", "") == "Place"]
+    assert placed and placed[-1].object == "O27"
+    assert p.scene.place_at(*placed[-1].position).region == "R1"  # type: ignore[union-attr]
