@@ -7,9 +7,10 @@ import json
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sgplan.plan import Action, FollowPath, InspectObject, Pick, Plan, PlaceObject, plan_from_dict
+from sgplan.plan import Action, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report, plan_from_dict
 
-coord = st.floats(-1e4, 1e4, allow_nan=False).map(lambda v: round(v, 6))
+# Unrounded: the plan `solve` verified must be, bit for bit, the plan `validate` reads back.
+coord = st.floats(-1e7, 1e7, allow_nan=False)
 xy = st.tuples(coord, coord)
 ident = st.text(min_size=1, max_size=8)
 steps = st.one_of(
@@ -17,6 +18,7 @@ steps = st.one_of(
     ident.map(InspectObject),
     ident.map(Pick),
     st.builds(PlaceObject, ident, xy),
+    st.just(Report()),
 )
 
 

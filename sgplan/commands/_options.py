@@ -37,6 +37,20 @@ class FiniteFloat(click.ParamType):
         return v
 
 
+class FilePath(click.ParamType):
+    """A path kept as the string the user typed; sgplan.io checks it when it is read or written
+    (click.Path stats it first, which raises on a NUL byte)."""
+
+    name = "path"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> str:
+        text = str(value)
+        if "\0" in text:
+            self.fail("a path cannot contain a NUL byte", param, ctx)
+        return text
+
+
+PATH = FilePath()
 SEED = click.IntRange(0, 2**32 - 1)  # what every random generator sgplan uses accepts
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sgplan.commands._options import FiniteFloat, example
+from sgplan.commands._options import PATH, FiniteFloat, example
 from sgplan.errors import InputError
 
 SUITE_NAMES = ("scale", "complexity", "obstruction", "real")
@@ -15,7 +15,7 @@ SUITE_NAMES = ("scale", "complexity", "obstruction", "real")
 TIME_LIMITS = {"scale": 60.0, "complexity": 60.0, "obstruction": 30.0, "real": 60.0}
 
 
-@click.group()
+@click.group(epilog=example("sgplan bench run scale --quick --db bench.sqlite", "sgplan bench report --db bench.sqlite"))
 def command() -> None:
     """Benchmark suites (scale, complexity, obstruction, real) and their report."""
 
@@ -23,15 +23,15 @@ def command() -> None:
 @command.command("run", epilog=example("sgplan bench run scale --quick --db bench.sqlite --workers 2"))
 @click.argument("suite", type=click.Choice((*SUITE_NAMES, "all")))
 @click.option("--quick", is_flag=True, help="The small size (the test suite runs it).")
-@click.option("--db", default="bench.sqlite", show_default=True, type=click.Path(dir_okay=False), help="Results database (SQLite).")
+@click.option("--db", default="bench.sqlite", show_default=True, type=PATH, help="Results database (SQLite).")
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True, help="Trials at once, each in its own process, 1-1024.")
 @click.option("--scheduler", default=None, help="Dask scheduler address (tcp://HOST:PORT): run the trials on that cluster.")
 @click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=None,
               help="Seconds per trial, (0, 86400]; default 60, obstruction 30.")
 @click.option("--memory-limit", type=FiniteFloat(64.0, 2.0**20), default=4096.0, show_default=True,
               help="MiB of address space per trial, [64, 1048576].")
-@click.option("--maps-dir", default=None, type=click.Path(file_okay=False), help="Where map files are written (default: beside the database).")
-@click.option("--real-dir", default="tests/data/real", show_default=True, type=click.Path(file_okay=False), help="The real scene graphs.")
+@click.option("--maps-dir", default=None, type=PATH, help="Where map files are written (default: beside the database).")
+@click.option("--real-dir", default="tests/data/real", show_default=True, type=PATH, help="The real scene graphs.")
 def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, time_limit: float | None, memory_limit: float,
         maps_dir: str | None, real_dir: str) -> None:
     """Run SUITE's trials that have no row in the database yet (a re-run resumes); `all` runs
@@ -80,9 +80,9 @@ def _progress(console, total: int):  # type: ignore[no-untyped-def]
 
 
 @command.command("report", epilog=example("sgplan bench report --db bench.sqlite --csv trials.csv --plots figures"))
-@click.option("--db", default="bench.sqlite", show_default=True, type=click.Path(dir_okay=False), help="Results database.")
-@click.option("--csv", "csv_path", default=None, type=click.Path(dir_okay=False), help="Write one row per trial as CSV.")
-@click.option("--plots", default=None, type=click.Path(file_okay=False), help="Write the paper's figures (PNG) here.")
+@click.option("--db", default="bench.sqlite", show_default=True, type=PATH, help="Results database.")
+@click.option("--csv", "csv_path", default=None, type=PATH, help="Write one row per trial as CSV.")
+@click.option("--plots", default=None, type=PATH, help="Write the paper's figures (PNG) here.")
 def report(db: str, csv_path: str | None, plots: str | None) -> None:
     """Summary tables of every suite in the database; optionally the CSV and the figures."""
     from rich.console import Console

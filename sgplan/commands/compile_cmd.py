@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import click
 
-from sgplan.commands._options import example
+from sgplan.commands._options import PATH, example
 from sgplan.errors import InputError
 
 
 @click.command(epilog=example("sgplan compile problems/alley.problem.json -o alley-pddl"))
-@click.argument("problem_file", metavar="PROBLEM", type=click.Path(dir_okay=False))
+@click.argument("problem_file", metavar="PROBLEM", type=PATH)
 @click.option("--encoding", "-e", type=click.Choice(["direct", "relaxed"]), default="relaxed", show_default=True)
 @click.option("--objects", default="goal", show_default=True,
               help="Objects in the task: 'goal' (the goal's), 'all' (every suspicious object) or ids 'O1,O2'.")

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import click
 
-from sgplan.commands._options import example
+from sgplan.commands._options import PATH, example
 from sgplan.scene.load import load_scene
 from sgplan.scene.native import write_scene
 
 
 @click.command(epilog=example("sgplan convert problems/scenes/b45_mesh_places.json -o b45.scene.json"))
-@click.argument("src", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="Output scene JSON; '-' for stdout.")
+@click.argument("src", type=PATH)
+@click.option("-o", "--output", required=True, type=PATH, help="Output scene JSON; '-' for stdout.")
 @click.option("--traversable", default=None, help="Comma-separated terrain classes to treat as traversable (Hydra input).")
 def command(src: str, output: str, traversable: str | None) -> None:
     """Convert SRC (native or Hydra / Spark-DSG; `-`: stdin) to the native scene format."""

@@ -7,16 +7,16 @@ from pathlib import Path
 
 import click
 
-from sgplan.commands._options import SEED, example
+from sgplan.commands._options import PATH, SEED, example
 from sgplan.scene.generators import KINDS
 
 
 @click.command(epilog=example("sgplan generate grid --seed 1 -o grid.scene.json"))
 @click.argument("kind", type=click.Choice(KINDS))
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1; same seed, same file.")
-@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), required=True, help="Scene JSON to write; '-' for stdout.")
+@click.option("-o", "--output", "output", type=PATH, required=True, help="Scene JSON to write; '-' for stdout.")
 @click.option("--size", type=click.IntRange(1, 200), default=None, help="1-200; grid: side length in cells (default 10); kitti: junctions per side (default 10).")
-@click.option("--mesh", "mesh_out", type=click.Path(dir_okay=False), default=None,
+@click.option("--mesh", "mesh_out", type=PATH, default=None,
               help="Also write the walls (office) or buildings (city) as a mesh: .ply, .obj, .glb or .stl.")
 def command(kind: str, seed: int, output: str, size: int | None, mesh_out: str | None) -> None:
     """Generate a map of KIND (alley, grid, office, city, kitti) and write it as sgplan-scene/1 JSON."""

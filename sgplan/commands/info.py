@@ -6,12 +6,12 @@ import json
 
 import click
 
-from sgplan.commands._options import example
+from sgplan.commands._options import PATH, example
 from sgplan.load import load_any
 
 
 @click.command(epilog=example("sgplan info problems/alley.problem.json", "sgplan generate grid --seed 1 -o - | sgplan info -"))
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", type=PATH)
 @click.option("--json", "as_json", is_flag=True, help="Print the counts as one JSON object.")
 def command(file: str, as_json: bool) -> None:
     """Print places, edges, objects, regions, components and traversable area of FILE (`-`: stdin;

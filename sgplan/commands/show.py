@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import click
 
-from sgplan.commands._options import example
+from sgplan.commands._options import PATH, example
 
 
 @click.command(epilog=example("sgplan show problems/alley.problem.json -o alley.png"))
-@click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="PNG file to write; '-' for stdout.")
-@click.option("--plan", "plan_file", type=click.Path(dir_okay=False), help="Draw this plan's trajectory too.")
+@click.argument("file", type=PATH)
+@click.option("-o", "--output", required=True, type=PATH, help="PNG file to write; '-' for stdout.")
+@click.option("--plan", "plan_file", type=PATH, help="Draw this plan's trajectory too.")
 @click.option("--title", help="Figure title (default: the scene name).")
 @click.option("--dpi", type=click.IntRange(30, 600), default=150, show_default=True)
 def command(file: str, output: str, plan_file: str | None, title: str | None, dpi: int) -> None:
@@ -21,7 +21,7 @@ def command(file: str, output: str, plan_file: str | None, title: str | None, dp
     from sgplan.render import render
 
     scene, problem = load_any(file)
-    plan = load_plan(plan_file) if plan_file else None  # read everything before writing anything
+    plan = load_plan(plan_file) if plan_file is not None else None  # read everything before writing anything
     if plan is not None and not title:
         title = f"{problem.name if problem else scene.name}: plan {plan.status}"
     render(scene, output, problem=problem, plan=plan, title=title, dpi=dpi)

@@ -6,15 +6,15 @@ import json
 
 import click
 
-from sgplan.commands._options import FiniteFloat, example
+from sgplan.commands._options import PATH, FiniteFloat, example
 from sgplan.errors import InvalidPlan
 from sgplan.verify import MAX_TOLERANCE
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json",
                               "sgplan validate plan.json problems/alley.problem.json"))
-@click.argument("plan_file", metavar="PLAN", type=click.Path(dir_okay=False))
-@click.argument("problem_file", metavar="PROBLEM", type=click.Path(dir_okay=False))
+@click.argument("plan_file", metavar="PLAN", type=PATH)
+@click.argument("problem_file", metavar="PROBLEM", type=PATH)
 @click.option("--json", "as_json", is_flag=True, help="Print the verdict as one JSON object.")
 @click.option("--tolerance", type=FiniteFloat(0.0, MAX_TOLERANCE), default=1e-6, show_default=True,
               help="Geometric tolerance in metres, 0 to 0.01.")

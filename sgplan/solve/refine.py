@@ -9,6 +9,7 @@ the task, blocking objects inside it that were not yet safe, and motions that fa
 
 from __future__ import annotations
 
+import math
 import random
 import time
 from collections.abc import Mapping
@@ -41,6 +42,7 @@ class RefineOptions:
     samples: int = 3  # candidate values per optimistic pose occurrence
     budget: int = 60  # motion queries per skeleton beyond one per move, before it is given up
     seed: int = 0
+    deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,7 @@ class _Refiner:
     # in PDDLStream, a query is never planned twice.
     cache: dict[tuple, MotionResult]
     spots: dict[tuple[str, XY], XY] = field(default_factory=dict)  # (object, robot xy) -> where it is put
+    deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
     new_objects: set[str] = field(default_factory=set)
     blocks: set[tuple[str, str, str]] = field(default_factory=set)
     failed: set[tuple[str, str]] = field(default_factory=set)
@@ -148,6 +151,10 @@ class _Refiner:
             if self.calls >= self.budget:
                 self.uncertain = True
                 self.reason = self.reason or f"motion budget of {self.budget} queries spent"
+                return None
+            if time.perf_counter() >= self.deadline:
+                self.uncertain = True
+                self.reason = "time limit reached during refinement"
                 return None
             res = self._query(move, cand)
             if not res.ok:
@@ -307,7 +314,8 @@ def refine(
     t0 = time.perf_counter()
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
     moves = sum(1 for a in skeleton if task.action(a.name).is_move)
-    r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache)
+    r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache,
+                 deadline=options.deadline)
     found = r.run()
     steps, places = found if found is not None else (None, ())
     return RefineOutcome(

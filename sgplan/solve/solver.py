@@ -263,7 +263,7 @@ def _refine_adaptively(
         outcome = refine(
             skeleton, task, problem, planner, forbidden,
             RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
-                          seed=options.seed + 7919 * stats.skeletons_tried + samples),
+                          seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=deadline),
             cache=cache,
         )
         stats.motion_calls += outcome.motion_calls
