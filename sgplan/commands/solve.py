@@ -60,7 +60,7 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
               help="Skeletons per task before new facts are required, 1-1000.")
 @click.option("--samples", type=click.IntRange(1, 100), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")
 @click.option("--state-space", type=click.Choice(["rv2", "dubins", "reedsshepp"]), default="rv2", show_default=True, help="OMPL state space for repairs.")
-@click.option("--planner", "driver", default=None, type=PATH, help="Fast Downward driver (fast-downward.py, a regular file); default: the one up-fast-downward installs.")
+@click.option("--planner", "driver", default=None, type=PATH, help="Fast Downward driver (fast-downward.py); default: the one up-fast-downward installs.")
 @click.option("--start", default=None, help="Scene input: robot start X,Y.")
 @click.option("--goal", default=None, help="Scene input: goal formula in PDDL syntax over scene ids.")
 @click.option("--suspicious", default=None, help="Scene input: comma-separated suspicious object ids.")
@@ -80,15 +80,13 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     from sgplan.plan import write_plan
     from sgplan.solve import OBJECT_MODES, SolveOptions, solve
 
-    from sgplan.io import check_input_file, output_target
+    from sgplan.io import output_target
 
     if output is not None and output == png:
         raise InputError(f"-o and --png name the same output {output!r}")
     for out in (output, png):  # an unwritable name is reported before the work, not after
         if out is not None:
             output_target(out)
-    if driver is not None:
-        check_input_file(driver)  # a driver the user names must exist; a missing default is exit 3
     obj_sel: str | tuple[str, ...] = objects if objects in OBJECT_MODES else tuple(o.strip() for o in objects.split(",") if o.strip())
     problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range)
     if isinstance(obj_sel, tuple):

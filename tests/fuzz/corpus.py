@@ -3,7 +3,7 @@
 A case names its files by placeholder: `{scene}`, `{problem}`, `{plan}` are valid shipped-style
 files, `{bad}` is the case's own document (`Case.document`), `{out}` / `{outdir}` existing outputs
 that a failing run must leave untouched, and `{dir}`, `{loop}`, `{nul}`, `{missing}`, `{zero}` the
-non-regular paths. Exit codes are the README's: 1 invalid plan, 2 bad input.
+non-regular paths. Exit codes are the README's: 1 invalid plan, 2 bad input, 3 planner missing.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import Any
 
 INVALID_PLAN = 1
 BAD_INPUT = 2
+MISSING_PLANNER = 3
 
 
 @dataclass(frozen=True)
@@ -245,7 +246,6 @@ INPUT_SLOTS: list[tuple[str, tuple[str, ...]]] = [
     ("validate-plan", ("validate", "{x}", "{problem}")),
     ("validate-problem", ("validate", "{plan}", "{x}")),
     ("bench-report-db", ("bench", "report", "--db", "{x}")),
-    ("solve-planner", ("solve", "{problem}", "--planner", "{x}", "-o", "{out}")),
 ]
 BAD_PATHS = ("{missing}", "{dir}", "{zero}", "{loop}", "{nul}", "", "{sparkdsg_missing}")
 
@@ -312,5 +312,8 @@ def build(scene: dict[str, Any], problem: dict[str, Any], plan: dict[str, Any]) 
         outs = tuple(o for o in outs if not (name == "compile" and o == "{dir}"))  # a directory is its output
         for p in outs:
             add(Case(f"output-{name}-{p.strip('{}') or 'empty'}", tuple(p if a == "{y}" else a for a in args), BAD_INPUT))
+    for p in BAD_PATHS:  # a driver that is not there is a missing planner (3); a NUL byte, a usage error
+        add(Case(f"input-solve-planner-{p.strip('{}') or 'empty'}", ("solve", "{problem}", "--planner", p, "-o", "{out}"),
+                 BAD_INPUT if p == "{nul}" else MISSING_PLANNER))
     add(Case("output-solve-same-as-png", ("solve", "{problem}", "-o", "{out}", "--png", "{out}"), BAD_INPUT))
     return cases
