@@ -181,3 +181,15 @@ def test_help_ends_with_an_example_on_shipped_files(name: str) -> None:
         for word in shlex.split(e.split("|")[0]):
             if "/" in word and not word.startswith("("):
                 assert (ROOT / word).is_file(), f"{name}: {word} is not shipped"
+
+
+@pytest.mark.parametrize("attr,value", [("distance", 1e300), ("position", [1e308, 1e308, 0.0])])
+def test_hydra_numbers_out_of_range_are_bad_input(attr: str, value: object, tmp_path: Path) -> None:
+    doc = json.loads((ROOT / "tests/data/real/mp3d_x8F5xyUWy9e_places3d.json").read_text())
+    node = next(n for n in doc["nodes"] if "distance" in n.get("attributes", {}))
+    node["attributes"][attr] = value
+    (tmp_path / "h.json").write_text(json.dumps(doc))
+    r = CliRunner().invoke(cli, ["show", str(tmp_path / "h.json"), "-o", str(tmp_path / "h.png")])
+    assert r.exit_code == 2 and re.search("out.of.range", r.stderr)
+    assert r.stderr.count("\n") == 1
+    assert not (tmp_path / "h.png").exists()
