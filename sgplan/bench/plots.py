@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from sgplan.bench.report import crossover, obstruction_table, paired_times, solve_time, symbol_curves
+from sgplan.bench.report import SYMBOL_BIN, crossover, obstruction_table, paired_times, solve_time, symbol_curves
 from sgplan.io import atomic_write_bytes
 
 Row = Mapping[str, Any]
@@ -79,8 +79,12 @@ def panel_b(rows: Sequence[Row], path: Path) -> Path:
     if x is not None:
         ax.axvline(x, color="grey", ls=":", lw=1)
         ax.annotate(f"crossover ≈ {x:g}", (x, ax.get_ylim()[1]), textcoords="offset points", xytext=(4, -12), fontsize=8)
-    ax.set(yscale="log", xlabel="unique symbols in the goal", ylabel="median solve time [s]",
+    ax.set(yscale="log", xlabel=f"unique symbols in the goal (nearest multiple of {SYMBOL_BIN})", ylabel="median solve time [s]",
            title="B: time against goal complexity (10x10 grid)")
+    from matplotlib.ticker import FuncFormatter
+
+    for fmt in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
+        fmt(FuncFormatter(lambda v, _pos: f"{v:g}"))  # the range is within a decade or two
     ax.legend(fontsize=8)
     return _save(fig, path)
 

@@ -70,11 +70,22 @@ def complexity_table(rows: Sequence[Row]) -> list[dict[str, Any]]:
         med = {e: _median(solve_time(r) for r in rs if r["encoding"] == e) for e in ("relaxed", "direct", "auto")}
         best = min((v for e, v in med.items() if e != "auto" and v is not None), default=None)
         chosen = [r["chosen_encoding"] for r in rs if r["encoding"] == "auto" and r["chosen_encoding"]]
+        choice = _median(_time_of_choice(rs))
         out.append({"N": n, "K": k, "symbols": _median(r["goal_symbols"] for r in rs), "trials": len(rs),
                     "solved": sum(r["status"] == "solved" for r in rs), **{f"{e}_s": v for e, v in med.items()},
                     "auto_over_best": (med["auto"] / best) if med["auto"] is not None and best else None,
+                    "choice_over_best": (choice / best) if choice is not None and best else None,
                     "auto_chose": ",".join(f"{c}:{chosen.count(c)}" for c in sorted(set(chosen)))})
     return out
+
+
+def _time_of_choice(rs: Sequence[Row]) -> list[float]:
+    """Per auto trial, the time of the trial of the encoding it chose on the same goal: the
+    choice's cost measured in the same run as the alternative (auto's own time is one more
+    solve, at another moment of a shared machine)."""
+    by = {(r["seed"], r["goal"], r["encoding"]): r for r in rs}
+    return [solve_time(by[(r["seed"], r["goal"], r["chosen_encoding"])]) for r in rs
+            if r["encoding"] == "auto" and (r["seed"], r["goal"], r["chosen_encoding"]) in by]
 
 
 def crossover(rows: Sequence[Row]) -> float | None:
@@ -87,10 +98,14 @@ def crossover(rows: Sequence[Row]) -> float | None:
     return float(above[0]) if above and below else None
 
 
+SYMBOL_BIN = 5  # goals are binned by unique symbols (nearest multiple) so that each point has several trials
+
+
 def symbol_curves(rows: Sequence[Row]) -> dict[str, dict[int, float]]:
-    """encoding -> {unique goal symbols: median time}."""
+    """encoding -> {unique goal symbols, binned: median time}."""
     out: dict[str, dict[int, float]] = {}
-    for (e, n), rs in _group(rows, lambda r: (r["encoding"], r["goal_symbols"])).items():
+    binned = _group(rows, lambda r: (r["encoding"], SYMBOL_BIN * round(r["goal_symbols"] / SYMBOL_BIN)))
+    for (e, n), rs in binned.items():
         out.setdefault(e, {})[int(n)] = statistics.median(solve_time(r) for r in rs)
     return out
 
