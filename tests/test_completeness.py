@@ -20,6 +20,7 @@ from sgplan.problem import Problem, Robot
 from sgplan.scene.generators import generate
 from sgplan.scene.model import SceneGraph
 from sgplan.solve import SolveOptions, solve
+from scenes import grid_scene
 
 XY = tuple[float, float]
 CERTAIN = ("blocked", "no place path")
@@ -96,3 +97,18 @@ def test_an_alley_closed_by_a_plain_object_is_closed_for_both_encodings() -> Non
             plan = solve(problem, SolveOptions(encoding=encoding, time_limit=60)).plan
             assert plan.status == "infeasible", (encoding, plan.message)
             assert plan.stats["planner_calls"] >= 1
+
+
+def test_a_piece_the_low_level_cannot_cross_is_excluded_and_the_search_repeats() -> None:
+    # The box in cell P1_0 leaves the cell open above it, but every straight line between the
+    # waypoints hits it: only OMPL gets past, and with no time it cannot.
+    robot = Robot(start=(1.0, 1.0, 0.0), radius=0.3)
+    a, b = (1.0, 1.0), (29.0, 1.0)
+    one_row = grid_scene(3, 1, objects={"B": (15.0, 3.0, 2.5)})
+    res = MotionPlanner(one_row, robot, ompl_time=1e-9).plan(a, b)
+    assert not res.ok and res.reason == "low-level planner failed"  # uncertain: no claim of "blocked"
+    assert res.tried == (("P0_0", "P1_0", "P2_0"),)
+    two_rows = grid_scene(3, 2, objects={"B": (15.0, 3.0, 2.5)})
+    res = MotionPlanner(two_rows, robot, ompl_time=1e-9).plan(a, b)
+    assert res.ok and "P1_0" not in res.places and res.tried == (("P0_0", "P1_0", "P2_0"),)
+    assert MotionPlanner(two_rows, robot).plan(a, b).places == ("P0_0", "P1_0", "P2_0")  # with time, OMPL passes
