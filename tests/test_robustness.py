@@ -193,3 +193,9 @@ def test_hydra_numbers_out_of_range_are_bad_input(attr: str, value: object, tmp_
     assert r.exit_code == 2 and re.search("out.of.range", r.stderr)
     assert r.stderr.count("\n") == 1
     assert not (tmp_path / "h.png").exists()
+
+
+def test_unreadable_spark_dsg_file_is_bad_input(tmp_path: Path) -> None:
+    (tmp_path / "g.sparkdsg").write_bytes(b"not a scene graph")
+    r = CliRunner().invoke(cli, ["info", str(tmp_path / "g.sparkdsg")])
+    assert r.exit_code == 2 and r.stderr.startswith("sgplan: error: ") and "cannot read scene graph" in r.stderr

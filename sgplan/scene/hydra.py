@@ -106,7 +106,7 @@ def read_dsg(path: str | Path) -> Any:
     try:
         with _capture_stdout():
             return spark_dsg.DynamicSceneGraph.load(str(path))
-    except Exception as e:  # spark_dsg raises RuntimeError for malformed documents
+    except (RuntimeError, ValueError, IndexError, KeyError, TypeError) as e:  # pybind11's mapping of C++ errors
         msg = " ".join(str(e).split()) or e.__class__.__name__
         raise SceneError(f"cannot read scene graph: {msg}") from None
 
