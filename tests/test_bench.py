@@ -52,11 +52,9 @@ def _check_plan(row: dict, maps: Path) -> None:
     """A solved row's plan is valid on the trial's own problem (start and goal of the trial)."""
     import dataclasses
 
-    from sgplan.problem import Robot
-
     params = json.loads(row["params"])
     prob = load_problem(maps / f"{row['map']}.problem.json")
-    robot = prob.robot if params["start"] is None else Robot(start=(*params["start"], 0.0))
+    robot = prob.robot if params["start"] is None else dataclasses.replace(prob.robot, start=(*params["start"], 0.0))
     prob = dataclasses.replace(prob, robot=robot, goal=row["goal"], suspicious=prob.suspicious if params["suspicious"] else {})
     verdict = verify_plan(plan_from_dict(json.loads(row["plan"])), prob)
     assert verdict.valid, verdict.violation

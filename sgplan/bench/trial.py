@@ -46,13 +46,12 @@ class Trial:
 def run_trial(trial: Trial) -> dict[str, Any]:
     """The child side: solve and summarise (runs inside the fresh process)."""
     from sgplan.errors import SgplanError
-    from sgplan.problem import Robot, load_problem
+    from sgplan.problem import load_problem
     from sgplan.solve import SolveOptions, solve
 
     try:
         prob = load_problem(trial.problem)
-        robot = prob.robot if trial.start is None else Robot(start=(*trial.start, 0.0), radius=prob.robot.radius,
-                                                              inspect_range=prob.robot.inspect_range, reach=prob.robot.reach)
+        robot = prob.robot if trial.start is None else dataclasses.replace(prob.robot, start=(*trial.start, 0.0))
         prob = dataclasses.replace(prob, robot=robot, goal=trial.goal, suspicious=prob.suspicious if trial.suspicious else {})
         res = solve(prob, SolveOptions(encoding=trial.encoding, objects=trial.objects, time_limit=trial.time_limit,
                                        planner_time_limit=trial.time_limit, seed=trial.seed))
