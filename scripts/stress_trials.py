@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
-GENERATED = ("alley", "grid10", "office", "kitti-small", "city")
+GENERATED = ("alley", "grid10", "office", "office-mesh", "kitti-small", "city")
 REAL = ("b45", "mp3d", "apartment", "uhumans2")
 GRACE_S = 30.0  # the child process is killed this long after its own time limit
 
@@ -113,15 +113,14 @@ def _retrieval_goal(prob: Any, rng: random.Random, places: list[str]) -> tuple[s
 def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argparse.Namespace, out: Path) -> Spec | None:
     from sgplan.errors import SgplanError
     from sgplan.goals import format_goal, parse_goal, reachable_places, sample_goal
-    from sgplan.problem import Problem, problem_to_dict
+    from sgplan.problem import problem_to_dict
 
     xy = clear_start(prob, rng)
     if xy is None:
         return None
     robot = replace(prob.robot, start=(xy[0], xy[1], 0.0))
     try:
-        base = Problem(scene=prob.scene, robot=robot, goal=prob.goal, suspicious=prob.suspicious,
-                       scene_path=prob.scene_path, name=f"{map_name}-{i}")
+        base = replace(prob, robot=robot, name=f"{map_name}-{i}")
     except SgplanError:
         return None
     kinds = ["visit_avoid"] * 5 + (["inspect"] * 2 if prob.suspicious else []) + ["retrieval"] * 2
@@ -152,8 +151,23 @@ def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argp
                 args.time_limit, rng.randrange(2**31))
 
 
+def prepare_map(name: str, out: Path) -> Path:
+    """The bench suites' map, or the office with its mesh (walls, lintels, tables) as obstacles."""
+    from sgplan.bench.maps import prepare, problem_dict
+    from sgplan.scene.load import load_scene
+
+    if name != "office-mesh":
+        return prepare(name, out, ROOT / "tests" / "data" / "real")
+    prob = out / "office-mesh.problem.json"
+    if not prob.is_file():
+        subprocess.run(["sgplan", "generate", "office", "--seed", "0", "-o", str(out / "office-mesh.scene.json"),
+                        "--mesh", str(out / "office-mesh.ply")], check=True)
+        doc = problem_dict("office", load_scene(out / "office-mesh.scene.json"), "office-mesh.scene.json")
+        prob.write_text(json.dumps({**doc, "mesh": {"path": "office-mesh.ply"}}))
+    return prob
+
+
 def make_specs(args: argparse.Namespace, out: Path) -> list[Spec]:
-    from sgplan.bench.maps import prepare
     from sgplan.problem import load_problem
 
     (out / "trials").mkdir(parents=True, exist_ok=True)
@@ -161,7 +175,7 @@ def make_specs(args: argparse.Namespace, out: Path) -> list[Spec]:
     per = max(1, args.trials // len(maps))
     specs: list[Spec] = []
     for m in maps:
-        prob = load_problem(prepare(m, out / "maps", ROOT / "tests" / "data" / "real"))
+        prob = load_problem(prepare_map(m, out / "maps"))
         rng = random.Random(f"{args.seed}:{m}")
         n = tries = 0
         while n < per and tries < 10 * per:
@@ -255,12 +269,12 @@ def run_one(spec: Spec, out: Path) -> dict[str, Any]:
     return row
 
 
-def cross_check(rows: list[dict[str, Any]], out: Path, workers: int) -> list[dict[str, Any]]:
+def cross_check(rows: list[dict[str, Any]], run: Any, workers: int) -> list[dict[str, Any]]:
     """Relaxed infeasible trials re-run with the direct encoding; solved there is a defect."""
     redo = [Spec(**{**{k: r[k] for k in Spec.__dataclass_fields__}, "encoding": "direct", "via": "api",
                     "name": r["name"] + "-direct"}) for r in rows if r["status"] == "infeasible" and r["encoding"] == "relaxed"]
     with ThreadPoolExecutor(workers) as ex:
-        extra = list(ex.map(lambda s: run_one(s, out), redo))
+        extra = list(ex.map(run, redo))
     by = {r["name"]: r for r in extra}
     for r in rows:
         d = by.get(r["name"] + "-direct")
@@ -310,12 +324,18 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out).resolve()
     specs = make_specs(args, out)
     print(f"{len(specs)} trials", file=sys.stderr)
+    log = open(out / "results.jsonl", "w")
+
+    def run_logged(s: Spec) -> dict[str, Any]:
+        r = run_one(s, out)
+        log.write(json.dumps(r) + "\n")
+        log.flush()
+        return r
+
     with ThreadPoolExecutor(args.workers) as ex:
-        rows = list(ex.map(lambda s: run_one(s, out), specs))
-    extra = cross_check(rows, out, args.workers)
-    with open(out / "results.jsonl", "w") as f:
-        for r in rows + extra:
-            f.write(json.dumps(r) + "\n")
+        rows = list(ex.map(run_logged, specs))
+    cross_check(rows, run_logged, args.workers)
+    log.close()
     print(summary(rows))
     bad = [r for r in rows if r["defect"]]
     for r in bad:
