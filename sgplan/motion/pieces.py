@@ -266,8 +266,12 @@ def _crossable(index: PlaceIndex, polys: np.ndarray) -> list[tuple[tuple[int, fl
     new = ~np.isin(a.astype(np.int64) * n + b, known)
     a, b = a[new], b[new]
     if len(a):
-        inter = shapely.intersection(polys[a], polys[b])
-        ok = (shapely.area(inter) > 0) | (shapely.length(inter) > MIN_LENGTH)
+        # Interiors that meet share area; only the pairs that merely touch need the (costly)
+        # overlay to measure their common border (83,000 pairs on uhumans2's overlapping disks).
+        ok = shapely.relate_pattern(polys[a], polys[b], "T********")
+        touch = np.flatnonzero(~ok)
+        if len(touch):
+            ok[touch] = shapely.length(shapely.intersection(polys[a[touch]], polys[b[touch]])) > MIN_LENGTH
         xy = index.xy
         for i, j in zip(a[ok].tolist(), b[ok].tolist()):
             w = math.dist(xy[i], xy[j])
