@@ -67,15 +67,30 @@ def clear_start(prob: Any, rng: random.Random) -> tuple[float, float] | None:
     return None
 
 
-def oracle(scene: Any, start: tuple[float, float], goal: Any) -> str:
+def has_free_point(prob: Any, place: str, n: int = 25) -> bool:
+    """Whether some point of an n x n grid over the place is free for the robot (objects and
+    hazards can cover a small place entirely: then it cannot be visited at all)."""
+    from shapely.geometry import Point
+
+    from sgplan.motion.freespace import point_free
+
+    poly = prob.scene.place_index[place].polygon
+    x0, y0, x1, y1 = poly.bounds
+    return any(poly.contains(Point(x0 + (x1 - x0) * (i + 0.5) / n, y0 + (y1 - y0) * (j + 0.5) / n))
+               and point_free(prob.scene, prob.robot, (x0 + (x1 - x0) * (i + 0.5) / n, y0 + (y1 - y0) * (j + 0.5) / n),
+                              hazards=prob.suspicious) for i in range(n) for j in range(n))
+
+
+def oracle(prob: Any, start: tuple[float, float], goal: Any) -> str:
     """Whether some DNF term of visit/avoid literals can be met by a walk on the place graph:
     no avoided place holds the start, and every visited place is connected to a start place
-    through traversable, non-avoided places. Terms with other atoms make the answer unknown
-    unless another term is satisfiable."""
+    through traversable, non-avoided places. Terms with other atoms, or visiting a place with no
+    free grid point, make the answer unknown unless another term is satisfiable."""
     import networkx as nx
 
     from sgplan.goals import to_dnf
 
+    scene = prob.scene
     starts = {p.id for p in scene.places_at(*start) if p.traversable}
     trav = [p.id for p in scene.places if p.traversable]
     unknown = False
@@ -92,7 +107,9 @@ def oracle(scene: Any, start: tuple[float, float], goal: Any) -> str:
         for s in starts:
             reach |= nx.node_connected_component(g, s)
         if visit <= reach:
-            return "sat"
+            if all(has_free_point(prob, v) for v in visit):
+                return "sat"
+            unknown = True
     return "unknown" if unknown else "unsat"
 
 
@@ -147,7 +164,7 @@ def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argp
     heavy = map_name in ("city", "uhumans2")
     enc = "direct" if rng.random() < (0.1 if heavy else 0.3) else "relaxed"
     via = "cli" if rng.random() < 0.25 else "api"
-    return Spec(name, map_name, str(path), enc, via, kind, goal, oracle(prob.scene, xy, parse_goal(goal)),
+    return Spec(name, map_name, str(path), enc, via, kind, goal, oracle(problem, xy, parse_goal(goal)),
                 args.time_limit, rng.randrange(2**31))
 
 
