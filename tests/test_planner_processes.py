@@ -89,7 +89,7 @@ def is_worker(pid: int) -> bool:
 
 
 def planner_processes() -> list[int]:
-    """This test process's descendants other than workers: translators, searches, drivers."""
+    """This test process's descendants other than workers: searches, drivers."""
     return [p for p in descendants(os.getpid()) if running(p) and not is_worker(p)]
 
 
@@ -120,9 +120,10 @@ def _start_city_solve(tmp: Path, out: Path) -> subprocess.Popen[str]:
 
 
 def _translating(proc: subprocess.Popen[str], tmp: Path) -> list[int]:
-    """Wait until the solve's translator runs; return sgplan's descendants at that moment."""
+    """Wait until the solve's translator runs (in the worker, in its directory); return sgplan's
+    descendants at that moment."""
     def busy() -> bool:
-        return bool(work_dirs(tmp)) and len(descendants(proc.pid)) >= 2 or proc.poll() is not None
+        return bool(work_dirs(tmp)) and bool(descendants(proc.pid)) or proc.poll() is not None
 
     wait_until(busy, 120, "the direct city task to reach the translator")
     assert proc.poll() is None, proc.communicate()
@@ -261,14 +262,19 @@ def _in_thread(fn):  # type: ignore[no-untyped-def]
 
 
 def test_a_crashed_translator_is_an_error_naming_the_signal(private_tmp):
+    # The translator runs inside the worker: the worker itself dies, and the call says so.
     with TaskPlanner() as planner:
         t, box = _in_thread(lambda: run_fast_downward(VISIT, visit_all(300), PlannerConfig(), planner))
-        _kill_first(lambda p: "worker.py" in cmdline(p), signal.SIGSEGV)  # the forked translator
+        wait_until(lambda: bool(work_dirs(private_tmp)), 60, "the call to start")
+        (worker,) = [p for p in descendants(os.getpid()) if is_worker(p)]
+        os.kill(worker, signal.SIGSEGV)
         t.join(60)
         (r,) = box
         assert r.status is PlannerStatus.ERROR  # type: ignore[attr-defined]
-        assert "translator crashed (killed by SIGSEGV)" in r.message  # type: ignore[attr-defined]
+        assert "translator crashed" in r.message and "SIGSEGV" in r.message  # type: ignore[attr-defined]
         assert work_dirs(private_tmp) == []
+        again = run_fast_downward(VISIT, pddl("visit-two.pddl"), PlannerConfig(), planner)  # a fresh worker
+        assert again.status is PlannerStatus.SOLVED
 
 
 def test_a_crashed_search_is_an_error_naming_the_signal(private_tmp):
@@ -327,3 +333,39 @@ def test_an_incomplete_search_is_not_reported_as_a_proof(tmp_path):
 
     message = json.loads(out.read_text())["message"]
     assert "gave up" in message and "proved" not in message
+
+
+# --- the translator keeps no state between calls -----------------------------------------------
+
+
+def test_in_process_translation_matches_a_fresh_translator_after_other_tasks(tmp_path):
+    from sgplan.task.translate import translate
+
+    tasks = {"or": (VISIT, pddl("visit-or.pddl")), "inspect": (pddl("inspect-domain.pddl"), pddl("inspect-line.pddl"))}
+    read_end, write_end = os.pipe()  # the watchdog's client pipe, held open for the test
+
+    def here(name: str, run: int) -> str:
+        work = tmp_path / f"{name}-{run}"
+        work.mkdir()
+        (work / "domain.pddl").write_text(tasks[name][0])
+        (work / "problem.pddl").write_text(tasks[name][1])
+        assert translate(work, 30, 60, 2000, read_end).returncode == 0
+        return (work / "output.sas").read_text()
+
+    def fresh(name: str) -> str:
+        work = tmp_path / f"{name}-fresh"
+        work.mkdir()
+        (work / "domain.pddl").write_text(tasks[name][0])
+        (work / "problem.pddl").write_text(tasks[name][1])
+        subprocess.run([sys.executable, "-m", "fast_downward.translate", "domain.pddl", "problem.pddl", "--sas-file", "output.sas"],
+                       cwd=work, check=True, capture_output=True)
+        return (work / "output.sas").read_text()
+
+    try:
+        first = here("or", 0)
+        here("inspect", 0)
+        assert here("or", 1) == first == fresh("or")
+        assert here("inspect", 1) == fresh("inspect")
+    finally:
+        os.close(read_end)
+        os.close(write_end)

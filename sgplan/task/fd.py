@@ -26,9 +26,9 @@ from sgplan.task.runner import TaskPlanner
 
 log = logging.getLogger(__name__)
 
-#: Seconds a driver (``--planner``) gets beyond its time limit before its process group is killed
-#: (the driver's limit is CPU time; a loaded machine or a hung child needs the wall clock too), and
-#: the client waits for a worker beyond that.
+#: Seconds of wall clock a call gets beyond its CPU time limit when no wall-clock limit is given
+#: (the limit is CPU time, as the driver's; a loaded machine or a hung child needs the wall clock
+#: too), and that sgplan waits for a worker's answer beyond the wall-clock limit.
 BACKSTOP_GRACE_S = 5.0
 
 
@@ -58,7 +58,8 @@ class PlannerConfig:
     """How to call FD: ``search`` is an ``--alias`` name, or a ``--search`` string if it has "("."""
 
     search: str = "lama-first"
-    time_limit: float = 30.0
+    time_limit: float = 30.0  # CPU seconds for translation and search together, as the driver's
+    wall_limit: float | None = None  # wall-clock seconds for the call; None: time_limit + BACKSTOP_GRACE_S
     memory_limit_mb: int = 2000
     driver: Path | None = None  # None: the driver of the installed up_fast_downward
 
@@ -74,6 +75,7 @@ class PlannerResult:
     message: str
     time_translate: float = 0.0
     time_search: float = 0.0
+    cpu_time: float = 0.0  # CPU seconds of the call (translator, search, the worker's own work)
 
 
 # FD exit codes (driver/returncodes.py of FD 26.x).
@@ -210,14 +212,14 @@ def _solved(reply: dict[str, Any], rc: int, base: dict[str, Any], who: str) -> P
 
 def _result(reply: dict[str, Any], config: PlannerConfig, driver: Path, wall: float, commands: tuple[str, ...]) -> PlannerResult:
     """Map a worker's answer to a result, with the statuses of FD's exit codes."""
-    base: dict[str, Any] = {"wall_time": wall, "commands": commands,
+    base: dict[str, Any] = {"wall_time": wall, "commands": commands, "cpu_time": reply.get("cpu", 0.0),
                             "time_translate": reply.get("t_translate", 0.0), "time_search": reply.get("t_search", 0.0)}
     if "error" in reply:
         return PlannerResult(PlannerStatus.ERROR, None, None, **base, returncode=None,
                              message=f"the planner worker failed: {reply['error']}")
     if reply.get("backstop") or reply.get("wall_killed"):
         return PlannerResult(PlannerStatus.TIMEOUT, None, None, **base, returncode=None,
-                             message=f"Fast Downward killed after {wall:.1f} s wall clock (limit {config.time_limit:g} s)")
+                             message=f"Fast Downward killed after {wall:.1f} s wall clock (limit {_wall_limit(config):g} s)")
     rc = int(reply["rc"])
     who = {"translate": "translator", "search": "search", "driver": f"driver {driver}"}[reply["stage"]]
     status = _EXIT_STATUS.get(rc, PlannerStatus.ERROR)
@@ -233,7 +235,11 @@ def _result(reply: dict[str, Any], config: PlannerConfig, driver: Path, wall: fl
 def _request(domain_pddl: str, problem_pddl: str, config: PlannerConfig, driver: Path) -> dict[str, Any]:
     return {"domain": domain_pddl, "problem": problem_pddl, "driver": str(driver), "fast": config.driver is None,
             "search": config.search, "time_limit": config.time_limit, "memory_limit_mb": int(config.memory_limit_mb),
-            "grace": BACKSTOP_GRACE_S}
+            "wall_limit": _wall_limit(config)}
+
+
+def _wall_limit(config: PlannerConfig) -> float:
+    return config.wall_limit if config.wall_limit is not None else config.time_limit + BACKSTOP_GRACE_S
 
 
 def run_fast_downward(
@@ -262,7 +268,7 @@ def run_fast_downward(
 
     try:
         reply = planner.call(_request(domain_pddl, problem_pddl, config, driver), started,
-                             config.time_limit + 2 * BACKSTOP_GRACE_S)
+                             _wall_limit(config) + BACKSTOP_GRACE_S)
     except PlannerError as exc:
         reply = {"error": str(exc)}
     return _result(reply, config, driver, time.monotonic() - start, tuple(commands))

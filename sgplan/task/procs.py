@@ -11,6 +11,7 @@ import math
 import os
 import resource
 import select
+import shutil
 import signal
 import time
 from dataclasses import dataclass
@@ -39,13 +40,45 @@ def die_with_parent() -> None:
     _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
-def set_limits(time_limit: float, memory_limit_mb: int) -> None:
+def _limits(time_limit: float, memory_limit_mb: int) -> dict[int, tuple[int, int]]:
     """CPU seconds (soft: SIGXCPU, hard one second later: SIGKILL) and address space, as FD's
     driver sets them on its components."""
     cpu = max(1, math.ceil(time_limit))
-    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
     mem = int(memory_limit_mb) * 1024 * 1024
-    resource.setrlimit(resource.RLIMIT_AS, (mem, mem))
+    return {resource.RLIMIT_CPU: (cpu, cpu + 1), resource.RLIMIT_AS: (mem, mem)}
+
+
+def set_limits(time_limit: float, memory_limit_mb: int) -> None:
+    for which, value in _limits(time_limit, memory_limit_mb).items():
+        resource.setrlimit(which, value)
+
+
+def spawn(argv: list[str], cwd: Path, stdin: Path, name: str, time_limit: float, memory_limit_mb: int) -> int:
+    """Start ``argv`` in ``cwd`` with stdin from ``stdin`` and stdout/stderr in ``name``.out/.err.
+
+    posix_spawn does not copy this process as fork does (a few milliseconds per call for a
+    Python process). The child is wrapped in util-linux ``setpriv --pdeathsig KILL`` where that
+    exists, so that it dies with us, and gets its limits right after it starts (prlimit).
+    """
+    wrapper = shutil.which("setpriv")
+    full = [wrapper, "--pdeathsig", "KILL", "--", *argv] if wrapper else argv
+    create = os.O_WRONLY | os.O_CREAT | os.O_TRUNC
+    actions = [(os.POSIX_SPAWN_OPEN, 0, str(stdin), os.O_RDONLY, 0),
+               (os.POSIX_SPAWN_OPEN, 1, str(cwd / f"{name}.out"), create, 0o644),
+               (os.POSIX_SPAWN_OPEN, 2, str(cwd / f"{name}.err"), create, 0o644)]
+    here = os.getcwd()
+    os.chdir(cwd)  # the worker is single-threaded here: the child inherits this directory
+    try:
+        pid = os.posix_spawn(full[0], full, os.environ, file_actions=actions,
+                             setsigdef=(signal.SIGINT, signal.SIGXCPU, signal.SIGALRM))
+    finally:
+        os.chdir(here)
+    for which, value in _limits(time_limit, memory_limit_mb).items():
+        try:
+            resource.prlimit(pid, which, value)
+        except ProcessLookupError:  # already gone: its exit status says why
+            pass
+    return pid
 
 
 @dataclass(frozen=True)

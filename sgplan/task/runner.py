@@ -13,6 +13,8 @@ import importlib.util
 import json
 import os
 import select
+import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -38,6 +40,15 @@ def _import_paths() -> list[str]:
     if spec is not None and spec.submodule_search_locations:
         paths.append(str(Path(next(iter(spec.submodule_search_locations))).parent))
     return paths
+
+
+def _ended(returncode: int) -> str:
+    if returncode < 0:
+        try:
+            return f"was killed by {signal.Signals(-returncode).name}"
+        except ValueError:
+            return f"was killed by signal {-returncode}"
+    return f"exited with code {returncode}"
 
 
 class _Conn:
@@ -73,7 +84,7 @@ class _Conn:
                 return None
             chunk = os.read(fd, 1 << 20)
             if not chunk:
-                raise PlannerError(f"the planner worker exited unexpectedly (exit code {self.proc.wait()})")
+                raise PlannerError(f"Fast Downward's translator crashed: the planner worker {_ended(self.proc.wait())}")
             self.buf += chunk
         line, self.buf = self.buf.split(b"\n", 1)
         return json.loads(line)
@@ -88,7 +99,10 @@ class _Conn:
         try:
             self.proc.wait(timeout=CLOSE_TIMEOUT_S)
         except subprocess.TimeoutExpired:
-            self.proc.kill()  # its children die with it (parent-death signal)
+            try:  # the worker leads its own process group, which its search processes share
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
             self.proc.wait()
         if self.proc.stdout is not None:
             self.proc.stdout.close()
@@ -146,19 +160,23 @@ class TaskPlanner:
         """
         conn = self._take()
         healthy = False
+        work: str | None = None
         try:
             conn.send(request)
             started = conn.recv(START_TIMEOUT_S + timeout)
             if started is None:
                 return {"backstop": True}
+            work = started["work"]
             on_start(started)
             done = conn.recv(timeout)
             if done is None:
                 return {"backstop": True}
-            healthy = "error" not in done
+            healthy = "error" not in done and not done.get("retire")
             return done
         finally:
             self._give(conn, healthy)
+            if not healthy and work is not None:
+                shutil.rmtree(work, ignore_errors=True)  # a worker that died could not remove it
 
     def close(self) -> None:
         with self._lock:

@@ -381,7 +381,9 @@ def _call(task: _Task, domain: str, problem: str, config: PlannerConfig, planner
         left = budget()
         if left <= 0:
             return PlannerResult(PlannerStatus.TIMEOUT, None, None, 0.0, (), None, "no time left for another planner call")
-        config = replace(config, time_limit=min(config.time_limit, left))
+        # CPU as the driver counts it, and the wall clock: the overall limit holds either way.
+        wall = left if config.wall_limit is None else min(config.wall_limit, left)
+        config = replace(config, time_limit=min(config.time_limit, left), wall_limit=wall)
     result = run_fast_downward(domain, problem, config, planner)
     if result.status is PlannerStatus.SOLVED:
         assert result.plan is not None

@@ -1,10 +1,10 @@
 """The planner worker: one long-lived process that runs Fast Downward calls for one sgplan process.
 
 It imports Fast Downward's translator once, then for every request (a JSON line on stdin) makes a
-private ``sgplan-fd-*`` directory, forks a child that translates there (fresh state per call, CPU
-and address-space limits, killed with the worker) and runs the ``downward`` search binary on the
-result as its own process with the remaining limits, then answers with a JSON line on stdout and
-removes the directory. A request for a driver (``--planner``, or an alias that is a portfolio)
+private ``sgplan-fd-*`` directory, translates there in-process under the call's limits
+(``sgplan.task.translate``; it exits after a limit is hit, and the pool starts a fresh worker),
+runs the ``downward`` search binary on the result as its own process with what is left of the
+limits, answers with a JSON line on stdout and removes the directory. A request for a driver (``--planner``, or an alias that is a portfolio)
 runs ``fast-downward.py`` instead, under the same supervision.
 
 Nothing it starts outlives it: children die with it (parent-death signal), it is a subreaper so
@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import shutil
 import signal
 import sys
 import tempfile
 import time
-import traceback
 from pathlib import Path
 from typing import Any
 
@@ -31,12 +31,11 @@ if __name__ == "__main__":  # a script run with -S: find sgplan and fast_downwar
     sys.path[0:1] = sys.argv[1:]
 
 from sgplan.task import procs  # noqa: E402
+from sgplan.task.translate import OUT_OF_TIME, translate  # noqa: E402
 
 _TAIL = 4000  # bytes of each log sent back for diagnostics
 
-# The translator's exit codes (FD's driver/returncodes.py).
-_T_OUT_OF_MEMORY, _T_OUT_OF_TIME, _T_CRITICAL, _T_INPUT = 20, 21, 30, 31
-_S_OUT_OF_TIME = 23
+_S_OUT_OF_TIME = 23  # FD's exit code for a search out of time
 
 
 class _Client:
@@ -91,43 +90,11 @@ def _child_setup(work: Path, name: str, time_limit: float, memory_mb: int, stdin
     procs.set_limits(time_limit, memory_mb)
 
 
-def _translate_child(work: Path, time_limit: float, memory_mb: int) -> None:
-    """Runs in the forked child; never returns."""
-    code = _T_CRITICAL
-    try:
-        _child_setup(work, "translate", time_limit, memory_mb)
-        import gc
-
-        gc.disable()  # a short-lived child: collecting only touches (and copies) shared pages
-        from fast_downward.translate import main, options, pddl_parser
-
-        signal.signal(signal.SIGXCPU, lambda *_: os._exit(_T_OUT_OF_TIME))
-        options.set_options(["domain.pddl", "problem.pddl", "--sas-file", "output.sas"])
-        try:
-            main.main()
-            code = 0
-        except MemoryError:  # no reserve as FD's own main keeps: allocating it costs more than a call
-            code = _T_OUT_OF_MEMORY
-        except pddl_parser.ParseError as exc:
-            print(exc)
-            code = _T_INPUT
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else _T_CRITICAL
-    except BaseException:
-        traceback.print_exc()
-    finally:
-        try:
-            sys.stdout.flush()
-            sys.stderr.flush()
-        finally:
-            os._exit(code)
-
-
 def _fork(body: Any, *args: Any) -> int:
     pid = os.fork()
     if pid == 0:
         body(*args)
-        os._exit(_T_CRITICAL)  # not reached
+        os._exit(127)  # not reached
     return pid
 
 
@@ -138,6 +105,12 @@ def _exec_child(work: Path, name: str, argv: list[str], time_limit: float, memor
     except BaseException as exc:
         os.write(2, f"cannot run {argv[0]}: {exc}\n".encode())
     os._exit(127)
+
+
+def _cpu() -> float:
+    """CPU seconds used by this process and its finished children."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _tail(path: Path) -> str:
@@ -173,6 +146,7 @@ class Worker:
     def __init__(self) -> None:
         self.client = _Client()
         self.aliases: dict[Path, tuple[dict[str, list[str]], set[str]]] = {}
+        self.retire = False  # set after a call that hit a limit or grew the heap: exit after it
 
     def _search_args(self, driver: Path, search: str) -> list[str] | None:
         """``--search`` options for the binary, or None when only the driver can run ``search``
@@ -193,34 +167,30 @@ class Worker:
             procs.kill_all_children()
 
     def fast(self, req: dict[str, Any], work: Path, search_args: list[str]) -> dict[str, Any]:
+        """Translate here, then search; CPU ``time_limit`` for both together (as the driver's
+        overall limit), ``wall_limit`` seconds of wall clock for the whole call."""
         start = time.monotonic()
-        limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
+        limit, wall, mem = float(req["time_limit"]), float(req["wall_limit"]), int(req["memory_limit_mb"])
         binary = Path(req["driver"]).parent / "builds" / "release" / "bin" / "downward"
         search_argv = [str(binary), *search_args, "--internal-plan-file", "plan"]
         self.client.send({"event": "started", "work": str(work), "commands": [
             [sys.executable, "-m", "fast_downward.translate", "domain.pddl", "problem.pddl", "--sas-file", "output.sas"],
             search_argv + ["<", "output.sas"],
         ]})
-        done = self._run(_fork(_translate_child, work, limit, mem), limit)
+        done = translate(work, limit, wall, mem, 0)
         t_translate = time.monotonic() - start
-        if done is None:
-            return {"cancelled": True}
-        reply: dict[str, Any] = {"t_translate": t_translate, "t_search": 0.0, "stage": "translate"}
-        rc = done.returncode
-        if rc in (-signal.SIGXCPU, -signal.SIGKILL) and done.cpu >= limit - 0.05:
-            rc = _T_OUT_OF_TIME
-        elif rc == 1:
-            rc = _T_CRITICAL  # a translator that died without its own exit code, as the driver says
-        left = limit - t_translate
-        if rc != 0 or done.wall_killed or left <= 0:
-            return {**reply, "rc": _T_OUT_OF_TIME if rc == 0 else rc,
-                    "wall_killed": done.wall_killed or left <= 0,
+        self.retire = done.retire
+        reply: dict[str, Any] = {"t_translate": t_translate, "t_search": 0.0, "stage": "translate", "retire": done.retire}
+        cpu_left, wall_left = limit - done.cpu, wall - t_translate
+        if done.returncode != 0 or cpu_left <= 0 or wall_left <= 0:
+            rc = done.returncode
+            return {**reply, "rc": OUT_OF_TIME if rc == 0 else rc, "wall_killed": done.wall_killed or wall_left <= 0,
                     "out": _tail(work / "translate.out"), "err": _tail(work / "translate.err")}
-        sdone = self._run(_fork(_exec_child, work, "search", search_argv, left, mem, work / "output.sas"), left)
+        sdone = self._run(procs.spawn(search_argv, work, work / "output.sas", "search", cpu_left, mem), wall_left)
         if sdone is None:
             return {"cancelled": True}
         rc = sdone.returncode
-        if rc in (-signal.SIGXCPU, -signal.SIGKILL) and sdone.cpu >= left - 0.05:
+        if rc in (-signal.SIGXCPU, -signal.SIGKILL) and sdone.cpu >= cpu_left - 0.05:
             rc = _S_OUT_OF_TIME
         plan, plan_error = _plan_text(work / "plan")
         return {**reply, "stage": "search", "rc": rc, "wall_killed": sdone.wall_killed,
@@ -235,7 +205,7 @@ class Worker:
         argv += files + ["--search", req["search"]] if "(" in req["search"] else ["--alias", req["search"], *files]
         self.client.send({"event": "started", "work": str(work), "commands": [argv]})
         # The driver sets its own limits on its components; ours (looser) bound the driver itself.
-        done = self._run(_fork(_exec_child, work, "driver", argv, limit + 5, mem + 512, None), limit + float(req["grace"]))
+        done = self._run(_fork(_exec_child, work, "driver", argv, limit + 5, mem + 512, None), float(req["wall_limit"]))
         if done is None:
             return {"cancelled": True}
         plan, plan_error = _plan_text(work / "plan")
@@ -243,6 +213,11 @@ class Worker:
                 "plan_error": plan_error, "out": _tail(work / "driver.out"), "err": _tail(work / "driver.err")}
 
     def handle(self, req: dict[str, Any]) -> dict[str, Any]:
+        cpu = _cpu()
+        reply = self._handle(req)
+        return {**reply, "cpu": _cpu() - cpu}
+
+    def _handle(self, req: dict[str, Any]) -> dict[str, Any]:
         work = Path(tempfile.mkdtemp(prefix="sgplan-fd-"))
         try:
             (work / "domain.pddl").write_text(req["domain"])
@@ -267,6 +242,8 @@ class Worker:
             if reply.get("cancelled"):
                 return  # the client went away mid-call
             self.client.send({"event": "done", **reply})
+            if self.retire:
+                return
 
 
 # A tiny task with the features sgplan's tasks use (typing, negative and disjunctive conditions,
@@ -286,15 +263,13 @@ _WARM_PROBLEM = """(define (problem warm) (:domain warm) (:objects a b - t x - o
 
 
 def _warm_up() -> None:
-    """Import the translator and run it once on a tiny task, so the code paths and caches a first
-    run sets up are in memory before any fork (each call would pay for them otherwise); then
-    freeze the heap so forked children do not copy it when the collector walks it."""
-    import gc
+    """Import the translator and run it once on a tiny task while sgplan still compiles, so the
+    first real call does not pay for what a first run sets up (about as much as a call)."""
     import io
     from contextlib import redirect_stdout
 
     try:
-        from fast_downward.translate import main as translate, options
+        from fast_downward.translate import main as fd_main, options
     except ImportError:
         return  # driver requests still work; a fast request reports the import error itself
     with tempfile.TemporaryDirectory(prefix="sgplan-fd-") as tmp:
@@ -303,8 +278,7 @@ def _warm_up() -> None:
         (work / "p.pddl").write_text(_WARM_PROBLEM)
         options.set_options([str(work / "d.pddl"), str(work / "p.pddl"), "--sas-file", str(work / "o.sas")])
         with redirect_stdout(io.StringIO()):
-            translate.main()
-    gc.freeze()
+            fd_main.main()
 
 
 def main() -> None:
