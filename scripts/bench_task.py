@@ -5,13 +5,18 @@ the same run, call by call in turn.
 Default: the relaxed task of every shipped problem (``problems/*.problem.json``, goal objects
 only, as a solve's first task). ``--sizes`` adds relaxed visit tasks with N places and 3 visit
 goals, and skeleton enumeration on them (median time per call, distinct as action sets).
+``--solve NAME`` instead solves ten sampled (3,3) visit/avoid goals on ``problems/NAME`` with
+the relaxed encoding, through the worker and, in turn, with the driver per call (``--planner``):
+the median ``time_total`` of each (the scene loaded once, the worker started before the clock).
 
     python scripts/bench_task.py [--repeat 15] [--sizes 25,100,300] [--k 5]
+    python scripts/bench_task.py --solve office
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import subprocess
 import sys
@@ -19,8 +24,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from dataclasses import replace
+
 from sgplan.compile import compile_problem
+from sgplan.goals import format_goal, sample_goal
 from sgplan.problem import load_problem
+from sgplan.solve import SolveOptions, solve
 from sgplan.task import PlannerStatus, TaskPlanner, iter_skeletons, locate_driver, run_fast_downward
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,29 +54,37 @@ def visit_problem(n: int) -> str:
     )
 
 
-def driver_call(domain: str, problem: str) -> float:
-    """Wall seconds of one driver run in a fresh directory."""
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def driver_call(domain: str, problem: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of one driver run in a fresh directory."""
     with tempfile.TemporaryDirectory(prefix="bench-fd-") as tmp:
         work = Path(tmp)
         (work / "domain.pddl").write_text(domain)
         (work / "problem.pddl").write_text(problem)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), _children_cpu()
         subprocess.run([sys.executable, str(locate_driver()), "--alias", "lama-first", "domain.pddl", "problem.pddl"],
                        cwd=work, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        return time.perf_counter() - start
+        return time.perf_counter() - start, _children_cpu() - cpu
 
 
-def worker_call(planner: TaskPlanner, domain: str, problem: str) -> tuple[float, float, float]:
-    """(wall, translate, search) seconds of one call through the worker, as a solve makes it."""
+def worker_call(planner: TaskPlanner, domain: str, problem: str) -> tuple[float, float, float, float]:
+    """(wall, translate, search, CPU) seconds of one call through the worker, as a solve makes it."""
     start = time.perf_counter()
     r = run_fast_downward(domain, problem, planner=planner)
     assert r.status is PlannerStatus.SOLVED, r.message
-    return time.perf_counter() - start, r.time_translate, r.time_search
+    return time.perf_counter() - start, r.time_translate, r.time_search, r.cpu_time
 
 
 def shipped(planner: TaskPlanner, repeat: int) -> None:
-    print(f"{'problem':>12} {'worker med s':>12} {'translate':>9} {'search':>7} {'driver med s':>12} {'ratio':>6}")
-    all_worker, all_driver = [], []
+    """Wall and CPU medians per call; the ratio is the driver's over the worker's (wall)."""
+    print(f"{'problem':>12} {'worker s':>9} {'translate':>9} {'search':>7} {'cpu s':>7} "
+          f"{'driver s':>9} {'cpu s':>7} {'ratio':>6}")
+    all_worker: list[tuple[float, ...]] = []
+    all_driver: list[tuple[float, float]] = []
     for path in sorted((ROOT / "problems").glob("*.problem.json")):
         task = compile_problem(load_problem(path), "relaxed", objects="goal")
         worker_call(planner, task.domain_pddl, task.problem_pddl)  # warm the pool
@@ -75,13 +92,16 @@ def shipped(planner: TaskPlanner, repeat: int) -> None:
         for _ in range(repeat):  # in turn, so both see the same machine load
             rows.append(worker_call(planner, task.domain_pddl, task.problem_pddl))
             drv.append(driver_call(task.domain_pddl, task.problem_pddl))
-        w, t, s = (statistics.median(col) for col in zip(*rows))
-        d = statistics.median(drv)
-        all_worker += [r[0] for r in rows]
+        all_worker += rows
         all_driver += drv
-        print(f"{path.name.split('.')[0]:>12} {w:>12.4f} {t:>9.4f} {s:>7.4f} {d:>12.4f} {d / w:>6.1f}")
-    w, d = statistics.median(all_worker), statistics.median(all_driver)
-    print(f"{'all':>12} {w:>12.4f} {'':>9} {'':>7} {d:>12.4f} {d / w:>6.1f}")
+        _row(path.name.split(".")[0], rows, drv)
+    _row("all", all_worker, all_driver)
+
+
+def _row(name: str, rows: list[tuple[float, ...]], drv: list[tuple[float, float]]) -> None:
+    w, t, s, c = (statistics.median(col) for col in zip(*rows))
+    d, dc = (statistics.median(col) for col in zip(*drv))
+    print(f"{name:>12} {w:>9.4f} {t:>9.4f} {s:>7.4f} {c:>7.4f} {d:>9.4f} {dc:>7.4f} {d / w:>6.1f}")
 
 
 def sizes(planner: TaskPlanner, ns: list[int], repeat: int, k: int) -> None:
@@ -94,13 +114,34 @@ def sizes(planner: TaskPlanner, ns: list[int], repeat: int, k: int) -> None:
               f"{statistics.median(r.wall_time for r in results):>15.4f}")
 
 
+def solves(planner: TaskPlanner, name: str, goals: int) -> None:
+    problem = load_problem(ROOT / "problems" / f"{name}.problem.json")
+    worker, driver = [], []
+    for seed in range(goals):
+        goal = format_goal(sample_goal(problem.scene, problem.suspicious, problem.start_place.id, 3, 3, seed,
+                                       kinds=("visit", "avoid")))
+        task = replace(problem, goal=goal)
+        for opts, times in ((SolveOptions(), worker), (SolveOptions(driver=locate_driver()), driver)):
+            plan = solve(task, opts, task_planner=planner).plan
+            assert plan.status == "solved", plan.message
+            times.append(plan.stats["time_total"])
+    w, d = statistics.median(worker), statistics.median(driver)
+    print(f"{name}: relaxed (3,3) solve, median of {goals}: worker {w:.3f} s, driver per call {d:.3f} s ({d / w:.1f}x)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--sizes", default="", help="comma-separated place counts for the scaling table")
     ap.add_argument("--k", type=int, default=5)
+    ap.add_argument("--solve", default="", help="a shipped problem's name: time solves instead of single calls")
+    ap.add_argument("--goals", type=int, default=10)
     args = ap.parse_args()
     with TaskPlanner() as planner:
+        planner.warm()
+        if args.solve:
+            solves(planner, args.solve, args.goals)
+            return
         shipped(planner, args.repeat)
         if args.sizes:
             sizes(planner, [int(s) for s in args.sizes.split(",")], args.repeat, args.k)

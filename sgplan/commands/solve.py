@@ -75,6 +75,13 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
 
     Exit 0 when solved, 5 when infeasible, 4 on time-out; the plan JSON is written in every case.
     """
+    from sgplan.task.runner import TaskPlanner
+
+    # Closed when the command ends, however it ends. Its worker imports Fast Downward's translator
+    # on the other core while this process imports the solver and loads the problem.
+    task_planner = click.get_current_context().with_resource(TaskPlanner())
+    task_planner.prestart()
+
     from rich.console import Console
 
     from sgplan.plan import write_plan
@@ -98,7 +105,7 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
                         driver=Path(driver) if driver is not None else None)
     console = Console(stderr=True)
     with console.status("solving", spinner="dots") as status:
-        result = solve(problem, opts, progress=lambda msg: status.update(msg))
+        result = solve(problem, opts, progress=lambda msg: status.update(msg), task_planner=task_planner)
     plan = result.plan
     if output is not None:
         write_plan(plan, output)  # '-' is stdout

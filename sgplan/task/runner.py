@@ -61,6 +61,7 @@ class _Conn:
             start_new_session=True,  # terminal signals go to sgplan, which closes its workers
         )
         self.buf = b""
+        self.ready = False
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -73,11 +74,9 @@ class _Conn:
         except (BrokenPipeError, OSError) as exc:
             raise PlannerError(f"cannot send to the planner worker: {exc}") from None
 
-    def recv(self, timeout: float) -> dict[str, Any] | None:
-        """The next message, or None when ``timeout`` seconds pass first."""
+    def _next(self, deadline: float) -> dict[str, Any] | None:
         assert self.proc.stdout is not None
         fd = self.proc.stdout.fileno()
-        deadline = time.monotonic() + timeout
         while b"\n" not in self.buf:
             left = deadline - time.monotonic()
             if left <= 0 or not select.select([fd], [], [], left)[0]:
@@ -87,7 +86,23 @@ class _Conn:
                 raise PlannerError(f"Fast Downward's translator crashed: the planner worker {_ended(self.proc.wait())}")
             self.buf += chunk
         line, self.buf = self.buf.split(b"\n", 1)
-        return json.loads(line)
+        msg: dict[str, Any] = json.loads(line)
+        if msg.get("event") == "ready":  # sent once, when the worker has warmed up
+            self.ready = True
+        return msg
+
+    def recv(self, timeout: float) -> dict[str, Any] | None:
+        """The next answer, or None when ``timeout`` seconds pass first."""
+        deadline = time.monotonic() + timeout
+        while True:
+            msg = self._next(deadline)
+            if msg is None or msg.get("event") != "ready":
+                return msg
+
+    def wait_ready(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while not self.ready and self._next(deadline) is not None:
+            pass
 
     def close(self) -> None:
         """EOF on its stdin: the worker kills what it runs, removes its directory and exits."""
@@ -128,6 +143,14 @@ class TaskPlanner:
         with self._lock:
             if not self._closed and not self._idle and not self._busy:
                 self._idle.append(_Conn())
+
+    def warm(self) -> None:
+        """Start a worker and wait until it is ready (a benchmark, before its clock starts)."""
+        self.prestart()
+        with self._lock:
+            conns = list(self._idle)
+        for conn in conns:
+            conn.wait_ready(START_TIMEOUT_S)
 
     def _take(self) -> _Conn:
         with self._lock:

@@ -285,6 +285,7 @@ def main() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is sgplan's to handle
     procs.become_subreaper()
     _warm_up()
+    _Client.send({"event": "ready"})
     Worker().serve()
     procs.kill_all_children()
 
