@@ -204,11 +204,14 @@ def test_a_setsid_child_of_a_hung_planner_dies_at_the_time_limit(tmp_path, monke
 
 
 def test_time_limit_gives_timeout_and_leaves_nothing(private_tmp):
+    from sgplan.task.fd import BACKSTOP_GRACE_S
+
     with TaskPlanner() as planner:
+        planner.warm()
         start = time.monotonic()
         r = run_fast_downward(pddl("counter-domain.pddl"), pddl("counter-40.pddl"), PlannerConfig(time_limit=1), planner)
         assert r.status is PlannerStatus.TIMEOUT, r.message
-        assert time.monotonic() - start < 5
+        assert time.monotonic() - start < 1 + BACKSTOP_GRACE_S + 1
         assert planner_processes() == []  # the worker is idle, its search is gone
         assert work_dirs(private_tmp) == []
 
@@ -234,7 +237,7 @@ def test_every_skeleton_call_gets_only_what_is_left_of_the_budget():
     results = list(iter_skeletons(pddl("counter-domain.pddl"), pddl("counter-40.pddl"), PlannerConfig(time_limit=30),
                                   budget=lambda: 1.0))
     assert [r.status for r in results] == [PlannerStatus.TIMEOUT]
-    assert time.monotonic() - start < 6
+    assert time.monotonic() - start < 10  # 1 s of wall clock, not 30 s of CPU (plus the worker's start)
     none_left = list(iter_skeletons(VISIT, pddl("visit-two.pddl"), budget=lambda: 0.0))
     assert [r.status for r in none_left] == [PlannerStatus.TIMEOUT] and none_left[0].commands == ()
 

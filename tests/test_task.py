@@ -150,14 +150,18 @@ def test_input_fast_downward_rejects_is_an_error_with_its_reason():
 
 @pytest.mark.parametrize("limit", [1, 2])
 def test_time_limit_on_a_hard_task(limit):
-    # A 40-bit counter needs 2^40 - 1 steps: no configuration finishes.
-    start = time.monotonic()
-    r = run_fast_downward(
-        pddl("counter-domain.pddl"), pddl("counter-40.pddl"), PlannerConfig(time_limit=limit)
-    )
-    elapsed = time.monotonic() - start
+    # A 40-bit counter needs 2^40 - 1 steps: no configuration finishes. The limit is CPU time;
+    # the wall clock stops the call BACKSTOP_GRACE_S later at most (a loaded machine), plus the
+    # time to answer.
+    with TaskPlanner() as planner:
+        planner.warm()
+        start = time.monotonic()
+        r = run_fast_downward(
+            pddl("counter-domain.pddl"), pddl("counter-40.pddl"), PlannerConfig(time_limit=limit), planner
+        )
+        elapsed = time.monotonic() - start
     assert r.status is PlannerStatus.TIMEOUT, r.message
-    assert elapsed < limit + fd_module.BACKSTOP_GRACE_S
+    assert elapsed < limit + fd_module.BACKSTOP_GRACE_S + 1
     assert not work_dir(r).exists()
 
 

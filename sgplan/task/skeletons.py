@@ -26,6 +26,7 @@ forbidden plan names are moved from the problem's ``:objects`` to the domain's `
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
@@ -148,6 +149,23 @@ def _fits(task: _Task, kind: SExpr | None, wanted: SExpr | None) -> bool:
         seen.add(t)
         t = task.parents.get(t)
     return False
+
+
+def _objects_only(problem_pddl: str) -> str:
+    """The problem reduced to its ``(:objects ...)`` section: all that checking a plan needs from
+    it, and a small part of a direct-encoding problem (whose facts run to megabytes)."""
+    m = re.search(r"\(\s*:objects\b", problem_pddl, flags=re.IGNORECASE)
+    if m is None or ";" in problem_pddl[: m.start()]:  # a comment could hide a parenthesis
+        return problem_pddl
+    depth = 0
+    for i in range(m.start(), len(problem_pddl)):
+        c = problem_pddl[i]
+        if c == ";":
+            return problem_pddl
+        depth += (c == "(") - (c == ")")
+        if depth == 0:
+            return f"(define (problem objects) {problem_pddl[m.start():i + 1]})"
+    return problem_pddl
 
 
 def plan_violation(task: _Task, plan: Sequence[GroundAction]) -> str | None:
@@ -416,11 +434,14 @@ def iter_skeletons(
         with TaskPlanner() as own:
             yield from iter_skeletons(domain_pddl, problem_pddl, config, max_skeletons, planner=own, budget=budget, distinct=distinct)
         return
-    task = _parse_task(domain_pddl, problem_pddl)  # once: checks every plan, forbids found ones
+    checker = _parse_task(domain_pddl, _objects_only(problem_pddl))  # checks every plan
+    task: _Task | None = None  # the whole task, parsed once there is a plan to forbid
     found: list[tuple[GroundAction, ...]] = []
     while len(found) < max_skeletons:
-        domain, problem = _forbid(task, found, distinct) if found else (domain_pddl, problem_pddl)
-        result = _call(task, domain, problem, config, planner, budget)
+        if found and task is None:
+            task = _parse_task(domain_pddl, problem_pddl)
+        domain, problem = _forbid(task, found, distinct) if task is not None else (domain_pddl, problem_pddl)
+        result = _call(checker, domain, problem, config, planner, budget)
         if result.status is PlannerStatus.SOLVED:
             assert result.plan is not None
             if result.plan in found:  # the compilation must exclude it: a bug, not bad input
