@@ -17,6 +17,7 @@ paths to import sgplan and the translator from) so that its start-up stays short
 from __future__ import annotations
 
 import json
+import math
 import os
 import resource
 import shutil
@@ -166,17 +167,11 @@ class Worker:
         finally:
             procs.kill_all_children()
 
-    def fast(self, req: dict[str, Any], work: Path, search_args: list[str]) -> dict[str, Any]:
+    def fast(self, req: dict[str, Any], work: Path, commands: list[list[str]]) -> dict[str, Any]:
         """Translate here, then search; CPU ``time_limit`` for both together (as the driver's
         overall limit), ``wall_limit`` seconds of wall clock for the whole call."""
         start = time.monotonic()
         limit, wall, mem = float(req["time_limit"]), float(req["wall_limit"]), int(req["memory_limit_mb"])
-        binary = Path(req["driver"]).parent / "builds" / "release" / "bin" / "downward"
-        search_argv = [str(binary), *search_args, "--internal-plan-file", "plan"]
-        self.client.send({"event": "started", "work": str(work), "commands": [
-            [sys.executable, "-m", "fast_downward.translate", "domain.pddl", "problem.pddl", "--sas-file", "output.sas"],
-            search_argv + ["<", "output.sas"],
-        ]})
         done = translate(work, limit, wall, mem, 0)
         t_translate = time.monotonic() - start
         self.retire = done.retire
@@ -186,6 +181,7 @@ class Worker:
             rc = done.returncode
             return {**reply, "rc": OUT_OF_TIME if rc == 0 else rc, "wall_killed": done.wall_killed or wall_left <= 0,
                     "out": _tail(work / "translate.out"), "err": _tail(work / "translate.err")}
+        search_argv = commands[1][: commands[1].index("<")]
         sdone = self._run(procs.spawn(search_argv, work, work / "output.sas", "search", cpu_left, mem), wall_left)
         if sdone is None:
             return {"cancelled": True}
@@ -197,20 +193,32 @@ class Worker:
                 "t_search": time.monotonic() - start - t_translate, "plan": plan, "plan_error": plan_error,
                 "out": _tail(work / "search.out"), "err": _tail(work / "search.err")}
 
-    def driver(self, req: dict[str, Any], work: Path) -> dict[str, Any]:
+    def driver(self, req: dict[str, Any], work: Path, commands: list[list[str]]) -> dict[str, Any]:
         limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
-        argv = [sys.executable, req["driver"], "--overall-time-limit", f"{max(1, int(-(-limit // 1)))}s",
-                "--overall-memory-limit", f"{mem}M", "--plan-file", "plan", "--sas-file", "output.sas"]
-        files = ["domain.pddl", "problem.pddl"]
-        argv += files + ["--search", req["search"]] if "(" in req["search"] else ["--alias", req["search"], *files]
-        self.client.send({"event": "started", "work": str(work), "commands": [argv]})
         # The driver sets its own limits on its components; ours (looser) bound the driver itself.
-        done = self._run(_fork(_exec_child, work, "driver", argv, limit + 5, mem + 512, None), float(req["wall_limit"]))
+        done = self._run(_fork(_exec_child, work, "driver", commands[0], limit + 5, mem + 512, None), float(req["wall_limit"]))
         if done is None:
             return {"cancelled": True}
         plan, plan_error = _plan_text(work / "plan")
         return {"stage": "driver", "rc": done.returncode, "wall_killed": done.wall_killed, "plan": plan,
                 "plan_error": plan_error, "out": _tail(work / "driver.out"), "err": _tail(work / "driver.err")}
+
+    def _commands(self, req: dict[str, Any]) -> tuple[bool, list[list[str]]]:
+        """(fast, the command lines of the call), relative to its directory."""
+        driver = Path(req["driver"])
+        search_args = self._search_args(driver, req["search"]) if req["fast"] else None
+        if search_args is not None:
+            binary = driver.parent / "builds" / "release" / "bin" / "downward"
+            return True, [
+                [sys.executable, "-m", "fast_downward.translate", "domain.pddl", "problem.pddl", "--sas-file", "output.sas"],
+                [str(binary), *search_args, "--internal-plan-file", "plan", "<", "output.sas"],
+            ]
+        limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
+        argv = [sys.executable, str(driver), "--overall-time-limit", f"{max(1, math.ceil(limit))}s",
+                "--overall-memory-limit", f"{mem}M", "--plan-file", "plan", "--sas-file", "output.sas"]
+        files = ["domain.pddl", "problem.pddl"]
+        argv += files + ["--search", req["search"]] if "(" in req["search"] else ["--alias", req["search"], *files]
+        return False, [argv]
 
     def handle(self, req: dict[str, Any]) -> dict[str, Any]:
         cpu = _cpu()
@@ -218,15 +226,14 @@ class Worker:
         return {**reply, "cpu": _cpu() - cpu}
 
     def _handle(self, req: dict[str, Any]) -> dict[str, Any]:
+        fast, commands = self._commands(req)
         work = Path(tempfile.mkdtemp(prefix="sgplan-fd-"))
         try:
+            # Named to the client first: if this worker dies from here on, the client removes it.
+            self.client.send({"event": "started", "work": str(work), "commands": commands})
             (work / "domain.pddl").write_text(req["domain"])
             (work / "problem.pddl").write_text(req["problem"])
-            driver = Path(req["driver"])
-            search_args = self._search_args(driver, req["search"]) if req["fast"] else None
-            if search_args is None:
-                return self.driver(req, work)
-            return self.fast(req, work, search_args)
+            return self.fast(req, work, commands) if fast else self.driver(req, work, commands)
         finally:
             shutil.rmtree(work, ignore_errors=True)
 
@@ -272,13 +279,18 @@ def _warm_up() -> None:
         from fast_downward.translate import main as fd_main, options
     except ImportError:
         return  # driver requests still work; a fast request reports the import error itself
-    with tempfile.TemporaryDirectory(prefix="sgplan-fd-") as tmp:
-        work = Path(tmp)
-        (work / "d.pddl").write_text(_WARM_DOMAIN)
-        (work / "p.pddl").write_text(_WARM_PROBLEM)
-        options.set_options([str(work / "d.pddl"), str(work / "p.pddl"), "--sas-file", str(work / "o.sas")])
+    # In memory files (no directory that a kill during start-up could leave behind).
+    fds = [os.memfd_create(name) for name in ("domain.pddl", "problem.pddl", "output.sas")]
+    try:
+        os.write(fds[0], _WARM_DOMAIN.encode())
+        os.write(fds[1], _WARM_PROBLEM.encode())
+        domain, problem, sas = (f"/proc/self/fd/{fd}" for fd in fds)
+        options.set_options([domain, problem, "--sas-file", sas])
         with redirect_stdout(io.StringIO()):
             fd_main.main()
+    finally:
+        for fd in fds:
+            os.close(fd)
 
 
 def main() -> None:
