@@ -12,7 +12,7 @@ import networkx as nx
 import pddl
 import pytest
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from pddl.parser.problem import ProblemParser, ProblemTransformer
 
@@ -20,7 +20,7 @@ from sgplan.task import locate_driver
 from sgplan.compile import CompiledTask, Feedback, compile_problem, decode, pddl_name
 from sgplan.compile.names import NAME_RE, SymbolMap
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import format_goal, parse_goal, sample_goal
+from sgplan.goals import format_goal, parse_goal, places_of, sample_goal
 from sgplan.problem import Problem, Robot, load_problem
 from sgplan.scene.native import scene_from_dict
 
@@ -347,6 +347,8 @@ def test_relaxed_plan_joins_into_a_valid_direct_plan(tmp_path_factory, case):
         return
     susp = [o for o, (i, j) in objects if f"P{i}_{j}" in reach]
     goal = sample_goal(scene, susp, "P0_0", clauses, 2, seed, kinds=("visit", "inspect"))  # no avoid literal
+    # a place cut off from the start makes the direct task unsolvable: nothing to carry over
+    assume(set(places_of(goal)) <= reach)
     prob = problem(scene, format_goal(goal), susp)
     relaxed = compile_problem(prob, "relaxed")
     direct = compile_problem(prob, "direct", objects=relaxed.objects)
