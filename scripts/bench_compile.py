@@ -1,6 +1,6 @@
 """Compile-time benchmark: relaxed (3,3) goals and the direct encoding on the city map.
 
-    /work/venv/bin/python scripts/bench_compile.py [--goals 20] [--seed 0]
+    python scripts/bench_compile.py [--goals 20] [--seed 0]
 
 Uses problems/city.problem.json when present (else the city generator, else a 134x134 grid),
 samples 20 seeded (3 clauses x 3 literals) goals, and prints the median relaxed compile time

@@ -3,7 +3,7 @@
 Mid level: median A* time (place search incl. blocked-border marking) over random pairs.
 Low level: median trajectory time (corridor, shortcut, OMPL repair) for ~1 km routes.
 
-    /work/venv/bin/python scripts/bench_motion.py [--seed 1] [--pairs 100] [--long 20] [--json]
+    python scripts/bench_motion.py [--seed 1] [--pairs 100] [--long 20] [--json]
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Benchmark `sgplan.render.render` on a scene or problem; prints the median of a few runs.
 
-    /work/venv/bin/python scripts/bench_render.py [problems/city.problem.json] [--repeat 3]
+    python scripts/bench_render.py [problems/city.problem.json] [--repeat 3]
 """
 
 from __future__ import annotations

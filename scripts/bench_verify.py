@@ -4,7 +4,7 @@ The path: a shortest place-graph route from the robot start across the scene, th
 centroids, over edges whose straight segment is clear of objects and hazards (checked here with
 plain shapely, not with the verifier), so the verifier replays every segment.
 
-    /work/venv/bin/python scripts/bench_verify.py [problems/city.problem.json] [--repeat 7]
+    python scripts/bench_verify.py [problems/city.problem.json] [--repeat 7]
 """
 
 from __future__ import annotations
