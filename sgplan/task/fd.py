@@ -1,10 +1,11 @@
 """Run the real Fast Downward planner (PyPI ``up-fast-downward``) on PDDL text.
 
 Calls go through a planner worker (``sgplan.task.worker``, via ``TaskPlanner``) that imported the
-translator once: per call it translates in a fresh forked child and runs the ``downward`` search
-binary as its own process, each in the call's private directory under CPU and memory limits, so a
-call costs milliseconds instead of the driver's start-up. With a driver given (``--planner``), or
-an alias the driver resolves to a portfolio, the worker runs ``fast-downward.py`` itself.
+translator once: per call it translates in the worker process itself and runs the ``downward``
+search binary as its own process, each in the call's private directory under CPU and memory
+limits, so a call costs milliseconds instead of the driver's start-up. With a driver given
+(``--planner``), or an alias the driver resolves to a portfolio, the worker runs
+``fast-downward.py`` itself.
 """
 
 from __future__ import annotations
