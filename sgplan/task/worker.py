@@ -61,14 +61,14 @@ class _Client:
             data = data[os.write(1, data):]
 
 
-def _aliases(downward_dir: Path) -> tuple[dict[str, list[str]], set[str]]:
-    """The driver's search aliases and portfolio names, read from its own ``driver/aliases.py``."""
+def _aliases(downward_dir: Path) -> dict[str, list[str]]:
+    """The driver's search aliases, read from its own ``driver/aliases.py``."""
     sys.path.insert(0, str(downward_dir))
     try:
         from driver import aliases  # type: ignore[import-not-found]
     finally:
         sys.path.remove(str(downward_dir))
-    return dict(aliases.ALIASES), set(aliases.PORTFOLIOS)
+    return dict(aliases.ALIASES)
 
 
 def _redirect(work: Path, name: str, stdin: Path | None = None) -> None:
@@ -146,7 +146,7 @@ def _plan_text(plan_file: Path) -> tuple[str | None, str | None]:
 class Worker:
     def __init__(self) -> None:
         self.client = _Client()
-        self.aliases: dict[Path, tuple[dict[str, list[str]], set[str]]] = {}
+        self.aliases: dict[Path, dict[str, list[str]]] = {}
         self.retire = False  # set after a call that hit a limit or grew the heap: exit after it
 
     def _search_args(self, driver: Path, search: str) -> list[str] | None:
@@ -156,7 +156,7 @@ class Worker:
             return ["--search", search]
         if driver.parent not in self.aliases:
             self.aliases[driver.parent] = _aliases(driver.parent)
-        table, _portfolios = self.aliases[driver.parent]
+        table = self.aliases[driver.parent]
         if search not in table:
             return None
         return [x.replace(" ", "").replace("\n", "") for x in table[search]]
