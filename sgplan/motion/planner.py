@@ -173,11 +173,15 @@ class MotionPlanner:
                 )
         q = _Query(start, goal, self.pieces.cuts(hz, forbidden, carried), self._places_at(start, forbidden), self._places_at(goal, forbidden),
                    {self.index.pos[p] for p in forbidden if p in self.index.pos})
-        fp = self.pieces
-        chain = fp.chain(fp.ends(start, q.src, q.cuts), fp.ends(goal, q.dst, q.cuts), goal, q.cuts, q.banned)
+        chain = self._chain(q, q.cuts)
         if chain is None:
             return replace(self._why_not(q), time_mid=time.perf_counter() - t0)
         return self._follow(q, chain, t0)
+
+    def _chain(self, q: _Query, cuts: Cuts, excluded: frozenset[Node] = frozenset()) -> list[Node] | None:
+        """Cheapest piece chain from the start's pieces to the goal's under `cuts`."""
+        fp = self.pieces
+        return fp.chain(fp.ends(q.start, q.src, cuts), fp.ends(q.goal, q.dst, cuts), q.goal, cuts, q.banned, excluded)
 
     def _why_not(self, q: _Query) -> MotionResult:
         """No piece chain: name the hazards that close the way, or say what else does.
@@ -186,7 +190,7 @@ class MotionPlanner:
         (no place path does)."""
         fp, idx = self.pieces, self.index
         bare = q.cuts.without_hazards()
-        chain = fp.chain(fp.ends(q.start, q.src, bare), fp.ends(q.goal, q.dst, bare), q.goal, bare, q.banned)
+        chain = self._chain(q, bare)
         if chain is not None:
             seq = _places(chain)
             base = self._base(seq, q.banned, q.cuts.forbidden, q.cuts.carried)
@@ -196,7 +200,7 @@ class MotionPlanner:
         # Other poses of the same places may still be connected: then the samples are to blame.
         anywhere = fp.chain(fp.every_piece(q.src, bare, q.start), fp.every_piece(q.dst, bare, q.goal), q.goal, bare, q.banned)
         empty = bare.without_objects()
-        free_seq = fp.chain(fp.ends(q.start, q.src, empty), fp.ends(q.goal, q.dst, empty), q.goal, empty, q.banned)
+        free_seq = self._chain(q, empty)
         if free_seq is None:
             return MotionResult(False, reason="no place path")
         names = tuple(idx.ids[i] for i in _places(free_seq))
@@ -205,7 +209,7 @@ class MotionPlanner:
     def _follow(self, q: _Query, chain: list[Node], t0: float) -> MotionResult:
         """Build the trajectory along the chain; when the low level fails on a piece, exclude
         that piece and search again (each round removes one piece, so this ends)."""
-        fp, idx = self.pieces, self.index
+        idx = self.index
         excluded: set[Node] = set()
         tried: list[tuple[str, ...]] = []
         t_mid = time.perf_counter() - t0
@@ -225,7 +229,7 @@ class MotionPlanner:
                 break
             excluded.add(low.bad)
             tm = time.perf_counter()
-            nxt = fp.chain(fp.ends(q.start, q.src, q.cuts), fp.ends(q.goal, q.dst, q.cuts), q.goal, q.cuts, q.banned, frozenset(excluded))
+            nxt = self._chain(q, q.cuts, frozenset(excluded))
             t_mid += time.perf_counter() - tm
             if nxt is None:
                 break
