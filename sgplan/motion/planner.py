@@ -197,12 +197,11 @@ class MotionPlanner:
             blockers = find_blockers(base, q.cuts.hazards, q.start, q.goal)
             names = tuple(idx.ids[i] for i in seq)
             return MotionResult(False, places=names, reason="blocked", blockers=blockers, tried=(names,))
-        # Other poses of the same places may still be connected: then the samples are to blame.
-        anywhere = fp.chain(fp.every_piece(q.src, bare, q.start), fp.every_piece(q.dst, bare, q.goal), q.goal, bare, q.banned)
-        empty = bare.without_objects()
-        free_seq = self._chain(q, empty)
+        free_seq = self._chain(q, bare.without_objects())
         if free_seq is None:
             return MotionResult(False, reason="no place path")
+        # Other poses of the same places may still be connected: then the samples are to blame.
+        anywhere = fp.chain(fp.every_piece(q.src, bare, q.start), fp.every_piece(q.dst, bare, q.goal), q.goal, bare, q.banned)
         names = tuple(idx.ids[i] for i in _places(free_seq))
         return MotionResult(False, places=names, reason="blocked", tried=(names,), cut_off=anywhere is not None)
 
