@@ -10,6 +10,10 @@ import math
 import random
 from collections.abc import Mapping
 
+import shapely
+from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
+
 from sgplan.motion.freespace import Obstacle, object_obstacle, point_free
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
@@ -202,18 +206,14 @@ def placements(
     return [(stand, spot) for _s, stand, spot in scored[:n]]
 
 
-def _borders(scene: SceneGraph, place_id: str):  # type: ignore[no-untyped-def]
-    import shapely
-
+def _borders(scene: SceneGraph, place_id: str) -> BaseGeometry:
     poly = scene.place(place_id).polygon
     parts = [poly.boundary.intersection(scene.place(nb).polygon.buffer(1e-6)) for nb in scene.neighbors(place_id)]
     return shapely.union_all(parts)  # empty for a place without neighbours
 
 
-def _spot_free(scene: SceneGraph, object_id: str, poly, spot: XY, placed: Placed) -> bool:  # type: ignore[no-untyped-def]
+def _spot_free(scene: SceneGraph, object_id: str, poly: Polygon, spot: XY, placed: Placed) -> bool:
     """The object at `spot`: centre in the place, outline in traversable space, no overlap."""
-    import shapely
-
     if not poly.contains(_pt(spot)):
         return False
     shape = scene.object(object_id).outline_at(spot)
@@ -227,7 +227,7 @@ def _spot_free(scene: SceneGraph, object_id: str, poly, spot: XY, placed: Placed
     return all(o == object_id or scene.object(o).outline_at(at).distance(shape) > margin for o, at in placed.items())
 
 
-def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, hazards: Mapping[str, float], held: frozenset[str], placed: Placed, forbidden: frozenset[str], rng: random.Random, tries: int = 12) -> XY | None:  # type: ignore[no-untyped-def]
+def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, hazards: Mapping[str, float], held: frozenset[str], placed: Placed, forbidden: frozenset[str], rng: random.Random, tries: int = 12) -> XY | None:
     """A free robot position within reach of `spot` and clear of the object put there
     (`placed` already holds it at `spot`; the hand no longer does)."""
     r_in = _inner(scene, robot, object_id)
