@@ -394,7 +394,7 @@ def _overlap(a: SceneObject, pa: XY, b: SceneObject, pb: XY, tol: float) -> bool
         return math.dist(pa, pb) < a.radius + b.radius - tol
     ga = a.shape_at(pa).buffer(a.clearance(0.0) - tol)
     gb = b.shape_at(pb).buffer(b.clearance(0.0))
-    return bool(ga.intersects(gb)) and not ga.is_empty
+    return bool(ga.intersects(gb))  # an empty ga (shrunk away by the tolerance) meets nothing
 
 
 def _true_atoms(rep: _Replay) -> set[Any]:
