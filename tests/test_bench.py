@@ -137,13 +137,20 @@ def _count(db: Path) -> int:
 
 def test_sigkill_then_resume_keeps_every_finished_trial_exactly_once(tmp_path: Path) -> None:
     db = tmp_path / "b.sqlite"
+    scratch = tmp_path / "tmp"  # the bench's temporary directories, to see that none outlives it
+    scratch.mkdir()
     proc = subprocess.Popen([sys.executable, "-m", "sgplan.cli", "bench", "run", "complexity", "--quick", "--db", str(db)],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "TMPDIR": str(scratch)})
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and _count(db) < 2:
         time.sleep(0.2)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    gone = time.monotonic() + 10
+    while time.monotonic() < gone and any(scratch.iterdir()):
+        time.sleep(0.1)
+    assert not any(scratch.iterdir()), sorted(p.name for p in scratch.iterdir())
     finished = {r["key"]: r for r in rows(db)}
     assert 2 <= len(finished) < 6, "the kill should land mid-run"
     r = bench("run", "complexity", "--quick", "--db", str(db))

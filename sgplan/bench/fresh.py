@@ -21,6 +21,7 @@ import importlib.util
 import os
 import pickle
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -73,7 +74,7 @@ def run_fresh(fn: Callable[..., Any] | str, kwargs: Mapping[str, Any] | None = N
         # kwargs are pickled apart: the child unpickles them once it has the caller's import path
         inp.write_bytes(pickle.dumps((target_name(fn), pickle.dumps(dict(kwargs or {})), limits.memory_mb, list(sys.path))))
         t0 = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "sgplan.bench.fresh", str(inp), str(out)],
+        proc = subprocess.Popen([sys.executable, "-m", "sgplan.bench.fresh", str(inp), str(out), str(os.getpid())],
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                 start_new_session=True)
         try:
@@ -106,12 +107,22 @@ def _collect(out: Path, code: int, wall: float, stderr: str) -> Measured:
 
 
 # --- the child side ---------------------------------------------------------------------
-def _die_with_parent() -> None:
-    # Linux: SIGKILL this process when the bench that started it dies (even by SIGKILL).
+def _die_with_parent(workdir: Path, parent: int) -> None:
+    """Linux: end this process when the bench that started it dies (even by SIGKILL). The signal
+    is SIGTERM, not SIGKILL, so that the child first removes the working directory its dead
+    parent can no longer remove, then kills its own process group (it leads it)."""
+
+    def orphaned(_signum: int, _frame: object) -> None:
+        shutil.rmtree(workdir, ignore_errors=True)
+        os.killpg(0, signal.SIGKILL)
+
+    signal.signal(signal.SIGTERM, orphaned)
     try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except OSError:
         pass  # not Linux: an orphan still ends at its own time limit
+    if os.getppid() != parent:  # the bench died before the signal was armed
+        orphaned(signal.SIGTERM, None)
 
 
 def _load(target: str) -> Callable[..., Any]:
@@ -146,8 +157,8 @@ def peak_mb() -> float:
     return max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, children)
 
 
-def _child(inp: Path, out: Path) -> int:
-    _die_with_parent()
+def _child(inp: Path, out: Path, parent: int) -> int:
+    _die_with_parent(inp.parent, parent)
     target, kwargs_pickle, memory_mb, path = pickle.loads(inp.read_bytes())
     sys.path[:] = path  # the caller's import path: its own modules (tests, scripts) import here too
     kwargs = pickle.loads(kwargs_pickle)
@@ -168,4 +179,4 @@ def _child(inp: Path, out: Path) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(_child(Path(sys.argv[1]), Path(sys.argv[2])))
+    sys.exit(_child(Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])))
