@@ -56,15 +56,13 @@ class Spec:
 
 # --- sampling (parent) ------------------------------------------------------------------------
 def clear_start(prob: Any, rng: random.Random) -> tuple[float, float] | None:
-    from sgplan.motion.freespace import point_free
+    from sgplan.bench.realcases import clear_start as draw_start
+    from sgplan.errors import GoalError
 
-    places = [p for p in prob.scene.places if p.traversable]
-    for _ in range(2000):
-        x0, y0, x1, y1 = rng.choice(places).polygon.bounds
-        xy = (rng.uniform(x0, x1), rng.uniform(y0, y1))
-        if prob.scene.place_at(*xy) is not None and point_free(prob.scene, prob.robot, xy, hazards=prob.suspicious):
-            return xy
-    return None
+    try:
+        return draw_start(prob.scene, prob.robot, rng, hazards=prob.suspicious, tries=2000)
+    except GoalError:
+        return None
 
 
 def has_free_point(prob: Any, place: str, n: int = 25) -> bool:

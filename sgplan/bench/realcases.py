@@ -9,6 +9,7 @@ object, then a visit/avoid DNF goal from that start's place. Everything is repro
 from __future__ import annotations
 
 import random
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,16 +30,18 @@ class RealCase:
     goal: str
 
 
-def clear_start(scene: SceneGraph, robot: Robot, rng: random.Random) -> XY:
-    """A uniformly drawn point of a random traversable place where the robot touches no object."""
+def clear_start(scene: SceneGraph, robot: Robot, rng: random.Random, hazards: Mapping[str, float] = {},
+                tries: int = START_TRIES) -> XY:
+    """A uniformly drawn point of a random traversable place where the robot touches no object
+    (nor, given `hazards`, any hazard disk)."""
     places = [p for p in scene.places if p.traversable]
-    for _ in range(START_TRIES):
+    for _ in range(tries):
         poly = rng.choice(places).polygon
         x0, y0, x1, y1 = poly.bounds
         xy = (rng.uniform(x0, x1), rng.uniform(y0, y1))
-        if scene.place_at(*xy) is not None and point_free(scene, robot, xy, hazards={}):
+        if scene.place_at(*xy) is not None and point_free(scene, robot, xy, hazards=hazards):
             return xy
-    raise GoalError(f"scene {scene.name!r}: no clear start found in {START_TRIES} draws")
+    raise GoalError(f"scene {scene.name!r}: no clear start found in {tries} draws")
 
 
 def sample_cases(scene: SceneGraph, n: int, seed: int, radius: float = 0.2, clauses: int = 2, literals: int = 2) -> list[RealCase]:
