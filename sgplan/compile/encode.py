@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from shapely.geometry import Point
+from shapely.geometry.base import BaseGeometry
 
 from sgplan.compile.names import START_POSE, SymbolMap, pddl_name
 from sgplan.compile.pddl import ENCODINGS, domain_requirements, domain_text, format_formula, problem_text
@@ -51,6 +52,7 @@ def _kept_objects(problem: Problem, goal: Formula, objects: str | Sequence[str],
 
 
 _HAND_REASONS = ("static:PlacePose", "static:ObjectAtPlace")
+_Near = tuple[BaseGeometry, float]  # a pose's geometry and the distance within which places reach it
 
 
 @dataclass(frozen=True)
@@ -175,7 +177,7 @@ def _symbols_and_init(
     O = lambda o: syms.add("object", o)  # noqa: E731
     init: list[tuple[str, ...]] = [("AtPose", START_POSE), ("PoseIn", START_POSE, P(start)), ("VisitedPlace", P(start))]
     init += [("PoseIn", q, P(p)) for p, q in place_pose.items()]
-    special: dict[str, tuple[str, ...]] = {}  # pose -> places a direct move may come from
+    special: dict[str, _Near] = {}  # pose -> where a direct move may come from (places near it)
     for o in kept_objs:
         O(o)
         if o in problem.suspicious:
@@ -183,14 +185,14 @@ def _symbols_and_init(
         if o in problem.suspicious or problem.domain == "inspection":
             q = syms.pose("inspect-pose", o, "inspect", None, o)
             init.append(("InspectPose", O(o), q))
-            special[q] = _places_near(problem, Point(problem.scene.object_index[o].xy), problem.robot.inspect_range)
+            special[q] = (Point(problem.scene.object_index[o].xy), problem.robot.inspect_range)
     init += _hand_facts(problem, hand, syms, special)
     init += [("HomeBase", P(h)) for h in dict.fromkeys(problem.home)]
     init += _motion_facts(problem, syms, place_pose, special, encoding, feedback)
     return syms, init
 
 
-def _hand_facts(problem: Problem, hand: _Hand, syms: _Symbols, special: dict[str, tuple[str, ...]]) -> list[tuple[str, ...]]:
+def _hand_facts(problem: Problem, hand: _Hand, syms: _Symbols, special: dict[str, _Near]) -> list[tuple[str, ...]]:
     """The hand starts empty; each movable object has a grasp pose and one pose per target."""
     if problem.domain != "retrieval":
         return []
@@ -199,21 +201,17 @@ def _hand_facts(problem: Problem, hand: _Hand, syms: _Symbols, special: dict[str
     for o, home in hand.start.items():
         ob = syms.add("object", o)
         qg = syms.pose("grasp-pose", o, "grasp", None, o)
-        special[qg] = _places_near(problem, Point(problem.scene.object_index[o].xy), reach)
+        special[qg] = (Point(problem.scene.object_index[o].xy), reach)
         facts += [("Movable", ob), ("GraspPose", ob, qg), ("ObjectAtPlace", ob, syms.add("place", home))]
         for p in hand.targets[o]:
             qp = syms.pose("put-pose", f"{o}@{p}", "put", p, o)
-            special[qp] = _places_near(problem, problem.scene.place_index[p].polygon, reach)
+            special[qp] = (problem.scene.place_index[p].polygon, reach)
             facts.append(("PlacePose", ob, syms.add("place", p), qp))
     return facts
 
 
-def _places_near(problem: Problem, geom, distance: float) -> tuple[str, ...]:  # type: ignore[no-untyped-def]
-    return tuple(p.id for p in problem.scene.places_near(geom, distance))
-
-
 def _motion_facts(
-    problem: Problem, syms: _Symbols, place_pose: Mapping[str, str], special: Mapping[str, Sequence[str]], encoding: str, feedback: Feedback
+    problem: Problem, syms: _Symbols, place_pose: Mapping[str, str], special: Mapping[str, _Near], encoding: str, feedback: Feedback
 ) -> list[tuple[str, ...]]:
     """Blocks facts learnt so far, and MotionFailed (relaxed) or the Motion graph (direct)."""
 
@@ -232,7 +230,7 @@ def _motion_facts(
     return init + [("Motion", a, b) for a, b in motions if (a, b) not in failed]
 
 
-def _direct_motions(problem: Problem, place_pose: Mapping[str, str], special: Mapping[str, Sequence[str]]) -> list[tuple[str, str]]:
+def _direct_motions(problem: Problem, place_pose: Mapping[str, str], special: Mapping[str, _Near]) -> list[tuple[str, str]]:
     """Motion facts of the direct encoding, both directions, without repeats: along place-graph
     edges, and between each inspection, grasp or placement pose and the places near it."""
     scene = problem.scene
@@ -251,8 +249,8 @@ def _direct_motions(problem: Problem, place_pose: Mapping[str, str], special: Ma
     for nb in scene.graph.adj[start]:
         if nb in place_pose:
             both(START_POSE, place_pose[nb])
-    for qs, near in special.items():
-        for p in near:
+    for qs, (geom, distance) in special.items():  # the places near are looked up here: relaxed needs none
+        for p in (pl.id for pl in scene.places_near(geom, distance)):
             if p in place_pose:
                 both(qs, place_pose[p])
                 if p == start:
