@@ -8,6 +8,11 @@ from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import scene_from_dict
 
 
+def rect(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
+    """The axis-aligned rectangle [x0, x1] × [y0, y1] as a polygon ring, counter-clockwise."""
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
 def grid_scene(
     w: int,
     h: int,
@@ -23,7 +28,7 @@ def grid_scene(
             if (i, j) in skip:
                 continue
             x, y = i * cell, j * cell
-            places.append({"id": pid(i, j), "polygon": [[x, y], [x + cell, y], [x + cell, y + cell], [x, y + cell]]})
+            places.append({"id": pid(i, j), "polygon": rect(x, y, x + cell, y + cell)})
     cells = {(i, j) for i in range(w) for j in range(h)} - set(skip)
     for i, j in sorted(cells):
         for di, dj in ((1, 0), (0, 1)):

@@ -14,15 +14,11 @@ from shapely.geometry import Point
 from sgplan.errors import ProblemError
 from sgplan.plan import FollowPath, Pick, PlaceObject, Plan
 from sgplan.problem import Problem, Robot, problem_from_dict
-from sgplan.scene.native import scene_from_dict
 from sgplan.solve import SolveOptions, solve
 from sgplan.verify import verify_plan
+from scenes import rect
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def rect(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
-    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
 
 
 # Room A (start) with a store room D above it, and a 1 m corridor C to room B. The box M stands
@@ -43,11 +39,6 @@ SCENE = {
         {"id": "H", "label": "box", "position": [3, 1, 0], "radius": 0.2, "place": "A"},
     ],
 }
-
-
-@pytest.fixture(scope="module")
-def scene():  # type: ignore[no-untyped-def]
-    return scene_from_dict(SCENE)
 
 
 def problem(scene, goal: str, movable=("M", "G", "H")) -> Problem:  # type: ignore[no-untyped-def]

@@ -20,10 +20,7 @@ from sgplan.plan import FollowPath, InspectObject, Pick, Plan, PlaceObject, writ
 from sgplan.problem import Problem, Robot, problem_to_dict
 from sgplan.scene.native import scene_from_dict, write_scene
 from sgplan.verify import verify_plan, visited_places
-
-
-def _sq(x0, y0, x1, y1):
-    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+from scenes import rect
 
 
 # A B C in a row along y in [0, 4]; D above A; W (a building, not traversable) above B and C.
@@ -31,11 +28,11 @@ SCENE = {
     "format": "sgplan-scene/1",
     "name": "lshape",
     "places": [
-        {"id": "A", "polygon": _sq(0, 0, 4, 4), "terrain": "road"},
-        {"id": "B", "polygon": _sq(4, 0, 8, 4), "terrain": "road"},
-        {"id": "C", "polygon": _sq(8, 0, 12, 4), "terrain": "sidewalk"},
-        {"id": "D", "polygon": _sq(0, 4, 4, 8), "terrain": "grass"},
-        {"id": "W", "polygon": _sq(4, 4, 12, 8), "terrain": "building", "traversable": False},
+        {"id": "A", "polygon": rect(0, 0, 4, 4), "terrain": "road"},
+        {"id": "B", "polygon": rect(4, 0, 8, 4), "terrain": "road"},
+        {"id": "C", "polygon": rect(8, 0, 12, 4), "terrain": "sidewalk"},
+        {"id": "D", "polygon": rect(0, 4, 4, 8), "terrain": "grass"},
+        {"id": "W", "polygon": rect(4, 4, 12, 8), "terrain": "building", "traversable": False},
     ],
     "edges": [["A", "B"], ["B", "C"], ["A", "D"]],
     "objects": [
@@ -44,11 +41,6 @@ SCENE = {
         {"id": "O2", "label": "cone", "position": [1.0, 7.0, 0.0], "radius": 0.2, "place": "D"},
     ],
 }
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return scene_from_dict(SCENE)
 
 
 def problem(scene, goal, start=(1.0, 1.0)):
@@ -294,7 +286,7 @@ def test_cli_bad_input_exit_2(files, which):
 
 
 def test_grid_row_visits_cells_in_order():
-    cells = [{"id": f"G{i}_{j}", "polygon": _sq(i, j, i + 1, j + 1)} for i in range(8) for j in range(3)]
+    cells = [{"id": f"G{i}_{j}", "polygon": rect(i, j, i + 1, j + 1)} for i in range(8) for j in range(3)]
     sc = scene_from_dict({"format": "sgplan-scene/1", "name": "g", "places": cells, "edges": []})
     # y = 1.5 runs through row 1 only; x from 0.5 to 7.5 crosses columns 0..7 left to right
     assert visited_places(sc, [(0.5, 1.5), (7.5, 1.5)]) == [f"G{i}_1" for i in range(8)]
