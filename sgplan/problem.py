@@ -130,9 +130,7 @@ def _mesh_ref(data: dict[str, Any], base: Path) -> MeshRef | None:
         m = {"path": m}
     if not isinstance(m, dict) or not isinstance(m.get("path"), str):
         raise ProblemError(f"mesh must be {{\"path\": FILE, \"floor\": Z}}, got {m!r}")
-    floor = _float(m.get("floor", 0.0), "mesh.floor")
-    if not math.isfinite(floor):
-        raise ProblemError(f"mesh.floor must be finite, got {floor!r}")
+    floor = _float(m.get("floor", 0.0), "mesh.floor")  # finite: _float rejects the rest
     return MeshRef(path=(base / m["path"]).resolve(), floor=floor)
 
 
