@@ -505,8 +505,9 @@ def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Plac
             place = _place_containing(tree, places, x, y)
         corners = _box_corners(a)
         footprint, z_range = None, None
-        if corners is not None and len(_footprint(corners)) >= 3:
-            footprint = _footprint(corners)
+        hull = _footprint(corners) if corners is not None else ()
+        if corners is not None and len(hull) >= 3:
+            footprint = hull
             floor = floors.under(x, y)
             z_range = (float(corners[:, 2].min()) - floor, float(corners[:, 2].max()) - floor)
         out.append(
