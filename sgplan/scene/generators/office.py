@@ -107,7 +107,7 @@ def mesh(scene: SceneGraph):  # type: ignore[no-untyped-def]
     t = WALL * UNIT
     ring = [Box(x0 - t, y0 - t, x1 + t, y0, 0.0, WALL_HEIGHT), Box(x0 - t, y1, x1 + t, y1 + t, 0.0, WALL_HEIGHT),
             Box(x0 - t, y0, x0, y1, 0.0, WALL_HEIGHT), Box(x1, y0, x1 + t, y1, 0.0, WALL_HEIGHT)]
-    lintels = [Box(*p.polygon.bounds[:2], *p.polygon.bounds[2:], *LINTEL) for p in scene.places if p.terrain == "door"]
+    lintels = [Box(*p.polygon.bounds, *LINTEL) for p in scene.places if p.terrain == "door"]
     return to_mesh([floor_plate(scene), *walls, *ring, *lintels, *furniture(scene)])
 
 
