@@ -7,7 +7,9 @@ only, as a solve's first task). ``--sizes`` adds relaxed visit tasks with N plac
 goals, and skeleton enumeration on them (median time per call, distinct as action sets).
 ``--solve NAME`` instead solves ten sampled (3,3) visit/avoid goals on ``problems/NAME`` with
 the relaxed encoding, through the worker and, in turn, with the driver per call (``--planner``):
-the median ``time_total`` of each (the scene loaded once, the worker started before the clock).
+the median ``time_total`` of each (the scene loaded once, the worker started before the clock,
+one motion-level SceneContext per mode kept across the goals, as a caller that solves many goals
+on one scene keeps it; the first goal builds it, inside its time).
 
     python scripts/bench_task.py [--repeat 15] [--sizes 25,100,300] [--k 5]
     python scripts/bench_task.py --solve office
@@ -28,6 +30,7 @@ from dataclasses import replace
 
 from sgplan.compile import compile_problem
 from sgplan.goals import format_goal, sample_goal
+from sgplan.motion import SceneContext
 from sgplan.problem import load_problem
 from sgplan.solve import SolveOptions, solve
 from sgplan.task import PlannerStatus, TaskPlanner, iter_skeletons, locate_driver, run_fast_downward
@@ -117,16 +120,20 @@ def sizes(planner: TaskPlanner, ns: list[int], repeat: int, k: int) -> None:
 def solves(planner: TaskPlanner, name: str, goals: int) -> None:
     problem = load_problem(ROOT / "problems" / f"{name}.problem.json")
     worker, driver = [], []
+    # One context each: the driver's solves must not reuse pieces the worker's just computed.
+    modes = [(SolveOptions(), worker, SceneContext(problem.scene, problem.robot)),
+             (SolveOptions(driver=locate_driver()), driver, SceneContext(problem.scene, problem.robot))]
     for seed in range(goals):
         goal = format_goal(sample_goal(problem.scene, problem.suspicious, problem.start_place.id, 3, 3, seed,
                                        kinds=("visit", "avoid")))
         task = replace(problem, goal=goal)
-        for opts, times in ((SolveOptions(), worker), (SolveOptions(driver=locate_driver()), driver)):
-            plan = solve(task, opts, task_planner=planner).plan
+        for opts, times, context in modes:
+            plan = solve(task, opts, task_planner=planner, context=context).plan
             assert plan.status == "solved", plan.message
             times.append(plan.stats["time_total"])
     w, d = statistics.median(worker), statistics.median(driver)
-    print(f"{name}: relaxed (3,3) solve, median of {goals}: worker {w:.3f} s, driver per call {d:.3f} s ({d / w:.1f}x)")
+    print(f"{name}: relaxed (3,3) solve, median of {goals}: worker {w:.3f} s, driver per call {d:.3f} s ({d / w:.1f}x);"
+          f" first goal (context built) {worker[0]:.3f} s, {driver[0]:.3f} s")
 
 
 def main() -> None:

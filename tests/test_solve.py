@@ -320,3 +320,36 @@ def test_real_hydra_scenes_solve_and_validate(name: str) -> None:
     target = next(pid for pid, d in sorted(hops.items(), key=lambda kv: (-kv[1], kv[0])) if pid != start.id)
     prob = Problem(scene=scene, robot=Robot(start=(*start.centroid, 0.0), radius=robot_r), goal=f"(VisitedPlace {target})")
     _check_solved(prob, solve(prob, FAST))
+
+
+def test_a_scene_context_kept_across_goals_gives_the_same_valid_plans() -> None:
+    """A caller solving many goals on one scene keeps one SceneContext: it changes no plan."""
+    from dataclasses import replace
+
+    from sgplan.goals import format_goal, sample_goal
+    from sgplan.motion import SceneContext
+    from sgplan.problem import load_problem
+
+    base = load_problem(ROOT / "problems" / "office.problem.json")
+    context = SceneContext(base.scene, base.robot)
+    moves = 0
+    for seed in range(4):
+        goal = sample_goal(base.scene, base.suspicious, base.start_place.id, 3, 3, seed, kinds=("visit", "avoid"))
+        prob = replace(base, goal=format_goal(goal))
+        shared = solve(prob, FAST, context=context)
+        _check_solved(prob, shared)
+        assert shared.plan.motion == solve(prob, FAST).plan.motion
+        moves += sum(isinstance(m, FollowPath) for m in shared.plan.motion)
+    assert moves > 0  # the goals made the planner use the shared context
+
+
+def test_a_scene_context_of_another_scene_is_refused() -> None:
+    from sgplan.errors import InputError
+    from sgplan.motion import SceneContext
+
+    prob = Problem(scene=grid_scene(2, 1), robot=Robot(start=centre(0, 0)), goal="(VisitedPlace C1_0)")
+    with pytest.raises(InputError, match="another scene"):
+        solve(prob, FAST, context=SceneContext(grid_scene(2, 1), prob.robot))
+    wider = Robot(start=centre(0, 0), radius=0.5)
+    with pytest.raises(InputError, match="robot body"):
+        solve(prob, FAST, context=SceneContext(prob.scene, wider))

@@ -1,7 +1,8 @@
 """MotionPlanner: mid level (place A*) + low level (shortcut polyline, OMPL repair) + blockers.
 
-The planner object keeps everything that depends only on the scene and the robot (integer
-place graph, object-blocked borders, border geometry) so repeated queries stay cheap.
+Everything that depends only on the scene and the robot (integer place graph, which places
+meet, which objects cut them, pieces and crossings already computed) lives in a SceneContext,
+so repeated queries stay cheap; pass one in to share it with other planners (other solves).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from shapely.geometry.base import BaseGeometry
 
 from sgplan.errors import InputError
 from sgplan.motion.blocking import component_at, find_blockers
+from sgplan.motion.context import SceneContext
 from sgplan.motion.freespace import (
     hazard_obstacles,
     obstacles_near,
@@ -101,6 +103,7 @@ class MotionPlanner:
         ompl_time: float = 1.0,
         state_space: str = "rv2",
         turning_radius: float = 1.0,
+        context: SceneContext | None = None,
     ) -> None:
         if state_space not in STATE_SPACES:
             raise InputError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
@@ -110,21 +113,16 @@ class MotionPlanner:
         self.ompl_time = ompl_time
         self.state_space = state_space
         self.turning_radius = turning_radius
-        self._index: PlaceIndex | None = None
-        self._pieces: FreePieces | None = None
+        self.context = SceneContext(scene, robot) if context is None else context.check(scene, robot)
 
     # --- cached scene structures ---------------------------------------------------------
     @property
     def index(self) -> PlaceIndex:
-        if self._index is None:
-            self._index = PlaceIndex(self.scene)
-        return self._index
+        return self.context.index
 
     @property
     def pieces(self) -> FreePieces:
-        if self._pieces is None:
-            self._pieces = FreePieces(self.index, self.robot)
-        return self._pieces
+        return self.context.pieces
 
     # --- queries -------------------------------------------------------------------------
     def free_at(

@@ -19,7 +19,7 @@ from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Atom, Formula, format_goal, read_goal, substitute
-from sgplan.motion import MotionPlanner, MotionResult
+from sgplan.motion import MotionPlanner, MotionResult, SceneContext
 from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
@@ -138,17 +138,19 @@ def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Acti
 
 def solve(
     problem: Problem, options: SolveOptions = SolveOptions(), progress: Progress | None = None,
-    task_planner: TaskPlanner | None = None,
+    task_planner: TaskPlanner | None = None, context: SceneContext | None = None,
 ) -> SolveResult:
     """Solve `problem`; the returned plan's status is solved, infeasible or timeout.
 
     ``task_planner``: the Fast Downward worker pool to use (a benchmark shares one over many solves);
-    without it the solve starts its own and closes it before returning.
+    without it the solve starts its own and closes it before returning. ``context``: the motion
+    level's structures of the problem's scene (`SceneContext`), kept by a caller that solves
+    several goals on one scene; without it the solve builds what it needs and drops it after.
     """
     if task_planner is None:
         with TaskPlanner() as own:
             own.prestart()  # the worker starts up while the goal is checked and the task compiled
-            return solve(problem, options, progress, own)
+            return solve(problem, options, progress, own, context)
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
     deadline = t0 + options.time_limit
@@ -161,7 +163,8 @@ def solve(
         raise InputError(f"objects must be one of {', '.join(OBJECT_MODES)} or a list of object ids, got {options.objects!r}")
     mode = options.objects if isinstance(options.objects, str) else "explicit"
     base_objects: str | Sequence[str] = {"incremental": "goal", "goal": "goal", "all": "all"}.get(mode, options.objects)  # type: ignore[arg-type]
-    planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time, state_space=options.state_space)
+    planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time,
+                            state_space=options.state_space, context=context)
     stats = _Stats(encoding=options.encoding)
     motion_cache: dict[tuple, MotionResult] = {}  # every motion planned in this solve, failures too
     feedback = Feedback()

@@ -1,0 +1,51 @@
+"""The motion level's per-scene structures, owned by the caller and reused across solves.
+
+Building the integer place graph and the piece graph's scene part (which places meet, which
+objects cut which places) costs about 0.3 s on the city map, more than a whole solve should.
+None of it depends on the goal, so a caller that solves many goals on one scene (a benchmark,
+a robot that replans) builds one `SceneContext` and passes it to every solve; the pieces and
+crossings it computes for one goal's queries serve the next goal's too.
+"""
+
+from __future__ import annotations
+
+from sgplan.errors import InputError
+from sgplan.motion.pieces import FreePieces
+from sgplan.motion.places import PlaceIndex
+from sgplan.problem import Robot
+from sgplan.scene.model import SceneGraph
+
+
+class SceneContext:
+    """PlaceIndex and FreePieces of one scene for one robot body, each built on first use.
+
+    Only the robot's radius and height shape these structures, so problems that differ in the
+    robot's start (or ranges) share a context.
+    """
+
+    def __init__(self, scene: SceneGraph, robot: Robot) -> None:
+        self.scene = scene
+        self.robot = robot
+        self._index: PlaceIndex | None = None
+        self._pieces: FreePieces | None = None
+
+    @property
+    def index(self) -> PlaceIndex:
+        if self._index is None:
+            self._index = PlaceIndex(self.scene)
+        return self._index
+
+    @property
+    def pieces(self) -> FreePieces:
+        if self._pieces is None:
+            self._pieces = FreePieces(self.index, self.robot)
+        return self._pieces
+
+    def fits(self, scene: SceneGraph, robot: Robot) -> bool:
+        return scene is self.scene and (robot.radius, robot.height) == (self.robot.radius, self.robot.height)
+
+    def check(self, scene: SceneGraph, robot: Robot) -> SceneContext:
+        """This context, if it was built for `scene` and a robot of the same body."""
+        if not self.fits(scene, robot):
+            raise InputError("the scene context was built for another scene or robot body")
+        return self
