@@ -135,10 +135,7 @@ class _Geometry:
         """The polygon shrunk by the tolerance: entering it means entering the interior."""
         g = self._deep.get(i)
         if g is None:
-            poly = self.polys[i]
-            g = poly.buffer(-self.tol) if self.tol > 0 else poly
-            if g.is_empty:  # a sliver thinner than the tolerance: fall back to the interior
-                g = poly
+            g = _deep_polygon(self.polys[i], self.tol)
             shapely.prepare(g)
             self._deep[i] = g
         return g
@@ -158,6 +155,21 @@ class _Geometry:
             inter = geom.intersection(d)
             out.append((0.0 if inter.is_empty else float(start.distance(inter)), i))
         return out
+
+
+def _deep_polygon(poly: BaseGeometry, tol: float) -> BaseGeometry:
+    g = poly.buffer(-tol) if tol > 0 else poly
+    return poly if g.is_empty else g  # a sliver thinner than the tolerance: its interior counts
+
+
+def start_visits(scene: SceneGraph, xy: XY, *, tolerance: float = 1e-6) -> list[str]:
+    """Ids of the places visited at time 0: those whose interior (shrunk by the tolerance) holds
+    the start, or, on a shared boundary with no such place, every place covering it. The solver
+    simplifies the goal with exactly these facts."""
+    pt = Point(xy)
+    cand = scene.places_at(*xy)
+    inside = [p.id for p in cand if shapely.relate_pattern(_deep_polygon(p.polygon, tolerance), pt, "T********")]
+    return inside or [p.id for p in cand]
 
 
 def _segments(path: Sequence[XY]) -> list[BaseGeometry]:
@@ -430,10 +442,8 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6) -> Ver
 
     # Time 0: the start place(s) whose interior holds the start; on a shared boundary, the
     # places covering it (the compiler treats the start place as visited in any case).
-    start = Point(st.pos)
-    cand = rep.geo.tree.query(start, predicate="intersects").tolist()
-    at0 = [i for _, i in sorted(rep.geo.entered(start, cand))] or sorted(cand)
-    for i in at0:
+    at0 = set(start_visits(rep.scene, st.pos, tolerance=float(tolerance)))
+    for i in (i for i, p in enumerate(rep.scene.places) if p.id in at0):
         st.visited_set.add(i)
         st.visited.append(i)
 

@@ -10,7 +10,11 @@ import shapely
 
 from sgplan.motion.pieces import MIN_LENGTH, _crossable
 from sgplan.motion.places import PlaceIndex
+from sgplan.plan import Plan
+from sgplan.problem import Problem, Robot
 from sgplan.scene.load import load_scene
+from sgplan.solve import SolveOptions, solve
+from sgplan.verify import start_visits, verify_plan
 
 REAL = Path(__file__).parent / "data" / "real"
 
@@ -57,3 +61,22 @@ def test_crossable_places_of_overlapping_disks_skip_the_overlay() -> None:
     took = time.process_time() - t0
     assert took < 0.6 * overlay, (took, overlay)
 
+
+
+def test_a_start_on_a_shared_vertex_visits_both_places_and_the_other_clause_solves() -> None:
+    """QA defect: b45's places share vertices; a start exactly on one lies in no interior, so
+    the verifier counts both places as visited at time 0 but the solver counted neither. For
+    `(or (not (VisitedPlace B)) (VisitedPlace C))` it planned the empty skeleton for the first
+    clause, the verifier rejected it, and plan forbidding cannot forbid an empty plan: the solve
+    said `infeasible` although visiting C is a plan."""
+    scene = load_scene(REAL / "b45_mesh_places.json")
+    a, b = scene.place_index["P754"].polygon, scene.place_index["P2410"].polygon
+    corner = min(set(a.exterior.coords) & set(b.exterior.coords), key=lambda c: (c[0] - 2.13) ** 2 + (c[1] + 2.37) ** 2)
+    robot = Robot(start=(corner[0], corner[1], 0.0), radius=0.2)
+    problem = Problem(scene=scene, robot=robot, goal="(or (not (VisitedPlace P2410)) (VisitedPlace P1833))", name="corner")
+    assert set(start_visits(scene, corner)) == {"P754", "P2410"}
+    assert set(verify_plan(Plan(status="solved"), problem).visited) == {"P754", "P2410"}
+    plan = solve(problem, SolveOptions(time_limit=30)).plan
+    assert plan.status == "solved", plan.message
+    verdict = verify_plan(plan, problem)
+    assert verdict.valid and "P1833" in verdict.visited

@@ -13,8 +13,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from shapely.geometry import Point
-
 from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
@@ -26,7 +24,7 @@ from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.reachability import reachable_goal
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons
-from sgplan.verify import verify_plan
+from sgplan.verify import start_visits, verify_plan
 
 OBJECT_MODES = ("incremental", "all", "goal")
 Progress = Callable[[str], None]
@@ -124,11 +122,9 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
 
 
 def _visited_at_start(problem: Problem) -> dict[Atom, bool]:
-    """Every place whose interior holds the start is visited at time 0 (the verifier's rule with
-    its default tolerance), not only the start place the task level starts in."""
-    x, y = problem.robot.start_xy
-    pt = Point(x, y)
-    return {Atom("VisitedPlace", (p.id,)): True for p in problem.scene.places_at(x, y) if p.polygon.buffer(-1e-6).contains(pt)}
+    """Every place the verifier counts as visited at time 0 (overlapping places, a start on a
+    shared boundary), not only the start place the task level starts in."""
+    return {Atom("VisitedPlace", (p,)): True for p in start_visits(problem.scene, problem.robot.start_xy)}
 
 
 def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Action, ...]:
