@@ -6,11 +6,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import shapely
 
 from sgplan.motion.pieces import MIN_LENGTH, _crossable
 from sgplan.motion.places import PlaceIndex
-from sgplan.plan import Plan
+from sgplan.plan import Plan, PlaceObject
 from sgplan.problem import Problem, Robot
 from sgplan.scene.load import load_scene
 from sgplan.solve import SolveOptions, solve
@@ -80,3 +81,20 @@ def test_a_start_on_a_shared_vertex_visits_both_places_and_the_other_clause_solv
     assert plan.status == "solved", plan.message
     verdict = verify_plan(plan, problem)
     assert verdict.valid and "P1833" in verdict.visited
+
+
+@pytest.mark.parametrize(("encoding", "target"), [("relaxed", "p7538"), ("direct", "p7538"), ("relaxed", "p411")])
+def test_an_object_in_no_place_can_still_be_picked(encoding: str, target: str) -> None:
+    """QA defect: 22 of mp3d's 65 objects (a table beside the 3D places' disks) stand in no
+    place, although the robot can reach them from free space; the compiler left them out of the
+    hand, so every retrieval goal on them was `infeasible`. p411 is the place the task level
+    stands O63 in; a goal to put it there must still make the robot move it."""
+    scene = load_scene(REAL / "mp3d_x8F5xyUWy9e_places3d.json")
+    assert scene.place_at(*scene.object_index["O63"].xy) is None
+    robot = Robot(start=(-0.16265, 2.14693, 0.0), radius=0.3, reach=1.0)
+    problem = Problem(scene=scene, robot=robot, goal=f"(ObjectAtPlace O63 {target})", domain="retrieval",
+                      movable=("O63",), name="o63")
+    plan = solve(problem, SolveOptions(encoding=encoding, time_limit=60)).plan
+    assert plan.status == "solved", plan.message
+    assert verify_plan(plan, problem).valid
+    assert any(isinstance(m, PlaceObject) for m in plan.motion)

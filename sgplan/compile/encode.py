@@ -16,6 +16,7 @@ from sgplan.compile.task import CompiledTask, Feedback, PoseSymbol
 from sgplan.errors import InputError
 from sgplan.goals import PREDICATES, Atom, Formula, Imply, Not, atoms_of, objects_of, read_goal, visited
 from sgplan.problem import Problem
+from sgplan.scene.model import Place
 
 
 def _rename(f: Formula, symbols: SymbolMap) -> Formula:
@@ -80,13 +81,26 @@ def _hand(problem: Problem, goal: Formula, objs: Sequence[str], dropped: Mapping
         return _Hand(start, targets)
     wanted = [a.args for a in atoms_of(goal) if a.pred == "ObjectAtPlace"]
     for o in objs:
-        home = scene.place_at(*scene.object_index[o].xy) if o in problem.movable else None
-        if home is None:
+        if o not in problem.movable:
+            continue
+        home = scene.place_at(*scene.object_index[o].xy) or _stand_in(problem, o, {p for oo, p in wanted if oo == o}, dropped)
+        if home is None:  # no place within reach: the object cannot be picked
             continue
         start[o] = home.id
         cand = [p for oo, p in wanted if oo == o] or [home.id, *scene.neighbors(home.id)]
         targets[o] = tuple(p for p in dict.fromkeys(cand) if scene.place_index[p].traversable and p not in dropped)
     return _Hand(start, targets)
+
+
+def _stand_in(problem: Problem, obj: str, goal_places: set[str], dropped: Mapping[str, str]) -> Place | None:
+    """For an object whose position lies in no place (beside a 3D place's disk), the place the
+    task level puts it in: the traversable one nearest it within reach that no goal atom asks it
+    to be in (so the task never thinks such an atom true before the object is moved) and that
+    Remark 1 keeps. `pick` needs the object in some place; the verifier still says it is in none."""
+    pt = Point(problem.scene.object_index[obj].xy)
+    near = [p for p in problem.scene.places_near(pt, problem.robot.reach)
+            if p.traversable and p.id not in goal_places and p.id not in dropped]
+    return min(near, key=lambda p: p.polygon.distance(pt), default=None)
 
 
 @dataclass
