@@ -455,12 +455,12 @@ KINDS = ("visit", "avoid", "inspect")
 def reachable_places(scene: SceneGraph, start_place: str) -> list[str]:
     """Traversable places connected to `start_place` through traversable places (BFS order)."""
     idx = scene.place_index
-    g = scene.graph
+    adj = scene.adjacency
     seen = {start_place}
     order = [start_place]
     k = 0
     while k < len(order):
-        for nb in g.adj[order[k]]:
+        for nb in adj[order[k]]:
             if nb not in seen and idx[nb].traversable:
                 seen.add(nb)
                 order.append(nb)

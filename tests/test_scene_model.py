@@ -73,6 +73,21 @@ def test_dict_round_trip_property(boxes: list[tuple[int, int, int, int]], scale:
     _same(scene, scene_from_dict(data))
 
 
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 12), pairs=st.lists(st.tuples(st.integers(0, 11), st.integers(0, 11)), max_size=30))
+def test_adjacency_is_the_networkx_graphs_in_the_same_order(n: int, pairs: list[tuple[int, int]]) -> None:
+    """The searches that skip networkx (goal sampling, reachability, start moves) visit
+    neighbours in the order the networkx graph gives them, so their results do not change."""
+    places = tuple(Place(f"P{i}", shapely.box(i, 0, i + 1, 1)) for i in range(n))
+    edges: dict[frozenset[str], tuple[str, str]] = {}
+    for a, b in pairs:
+        if a < n and b < n and a != b:
+            edges.setdefault(frozenset((f"P{a}", f"P{b}")), (f"P{a}", f"P{b}"))
+    scene = SceneGraph("adj", places=places, edges=tuple(edges.values()))
+    assert scene.adjacency == {p: tuple(scene.graph.adj[p]) for p in scene.graph.nodes}
+    assert all(scene.neighbors(p.id) == list(scene.graph.neighbors(p.id)) for p in places)
+
 # --- bad inputs through the CLI -------------------------------------------------------------
 
 def _scene_doc(**over: object) -> dict:

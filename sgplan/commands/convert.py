@@ -5,8 +5,6 @@ from __future__ import annotations
 import click
 
 from sgplan.commands._options import PATH, example
-from sgplan.scene.load import load_scene
-from sgplan.scene.native import write_scene
 
 
 @click.command(epilog=example("sgplan convert problems/scenes/b45_mesh_places.json -o b45.scene.json"))
@@ -15,6 +13,9 @@ from sgplan.scene.native import write_scene
 @click.option("--traversable", default=None, help="Comma-separated terrain classes to treat as traversable (Hydra input).")
 def command(src: str, output: str, traversable: str | None) -> None:
     """Convert SRC (native or Hydra / Spark-DSG; `-`: stdin) to the native scene format."""
+    from sgplan.scene.load import load_scene
+    from sgplan.scene.native import write_scene
+
     trav = None if traversable is None else [t.strip() for t in traversable.split(",") if t.strip()]
     scene = load_scene(src, traversable=trav)
     write_scene(scene, output)

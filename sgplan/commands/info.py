@@ -7,7 +7,6 @@ import json
 import click
 
 from sgplan.commands._options import PATH, example
-from sgplan.load import load_any
 
 
 @click.command(epilog=example("sgplan info problems/alley.problem.json", "sgplan generate grid --seed 1 -o - | sgplan info -"))
@@ -16,6 +15,8 @@ from sgplan.load import load_any
 def command(file: str, as_json: bool) -> None:
     """Print places, edges, objects, regions, components and traversable area of FILE (`-`: stdin;
     for a problem with a mesh, also the number of obstacles cut from it)."""
+    from sgplan.load import load_any
+
     scene, prob = load_any(file)
     counts = scene.counts()
     if prob is not None:

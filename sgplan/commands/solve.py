@@ -1,21 +1,32 @@
-"""`sgplan solve`: plan for a problem file, or for a scene with --start/--goal given in the shell."""
+"""`sgplan solve`: plan for a problem file, or for a scene with --start/--goal given in the shell.
+
+The solver, the scene model and rich are imported inside the command, after the planner worker
+has been started, so that the worker's start-up overlaps them and `sgplan solve --help` stays
+fast."""
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from sgplan.commands._options import PATH, SEED, FiniteFloat, example
 from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
-from sgplan.load import load_any
-from sgplan.problem import Problem, Robot
-from sgplan.scene.native import MAX_COORD
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from sgplan.problem import Problem
 
 MAX_TIME = 86_400.0  # seconds: one day
 
 
 def _parse_xy(text: str) -> tuple[float, float, float]:
+    from sgplan.scene.native import MAX_COORD
+
     try:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
@@ -29,6 +40,9 @@ def _parse_xy(text: str) -> tuple[float, float, float]:
 
 def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float,
                    radius: float, inspect_range: float) -> Problem:
+    from sgplan.load import load_any
+    from sgplan.problem import Problem, Robot
+
     scene, problem = load_any(file)
     if problem is not None:
         if start or goal or suspicious:
@@ -104,8 +118,8 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
                         max_skeletons=max_skeletons, samples=samples, state_space=state_space,
                         driver=Path(driver) if driver is not None else None)
     console = Console(stderr=True)
-    with console.status("solving", spinner="dots") as status:
-        result = solve(problem, opts, progress=lambda msg: status.update(msg), task_planner=task_planner)
+    with _status(console) as progress:
+        result = solve(problem, opts, progress=progress, task_planner=task_planner)
     plan = result.plan
     if output is not None:
         write_plan(plan, output)  # '-' is stdout
@@ -120,6 +134,17 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
         raise PlannerTimeout(plan.message)
     if plan.status == "infeasible":
         raise Infeasible(plan.message)
+
+
+@contextlib.contextmanager
+def _status(console: Console) -> Iterator[Callable[[str], None]]:
+    """A spinner with the solver's progress on a terminal; elsewhere rich would draw nothing
+    (the status is transient), so no live display, and no thread refreshing it, is started."""
+    if not console.is_interactive:
+        yield lambda _msg: None
+        return
+    with console.status("solving", spinner="dots") as status:
+        yield status.update
 
 
 def _summary(console, plan, output) -> None:  # type: ignore[no-untyped-def]

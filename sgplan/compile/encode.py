@@ -260,7 +260,7 @@ def _direct_motions(problem: Problem, place_pose: Mapping[str, str], special: Ma
             both(place_pose[a], place_pose[b])
     start = problem.start_place.id
     both(START_POSE, place_pose[start])
-    for nb in scene.graph.adj[start]:
+    for nb in scene.adjacency[start]:
         if nb in place_pose:
             both(START_POSE, place_pose[nb])
     for qs, (geom, distance) in special.items():  # the places near are looked up here: relaxed needs none

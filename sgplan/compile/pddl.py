@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.metadata
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 from sgplan.compile.actions import ACTIONS, domain_file
@@ -14,18 +13,22 @@ ENCODINGS = ("direct", "relaxed")
 DOMAINS = tuple(dict.fromkeys(d for d, _e in ACTIONS))
 
 
-def _domain_dirs() -> list[Path]:
-    # a source checkout (editable install) keeps domains/ beside the package; a regular install
-    # ships them as data files (share/sgplan/domains), found through the installed file list
-    dirs = [Path(__file__).resolve().parents[2] / "domains"]
+def _domain_dirs() -> Iterator[Path]:
+    """Where the domain files may be, in order. A source checkout (editable install) keeps
+    domains/ beside the package; a regular install ships them as data files
+    (share/sgplan/domains), found through the installed file list, which is read (tens of
+    milliseconds with importlib.metadata) only when the checkout has not got the file."""
+    yield Path(__file__).resolve().parents[2] / "domains"
+    import importlib.metadata
+
     try:
-        for f in importlib.metadata.files("sgplan") or ():
-            if f.name.endswith(".pddl") and f.parent.name == "domains":
-                dirs.append(Path(str(f.locate())).resolve().parent)
-                break
+        files = importlib.metadata.files("sgplan") or ()
     except importlib.metadata.PackageNotFoundError:
-        pass
-    return dirs
+        return
+    for f in files:
+        if f.name.endswith(".pddl") and f.parent.name == "domains":
+            yield Path(str(f.locate())).resolve().parent
+            return
 
 
 def domain_path(encoding: str, domain: str = "inspection") -> Path:

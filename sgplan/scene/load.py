@@ -28,12 +28,10 @@ def load_scene(path: str | Path, traversable: Collection[str] | None = None, dat
     `traversable` names the terrain classes the robot may drive on (Hydra files only; the
     native format stores the flag per place).
     """
-    from sgplan.scene.hydra import load_hydra  # spark_dsg is imported only when a scene is read
-
     path = Path(path)
     if path.suffix == ".sparkdsg":
         check_input_file(path, SceneError)
-        return _prefixed(path, lambda: load_hydra(path, traversable=traversable))
+        return _prefixed(path, lambda: _hydra_from_file(path, traversable))
     if data is None:
         data = read_json(path, SceneError)
     if isinstance(data, dict) and data.get("format") == FORMAT:
@@ -41,20 +39,24 @@ def load_scene(path: str | Path, traversable: Collection[str] | None = None, dat
     if is_hydra_document(data):
         if is_stdio(path):
             return _prefixed(path, lambda: _hydra_from_stdin(data, traversable))
-        return _prefixed(path, lambda: load_hydra(path, traversable=traversable))
+        return _prefixed(path, lambda: _hydra_from_file(path, traversable))
     if isinstance(data, dict) and "format" in data:
         raise SceneError(f"{path}: unsupported format {data['format']!r} (expected {FORMAT!r} or Hydra JSON)")
     raise SceneError(f"{path}: neither an {FORMAT} scene nor a Hydra / Spark-DSG scene graph")
 
 
+def _hydra_from_file(path: Path, traversable: Collection[str] | None) -> SceneGraph:
+    from sgplan.scene.hydra import load_hydra  # imported (with spark_dsg) only for Hydra files
+
+    return load_hydra(path, traversable=traversable)
+
+
 def _hydra_from_stdin(data: Any, traversable: Collection[str] | None) -> SceneGraph:
     """spark_dsg reads only files: hand it the document through a temporary one."""
-    from sgplan.scene.hydra import load_hydra
-
     with tempfile.TemporaryDirectory(prefix="sgplan-stdin-") as d:
         tmp = Path(d) / "stdin.json"
         tmp.write_text(json.dumps(data), encoding="utf-8")
-        return load_hydra(tmp, traversable=traversable)
+        return _hydra_from_file(tmp, traversable)
 
 
 def _prefixed(path: Path, fn):  # type: ignore[no-untyped-def]

@@ -10,8 +10,8 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
@@ -19,6 +19,9 @@ from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import SceneError
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 XY = tuple[float, float]
 
@@ -141,8 +144,21 @@ class SceneGraph:
 
     # --- the place graph -----------------------------------------------------------------
     @cached_property
+    def adjacency(self) -> dict[str, tuple[str, ...]]:
+        """Each place's neighbours, in the order of `graph`'s adjacency: what breadth-first
+        searches need, without importing networkx (a tenth of a second of `sgplan solve`)."""
+        adj: dict[str, dict[str, None]] = {p.id: {} for p in self.places}
+        for a, b in self.edges:
+            adj[a][b] = None
+            adj[b][a] = None
+        return {p: tuple(nbs) for p, nbs in adj.items()}
+
+    @cached_property
     def graph(self) -> nx.Graph:
-        """Frozen networkx graph of places; edge weight = distance between centroids."""
+        """Frozen networkx graph of places; edge weight = distance between centroids. Built
+        (and networkx imported) on first use, by the commands that run graph algorithms."""
+        import networkx as nx
+
         g = nx.Graph()
         for p in self.places:
             g.add_node(p.id, pos=p.centroid, traversable=p.traversable)
@@ -152,9 +168,11 @@ class SceneGraph:
         return nx.freeze(g)
 
     def neighbors(self, place_id: str) -> list[str]:
-        return list(self.graph.neighbors(place_id))
+        return list(self.adjacency[place_id])
 
     def components(self) -> int:
+        import networkx as nx
+
         return nx.number_connected_components(self.graph) if self.places else 0
 
     # --- geometry ------------------------------------------------------------------------

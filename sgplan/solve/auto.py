@@ -23,8 +23,7 @@ def task_sizes(problem: Problem, goal: Formula) -> tuple[int, int]:
     """Grounded move actions of the relaxed and of the direct task, estimated without compiling."""
     kept = len(relaxed_places(problem, goal).places) + len(objects_of(goal))
     places = set(direct_places(problem, goal).places)
-    graph = problem.scene.graph
-    edges = sum(1 for a, b in graph.edges if a in places and b in places)
+    edges = sum(1 for a, b in problem.scene.edges if a in places and b in places)
     return kept * (kept - 1), 2 * edges + len(places)
 
 

@@ -22,13 +22,13 @@ def _reaches_all(scene: SceneGraph, start: str, targets: set[str], avoid: set[st
         return True
     if start in avoid:
         return False
-    g = scene.graph
+    adj, idx = scene.adjacency, scene.place_index
     todo = set(targets) - {start}
     seen = {start}
     queue = deque([start])
     while queue and todo:
-        for nb in g.adj[queue.popleft()]:
-            if nb in seen or nb in avoid or not g.nodes[nb]["traversable"]:
+        for nb in adj[queue.popleft()]:
+            if nb in seen or nb in avoid or not idx[nb].traversable:
                 continue
             seen.add(nb)
             todo.discard(nb)

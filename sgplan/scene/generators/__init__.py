@@ -8,9 +8,12 @@ the native writer, the same bytes).
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 from sgplan.errors import InputError
-from sgplan.scene.model import SceneGraph
+
+if TYPE_CHECKING:  # the model (numpy, shapely) is imported by the generator modules, on use
+    from sgplan.scene.model import SceneGraph
 
 KINDS = ("alley", "grid", "office", "city", "kitti")
 MESH_KINDS = ("office", "city")  # the kinds whose module has `mesh(scene)`
