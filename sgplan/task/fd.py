@@ -17,7 +17,7 @@ import re
 import shlex
 import signal
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 from typing import Any
@@ -77,6 +77,7 @@ class PlannerResult:
     time_translate: float = 0.0
     time_search: float = 0.0
     cpu_time: float = 0.0  # CPU seconds of the call (translator, search, the worker's own work)
+    sas: str | None = field(default=None, repr=False, compare=False)  # the translated task, if asked for
 
 
 # FD exit codes (driver/returncodes.py of FD 26.x).
@@ -214,7 +215,8 @@ def _solved(reply: dict[str, Any], rc: int, base: dict[str, Any], who: str) -> P
 def _result(reply: dict[str, Any], config: PlannerConfig, driver: Path, wall: float, commands: tuple[str, ...]) -> PlannerResult:
     """Map a worker's answer to a result, with the statuses of FD's exit codes."""
     base: dict[str, Any] = {"wall_time": wall, "commands": commands, "cpu_time": reply.get("cpu", 0.0),
-                            "time_translate": reply.get("t_translate", 0.0), "time_search": reply.get("t_search", 0.0)}
+                            "time_translate": reply.get("t_translate", 0.0), "time_search": reply.get("t_search", 0.0),
+                            "sas": reply.get("sas")}
     if "error" in reply:
         return PlannerResult(PlannerStatus.ERROR, None, None, **base, returncode=None,
                              message=f"the planner worker failed: {reply['error']}")
@@ -233,10 +235,10 @@ def _result(reply: dict[str, Any], config: PlannerConfig, driver: Path, wall: fl
     return PlannerResult(status, None, None, **base, returncode=rc, message=_failure(reply, rc, status, who))
 
 
-def _request(domain_pddl: str, problem_pddl: str, config: PlannerConfig, driver: Path) -> dict[str, Any]:
-    return {"domain": domain_pddl, "problem": problem_pddl, "driver": str(driver), "fast": config.driver is None,
-            "search": config.search, "time_limit": config.time_limit, "memory_limit_mb": int(config.memory_limit_mb),
-            "wall_limit": _wall_limit(config)}
+def _request(config: PlannerConfig) -> dict[str, Any]:
+    """What every request carries (the driver is added when it is located)."""
+    return {"fast": config.driver is None, "search": config.search, "time_limit": config.time_limit,
+            "memory_limit_mb": int(config.memory_limit_mb), "wall_limit": _wall_limit(config)}
 
 
 def _wall_limit(config: PlannerConfig) -> float:
@@ -244,16 +246,32 @@ def _wall_limit(config: PlannerConfig) -> float:
 
 
 def run_fast_downward(
-    domain_pddl: str, problem_pddl: str, config: PlannerConfig = PlannerConfig(), planner: TaskPlanner | None = None
+    domain_pddl: str, problem_pddl: str, config: PlannerConfig = PlannerConfig(), planner: TaskPlanner | None = None,
+    *, keep_sas: bool = False,
 ) -> PlannerResult:
     """Plan with Fast Downward; never raises for planner failures, reports them in the status.
 
     ``planner``: the worker pool to use (a solve keeps one for all its calls); without it a pool
     is started for this call alone, which adds the worker's start-up (tens of milliseconds).
+    ``keep_sas``: return the translated task in ``sas`` (worker calls, translation succeeded).
     """
+    request = {**_request(config), "domain": domain_pddl, "problem": problem_pddl, "keep_sas": keep_sas}
+    return _run(request, config, planner)
+
+
+def run_search(sas: str, leave_out: list[str], config: PlannerConfig, planner: TaskPlanner | None = None) -> PlannerResult:
+    """Search a SAS task (an earlier translation, edited) with Fast Downward's ``downward`` binary,
+    under ``config``'s limits, as a worker call; ``leave_out``: the options of ``python -m
+    sgplan.task.sas`` that made it from the translation, for the logged command line."""
+    if config.driver is not None:
+        return PlannerResult(PlannerStatus.ERROR, None, None, 0.0, (), None, "a SAS task needs the worker's search, not a driver")
+    return _run({**_request(config), "sas": sas, "leave_out": leave_out}, config, planner)
+
+
+def _run(request: dict[str, Any], config: PlannerConfig, planner: TaskPlanner | None) -> PlannerResult:
     if planner is None:
         with TaskPlanner() as own:
-            return run_fast_downward(domain_pddl, problem_pddl, config, own)
+            return _run(request, config, own)
     start = time.monotonic()
     try:
         driver = Path(config.driver).absolute() if config.driver is not None else locate_driver()
@@ -268,8 +286,7 @@ def run_fast_downward(
         log.info("fast downward (limits %gs CPU, %d MB): %s", config.time_limit, config.memory_limit_mb, commands[0])
 
     try:
-        reply = planner.call(_request(domain_pddl, problem_pddl, config, driver), started,
-                             _wall_limit(config) + BACKSTOP_GRACE_S)
+        reply = planner.call({**request, "driver": str(driver)}, started, _wall_limit(config) + BACKSTOP_GRACE_S)
     except PlannerError as exc:
         reply = {"error": str(exc)}
     return _result(reply, config, driver, time.monotonic() - start, tuple(commands))

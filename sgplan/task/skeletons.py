@@ -1,4 +1,9 @@
-"""Skeleton enumeration by plan forbidding, done on PDDL text.
+"""Skeleton enumeration by plan forbidding, on PDDL text or on the translated SAS task.
+
+With ``distinct="actions"`` and the worker's own search, ``iter_skeletons`` translates a task
+once and forbids the earlier skeletons' action sets on the SAS task (``sgplan.task.sas``), so a
+further skeleton costs a search, not a translation. The PDDL compilation below serves the other
+cases (``distinct="plans"``, a driver given with ``--planner``) and states the same meaning.
 
 After Katz, Sohrabi, Udrea, Winterer ("A novel iterative approach to top-k planning"): the task is
 reshaped so that each forbidden plan π = a_1 … a_n is tracked by a marker ``(fstep_k fs_i)``
@@ -27,6 +32,7 @@ forbidden plan names are moved from the problem's ``:objects`` to the domain's `
 from __future__ import annotations
 
 import re
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
@@ -37,8 +43,10 @@ from sgplan.task.fd import (
     PlannerResult,
     PlannerStatus,
     run_fast_downward,
+    run_search,
 )
 from sgplan.task.runner import TaskPlanner
+from sgplan.task.sas import SasTask, leave_out, leave_out_argv, parse_sas, write_sas
 from sgplan.task.sexpr import SExpr, dumps, is_list, parse, typed_list, untyped_list
 
 _REQUIREMENTS = (":conditional-effects", ":negative-preconditions", ":equality")
@@ -392,23 +400,73 @@ def forbid_plans(
 Budget = Callable[[], float]
 
 
-def _call(task: _Task, domain: str, problem: str, config: PlannerConfig, planner: TaskPlanner, budget: Budget | None) -> PlannerResult:
-    """One planner call within what is left of ``budget``; a plan the task cannot have (an unknown
-    action or object, a missing argument) is an error result, not a skeleton."""
-    if budget is not None:
-        left = budget()
-        if left <= 0:
-            return PlannerResult(PlannerStatus.TIMEOUT, None, None, 0.0, (), None, "no time left for another planner call")
-        # CPU as the driver counts it, and the wall clock: the overall limit holds either way.
-        wall = left if config.wall_limit is None else min(config.wall_limit, left)
-        config = replace(config, time_limit=min(config.time_limit, left), wall_limit=wall)
-    result = run_fast_downward(domain, problem, config, planner)
+def _capped(config: PlannerConfig, budget: Budget | None) -> PlannerConfig | None:
+    """``config`` with its limits capped by what is left of ``budget``; None when nothing is."""
+    if budget is None:
+        return config
+    left = budget()
+    if left <= 0:
+        return None
+    # CPU as the driver counts it, and the wall clock: the overall limit holds either way.
+    wall = left if config.wall_limit is None else min(config.wall_limit, left)
+    return replace(config, time_limit=min(config.time_limit, left), wall_limit=wall)
+
+
+_NO_TIME = PlannerResult(PlannerStatus.TIMEOUT, None, None, 0.0, (), None, "no time left for another planner call")
+
+
+def _checked(task: _Task, result: PlannerResult) -> PlannerResult:
+    """A plan the task cannot have (an unknown action or object, a missing argument) is an error
+    result, not a skeleton."""
     if result.status is PlannerStatus.SOLVED:
         assert result.plan is not None
         why = plan_violation(task, result.plan)
         if why is not None:
             return replace(result, status=PlannerStatus.ERROR, plan=None, message=f"Fast Downward returned a plan the task cannot have: {why}")
     return result
+
+
+def _call(task: _Task, domain: str, problem: str, config: PlannerConfig, planner: TaskPlanner, budget: Budget | None,
+          keep_sas: bool = False) -> PlannerResult:
+    """One planner call on PDDL within what is left of ``budget``."""
+    capped = _capped(config, budget)
+    if capped is None:
+        return _NO_TIME
+    return _checked(task, run_fast_downward(domain, problem, capped, planner, keep_sas=keep_sas))
+
+
+def _call_sas(task: _Task, base: SasTask, found: Sequence[tuple[GroundAction, ...]], config: PlannerConfig,
+              planner: TaskPlanner, budget: Budget | None, start: float) -> PlannerResult:
+    """One search on the translated task ``base`` with ``found``'s action sets left out; the plan
+    comes back without the helper steps, and its cost without theirs. ``start``: when the call's
+    preparation began (its wall time counts from there)."""
+    capped = _capped(config, budget)
+    if capped is None:
+        return _NO_TIME
+    left = leave_out(base, found)
+    text = write_sas(left.task)
+    edit = time.monotonic() - start
+    result = run_search(text, leave_out_argv(found), capped, planner)
+    result = replace(result, wall_time=result.wall_time + edit)
+    if result.status is not PlannerStatus.SOLVED:
+        return result
+    assert result.plan is not None
+    plan = left.strip(result.plan)
+    cost = None if result.cost is None else result.cost - left.helper_cost()
+    message = f"plan of {len(plan)} steps" + (f", cost {cost:g}" if cost is not None else "")
+    return _checked(task, replace(result, plan=plan, cost=cost, message=message))
+
+
+def _repeats(plan: tuple[GroundAction, ...], found: Sequence[tuple[GroundAction, ...]], distinct: str) -> str | None:
+    """How ``plan`` fails to differ from an earlier skeleton, or None (checked on the plans
+    themselves, whatever the compilation that should have excluded them)."""
+    used = set(plan)
+    for j, earlier in enumerate(found):
+        if plan == earlier:
+            return f"plan {j} returned again"
+        if distinct == "actions" and set(earlier) <= used:
+            return f"the plan uses every action of plan {j}"
+    return None
 
 
 def iter_skeletons(
@@ -420,11 +478,15 @@ def iter_skeletons(
     planner: TaskPlanner | None = None,
     budget: Budget | None = None,
     distinct: str = "plans",
+    on_sas: bool = True,
 ) -> Iterator[PlannerResult]:
     """Yield planner results lazily, each plan different from all earlier ones.
 
     Each ``next()`` is one planner call on the task with all earlier plans forbidden (``distinct``:
     see ``forbid_plans``), with ``config.time_limit`` capped by ``budget()`` (seconds left overall).
+    With ``distinct="actions"``, the worker's search (no driver) and ``on_sas``, the task is
+    translated once and later calls search the translation with the plans forbidden on it
+    (``sgplan.task.sas.leave_out``); otherwise every call translates the forbidding PDDL.
     Yields up to ``max_skeletons`` SOLVED results; a result of any other status (unsolvable: no
     further skeleton exists; timeout; error) is yielded last and ends the iteration.
     """
@@ -432,20 +494,31 @@ def iter_skeletons(
         raise InputError(f"distinct must be one of {', '.join(DISTINCT)}, got {distinct!r}")
     if planner is None:
         with TaskPlanner() as own:
-            yield from iter_skeletons(domain_pddl, problem_pddl, config, max_skeletons, planner=own, budget=budget, distinct=distinct)
+            yield from iter_skeletons(domain_pddl, problem_pddl, config, max_skeletons, planner=own, budget=budget,
+                                      distinct=distinct, on_sas=on_sas)
         return
     checker = _parse_task(domain_pddl, _objects_only(problem_pddl))  # checks every plan
     task: _Task | None = None  # the whole task, parsed once there is a plan to forbid
+    sas_text: str | None = None  # the first call's translation, when later calls search it
+    base: SasTask | None = None
     found: list[tuple[GroundAction, ...]] = []
     while len(found) < max_skeletons:
-        if found and task is None:
-            task = _parse_task(domain_pddl, problem_pddl)
-        domain, problem = _forbid(task, found, distinct) if task is not None else (domain_pddl, problem_pddl)
-        result = _call(checker, domain, problem, config, planner, budget)
+        if found and sas_text is not None:
+            start = time.monotonic()  # parsing once and editing count as the call's time
+            base = base if base is not None else parse_sas(sas_text)
+            result = _call_sas(checker, base, found, config, planner, budget, start)
+        else:
+            if found and task is None:
+                task = _parse_task(domain_pddl, problem_pddl)
+            domain, problem = _forbid(task, found, distinct) if task is not None else (domain_pddl, problem_pddl)
+            keep = not found and on_sas and distinct == "actions" and config.driver is None and max_skeletons > 1
+            result = _call(checker, domain, problem, config, planner, budget, keep_sas=keep)
+            sas_text, result = result.sas if keep else sas_text, replace(result, sas=None)
         if result.status is PlannerStatus.SOLVED:
             assert result.plan is not None
-            if result.plan in found:  # the compilation must exclude it: a bug, not bad input
-                raise PlannerError(f"plan forbidding failed: plan {found.index(result.plan)} returned again")
+            why = _repeats(result.plan, found, distinct)
+            if why is not None:  # the compilation must exclude it: a bug, not bad input
+                raise PlannerError(f"plan forbidding failed: {why}")
             found.append(result.plan)
         yield result
         if result.status is not PlannerStatus.SOLVED:

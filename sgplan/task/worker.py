@@ -4,7 +4,9 @@ It imports Fast Downward's translator once, then for every request (a JSON line 
 private ``sgplan-fd-*`` directory, translates there in-process under the call's limits
 (``sgplan.task.translate``; it exits after a limit is hit, and the pool starts a fresh worker),
 runs the ``downward`` search binary on the result as its own process with what is left of the
-limits, answers with a JSON line on stdout and removes the directory. A request for a driver (``--planner``, or an alias that is a portfolio)
+limits, answers with a JSON line on stdout and removes the directory. A request may instead
+carry a SAS task (one translated earlier, with plans forbidden by the client): then it only
+searches, and ``keep_sas`` asks for the translated task back. A request for a driver (``--planner``, or an alias that is a portfolio)
 runs ``fast-downward.py`` instead, under the same supervision.
 
 Nothing it starts outlives it: children die with it (parent-death signal), it is a subreaper so
@@ -37,6 +39,7 @@ from sgplan.task.translate import OUT_OF_TIME, translate  # noqa: E402
 _TAIL = 4000  # bytes of each log sent back for diagnostics
 
 _S_OUT_OF_TIME = 23  # FD's exit code for a search out of time
+SAS_FILE = "forbidden.sas"  # where a request's own SAS task goes (search only)
 
 
 class _Client:
@@ -167,11 +170,14 @@ class Worker:
         finally:
             procs.kill_all_children()
 
-    def fast(self, req: dict[str, Any], work: Path, commands: list[list[str]]) -> dict[str, Any]:
-        """Translate here, then search; CPU ``time_limit`` for both together (as the driver's
-        overall limit), ``wall_limit`` seconds of wall clock for the whole call."""
-        start = time.monotonic()
+    def _translate(self, req: dict[str, Any], work: Path) -> tuple[dict[str, Any], float, float]:
+        """Translate (or write the request's SAS task); (reply so far, CPU and wall seconds left).
+        A reply with "rc" set ends the call there."""
         limit, wall, mem = float(req["time_limit"]), float(req["wall_limit"]), int(req["memory_limit_mb"])
+        if "sas" in req:  # a task translated earlier, edited by the client: search only
+            (work / SAS_FILE).write_text(req["sas"])
+            return {"t_translate": 0.0, "t_search": 0.0, "stage": "search", "retire": False}, limit, wall
+        start = time.monotonic()
         done = translate(work, limit, wall, mem, 0)
         t_translate = time.monotonic() - start
         self.retire = done.retire
@@ -180,9 +186,21 @@ class Worker:
         if done.returncode != 0 or cpu_left <= 0 or wall_left <= 0:
             rc = done.returncode
             return {**reply, "rc": OUT_OF_TIME if rc == 0 else rc, "wall_killed": done.wall_killed or wall_left <= 0,
-                    "out": _tail(work / "translate.out"), "err": _tail(work / "translate.err")}
-        search_argv = commands[1][: commands[1].index("<")]
-        sdone = self._run(procs.spawn(search_argv, work, work / "output.sas", "search", cpu_left, mem), wall_left)
+                    "out": _tail(work / "translate.out"), "err": _tail(work / "translate.err")}, 0, 0
+        if req.get("keep_sas"):
+            reply["sas"] = (work / "output.sas").read_text()
+        return reply, cpu_left, wall_left
+
+    def fast(self, req: dict[str, Any], work: Path, commands: list[list[str]]) -> dict[str, Any]:
+        """Translate here, then search; CPU ``time_limit`` for both together (as the driver's
+        overall limit), ``wall_limit`` seconds of wall clock for the whole call."""
+        start = time.monotonic()
+        reply, cpu_left, wall_left = self._translate(req, work)
+        if "rc" in reply:
+            return reply
+        search = commands[-1]
+        search_argv, stdin = search[: search.index("<")], work / search[-1]
+        sdone = self._run(procs.spawn(search_argv, work, stdin, "search", cpu_left, int(req["memory_limit_mb"])), wall_left)
         if sdone is None:
             return {"cancelled": True}
         rc = sdone.returncode
@@ -190,7 +208,7 @@ class Worker:
             rc = _S_OUT_OF_TIME
         plan, plan_error = _plan_text(work / "plan")
         return {**reply, "stage": "search", "rc": rc, "wall_killed": sdone.wall_killed,
-                "t_search": time.monotonic() - start - t_translate, "plan": plan, "plan_error": plan_error,
+                "t_search": time.monotonic() - start - reply["t_translate"], "plan": plan, "plan_error": plan_error,
                 "out": _tail(work / "search.out"), "err": _tail(work / "search.err")}
 
     def driver(self, req: dict[str, Any], work: Path, commands: list[list[str]]) -> dict[str, Any]:
@@ -209,10 +227,12 @@ class Worker:
         search_args = self._search_args(driver, req["search"]) if req["fast"] else None
         if search_args is not None:
             binary = driver.parent / "builds" / "release" / "bin" / "downward"
-            return True, [
-                [sys.executable, "-m", "fast_downward.translate", "domain.pddl", "problem.pddl", "--sas-file", "output.sas"],
-                [str(binary), *search_args, "--internal-plan-file", "plan", "<", "output.sas"],
-            ]
+            translate = [sys.executable, "-m", "fast_downward.translate", "domain.pddl", "problem.pddl", "--sas-file", "output.sas"]
+            if "sas" not in req:
+                return True, [translate, [str(binary), *search_args, "--internal-plan-file", "plan", "<", "output.sas"]]
+            # What the client did to the translated task, as a step a user can re-run.
+            forbid = [sys.executable, "-m", "sgplan.task.sas", "output.sas", *req["leave_out"], "--sas-file", SAS_FILE]
+            return True, [translate, forbid, [str(binary), *search_args, "--internal-plan-file", "plan", "<", SAS_FILE]]
         limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
         argv = [sys.executable, str(driver), "--overall-time-limit", f"{max(1, math.ceil(limit))}s",
                 "--overall-memory-limit", f"{mem}M", "--plan-file", "plan", "--sas-file", "output.sas"]
@@ -231,8 +251,9 @@ class Worker:
         try:
             # Named to the client first: if this worker dies from here on, the client removes it.
             self.client.send({"event": "started", "work": str(work), "commands": commands})
-            (work / "domain.pddl").write_text(req["domain"])
-            (work / "problem.pddl").write_text(req["problem"])
+            if "sas" not in req:
+                (work / "domain.pddl").write_text(req["domain"])
+                (work / "problem.pddl").write_text(req["problem"])
             return self.fast(req, work, commands) if fast else self.driver(req, work, commands)
         finally:
             shutil.rmtree(work, ignore_errors=True)

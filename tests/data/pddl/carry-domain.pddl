@@ -1,0 +1,17 @@
+; A robot carries balls between rooms and lights the rooms it enters holding one: a SAS task with
+; mutex groups (a ball is in one room or held), conditional effects and action costs.
+(define (domain carry)
+  (:requirements :strips :typing :conditional-effects :action-costs)
+  (:types room ball)
+  (:predicates (robot ?r - room) (at ?b - ball ?r - room) (holding ?b - ball) (free) (lit ?r - room))
+  (:functions (total-cost) - number)
+  (:action move :parameters (?a ?b - room)
+    :precondition (robot ?a)
+    :effect (and (not (robot ?a)) (robot ?b) (forall (?o - ball) (when (holding ?o) (lit ?b)))
+                 (increase (total-cost) 2)))
+  (:action pick :parameters (?o - ball ?r - room)
+    :precondition (and (robot ?r) (at ?o ?r) (free))
+    :effect (and (holding ?o) (not (at ?o ?r)) (not (free)) (increase (total-cost) 1)))
+  (:action drop :parameters (?o - ball ?r - room)
+    :precondition (and (robot ?r) (holding ?o))
+    :effect (and (at ?o ?r) (not (holding ?o)) (free) (increase (total-cost) 1))))
