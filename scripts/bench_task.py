@@ -13,6 +13,7 @@ on one scene keeps it; the first goal builds it, inside its time).
 
     python scripts/bench_task.py [--repeat 15] [--sizes 25,100,300] [--k 5]
     python scripts/bench_task.py --solve office
+    python scripts/bench_task.py --skeletons city --encoding direct --k 3
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from sgplan.goals import format_goal, sample_goal
 from sgplan.motion import SceneContext
 from sgplan.problem import load_problem
 from sgplan.solve import SolveOptions, solve
-from sgplan.task import PlannerStatus, TaskPlanner, iter_skeletons, locate_driver, run_fast_downward
+from sgplan.task import PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons, locate_driver, run_fast_downward
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -117,6 +118,22 @@ def sizes(planner: TaskPlanner, ns: list[int], repeat: int, k: int) -> None:
               f"{statistics.median(r.wall_time for r in results):>15.4f}")
 
 
+def skeletons(planner: TaskPlanner, name: str, encoding: str, k: int) -> None:
+    """k skeletons of ``problems/NAME``'s task (distinct as action sets), call by call: every call
+    translating the forbidding PDDL (before), then one translation with the action sets left out
+    on the SAS task (now)."""
+    task = compile_problem(load_problem(ROOT / "problems" / f"{name}.problem.json"), encoding, objects="goal")
+    config = PlannerConfig(time_limit=300)
+    print(f"{name} {encoding}: {k} skeletons; per call wall / translate / search s (steps)")
+    for label, on_sas in (("PDDL each call", False), ("SAS once", True)):
+        results = list(iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=k, planner=planner,
+                                      distinct="actions", on_sas=on_sas))
+        assert all(r.status is PlannerStatus.SOLVED for r in results), [r.message for r in results]
+        calls = "  ".join(f"{r.wall_time:.2f}/{r.time_translate:.2f}/{r.time_search:.2f} ({len(r.plan or ())})" for r in results)
+        later = statistics.median(r.wall_time for r in results[1:]) if k > 1 else float("nan")
+        print(f"{label:>15}: {calls}; further skeleton median {later:.3f} s")
+
+
 def solves(planner: TaskPlanner, name: str, goals: int) -> None:
     problem = load_problem(ROOT / "problems" / f"{name}.problem.json")
     worker, driver = [], []
@@ -143,9 +160,15 @@ def main() -> None:
     ap.add_argument("--k", type=int, default=5)
     ap.add_argument("--solve", default="", help="a shipped problem's name: time solves instead of single calls")
     ap.add_argument("--goals", type=int, default=10)
+    ap.add_argument("--skeletons", default="", metavar="NAME",
+                    help="a shipped problem's name: time k skeletons of its task, forbidding on PDDL vs on SAS")
+    ap.add_argument("--encoding", default="relaxed", choices=("relaxed", "direct"), help="for --skeletons")
     args = ap.parse_args()
     with TaskPlanner() as planner:
         planner.warm()
+        if args.skeletons:
+            skeletons(planner, args.skeletons, args.encoding, args.k)
+            return
         if args.solve:
             solves(planner, args.solve, args.goals)
             return
