@@ -123,13 +123,13 @@ def skeletons(planner: TaskPlanner, name: str, encoding: str, k: int) -> None:
     translating the forbidding PDDL (before), then one translation with the action sets left out
     on the SAS task (now)."""
     task = compile_problem(load_problem(ROOT / "problems" / f"{name}.problem.json"), encoding, objects="goal")
-    config = PlannerConfig(time_limit=300)
+    config = PlannerConfig(time_limit=300, memory_limit_mb=6000)  # the PDDL path needs more than the default
     print(f"{name} {encoding}: {k} skeletons; per call wall / translate / search s (steps)")
     for label, on_sas in (("PDDL each call", False), ("SAS once", True)):
         results = list(iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=k, planner=planner,
                                       distinct="actions", on_sas=on_sas))
-        assert all(r.status is PlannerStatus.SOLVED for r in results), [r.message for r in results]
-        calls = "  ".join(f"{r.wall_time:.2f}/{r.time_translate:.2f}/{r.time_search:.2f} ({len(r.plan or ())})" for r in results)
+        calls = "  ".join(f"{r.wall_time:.2f}/{r.time_translate:.2f}/{r.time_search:.2f} "
+                          f"({len(r.plan) if r.plan is not None else r.message})" for r in results)
         later = statistics.median(r.wall_time for r in results[1:]) if k > 1 else float("nan")
         print(f"{label:>15}: {calls}; further skeleton median {later:.3f} s")
 

@@ -259,6 +259,14 @@ def test_a_sas_search_out_of_time_is_a_timeout_and_leaves_no_process(planner):
     assert _worker_children(planner) == []
 
 
+@pytest.mark.slow
+def test_a_sas_search_out_of_memory_is_reported(planner):
+    sas = translated(planner, pddl("counter-domain.pddl"), counter(24))
+    _, r = search(planner, sas, [], PlannerConfig(search="astar(blind())", time_limit=60, memory_limit_mb=30))
+    assert r.status is PlannerStatus.OUT_OF_MEMORY, r.message
+    assert _worker_children(planner) == []
+
+
 def _worker_children(planner: TaskPlanner) -> list[str]:
     pids = []
     for conn in planner._idle:

@@ -81,18 +81,20 @@ class _Lines:
 
     def __init__(self, text: str) -> None:
         self.lines = text.split("\n")
+        self.n = len(self.lines)
         self.i = 0
 
     def next(self) -> str:
-        if self.i >= len(self.lines):
+        i = self.i
+        if i >= self.n:
             raise PlannerError("SAS task: unexpected end of file")
-        self.i += 1
-        return self.lines[self.i - 1]
+        self.i = i + 1
+        return self.lines[i]
 
     def ints(self, n: int | None = None) -> list[int]:
         line = self.next()
         try:
-            values = [int(w) for w in line.split(" ")]
+            values = list(map(int, line.split(" ")))
         except ValueError:
             raise self.error(f"expected numbers, got {line[:60]!r}") from None
         if n is not None and len(values) != n:
@@ -123,10 +125,11 @@ def _variable(r: _Lines) -> Variable:
     return Variable(name, layer, values)
 
 
-def _mutex(r: _Lines) -> tuple[Fact, ...]:
-    r.expect("begin_mutex_group")
+def _fact_block(r: _Lines, name: str) -> tuple[Fact, ...]:
+    """``begin_NAME``, a count, that many facts, ``end_NAME`` (a mutex group, the goal)."""
+    r.expect(f"begin_{name}")
     facts = tuple(r.fact() for _ in range(r.int()))
-    r.expect("end_mutex_group")
+    r.expect(f"end_{name}")
     return facts
 
 
@@ -171,13 +174,6 @@ def _state(r: _Lines, n: int) -> tuple[int, ...]:
     return values
 
 
-def _goal(r: _Lines) -> tuple[Fact, ...]:
-    r.expect("begin_goal")
-    facts = tuple(r.fact() for _ in range(r.int()))
-    r.expect("end_goal")
-    return facts
-
-
 def parse_sas(text: str) -> SasTask:
     """The task in ``text`` (FD's translator output); PlannerError when it is not one."""
     r = _Lines(text)
@@ -185,8 +181,8 @@ def parse_sas(text: str) -> SasTask:
         raise PlannerError(f"SAS task: not version {_VERSION}")
     metric = _single(r, "metric")
     variables = tuple(_variable(r) for _ in range(r.int()))
-    mutexes = tuple(_mutex(r) for _ in range(r.int()))
-    init, goal = _state(r, len(variables)), _goal(r)
+    mutexes = tuple(_fact_block(r, "mutex_group") for _ in range(r.int()))
+    init, goal = _state(r, len(variables)), _fact_block(r, "goal")
     operators = tuple(_operator(r) for _ in range(r.int()))
     axioms = tuple(_axiom(r) for _ in range(r.int()))
     if r.lines[r.i:] not in ([], [""]):

@@ -497,23 +497,11 @@ def iter_skeletons(
             yield from iter_skeletons(domain_pddl, problem_pddl, config, max_skeletons, planner=own, budget=budget,
                                       distinct=distinct, on_sas=on_sas)
         return
-    checker = _parse_task(domain_pddl, _objects_only(problem_pddl))  # checks every plan
-    task: _Task | None = None  # the whole task, parsed once there is a plan to forbid
-    sas_text: str | None = None  # the first call's translation, when later calls search it
-    base: SasTask | None = None
+    calls = _Calls(domain_pddl, problem_pddl, config, planner, budget, distinct,
+                   on_sas and distinct == "actions" and config.driver is None and max_skeletons > 1)
     found: list[tuple[GroundAction, ...]] = []
     while len(found) < max_skeletons:
-        if found and sas_text is not None:
-            start = time.monotonic()  # parsing once and editing count as the call's time
-            base = base if base is not None else parse_sas(sas_text)
-            result = _call_sas(checker, base, found, config, planner, budget, start)
-        else:
-            if found and task is None:
-                task = _parse_task(domain_pddl, problem_pddl)
-            domain, problem = _forbid(task, found, distinct) if task is not None else (domain_pddl, problem_pddl)
-            keep = not found and on_sas and distinct == "actions" and config.driver is None and max_skeletons > 1
-            result = _call(checker, domain, problem, config, planner, budget, keep_sas=keep)
-            sas_text, result = result.sas if keep else sas_text, replace(result, sas=None)
+        result = calls.next(found)
         if result.status is PlannerStatus.SOLVED:
             assert result.plan is not None
             why = _repeats(result.plan, found, distinct)
@@ -523,6 +511,35 @@ def iter_skeletons(
         yield result
         if result.status is not PlannerStatus.SOLVED:
             return
+
+
+class _Calls:
+    """The planner calls of one enumeration: the first on the PDDL task; each later one on the
+    first call's translation with the earlier skeletons left out (``on_sas``), else on PDDL with
+    them compiled in."""
+
+    def __init__(self, domain: str, problem: str, config: PlannerConfig, planner: TaskPlanner, budget: Budget | None,
+                 distinct: str, on_sas: bool) -> None:
+        self.domain, self.problem, self.distinct, self.on_sas = domain, problem, distinct, on_sas
+        self.config, self.planner, self.budget = config, planner, budget
+        self.checker = _parse_task(domain, _objects_only(problem))  # checks every plan
+        self.task: _Task | None = None  # the whole task, parsed once there is a plan to forbid in PDDL
+        self.sas: str | None = None  # the first call's translation
+        self.base: SasTask | None = None  # ... parsed once there is a plan to forbid on it
+
+    def next(self, found: Sequence[tuple[GroundAction, ...]]) -> PlannerResult:
+        if found and self.sas is not None:
+            start = time.monotonic()  # parsing once and editing count as the call's time
+            self.base = self.base if self.base is not None else parse_sas(self.sas)
+            return _call_sas(self.checker, self.base, found, self.config, self.planner, self.budget, start)
+        if found and self.task is None:
+            self.task = _parse_task(self.domain, self.problem)
+        domain, problem = _forbid(self.task, found, self.distinct) if self.task is not None else (self.domain, self.problem)
+        keep = self.on_sas and not found
+        result = _call(self.checker, domain, problem, self.config, self.planner, self.budget, keep_sas=keep)
+        if keep:
+            self.sas = result.sas
+        return replace(result, sas=None)
 
 
 def enumerate_skeletons(
