@@ -3,6 +3,7 @@ so `sgplan --help` stays fast; this is the only place where errors become exit c
 
 from __future__ import annotations
 
+import gc
 import importlib
 import logging
 import signal
@@ -118,7 +119,17 @@ def _exit_on_signal(signum: int, _frame: object) -> None:
 def main() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _exit_on_signal)
-    cli(prog_name="sgplan")
+    try:
+        cli(prog_name="sgplan")
+    finally:
+        _cheap_exit()
+
+
+def _cheap_exit() -> None:
+    """The interpreter's exit runs full garbage collections over every object the imports made
+    (numpy, shapely, the solver): some 20-40 ms of a solve. Everything this process opened is
+    closed by now, so exempt those objects from them; the exit still runs atexit and flushes."""
+    gc.freeze()
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ paths to import sgplan and the translator from) so that its start-up stays short
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -321,6 +322,9 @@ def main() -> None:
     _Client.send({"event": "ready"})
     Worker().serve()
     procs.kill_all_children()
+    # sgplan waits for this exit: spare it the full collections over the translator's objects
+    # that the interpreter's exit would run (about 20 ms); nothing is left open to finalize.
+    gc.freeze()
 
 
 if __name__ == "__main__":
