@@ -263,7 +263,9 @@ def _crossable(index: PlaceIndex, polys: np.ndarray) -> list[tuple[tuple[int, fl
     pick = (a < b) & trav[a] & trav[b] & (extent.max(axis=1) > MIN_LENGTH)
     a, b = a[pick], b[pick]
     known = np.array([min(i, j) * n + max(i, j) for i in range(n) for j, _w in index.adj[i] if i < j], dtype=np.int64)
-    new = ~np.isin(a.astype(np.int64) * n + b, known)
+    # Both are unique (one key per pair a < b, one per scene edge): saying so skips np.unique,
+    # whose check for masked arrays imports numpy.ma (tens of milliseconds of a cold solve).
+    new = ~np.isin(a.astype(np.int64) * n + b, known, assume_unique=True)
     a, b = a[new], b[new]
     if len(a):
         # Interiors that meet share area; only the pairs that merely touch need the (costly)
