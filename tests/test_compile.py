@@ -272,8 +272,10 @@ def test_awkward_labels_compile_with_the_same_meaning(tmp_path):
 def _join_on_direct(steps, relaxed: CompiledTask, direct: CompiledTask, prob: Problem) -> list[str]:
     """Replace each relaxed move by direct moves along shortest place-graph paths."""
     scene = prob.scene
-    trav = scene.graph.subgraph([p.id for p in scene.places if p.traversable])
     start = prob.start_place.id
+    # the places the robot can walk to: an inspection place cut off from the start is no choice
+    trav_all = scene.graph.subgraph([p.id for p in scene.places if p.traversable])
+    trav = trav_all.subgraph(nx.node_connected_component(trav_all, start))
     out: list[str] = []
     here_pose, here_place = "q0", start
 
