@@ -17,7 +17,7 @@ semantics), and only obstacles grown by the robot's radius close a crossing.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -26,7 +26,7 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, scene_obstacles
-from sgplan.motion.places import PlaceIndex, search
+from sgplan.motion.places import PlaceIndex, lower_bounds, search
 from sgplan.problem import Robot
 
 XY = tuple[float, float]
@@ -228,8 +228,6 @@ class FreePieces:
         banned: set[int], excluded: frozenset[Node] = frozenset(),
     ) -> list[Node] | None:
         """Cheapest piece chain from a source to a target avoiding `excluded` pieces."""
-        xy = self.index.xy
-        gx, gy = goal
 
         def expand(u: Node) -> Iterator[tuple[Node, float]]:
             for v, w, _via in self.links(u, cuts, banned):
@@ -237,7 +235,21 @@ class FreePieces:
                     yield v, w
 
         src = {n: c for n, c in sources.items() if n not in excluded}
-        return search(src, targets, lambda u: math.hypot(xy[u[0]][0] - gx, xy[u[0]][1] - gy), expand)
+        return search(src, targets, self._estimate(src, targets, goal, banned), expand)
+
+    def _estimate(self, sources: dict[Node, float], targets: dict[Node, float], goal: XY, banned: set[int]) -> Callable[[Node], float]:
+        """A* heuristic: a lower bound on the cost to a target over the uncut places, exact on
+        the places between the sources and the targets; cuts only remove links, so it never
+        overestimates. It keeps the search on the best corridor, where the straight distance let
+        it sweep every place of the box between a city's start and goal, cutting each."""
+        seeds: dict[int, float] = {}
+        for (i, _k), c in targets.items():
+            seeds[i] = min(c, seeds.get(i, math.inf))
+        xy = self.index.xy
+        bound = lower_bounds(seeds, self._nbrs, xy, banned, {i for i, _k in sources})
+        gx, gy = goal
+        # The straight distance to the goal is a lower bound too; the larger of two is tighter.
+        return lambda u: max(bound(u[0]), math.hypot(xy[u[0]][0] - gx, xy[u[0]][1] - gy))
 
     def via(self, u: Node, v: Node, cuts: Cuts) -> XY | None:
         """The crossing point from piece u to piece v (None: any point of the uncut border)."""

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Set as AbstractSet
 from typing import TypeVar
 
 import shapely
@@ -132,6 +133,51 @@ def search(
                 heapq.heappush(heap, (nv + h(v), -nv, tie, v, None))
                 tie += 1
     return None
+
+
+def lower_bounds(
+    seeds: Mapping[int, float],
+    nbrs: Sequence[Iterable[tuple[int, float]]],
+    xy: Sequence[XY],
+    banned: AbstractSet[int],
+    sources: Iterable[int],
+) -> Callable[[int], float]:
+    """Lower bounds on each node's distance to the seeds (initial costs) in an undirected graph
+    whose edges are at least as long as the straight line between their nodes' `xy`.
+
+    A* from the seeds toward the sources, stopped once every source is settled: exact on the
+    nodes it settled (those between the seeds and the sources); for any other node v,
+    `F - e(v)`, where F is the smallest open estimate and e(v) the straight distance to the
+    nearest source. Consistent, so an A* towards the seeds that uses it stays optimal."""
+    todo = set(sources) - set(banned)
+    e = _nearest(xy, [xy[s] for s in todo])
+    dist: dict[int, float] = {}
+    heap = [(c + e(s), c, s) for s, c in seeds.items() if s not in banned]
+    heapq.heapify(heap)
+    pop, push = heapq.heappop, heapq.heappush
+    while heap and todo:
+        _f, d, u = pop(heap)
+        if u in dist:
+            continue
+        dist[u] = d
+        todo.discard(u)
+        for v, w in nbrs[u]:
+            if v not in dist and v not in banned:
+                push(heap, (d + w + e(v), d + w, v))
+    if todo or not heap:  # the sources are cut off from the seeds: so is every unsettled node
+        return lambda v: dist.get(v, math.inf)
+    open_f = heap[0][0]
+    return lambda v: dist[v] if v in dist else open_f - e(v)
+
+
+def _nearest(xy: Sequence[XY], points: list[XY]) -> Callable[[int], float]:
+    """Straight distance from node v's `xy` to the nearest of `points` (0 without points)."""
+    if len(points) == 1:
+        (px, py), = points
+        return lambda v: math.hypot(xy[v][0] - px, xy[v][1] - py)
+    if not points:
+        return lambda v: 0.0
+    return lambda v: min(math.hypot(xy[v][0] - px, xy[v][1] - py) for px, py in points)
 
 
 def _unwind(parent: Mapping[N, N | None], last: N) -> list[N]:

@@ -38,7 +38,8 @@ def border_point(border: BaseGeometry, free: BaseGeometry) -> XY | None:
     """A point on the free part of a shared border: the middle of its longest free piece."""
     if border.is_empty:
         return None
-    part = border.intersection(free)
+    # Most borders lie wholly in the free corridor: a (prepared) covers test spares the overlay.
+    part = border if free.covers(border) else border.intersection(free)
     if part.is_empty:
         return None
     pieces = list(getattr(part, "geoms", [part]))

@@ -179,7 +179,7 @@ def solve(
     at_start = substitute(original, _visited_at_start(problem))
     if at_start is False:
         return finish("infeasible", "no plan: every goal clause avoids a place whose interior holds the start")
-    reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id)
+    reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id, planner.index)
     if reachable is None:
         return finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
     goal: Formula = reachable
