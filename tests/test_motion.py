@@ -322,3 +322,38 @@ def test_unknown_state_space_is_an_input_error():
 
     with pytest.raises(InputError, match="state space"):
         MotionPlanner(grid_scene(1, 1), ROBOT, state_space="hovercraft")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_place_search_lower_bounds_are_consistent_and_exact_between_the_ends(data) -> None:  # type: ignore[no-untyped-def]
+    """The A* heuristic of the piece search: never above the true cost to the seeds, consistent
+    on every edge (so A* stays optimal), and exact at the sources it was asked for."""
+    from sgplan.motion.places import lower_bounds
+
+    n = data.draw(st.integers(2, 14))
+    xy = [(data.draw(st.floats(0, 50)), data.draw(st.floats(0, 50))) for _ in range(n)]
+    pairs = data.draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=3 * n))
+    g = nx.Graph()
+    g.add_nodes_from(range(n))
+    for a, b in pairs:
+        if a != b:  # edges at least as long as the straight line, as centroid distances are
+            g.add_edge(a, b, weight=math.dist(xy[a], xy[b]) * data.draw(st.floats(1, 2)))
+    nbrs = [[(v, d["weight"]) for v, d in g.adj[u].items()] for u in range(n)]
+    seeds = {s: data.draw(st.floats(0, 5)) for s in data.draw(st.sets(st.integers(0, n - 1), min_size=1, max_size=3))}
+    banned = data.draw(st.sets(st.integers(0, n - 1), max_size=n // 3)) - set(seeds)
+    sources = data.draw(st.sets(st.integers(0, n - 1), min_size=1, max_size=3)) - banned
+    bound = lower_bounds(seeds, nbrs, xy, banned, sources)
+    h = nx.subgraph(g, set(range(n)) - banned).copy()
+    h.add_node("seed")
+    for s, c in seeds.items():
+        h.add_edge("seed", s, weight=c)
+    true = nx.single_source_dijkstra_path_length(h, "seed")
+    for v in range(n):
+        if v not in banned:
+            assert bound(v) <= true.get(v, math.inf) + 1e-9
+    for u, v, w in g.edges(data="weight"):
+        if u not in banned and v not in banned:
+            assert bound(u) <= w + bound(v) + 1e-9 and bound(v) <= w + bound(u) + 1e-9
+    for s in sources:
+        assert bound(s) == pytest.approx(true.get(s, math.inf))
