@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import gc
 import importlib
-import logging
 import signal
 import sys
 import warnings
@@ -74,6 +73,8 @@ class LazyGroup(click.Group):
             click.echo(f"sgplan: error: {where}{_one_line(e.strerror or str(e))}", err=True)
             ctx.exit(2)
         except Exception as e:  # a bug: one line for the user, the traceback at -vv
+            import logging
+
             logging.getLogger("sgplan").debug("internal error", exc_info=True)
             msg = _one_line(f"{e.__class__.__name__}: {e}")
             click.echo(f"sgplan: error: internal error: {msg} (run with -vv for the traceback)", err=True)
@@ -92,6 +93,8 @@ def _error(message: str, code: int, ctx: click.Context | None) -> NoReturn:
 
 
 def _log_warning(message: Any, category: type[Warning], filename: str, lineno: int, *_: Any) -> None:
+    import logging
+
     logging.getLogger("sgplan").info("%s: %s (%s:%d)", category.__name__, message, filename, lineno)
 
 
@@ -103,6 +106,8 @@ _EPILOG = "Exit codes: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
 @click.version_option(package_name="sgplan")
 def cli(verbose: int) -> None:
     """Task and motion planning in hierarchical 3D scene graphs."""
+    import logging  # here, not at the top: `sgplan --help` never logs
+
     level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
     logging.basicConfig(level=level, stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
 
