@@ -3,7 +3,7 @@ driver (``fast-downward.py --alias lama-first``, what sgplan ran per call before
 the same run, call by call in turn.
 
 Default: the relaxed task of every shipped problem (``problems/*.problem.json``, goal objects
-only, as a solve's first task). ``--sizes`` adds relaxed visit tasks with N places and 3 visit
+only, as a solve's first task), and the median time of a further skeleton of each (k = 3). ``--sizes`` adds relaxed visit tasks with N places and 3 visit
 goals, and skeleton enumeration on them (median time per call, distinct as action sets).
 ``--solve NAME`` instead solves ten sampled (3,3) visit/avoid goals on ``problems/NAME`` with
 the relaxed encoding, through the worker and, in turn, with the driver per call (``--planner``):
@@ -78,7 +78,7 @@ def driver_call(domain: str, problem: str) -> tuple[float, float]:
 def worker_call(planner: TaskPlanner, domain: str, problem: str) -> tuple[float, float, float, float]:
     """(wall, translate, search, CPU) seconds of one call through the worker, as a solve makes it."""
     start = time.perf_counter()
-    r = run_fast_downward(domain, problem, planner=planner)
+    r = run_fast_downward(domain, problem, planner=planner, keep_sas=True)  # a solve's first call keeps the SAS task
     assert r.status is PlannerStatus.SOLVED, r.message
     return time.perf_counter() - start, r.time_translate, r.time_search, r.cpu_time
 
@@ -89,6 +89,7 @@ def shipped(planner: TaskPlanner, repeat: int) -> None:
           f"{'driver s':>9} {'cpu s':>7} {'ratio':>6}")
     all_worker: list[tuple[float, ...]] = []
     all_driver: list[tuple[float, float]] = []
+    further: list[float] = []
     for path in sorted((ROOT / "problems").glob("*.problem.json")):
         task = compile_problem(load_problem(path), "relaxed", objects="goal")
         worker_call(planner, task.domain_pddl, task.problem_pddl)  # warm the pool
@@ -96,10 +97,14 @@ def shipped(planner: TaskPlanner, repeat: int) -> None:
         for _ in range(repeat):  # in turn, so both see the same machine load
             rows.append(worker_call(planner, task.domain_pddl, task.problem_pddl))
             drv.append(driver_call(task.domain_pddl, task.problem_pddl))
+            results = iter_skeletons(task.domain_pddl, task.problem_pddl, max_skeletons=3, planner=planner, distinct="actions")
+            further += [r.wall_time for r in list(results)[1:]]
         all_worker += rows
         all_driver += drv
         _row(path.name.split(".")[0], rows, drv)
     _row("all", all_worker, all_driver)
+    print(f"further skeletons (2nd and 3rd, a search on the SAS task translated once): median {statistics.median(further):.4f} s"
+          f" over {len(further)} calls")
 
 
 def _row(name: str, rows: list[tuple[float, ...]], drv: list[tuple[float, float]]) -> None:
