@@ -8,13 +8,14 @@ a plan is left.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import shlex
 import subprocess
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from sgplan.compile import compile_problem
@@ -184,13 +185,34 @@ def visit_tasks(draw):
     sets = draw(st.lists(st.lists(st.sampled_from(moves), min_size=0, max_size=4, unique=True), min_size=1, max_size=3))
     problem = (f"(define (problem v) (:domain visit) (:objects {' '.join(names)} - place)\n"
                f"  (:init (at p0) (visited p0)) (:goal (and {' '.join(f'(visited {g})' for g in goals)})))\n")
-    return problem, [tuple(s) for s in sets]
+    return problem, [tuple(s) for s in sets], names, goals
+
+
+def plan_left(names, goals, sets) -> bool:
+    """Brute force: some choice of one action per set, all left out, still lets the robot visit
+    every goal (breadth first over (place, visited) states of the relaxed visit domain)."""
+    for banned in itertools.product(*sets):
+        start = ("p0", frozenset({"p0"}))
+        seen, todo = {start}, [start]
+        while todo:
+            at, visited = todo.pop()
+            if set(goals) <= visited:
+                return True
+            for to in names:
+                state = (to, visited | {to})
+                if to != at and mv(at, to) not in banned and state not in seen:
+                    seen.add(state)
+                    todo.append(state)
+    return False
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(visit_tasks())
+@example(case=("(define (problem v) (:domain visit) (:objects p0 p1 p2 - place)\n"
+               "  (:init (at p0) (visited p0)) (:goal (and (visited p1))))\n",
+               [(mv("p0", "p1"),), (mv("p0", "p2"),)], ["p0", "p1", "p2"], ["p1"]))  # every first move used up
 def test_sas_and_pddl_forbidding_agree(planner, case):
-    problem, sets = case
+    problem, sets, names, goals = case
     dom = pddl("visit-domain.pddl")
     plan, r = search(planner, translated(planner, dom, problem), sets)
     fdom, fprob = forbid_plans(dom, problem, sets, distinct="actions")
@@ -200,9 +222,35 @@ def test_sas_and_pddl_forbidding_agree(planner, case):
         if p is not None:
             assert validate(dom, problem, p) == "VALID"
             assert leaves_out_one_of_each(p, sets)
-    # Unsolvable means every plan of the original uses all of some set: the empty set, or a
-    # goal's only way in. With all moves possible, only the empty set does that here.
-    assert (r.status is PlannerStatus.UNSOLVABLE) == any(not s for s in sets)
+    assert (r.status is PlannerStatus.SOLVED) == plan_left(names, goals, sets)
+
+
+@st.composite
+def once_tasks(draw):
+    """A task of the "once" domain (finitely many plans: no place is entered twice), 3-5 places."""
+    names = [f"p{i}" for i in range(draw(places))]
+    goals = draw(st.lists(st.sampled_from(names[1:]), min_size=1, max_size=2, unique=True))
+    return (f"(define (problem o) (:domain once) (:objects {' '.join(names)} - place)\n"
+            f"  (:init (at p0) (visited p0)) (:goal (and {' '.join(f'(visited {g})' for g in goals)})))\n")
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(once_tasks())
+def test_skeletons_enumerated_on_sas_are_valid_and_the_pddl_compilation_agrees_on_what_is_left(planner, problem):
+    dom = pddl("once-domain.pddl")
+    results = list(iter_skeletons(dom, problem, max_skeletons=6, planner=planner, distinct="actions"))
+    plans = [r.plan for r in results if r.status is PlannerStatus.SOLVED]
+    assert plans and all(r.status is PlannerStatus.SOLVED for r in results[:-1])
+    for i, plan in enumerate(plans):
+        assert validate(dom, problem, plan) == "VALID"
+        assert leaves_out_one_of_each(plan, plans[:i])
+    # With every skeleton found forbidden, both encodings agree whether another one exists.
+    fdom, fprob = forbid_plans(dom, problem, plans, distinct="actions")
+    by_pddl = run_fast_downward(fdom, fprob, planner=planner)
+    _, on_sas = search(planner, translated(planner, dom, problem), plans)
+    assert on_sas.status is by_pddl.status
+    if results[-1].status is not PlannerStatus.SOLVED:
+        assert results[-1].status is by_pddl.status is PlannerStatus.UNSOLVABLE
 
 
 def test_k_skeletons_on_sas_are_distinct_valid_and_leave_out_the_earlier_ones(planner):

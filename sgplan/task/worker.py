@@ -6,8 +6,9 @@ private ``sgplan-fd-*`` directory, translates there in-process under the call's 
 runs the ``downward`` search binary on the result as its own process with what is left of the
 limits, answers with a JSON line on stdout and removes the directory. A request may instead
 carry a SAS task (one translated earlier, with plans forbidden by the client): then it only
-searches, and ``keep_sas`` asks for the translated task back. A request for a driver (``--planner``, or an alias that is a portfolio)
-runs ``fast-downward.py`` instead, under the same supervision.
+searches; ``keep_sas`` asks for the translated task back. A request for a driver
+(``--planner``, or an alias that is a portfolio) runs ``fast-downward.py`` instead, under the
+same supervision.
 
 Nothing it starts outlives it: children die with it (parent-death signal), it is a subreaper so
 orphaned grandchildren (a planner that forked and exited, a child that called setsid) come back to
