@@ -68,5 +68,5 @@ def test_solve_imports_only_what_it_uses(tmp_path: Path) -> None:
     code, modules = _imported(tmp_path, "solve", "problems/alley.problem.json", "-o", str(tmp_path / "plan.json"))
     assert code == 0
     assert json.loads((tmp_path / "plan.json").read_text())["status"] == "solved"
-    assert {"numpy", "shapely", "ompl", "sgplan.solve"} <= modules  # the solve did run the planner
+    assert {"numpy", "shapely", "sgplan.solve", "sgplan.verify"} <= modules  # the solve did run
     assert _heavy(modules, SOLVE_FREE) == []
