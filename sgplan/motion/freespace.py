@@ -166,6 +166,12 @@ def point_free(
     for p in places:
         if p.id in forbidden and p.polygon.buffer(FORBIDDEN_PAD).contains(pt):
             return False
-    if any(h.hits((x, y)) for h in hazard_obstacles(scene, hazards, moved)):
+    if _in_hazard(scene, hazards, moved, (x, y)):
         return False
     return not any(ob.hits((x, y)) for ob in obstacles_near(scene, robot, pt, carried, moved))
+
+
+def _in_hazard(scene: SceneGraph, hazards: Mapping[str, float], moved: Mapping[str, XY], xy: XY) -> bool:
+    """`Obstacle.hits` for each of `hazard_obstacles`' disks, without building and sorting them
+    on every call: pose streams test hundreds of candidate points per move."""
+    return any(r > 0 and math.dist(moved.get(oid, scene.object(oid).xy), xy) <= float(r) + 2 * EPS for oid, r in hazards.items())

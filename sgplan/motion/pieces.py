@@ -91,15 +91,12 @@ class FreePieces:
         self.scene = index.scene
         self.robot = robot
         polys = np.array([p.polygon for p in self.scene.places], dtype=object)
-        self._nbrs = _crossable(index, polys)
+        tree = shapely.STRtree(polys)
+        self._nbrs = _crossable(index, polys, tree)
         self._overlapping: dict[int, tuple[int, ...]] = {}
-        self._objects: list[tuple[str, ...]] = [() for _ in polys]  # static obstacle ids per place
-        self._obstacle: dict[str, Obstacle] = {}
-        for o in scene_obstacles(self.scene, robot):
-            self._obstacle[o.id] = o
-            for p in self.scene.places_intersecting(o.polygon):
-                i = index.pos[p.id]
-                self._objects[i] += (o.id,)
+        obstacles = scene_obstacles(self.scene, robot)
+        self._obstacle: dict[str, Obstacle] = {o.id: o for o in obstacles}
+        self._objects = _obstacles_per_place(obstacles, tree, len(polys))
         self._has_objects = [bool(obs) for obs in self._objects]
         self._pads: dict[int, BaseGeometry] = {}
         self._pieces: dict[tuple, tuple[Polygon, ...]] = {}
@@ -262,12 +259,24 @@ class FreePieces:
         return None
 
 
-def _crossable(index: PlaceIndex, polys: np.ndarray) -> list[tuple[tuple[int, float], ...]]:
+def _obstacles_per_place(obstacles: list[Obstacle], tree: shapely.STRtree, n: int) -> list[tuple[str, ...]]:
+    """The ids of the static obstacles whose grown polygon meets each of the n places (one
+    query for all of them), in obstacle order."""
+    out: list[tuple[str, ...]] = [() for _ in range(n)]
+    if not obstacles:
+        return out
+    k, i = tree.query(np.array([o.polygon for o in obstacles], dtype=object), predicate="intersects")
+    for ob, place in sorted(zip(k.tolist(), i.tolist())):
+        out[place] += (obstacles[ob].id,)
+    return out
+
+
+def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | None = None) -> list[tuple[tuple[int, float], ...]]:
     """Per place: the traversable places it can be crossed to, as (place, centroid distance):
     its scene edges, and other places it meets along a line or an area (not at a corner)."""
     n = len(polys)
     nbrs = [list(index.adj[i]) for i in range(n)]
-    a, b = shapely.STRtree(polys).query(polys, predicate="intersects")
+    a, b = (shapely.STRtree(polys) if tree is None else tree).query(polys, predicate="intersects")
     trav = np.asarray(index.traversable, dtype=bool)
     bounds = shapely.bounds(polys)
     # Places that meet only at a corner have boxes that meet at a point: skip them cheaply.

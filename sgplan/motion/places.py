@@ -13,6 +13,7 @@ from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Seq
 from collections.abc import Set as AbstractSet
 from typing import TypeVar
 
+import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
@@ -34,7 +35,9 @@ class PlaceIndex:
         self.scene = scene
         self.ids: list[str] = [p.id for p in scene.places]
         self.pos: dict[str, int] = {pid: i for i, pid in enumerate(self.ids)}
-        self.xy: list[XY] = [p.centroid for p in scene.places]
+        # Place.centroid one polygon at a time costs 46 ms on the city; the same GEOS call on all.
+        cs = shapely.get_coordinates(shapely.centroid(np.array([p.polygon for p in scene.places], dtype=object)))
+        self.xy: list[XY] = [(float(x), float(y)) for x, y in cs.tolist()] if len(scene.places) else []
         self.traversable: list[bool] = [p.traversable for p in scene.places]
         self.adj: list[list[tuple[int, float]]] = [[] for _ in self.ids]
         for a, b in scene.edges:
