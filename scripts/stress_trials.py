@@ -6,14 +6,22 @@ written as a problem file and solved in a fresh process: `child` mode (the Pytho
 verified in memory and again after a write/read round trip) or `sgplan solve` then `sgplan
 validate`. Outcomes flagged as defects, by severity:
 
-1. `invalid`: a `solved` plan the verifier or `sgplan validate` rejects;
+1. `invalid`: a `solved` plan the verifier or `sgplan validate` rejects, or (`disagree`) one
+   they accept that the independent shapely check (`scripts/independent_check.py`) rejects;
 2. `error`: exit 6, a traceback, or a bad-input exit on input this script made legitimately;
 3. `suspect`: `infeasible` although the place-graph oracle (networkx, traversable places and
-   edges only) says the visit/avoid goal is satisfiable, or relaxed infeasible where the direct
-   encoding solves the same trial;
+   edges only) says the visit/avoid goal is satisfiable, or infeasible under one encoding
+   where another solves the same trial;
 4. slow: solve times are in the summary's median column.
 
     python scripts/stress_trials.py --trials 300 --time-limit 25 --out /tmp/stress
+    python scripts/stress_trials.py --maps b45,mp3d,apartment,uhumans2 --encodings relaxed,direct,auto
+
+Goal kinds: visit/avoid DNF goals, the same with `Safe` literals (maps with suspicious objects),
+region goals (`VisitedRegion`, negated or in a disjunction, on scenes with rooms) and retrieval
+(`ObjectAtPlace` of one or two movable objects, sometimes with a visit). `--encodings mixed`
+(the default) draws one encoding per trial and re-runs relaxed infeasible trials with direct;
+a list solves every trial with each encoding, and the summary compares them on the same goals.
 
 writes `DIR/results.jsonl` (one row per trial) and prints the summary table.
 """
@@ -47,7 +55,7 @@ class Spec:
     problem: str  # problem file
     encoding: str
     via: str  # api | cli
-    kind: str  # visit_avoid | inspect | retrieval
+    kind: str  # visit_avoid | inspect | region | retrieval
     goal: str
     oracle: str  # sat | unsat | unknown (visit/avoid literals only are decided)
     time_limit: float
@@ -127,7 +135,7 @@ def _retrieval_goal(prob: Any, rng: random.Random, places: list[str]) -> tuple[s
 
 def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argparse.Namespace, out: Path) -> Spec | None:
     from sgplan.errors import SgplanError
-    from sgplan.goals import format_goal, parse_goal, reachable_places, sample_goal
+    from sgplan.goals import format_goal, reachable_places, sample_goal
     from sgplan.problem import problem_to_dict
 
     xy = clear_start(prob, rng)
@@ -139,6 +147,7 @@ def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argp
     except SgplanError:
         return None
     kinds = ["visit_avoid"] * 5 + (["inspect"] * 2 if prob.suspicious else []) + ["retrieval"] * 2
+    kinds += ["region"] * 2 if len(prob.scene.regions) > 1 else []
     kind = rng.choice(kinds)
     places = [p for p in reachable_places(prob.scene, base.start_place.id) if p != base.start_place.id]
     domain, movable = "inspection", ()
@@ -149,6 +158,8 @@ def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argp
                 return None
             goal, movable = r
             domain = "retrieval"
+        elif kind == "region":
+            goal = _region_goal(base, rng, places)
         else:
             lk = ("visit", "avoid", "inspect") if kind == "inspect" else ("visit", "avoid")
             goal = format_goal(sample_goal(prob.scene, prob.suspicious, base.start_place.id, rng.randint(1, 3),
@@ -160,10 +171,31 @@ def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argp
     path = out / "trials" / f"{name}.problem.json"
     path.write_text(json.dumps(problem_to_dict(problem, relative_to=path.parent), indent=1) + "\n")
     heavy = map_name in ("city", "uhumans2")
-    enc = "direct" if rng.random() < (0.1 if heavy else 0.3) else "relaxed"
+    enc = rng.choices(("relaxed", "direct", "auto"), weights=(6, 1 if heavy else 3, 1))[0]
     via = "cli" if rng.random() < 0.25 else "api"
-    return Spec(name, map_name, str(path), enc, via, kind, goal, oracle(problem, xy, parse_goal(goal)),
+    return Spec(name, map_name, str(path), enc, via, kind, goal, _oracle(problem, xy, goal),
                 args.time_limit, rng.randrange(2**31))
+
+
+def _oracle(problem: Any, xy: tuple[float, float], goal: str) -> str:
+    from sgplan.errors import NormalFormTooLarge
+    from sgplan.goals import read_goal
+
+    try:
+        return oracle(problem, xy, read_goal(goal, problem.scene, problem.suspicious))
+    except NormalFormTooLarge:
+        return "unknown"
+
+
+def _region_goal(prob: Any, rng: random.Random, places: list[str]) -> str:
+    """A region atom (visited, or avoided: the start's region never) with a place literal, as a
+    conjunction or a disjunction."""
+    start_region = prob.start_place.region
+    regions = [r.id for r in prob.scene.regions if any(p.region == r.id for p in prob.scene.places)]
+    r = rng.choice(regions)
+    region = f"(VisitedRegion {r})" if r == start_region or rng.random() < 0.6 else f"(not (VisitedRegion {r}))"
+    lit = f"(VisitedPlace {rng.choice(places)})"
+    return f"({rng.choice(('and', 'or'))} {region} {lit})"
 
 
 def prepare_map(name: str, out: Path) -> Path:
@@ -226,7 +258,17 @@ def child(spec_file: str) -> dict[str, Any]:
         v2 = verify_plan(load_plan(plan_file), prob)
         if not (v.valid and v2.valid):
             row.update(status="invalid", message=f"memory: {v.to_dict()} file: {v2.to_dict()}"[:600])
+        else:
+            row.update(_second_opinion(plan, prob))
     return row
+
+
+def _second_opinion(plan: Any, prob: Any) -> dict[str, Any]:
+    """`disagree` when the independent shapely check rejects a plan the verifier accepted."""
+    from independent_check import check
+
+    bad = check(plan, prob)
+    return {} if bad is None else {"status": "disagree", "message": f"verifier: valid; independent check: {bad}"}
 
 
 def run_cli(spec: Spec, out: Path) -> dict[str, Any]:
@@ -244,6 +286,11 @@ def run_cli(spec: Spec, out: Path) -> dict[str, Any]:
         v = subprocess.run(["sgplan", "validate", str(plan_file), spec.problem, "--json"], capture_output=True, text=True, timeout=300)
         if v.returncode != 0:
             row.update(status="invalid", message=(v.stdout + v.stderr)[-600:])
+        else:
+            from sgplan.plan import load_plan
+            from sgplan.problem import load_problem
+
+            row.update(_second_opinion(load_plan(plan_file), load_problem(spec.problem)))
     return row
 
 
@@ -268,8 +315,8 @@ def run_api(spec: Spec, out: Path) -> dict[str, Any]:
 def classify(spec: Spec, row: dict[str, Any]) -> str:
     """The defect class of a finished trial, or '' when it is none."""
     st = row["status"]
-    if st == "invalid":
-        return "invalid"
+    if st in ("invalid", "disagree"):
+        return st
     if st in ("crash", "hang") or (st == "exit" and row.get("exit_code") != 3):
         return "error"
     if st == "infeasible" and spec.oracle == "sat":
@@ -282,6 +329,24 @@ def run_one(spec: Spec, out: Path) -> dict[str, Any]:
     row = {**asdict(spec), **row}
     row["defect"] = classify(spec, row)
     return row
+
+
+def per_encoding(specs: list[Spec], encodings: list[str]) -> list[Spec]:
+    """Every trial once per encoding, named `<trial>~<encoding>` (the same goal, start and seed)."""
+    return [replace(s, encoding=e, name=f"{s.name}~{e}") for s in specs for e in encodings]
+
+
+def compare_encodings(rows: list[dict[str, Any]]) -> None:
+    """A trial infeasible under one encoding that another solves is `suspect`."""
+    by: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        by[r["name"].split("~")[0]].append(r)
+    for group in by.values():
+        solved = [r["encoding"] for r in group if r["status"] == "solved"]
+        for r in group:
+            if solved and r["status"] == "infeasible":
+                r["defect"] = r["defect"] or "suspect"
+                r["message"] = f"{'/'.join(solved)} solves it; {r['message']}"
 
 
 def cross_check(rows: list[dict[str, Any]], run: Any, workers: int) -> list[dict[str, Any]]:
@@ -314,7 +379,7 @@ def summary(rows: list[dict[str, Any]]) -> str:
         med = f"{statistics.median(times):.2f}" if times else "-"
         err = sum(r["defect"] == "error" for r in rs)
         sus = sum(r["defect"] == "suspect" for r in rs)
-        lines.append(f"| {m} | {e} | {len(rs)} | {c['solved']} | {c['infeasible']} | {c['timeout']} | {c['invalid']} | {err} | {sus} | {med} |")
+        lines.append(f"| {m} | {e} | {len(rs)} | {c['solved']} | {c['infeasible']} | {c['timeout']} | {c['invalid'] + c['disagree']} | {err} | {sus} | {med} |")
     return "\n".join(lines)
 
 
@@ -335,9 +400,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--maps", default="", help="comma-separated subset of " + ",".join((*GENERATED, *REAL)))
     ap.add_argument("--out", default="stress-out")
+    ap.add_argument("--encodings", default="mixed", help="'mixed' (one drawn per trial) or a list of relaxed,direct,auto")
     args = ap.parse_args(argv)
     out = Path(args.out).resolve()
     specs = make_specs(args, out)
+    encodings = [] if args.encodings == "mixed" else args.encodings.split(",")
+    if encodings:
+        specs = per_encoding(specs, encodings)
     print(f"{len(specs)} trials", file=sys.stderr)
     log = open(out / "results.jsonl", "w")
 
@@ -349,7 +418,10 @@ def main(argv: list[str] | None = None) -> int:
 
     with ThreadPoolExecutor(args.workers) as ex:
         rows = list(ex.map(run_logged, specs))
-    cross_check(rows, run_logged, args.workers)
+    if encodings:
+        compare_encodings(rows)
+    else:
+        cross_check(rows, run_logged, args.workers)
     log.close()
     print(summary(rows))
     bad = [r for r in rows if r["defect"]]
