@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
+import random
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import shapely
+from shapely.geometry import Point
 
+from sgplan.motion.freespace import point_free
 from sgplan.motion.pieces import MIN_LENGTH, _crossable
 from sgplan.motion.places import PlaceIndex
+from sgplan.motion.streams import sample_poses_in_place
 from sgplan.plan import Plan, PlaceObject
 from sgplan.problem import Problem, Robot
 from sgplan.scene.load import load_scene
+from sgplan.scene.model import SceneGraph
 from sgplan.solve import SolveOptions, solve
 from sgplan.verify import start_visits, verify_plan
 
@@ -98,3 +103,29 @@ def test_an_object_in_no_place_can_still_be_picked(encoding: str, target: str) -
     assert plan.status == "solved", plan.message
     assert verify_plan(plan, problem).valid
     assert any(isinstance(m, PlaceObject) for m in plan.motion)
+
+
+def _grid_free(scene: SceneGraph, robot: Robot, place: str, n: int = 12) -> bool:
+    poly = scene.place_index[place].polygon
+    x0, y0, x1, y1 = poly.bounds
+    pts = [(x0 + (x1 - x0) * (i + 0.5) / n, y0 + (y1 - y0) * (j + 0.5) / n) for i in range(n) for j in range(n)]
+    return any(poly.covers(Point(q)) and point_free(scene, robot, q, hazards={}) for q in pts)
+
+
+def test_pose_sampling_skips_covered_places_and_finds_small_free_parts() -> None:
+    """QA defect: the pose stream drew 40 n candidates over a place's bounding box, each tested
+    against every nearby object, also for mp3d places that objects cover entirely; a direct
+    refinement re-sampled such a place on every backtrack (16,000 tests, 24 s of a 30 s solve
+    that then timed out). And a small free part in a crowded place (p7) was never hit."""
+    scene = load_scene(REAL / "mp3d_x8F5xyUWy9e_places3d.json")
+    robot = Robot(start=(-5.41215, -1.76401, 0.0), radius=0.3)
+    t0 = time.process_time()
+    assert sample_poses_in_place(scene, robot, "p83", hazards={}, rng=random.Random(0), n=12) == []
+    assert time.process_time() - t0 < 0.1
+    assert not _grid_free(scene, robot, "p83")
+    got = sample_poses_in_place(scene, robot, "p7", hazards={}, rng=random.Random(0), n=3)
+    assert got and all(point_free(scene, robot, q, hazards={}) and scene.place_index["p7"].polygon.covers(Point(q)) for q in got)
+    problem = Problem(scene=scene, robot=robot, domain="inspection", name="covered",
+                      goal="(or (and (VisitedPlace p3902) (not (VisitedPlace p1653)) (VisitedPlace p8989)))")
+    assert not _grid_free(scene, robot, "p8989")  # so the goal has no plan
+    assert solve(problem, SolveOptions(encoding="direct", time_limit=30)).plan.status == "infeasible"

@@ -14,7 +14,7 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import Obstacle, object_obstacle, point_free
+from sgplan.motion.freespace import Obstacle, hazard_obstacles, object_obstacle, obstacles_near, point_free, union_of
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
 
@@ -32,21 +32,30 @@ def sample_poses_in_place(
     forbidden: frozenset[str] = frozenset(),
     attempts_per_pose: int = 40,
 ) -> list[XY]:
-    """Up to n distinct free points in the place: its representative point first, then samples."""
+    """Up to n distinct free points in the place: its representative point first, then samples.
+
+    Candidates outside the place's free part (the polygon minus the obstacles' clearance regions)
+    are dropped before the exact test, and a place with no free part gives none at once: a place
+    that objects cover took 40 n full tests per call, on every backtrack of a refinement."""
     place = scene.place(place_id)
     if not place.traversable or place_id in forbidden or n <= 0:
         return []
     poly = place.polygon
+    free = poly.difference(union_of([*obstacles_near(scene, robot, poly), *hazard_obstacles(scene, hazards)]))
+    if free.is_empty:
+        return []
+    shapely.prepare(free)
     out: list[XY] = []
 
     def ok(xy: XY) -> bool:
-        return poly.covers(_pt(xy)) and point_free(scene, robot, xy, hazards=hazards, forbidden=forbidden)
+        pt = _pt(xy)
+        return free.covers(pt) and poly.covers(pt) and point_free(scene, robot, xy, hazards=hazards, forbidden=forbidden)
 
-    for cand in (place.centroid, _xy(poly.representative_point())):
+    for cand in (place.centroid, _xy(free.representative_point())):
         if ok(cand) and cand not in out:
             out.append(cand)
             break
-    x0, y0, x1, y1 = poly.bounds
+    x0, y0, x1, y1 = free.bounds  # sampling where the free part is, not over the whole place
     tries = attempts_per_pose * n
     while len(out) < n and tries > 0:
         tries -= 1
