@@ -129,3 +129,26 @@ def test_pose_sampling_skips_covered_places_and_finds_small_free_parts() -> None
                       goal="(or (and (VisitedPlace p3902) (not (VisitedPlace p1653)) (VisitedPlace p8989)))")
     assert not _grid_free(scene, robot, "p8989")  # so the goal has no plan
     assert solve(problem, SolveOptions(encoding="direct", time_limit=30)).plan.status == "infeasible"
+
+
+def test_placement_ground_is_the_union_of_the_places_under_the_outline() -> None:
+    """QA defect: the placement stream built the union of the traversable places under the
+    object's outline for every candidate spot; with the apartment's overlapping 3D-place disks
+    that was 17 of a 30 s retrieval solve (then a timeout). One union per query must give the
+    same verdict on every spot as the definition."""
+    from sgplan.motion.streams import _ground
+
+    scene = load_scene(REAL / "uhumans_apartment_places3d.json")
+    rng = random.Random(0)
+    verdicts = []
+    for place in ("p720", "p4701", "p531"):
+        poly = scene.place_index[place].polygon
+        ground = _ground(scene, "O24", poly)
+        x0, y0, x1, y1 = poly.bounds
+        for _ in range(60):
+            spot = (rng.uniform(x0, x1), rng.uniform(y0, y1))
+            shape = scene.object("O24").outline_at(spot)
+            under = shapely.union_all([p.polygon for p in scene.places_intersecting(shape) if p.traversable])
+            verdicts.append(under.covers(shape))
+            assert ground.covers(shape) == verdicts[-1]
+    assert any(verdicts) and not all(verdicts)  # both outcomes were tried

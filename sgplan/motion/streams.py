@@ -202,11 +202,12 @@ def placements(
     if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - 1e-3:
         return []
     borders = _borders(scene, place_id)
+    ground = _ground(scene, object_id, place.polygon)
     x0, y0, x1, y1 = place.polygon.bounds
     scored: list[tuple[float, XY, XY]] = []
     for _ in range(attempts):
         spot = (rng.uniform(x0, x1), rng.uniform(y0, y1))
-        if not _spot_free(scene, object_id, place.polygon, spot, placed):
+        if not _spot_free(scene, object_id, place.polygon, ground, spot, placed):
             continue
         stand = _stand_for(scene, robot, object_id, spot, hazards, held, {**placed, object_id: spot}, forbidden, rng)
         if stand is not None:
@@ -221,13 +222,23 @@ def _borders(scene: SceneGraph, place_id: str) -> BaseGeometry:
     return shapely.union_all(parts)  # empty for a place without neighbours
 
 
-def _spot_free(scene: SceneGraph, object_id: str, poly: Polygon, spot: XY, placed: Placed) -> bool:
-    """The object at `spot`: centre in the place, outline in traversable space, no overlap."""
+def _ground(scene: SceneGraph, object_id: str, poly: Polygon) -> BaseGeometry:
+    """Traversable space wherever the object's outline can reach with its centre in `poly`:
+    one union per placement query, not one per candidate spot (overlapping 3D-place disks made
+    that union most of a retrieval solve)."""
+    obj = scene.object(object_id)
+    extent = _pt(obj.xy).hausdorff_distance(obj.outline_at())
+    ground = shapely.union_all([p.polygon for p in scene.places_intersecting(poly.buffer(extent)) if p.traversable])
+    shapely.prepare(ground)
+    return ground
+
+
+def _spot_free(scene: SceneGraph, object_id: str, poly: Polygon, ground: BaseGeometry, spot: XY, placed: Placed) -> bool:
+    """The object at `spot`: centre in the place, outline in `ground` (traversable space), no overlap."""
     if not poly.contains(_pt(spot)):
         return False
     shape = scene.object(object_id).outline_at(spot)
-    ground = [p.polygon for p in scene.places_intersecting(shape) if p.traversable]
-    if not ground or not shapely.union_all(ground).covers(shape):
+    if not ground.covers(shape):
         return False
     margin = 1e-3  # keep a hair between objects: the verifier allows contact only up to its tolerance
     others = [o for o in scene.objects_intersecting(shape, margin=margin) if o.id != object_id and o.id not in placed]
