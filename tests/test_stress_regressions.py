@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+from dataclasses import replace
 import time
 from pathlib import Path
 
@@ -152,3 +153,26 @@ def test_placement_ground_is_the_union_of_the_places_under_the_outline() -> None
             verdicts.append(under.covers(shape))
             assert ground.covers(shape) == verdicts[-1]
     assert any(verdicts) and not all(verdicts)  # both outcomes were tried
+
+
+@pytest.mark.parametrize("encoding", ["relaxed", "direct"])
+def test_a_goal_place_that_objects_cover_is_never_planned_for(encoding: str) -> None:
+    """QA defect: apartment place p4751 lies under objects (no point of it is free), yet every
+    skeleton visiting it was refined with 3, 6 and 12 samples per pose before the next was
+    tried: (VisitedPlace p4751) alone took 10 s to be found infeasible relaxed and timed out
+    direct (30 s). Such a goal place is now never visited by assumption, before planning."""
+    scene = load_scene(REAL / "uhumans_apartment_places3d.json")
+    robot = Robot(start=(-9.56027, -6.09770, 0.0), radius=0.3)
+    assert not _grid_free(scene, robot, "p4751")
+    covered = Problem(scene=scene, robot=robot, goal="(VisitedPlace p4751)", name="covered")
+    plan = solve(covered, SolveOptions(encoding=encoding, time_limit=30)).plan
+    assert plan.status == "infeasible" and plan.stats["planner_calls"] == 0, plan.message
+    either = replace(covered, goal="(or (VisitedPlace p4751) (VisitedPlace p1559))")
+    plan = solve(either, SolveOptions(encoding=encoding, time_limit=30)).plan
+    assert plan.status == "solved" and plan.stats["skeletons_tried"] == 1, plan.message
+    assert verify_plan(plan, either).valid
+    # p4365 holds the start too (overlapping disks): nothing to plan
+    done = replace(covered, goal="(or (VisitedPlace p4751) (VisitedPlace p4365))")
+    plan = solve(done, SolveOptions(encoding=encoding, time_limit=30)).plan
+    assert plan.status == "solved" and plan.motion == () and plan.stats["planner_calls"] == 0
+    assert verify_plan(plan, done).valid

@@ -41,7 +41,7 @@ def sample_poses_in_place(
     if not place.traversable or place_id in forbidden or n <= 0:
         return []
     poly = place.polygon
-    free = poly.difference(union_of([*obstacles_near(scene, robot, poly), *hazard_obstacles(scene, hazards)]))
+    free = free_part(scene, robot, poly, hazards=hazards)
     if free.is_empty:
         return []
     shapely.prepare(free)
@@ -63,6 +63,15 @@ def sample_poses_in_place(
         if ok(cand):
             out.append(cand)
     return out[:n]
+
+
+def free_part(scene: SceneGraph, robot: Robot, poly: Polygon, *, hazards: Mapping[str, float] = {},
+              carried: frozenset[str] = frozenset()) -> BaseGeometry:
+    """`poly` minus the clearance region of every obstacle near it (objects other than `carried`,
+    the mesh, the hazard disks): where the robot's centre may be (up to the obstacles' polygons,
+    which contain their true regions)."""
+    obs = [*obstacles_near(scene, robot, poly, carried), *hazard_obstacles(scene, hazards)]
+    return poly.difference(union_of(obs)) if obs else poly
 
 
 def inspection_poses(

@@ -16,8 +16,9 @@ from typing import Any
 from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import Atom, Formula, format_goal, read_goal, substitute
+from sgplan.goals import Atom, Formula, atoms_of, format_goal, read_goal, substitute
 from sgplan.motion import MotionPlanner, MotionResult, SceneContext
+from sgplan.motion.streams import free_part
 from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
@@ -127,6 +128,22 @@ def _visited_at_start(problem: Problem) -> dict[Atom, bool]:
     return {Atom("VisitedPlace", (p,)): True for p in start_visits(problem.scene, problem.robot.start_xy)}
 
 
+def _covered(problem: Problem, goal: Formula) -> dict[Atom, bool]:
+    """The goal's places that fixed objects (and the mesh) cover entirely, as never visited: the
+    robot's centre can never enter them, and a skeleton through one would only fail to refine,
+    at every sample count, before the next clause is tried."""
+    scene, robot = problem.scene, problem.robot
+    out: dict[Atom, bool] = {}
+    for a in atoms_of(goal):
+        if a.pred != "VisitedPlace":
+            continue
+        poly = scene.place_index[a.args[0]].polygon
+        crowded = scene.objects_intersecting(poly, robot.radius) or len(scene.mesh_obstacles)
+        if crowded and free_part(scene, robot, poly, carried=frozenset(problem.movable)).is_empty:
+            out[a] = False
+    return out
+
+
 def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Action, ...]:
     # Fast Downward lower-cases names; the plan spells them as the domain file does.
     return tuple(Action(task.action(a.name).name, tuple(a.args)) for a in skeleton)
@@ -176,9 +193,12 @@ def solve(
         )
         return SolveResult(plan=plan, task=task, place_path=tuple(places))
 
-    at_start = substitute(original, _visited_at_start(problem))
+    at_start = substitute(original, {**_covered(problem, original), **_visited_at_start(problem)})
     if at_start is False:
-        return finish("infeasible", "no plan: every goal clause avoids a place whose interior holds the start")
+        return finish("infeasible", "no plan: every goal clause avoids a place whose interior holds the start "
+                                    "or asks to visit a place that fixed objects cover")
+    if at_start is True and verify_plan(Plan(status="solved"), problem).valid:
+        return finish("solved", "the goal holds at the start: nothing to do")
     reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id, planner.index)
     if reachable is None:
         return finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
