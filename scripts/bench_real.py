@@ -1,11 +1,14 @@
-"""Relaxed vs direct encoding on the real scene graphs (b45, mp3d, apartment).
+"""Relaxed vs direct encoding on the real scene graphs (b45, mp3d, apartment, uhumans2).
 
 Per scene, sampled (2,2) visit/avoid goals from random starts clear of every object (robot radius
 0.2 m, `sgplan.bench.realcases`), each solved with both encodings in this process; prints per
 scene and encoding the solved / infeasible / timeout counts and the median solve time, and checks
 every solved plan with the verifier.
 
-    .venv/bin/python scripts/bench_real.py [--goals 20] [--seed 0] [--time-limit 60] [--json FILE]
+    .venv/bin/python scripts/bench_real.py [--goals 20] [--seed 0] [--time-limit 60] [--encodings relaxed,direct] [--json FILE]
+
+The deeper check (retrieval, Safe and region goals, the CLI, an independent shapely check, every
+trial under each encoding) is `scripts/stress_trials.py --encodings relaxed,direct,auto`.
 """
 
 from __future__ import annotations
@@ -29,17 +32,18 @@ SCENES = {
     "b45": "b45_mesh_places.json",
     "mp3d": "mp3d_x8F5xyUWy9e_places3d.json",
     "apartment": "uhumans_apartment_places3d.json",
+    "uhumans2": "uhumans2_places3d_only.json",
 }
-ENCODINGS = ("relaxed", "direct")
+ENCODINGS = ("relaxed", "direct", "auto")
 
 
-def run_scene(name: str, goals: int, seed: int, time_limit: float, console: Console) -> list[dict]:
+def run_scene(name: str, goals: int, seed: int, time_limit: float, console: Console, encodings: tuple[str, ...] = ENCODINGS[:2]) -> list[dict]:
     path = REAL / SCENES[name]
     scene, _ = load_any(path)
     rows = []
     for case in sample_cases(scene, goals, seed):
         problem = case_problem(scene, case, scene_path=path)
-        for enc in ENCODINGS:
+        for enc in encodings:
             t0 = time.perf_counter()
             plan = solve(problem, SolveOptions(encoding=enc, time_limit=time_limit, seed=seed)).plan
             dt = time.perf_counter() - t0
@@ -72,12 +76,13 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=60.0, help="per solve, seconds")
     ap.add_argument("--scenes", default=",".join(SCENES), help="comma-separated subset of " + ", ".join(SCENES))
+    ap.add_argument("--encodings", default="relaxed,direct", help="comma-separated subset of " + ", ".join(ENCODINGS))
     ap.add_argument("--json", default=None, help="also write every run as JSON here")
     args = ap.parse_args()
     console = Console(stderr=True)
     rows: list[dict] = []
     for name in args.scenes.split(","):
-        rows.extend(run_scene(name.strip(), args.goals, args.seed, args.time_limit, console))
+        rows.extend(run_scene(name.strip(), args.goals, args.seed, args.time_limit, console, tuple(args.encodings.split(","))))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
     Console().print(table(rows))
