@@ -15,6 +15,9 @@ FORMAT = "sgplan-plan/1"
 _FLAT_LIST = re.compile(r"\[((?:\s*-?[0-9][0-9.eE+-]*,)*\s*-?[0-9][0-9.eE+-]*)\s*\]")  # numbers only
 STATUSES = ("solved", "infeasible", "timeout", "error")
 XY = tuple[float, float]
+# The largest geometric slack (metres) a check of a plan may allow: more would accept plans that
+# clip walls and hazards. Here, not in sgplan.verify, so `validate --help` need not import shapely.
+MAX_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True)

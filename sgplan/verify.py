@@ -35,12 +35,11 @@ from shapely.strtree import STRtree
 
 from sgplan.errors import InputError
 from sgplan.motion.freespace import MESH_PREFIX, object_obstacle, scene_obstacles
-from sgplan.plan import FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
+from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph, SceneObject
 
 XY = tuple[float, float]
-MAX_TOLERANCE = 0.01  # metres
 
 
 @dataclass(frozen=True)

@@ -56,8 +56,7 @@ def test_top_level_help_imports_no_heavy_module(tmp_path: Path) -> None:
     assert _heavy(modules, HELP_FREE) == []
 
 
-# validate's --tolerance range is the verifier's constant, read from sgplan.verify itself.
-@pytest.mark.parametrize("name", [n for n in COMMANDS if n != "validate"])
+@pytest.mark.parametrize("name", COMMANDS)
 def test_command_help_imports_no_heavy_module(tmp_path: Path, name: str) -> None:
     code, modules = _imported(tmp_path, name, "--help")
     assert code == 0

@@ -8,7 +8,7 @@ import click
 
 from sgplan.commands._options import PATH, FiniteFloat, example
 from sgplan.errors import InvalidPlan
-from sgplan.verify import MAX_TOLERANCE
+from sgplan.plan import MAX_TOLERANCE
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json",
