@@ -3,7 +3,6 @@ so `sgplan --help` stays fast; this is the only place where errors become exit c
 
 from __future__ import annotations
 
-import gc
 import importlib
 import signal
 import sys
@@ -124,17 +123,9 @@ def _exit_on_signal(signum: int, _frame: object) -> None:
 def main() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _exit_on_signal)
-    try:
-        cli(prog_name="sgplan")
-    finally:
-        _cheap_exit()
-
-
-def _cheap_exit() -> None:
-    """The interpreter's exit runs full garbage collections over every object the imports made
-    (numpy, shapely, the solver): some 20-40 ms of a solve. Everything this process opened is
-    closed by now, so exempt those objects from them; the exit still runs atexit and flushes."""
-    gc.freeze()
+    # No gc.freeze() before exit here, although it would save the final collections' 20-40 ms:
+    # OMPL's objects must be collected, or nanobind prints a leak report on stderr at exit.
+    cli(prog_name="sgplan")
 
 
 if __name__ == "__main__":

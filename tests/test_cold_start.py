@@ -69,3 +69,14 @@ def test_solve_imports_only_what_it_uses(tmp_path: Path) -> None:
     assert json.loads((tmp_path / "plan.json").read_text())["status"] == "solved"
     assert {"numpy", "shapely", "sgplan.solve", "sgplan.verify"} <= modules  # the solve did run
     assert _heavy(modules, SOLVE_FREE) == []
+
+
+@pytest.mark.parametrize("name", ["alley", "b45-retrieval"])
+def test_a_solve_leaves_stderr_to_sgplan(tmp_path: Path, name: str) -> None:
+    # At exit the interpreter must still collect OMPL's objects: skipping that (gc.freeze, once
+    # tried here to save 20-40 ms) makes nanobind print a leak report after every solve.
+    run = subprocess.run([sys.executable, "-m", "sgplan.cli", "solve", f"problems/{name}.problem.json",
+                          "-o", str(tmp_path / "plan.json")], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "solved in" in run.stderr
+    assert not [line for line in run.stderr.splitlines() if "nanobind" in line or "leaked" in line]
