@@ -16,7 +16,8 @@ import time
 from pathlib import Path
 
 from sgplan.compile import compile_problem
-from sgplan.goals import format_goal, sample_goal
+from sgplan.goals import format_goal
+from sgplan.bench.sampler import sample_goal
 from sgplan.problem import Problem, Robot, load_problem
 
 ROOT = Path(__file__).resolve().parents[1]

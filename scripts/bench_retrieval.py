@@ -27,7 +27,7 @@ from pathlib import Path
 
 from shapely.geometry import Point
 
-from sgplan.goals import reachable_places
+from sgplan.bench.sampler import reachable_places
 from sgplan.io import atomic_write_text
 from sgplan.problem import Problem, load_problem, problem_to_dict
 from sgplan.solve import SolveOptions, solve

@@ -30,7 +30,8 @@ from pathlib import Path
 from dataclasses import replace
 
 from sgplan.compile import compile_problem
-from sgplan.goals import format_goal, sample_goal
+from sgplan.goals import format_goal
+from sgplan.bench.sampler import sample_goal
 from sgplan.motion import SceneContext
 from sgplan.problem import load_problem
 from sgplan.solve import SolveOptions, solve

@@ -120,7 +120,7 @@ def oracle(prob: Any, start: tuple[float, float], goal: Any) -> str:
 
 
 def _retrieval_goal(prob: Any, rng: random.Random, places: list[str]) -> tuple[str, tuple[str, ...]] | None:
-    from sgplan.goals import reachable_places
+    from sgplan.bench.sampler import reachable_places
 
     reach = set(reachable_places(prob.scene, prob.start_place.id))
     objs = [o.id for o in prob.scene.objects if o.place in reach and o.id not in prob.suspicious]
@@ -135,7 +135,8 @@ def _retrieval_goal(prob: Any, rng: random.Random, places: list[str]) -> tuple[s
 
 def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argparse.Namespace, out: Path) -> Spec | None:
     from sgplan.errors import SgplanError
-    from sgplan.goals import format_goal, reachable_places, sample_goal
+    from sgplan.goals import format_goal
+    from sgplan.bench.sampler import reachable_places, sample_goal
     from sgplan.problem import problem_to_dict
 
     xy = clear_start(prob, rng)

@@ -9,7 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from sgplan.goals import format_goal, parse_goal, sample_goal
+from sgplan.goals import format_goal, parse_goal
+from sgplan.bench.sampler import sample_goal
 from sgplan.problem import load_problem
 from sgplan.solve import SolveOptions, solve
 from sgplan.solve.auto import choose_encoding, task_sizes

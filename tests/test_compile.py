@@ -20,7 +20,8 @@ from sgplan.task import locate_driver
 from sgplan.compile import CompiledTask, Feedback, compile_problem, decode, pddl_name
 from sgplan.compile.names import NAME_RE, SymbolMap
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import format_goal, parse_goal, places_of, sample_goal
+from sgplan.goals import format_goal, parse_goal, places_of
+from sgplan.bench.sampler import sample_goal
 from sgplan.problem import Problem, Robot, load_problem
 from sgplan.scene.native import scene_from_dict
 

@@ -48,7 +48,8 @@ def test_reachable_goal_only_drops_clauses() -> None:
     import itertools
 
     import scenes
-    from sgplan.goals import evaluate, sample_goal
+    from sgplan.goals import evaluate
+    from sgplan.bench.sampler import sample_goal
     from sgplan.solve.reachability import reachable_goal
 
     scene = scenes.grid_scene(3, 2, cell=2.0, skip={(1, 1)})  # P1_0 is a cut place

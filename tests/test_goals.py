@@ -12,8 +12,9 @@ from click.testing import CliRunner
 from sgplan.errors import GoalError
 from sgplan.goals import (
     And, Atom, Imply, Lit, Not, Or, check_goal, evaluate, format_goal, objects_of, parse_goal,
-    places_of, sample_goal, to_cnf, to_dnf, to_nnf,
+    places_of, to_cnf, to_dnf, to_nnf,
 )
+from sgplan.bench.sampler import sample_goal
 from sgplan.scene.native import scene_from_dict
 
 IDS = st.text(min_size=0, max_size=6)

@@ -21,7 +21,8 @@ from shapely.geometry import LineString, Point, Polygon
 from sgplan.cli import cli
 from sgplan.errors import SceneError
 from sgplan.problem import load_problem
-from sgplan.scene.hydra import DEFAULT_OBJECT_RADIUS, load_hydra, read_dsg, scene_from_dsg
+from sgplan.scene.footprints import DEFAULT_OBJECT_RADIUS
+from sgplan.scene.hydra import load_hydra, read_dsg, scene_from_dsg
 from sgplan.scene.load import load_scene
 
 ROOT = Path(__file__).resolve().parent.parent

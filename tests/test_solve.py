@@ -326,7 +326,8 @@ def test_a_scene_context_kept_across_goals_gives_the_same_valid_plans() -> None:
     """A caller solving many goals on one scene keeps one SceneContext: it changes no plan."""
     from dataclasses import replace
 
-    from sgplan.goals import format_goal, sample_goal
+    from sgplan.goals import format_goal
+    from sgplan.bench.sampler import sample_goal
     from sgplan.motion import SceneContext
     from sgplan.problem import load_problem
 

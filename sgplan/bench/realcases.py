@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sgplan.errors import GoalError
-from sgplan.goals import format_goal, sample_goal
+from sgplan.goals import format_goal
+from sgplan.bench.sampler import sample_goal
 from sgplan.motion.freespace import point_free
 from sgplan.problem import Problem, Robot
 from sgplan.scene.model import SceneGraph

@@ -21,7 +21,8 @@ import numpy as np
 from sgplan.bench.maps import prepare, start_points
 from sgplan.bench.trial import Trial
 from sgplan.errors import InputError
-from sgplan.goals import KINDS, Formula, format_goal, sample_goal, visited
+from sgplan.goals import Formula, format_goal, visited
+from sgplan.bench.sampler import KINDS, sample_goal
 from sgplan.problem import Problem, load_problem
 
 ENCODINGS = ("relaxed", "direct")
@@ -72,7 +73,8 @@ def complexity(ctx: Context) -> list[Trial]:
 def obstruction_goals(prob: Problem, count: int, seed: int = 0) -> list[Formula]:
     """`count` goals, each one literal: (Safe O) for a barrel every fourth goal, else
     (VisitedPlace P) for a road place other than the start's."""
-    from sgplan.goals import reachable_places, safe
+    from sgplan.goals import safe
+    from sgplan.bench.sampler import reachable_places
 
     rng = np.random.default_rng(seed)
     places = [p for p in reachable_places(prob.scene, prob.start_place.id) if p != prob.start_place.id]

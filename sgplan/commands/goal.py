@@ -20,7 +20,8 @@ from sgplan.errors import InputError
 def command(scene_file: str, clauses: int, literals: int, seed: int, visit_avoid_only: bool,
             problem_file: str | None, start_place: str | None) -> None:
     """Print a goal: an Or of CLAUSES Ands of LITERALS visit/avoid/inspect literals each."""
-    from sgplan.goals import format_goal, sample_goal
+    from sgplan.goals import format_goal
+    from sgplan.bench.sampler import sample_goal
     from sgplan.load import load_any
     from sgplan.problem import load_problem
 

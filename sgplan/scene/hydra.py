@@ -19,27 +19,20 @@ z is dropped: a multi-floor graph becomes overlapping 2D polygons (kept simple o
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import logging
 import math
-import os
-import sys
-import tempfile
-from collections.abc import Collection, Iterator
-from dataclasses import dataclass
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import shapely
-import shapely.errors
-from shapely.geometry import LineString, MultiPoint, Point, Polygon
-from shapely.ops import nearest_points
-from shapely.geometry.base import BaseGeometry
+from shapely.geometry import Point
 from shapely.strtree import STRtree
 
 from sgplan.errors import SceneError
+from sgplan.scene.capture import capture_stdout
+from sgplan.scene.floors import Floors, place_floor
+from sgplan.scene.footprints import PlaceNode, box_corners, footprint_of, object_radius, place_polygons
 from sgplan.scene.native import MAX_COORD
 from sgplan.scene.model import Place, Region, SceneGraph, SceneObject
 
@@ -49,31 +42,10 @@ from sgplan.scene.model import Place, Region, SceneGraph, SceneObject
 DEFAULT_OBSTACLE_TERRAIN = frozenset(
     {"sky", "water", "wall", "ceiling", "window", "building", "fence", "tree", "rock", "pole", "vehicle", "boat"}
 )
-MIN_PLACE_RADIUS = 0.3  # m; 3D places closer than this to an obstacle still get a usable disk
-MIN_CORRIDOR_HALF_WIDTH = 0.2  # m
-DEFAULT_OBJECT_RADIUS = 0.25  # m; objects without a valid bounding box
-# 2D places without a boundary: clip radius = factor * mean edge length, within [lo, hi].
-MESH_RADIUS_FACTOR = 0.75
-MESH_RADIUS_RANGE = (0.5, 3.0)
-MESH_RADIUS_DEFAULT = 1.0
-MESH_CORRIDOR_FACTOR = 0.4  # corridor half-width = factor * smaller clip radius of the two ends
-QUAD_SEGS = 8
 
 _OBJECTS, _PLACES, _ROOMS = 2, 3, 4
 _log = logging.getLogger(__name__)
 _MESH_PARTITION = 1
-
-
-@dataclass(frozen=True)
-class _PlaceNode:
-    key: int  # spark_dsg node id (NodeSymbol value)
-    id: str
-    xy: tuple[float, float]
-    distance: float | None  # 3D places only
-    boundary: tuple[tuple[float, float], ...]  # 2D places only; may be empty
-    floor: float  # z of the floor under the place (see _place_floor)
-    label: int
-    parents: tuple[int, ...]
 
 
 def load_hydra(path: str | Path, traversable: Collection[str] | None = None) -> SceneGraph:
@@ -104,43 +76,11 @@ def read_dsg(path: str | Path) -> Any:
     if not path.is_file():
         raise SceneError(f"{path}: no such file")
     try:
-        with _capture_stdout():
+        with capture_stdout("spark_dsg"):
             return spark_dsg.DynamicSceneGraph.load(str(path))
     except (RuntimeError, ValueError, IndexError, KeyError, TypeError) as e:  # pybind11's mapping of C++ errors
         msg = " ".join(str(e).split()) or e.__class__.__name__
         raise SceneError(f"cannot read scene graph: {msg}") from None
-
-
-@contextlib.contextmanager
-def _capture_stdout() -> Iterator[None]:
-    """Point fd 1 at a temporary file for the duration and log what landed there: spark_dsg
-    writes its warnings with std::cout, which bypasses sys.stdout, and a command printing JSON
-    or PDDL on stdout must stay parseable (`-v` shows the messages)."""
-    sys.stdout.flush()
-    try:
-        saved = os.dup(1)
-    except OSError:  # no stdout at all: nothing to protect
-        yield
-        return
-    with tempfile.TemporaryFile() as sink:
-        try:
-            os.dup2(sink.fileno(), 1)
-            yield
-        finally:
-            _flush_c_stdio()  # C stdio buffers what C++ wrote; flush it while fd 1 is the sink
-            os.dup2(saved, 1)
-            os.close(saved)
-            sink.seek(0)
-            for line in sink.read().decode("utf-8", "replace").splitlines():
-                if line.strip():
-                    _log.info("spark_dsg: %s", line.strip())
-
-
-def _flush_c_stdio() -> None:
-    try:
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError):
-        pass
 
 
 # --- graph -> scene ---------------------------------------------------------------------------
@@ -160,7 +100,7 @@ def scene_from_dsg(graph: Any, name: str = "hydra", traversable: Collection[str]
     edges = _place_edges(graph.get_layer(layer, partition), index)
 
     regions, room_of = _rooms(graph, ids)
-    polygons, kinds = _place_polygons(nodes, edges, is_mesh)
+    polygons, kinds = place_polygons(nodes, edges, is_mesh)
 
     place_ls = _labelspace(graph, layer, partition)
     if not place_ls and is_mesh:
@@ -246,7 +186,7 @@ def _finite(v: Any) -> bool:
     return v is not None and all(abs(float(c)) <= MAX_COORD for c in v)
 
 
-def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
+def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[PlaceNode]:
     out = []
     for n in sorted(layer.nodes, key=lambda n: n.id.value):
         a = n.attributes
@@ -265,9 +205,9 @@ def _place_nodes(layer: Any, ids: _IdMaker, is_mesh: bool) -> list[_PlaceNode]:
                 raise SceneError(f"place {n.id.str()}: distance {d:g} is out of range (<= {MAX_COORD:g} m)")
             distance = d if math.isfinite(d) else 0.0
             pts3 = []
-        floor = _place_floor(pos, distance, pts3)
+        floor = place_floor(pos, distance, pts3)
         out.append(
-            _PlaceNode(
+            PlaceNode(
                 key=n.id.value,
                 id=ids(n.id.value, "place"),
                 xy=(_snap(pos[0]), _snap(pos[1])),
@@ -286,18 +226,6 @@ def _snap(v: Any) -> float:
     # place positions make GEOS's overlay fail ("side location conflict").
     x = round(float(v), 6)
     return 0.0 if x == 0 else x
-
-
-def _place_floor(pos: np.ndarray, distance: float | None, boundary: list[tuple[float, ...]]) -> float:
-    """The floor under a place. A 2D (mesh) place lies on the ground mesh: the median z of its
-    boundary, else its position's z. A 3D place is the centre of a free sphere of radius
-    `distance`, which the floor bounds from below: position z minus distance."""
-    z = float(pos[2]) if pos.shape[0] >= 3 and math.isfinite(float(pos[2])) else 0.0
-    if distance is not None:
-        return z - distance
-    if boundary:
-        return float(np.median([p[2] for p in boundary]))
-    return z
 
 
 def _place_edges(layer: Any, index: dict[int, int]) -> list[tuple[int, int]]:
@@ -334,164 +262,15 @@ def _label_name(ls: dict[int, str], label: int, attrs: Any) -> str:
     return f"class_{label}"
 
 
-# --- geometry -----------------------------------------------------------------------------------
-
-
-def _as_polygon(geom: BaseGeometry) -> Polygon | None:
-    """A valid Polygon from any geometry: make_valid, then the largest polygonal part."""
-    if geom.is_empty:
-        return None
-    if not geom.is_valid:
-        geom = shapely.make_valid(geom)
-    parts = [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and not g.is_empty]
-    if not parts:  # make_valid can leave collections nested one level deeper
-        parts = [
-            g for sub in shapely.get_parts(geom) for g in shapely.get_parts(sub) if isinstance(g, Polygon) and not g.is_empty
-        ]
-    if not parts:
-        return None
-    best = max(parts, key=lambda g: g.area)
-    return best if best.area > 1e-9 else None
-
-
-def _boundary_polygon(n: _PlaceNode) -> Polygon | None:
-    if len(n.boundary) < 3:
-        return None
-    return _as_polygon(Polygon(n.boundary))
-
-
-def _half_corridor(a: tuple[float, float], b: tuple[float, float], half_width: float) -> BaseGeometry | None:
-    """The half of the corridor a-b on a's side: round caps make the halves overlap at the middle."""
-    if math.hypot(a[0] - b[0], a[1] - b[1]) < 1e-9:
-        return None
-    mid = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
-    return LineString([a, mid]).buffer(half_width, quad_segs=QUAD_SEGS)
-
-
-def _place_polygons(
-    nodes: list[_PlaceNode], edges: list[tuple[int, int]], is_mesh: bool
-) -> tuple[list[Polygon], dict[str, int]]:
-    n = len(nodes)
-    xy = np.array([p.xy for p in nodes], dtype=float)
-    nbrs: list[list[int]] = [[] for _ in range(n)]
-    for a, b in edges:
-        nbrs[a].append(b)
-        nbrs[b].append(a)
-
-    base: list[Polygon | None] = [None] * n
-    kinds: dict[str, int] = {}
-    if is_mesh:
-        base = [_boundary_polygon(p) for p in nodes]
-        kinds["boundary"] = sum(p is not None for p in base)
-        radius = _mesh_radii(xy, nbrs)
-        half_width = [MESH_CORRIDOR_FACTOR * r for r in radius]
-        missing = [i for i in range(n) if base[i] is None]
-        if missing:
-            cells = _voronoi_cells(xy, missing)
-            for i in missing:
-                disk = Point(nodes[i].xy).buffer(radius[i], quad_segs=QUAD_SEGS)
-                base[i] = _as_polygon(cells[i].intersection(disk)) if cells[i] is not None else disk
-            kinds["voronoi"] = len(missing)
-    else:
-        radius = [max(p.distance or 0.0, MIN_PLACE_RADIUS) for p in nodes]
-        half_width = [r / 2 for r in radius]  # corridor width ~ the smaller free-space radius
-        missing = list(range(n))
-        for i in missing:
-            base[i] = Point(nodes[i].xy).buffer(radius[i], quad_segs=QUAD_SEGS)
-        kinds["disk"] = n
-
-    # Derived regions own half of each of their edges' corridors (built in one vectorised call).
-    derived = set(missing)
-    pieces: list[list[BaseGeometry]] = [[g] if g is not None else [] for g in base]
-    owners, segs, widths = [], [], []
-    for a, b in edges:
-        w = max(min(half_width[a], half_width[b]), MIN_CORRIDOR_HALF_WIDTH)
-        for i, j in ((a, b), (b, a)):
-            if i in derived and math.dist(nodes[i].xy, nodes[j].xy) > 1e-9:
-                mid = ((xy[i] + xy[j]) / 2).tolist()
-                owners.append(i)
-                segs.append([nodes[i].xy, mid])
-                widths.append(w)
-    if segs:
-        halves = shapely.buffer(shapely.linestrings(np.array(segs, dtype=float)), np.array(widths), quad_segs=QUAD_SEGS)
-        for i, h in zip(owners, halves):
-            pieces[i].append(h)
-    polys: list[Polygon] = []
-    for i, parts in enumerate(pieces):
-        g = parts[0] if len(parts) == 1 else shapely.union_all(parts)
-        p = _as_polygon(g)
-        if p is None:  # degenerate: fall back to the minimum disk around the position
-            p = Point(nodes[i].xy).buffer(MIN_PLACE_RADIUS, quad_segs=QUAD_SEGS)
-        polys.append(p)
-    # Two derived ends already overlap around the midpoint; only boundary polygons can leave gaps.
-    _connect_edges(polys, [(a, b) for a, b in edges if a not in derived or b not in derived], half_width)
-    return polys, kinds
-
-
-def _mesh_radii(xy: np.ndarray, nbrs: list[list[int]]) -> list[float]:
-    lo, hi = MESH_RADIUS_RANGE
-    out = []
-    for i, ns in enumerate(nbrs):
-        if not ns:
-            out.append(MESH_RADIUS_DEFAULT)
-            continue
-        mean = float(np.mean(np.hypot(*(xy[ns] - xy[i]).T)))
-        out.append(min(max(MESH_RADIUS_FACTOR * mean, lo), hi))
-    return out
-
-
-def _voronoi_cells(xy: np.ndarray, which: list[int]) -> dict[int, Polygon | None]:
-    """The Voronoi cell of each place in `which` (coincident places share a cell)."""
-    if len(xy) < 2:
-        return {i: None for i in which}
-    pts = MultiPoint([tuple(p) for p in xy])
-    extent = pts.envelope.buffer(MESH_RADIUS_RANGE[1] * 4 + 1.0)
-    try:
-        # snapping nearly coincident places together keeps GEOS from failing on them
-        cells = list(shapely.get_parts(shapely.voronoi_polygons(pts, tolerance=1e-6, extend_to=extent)))
-    except shapely.errors.GEOSException:
-        cells = []
-    if not cells:
-        return {i: None for i in which}
-    tree = STRtree(cells)
-    out: dict[int, Polygon | None] = {}
-    for i in which:
-        hits = tree.query(Point(xy[i]), predicate="intersects")
-        out[i] = cells[int(hits[0])] if len(hits) else None
-    return out
-
-
-def _connect_edges(polys: list[Polygon], edges: list[tuple[int, int]], half_width: list[float]) -> None:
-    """Make every edge's two polygons overlap: boundary polygons from perception may leave a
-    gap; the gap is bridged by a corridor between their nearest points, halved between them."""
-    if not edges:
-        return
-    a_idx = np.array([a for a, _ in edges])
-    b_idx = np.array([b for _, b in edges])
-    arr = np.array(polys, dtype=object)
-    overlap = shapely.area(shapely.intersection(arr[a_idx], arr[b_idx]))
-    for k in np.flatnonzero(overlap <= 1e-9):
-        a, b = edges[int(k)]
-        pa, pb = nearest_points(polys[a], polys[b])
-        w = max(min(half_width[a], half_width[b]), MIN_CORRIDOR_HALF_WIDTH)
-        for i, (s, t) in ((a, (pa, pb)), (b, (pb, pa))):
-            h = _half_corridor((s.x, s.y), (t.x, t.y), w)
-            if h is None:  # touching at a point: a small disk there
-                h = s.buffer(w, quad_segs=QUAD_SEGS)
-            merged = _as_polygon(shapely.union_all([polys[i], h]))
-            if merged is not None:
-                polys[i] = merged
-
-
 # --- objects ------------------------------------------------------------------------------------
 
 
-def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Place], nodes: list[_PlaceNode]) -> list[SceneObject]:
+def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Place], nodes: list[PlaceNode]) -> list[SceneObject]:
     if not _has_layer(graph, _OBJECTS, 0):
         return []
     ls = _labelspace(graph, _OBJECTS, 0)
     tree = STRtree([p.polygon for p in places])
-    floors = _Floors(nodes, tree)
+    floors = Floors(nodes, tree)
     out = []
     for n in sorted(graph.get_layer(_OBJECTS, 0).nodes, key=lambda n: n.id.value):
         a = n.attributes
@@ -503,9 +282,9 @@ def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Plac
         place = next((places[index[p]].id for p in n.parents() if p in index), None)
         if place is None:
             place = _place_containing(tree, places, x, y)
-        corners = _box_corners(a)
+        corners = box_corners(a)
         footprint, z_range = None, None
-        hull = _footprint(corners) if corners is not None else ()
+        hull = footprint_of(corners) if corners is not None else ()
         if corners is not None and len(hull) >= 3:
             footprint = hull
             floor = floors.under(x, y)
@@ -515,67 +294,13 @@ def _objects(graph: Any, ids: _IdMaker, index: dict[int, int], places: list[Plac
                 id=oid,
                 label=_label_name(ls, int(a.semantic_label), a),
                 position=(x, y, float(pos[2])),
-                radius=_object_radius(corners),
+                radius=object_radius(corners),
                 place=place,
                 footprint=footprint,
                 z_range=z_range,
             )
         )
     return out
-
-
-class _Floors:
-    """The floor under a point: for 3D places the lowest floor of the places whose ground disk
-    covers it (else of the 3 nearest places); for 2D places that of the place containing it
-    (else of the nearest place)."""
-
-    def __init__(self, nodes: list[_PlaceNode], tree: STRtree) -> None:
-        self.tree = tree
-        self.xy = np.array([n.xy for n in nodes], dtype=float)
-        self.floor = np.array([n.floor for n in nodes], dtype=float)
-        self.is_3d = bool(nodes) and nodes[0].distance is not None
-        self.reach = np.array([max(n.distance or 0.0, MIN_PLACE_RADIUS) for n in nodes], dtype=float)
-
-    def under(self, x: float, y: float) -> float:
-        d = np.hypot(self.xy[:, 0] - x, self.xy[:, 1] - y)
-        if self.is_3d:
-            cover = d <= self.reach
-            return float(self.floor[cover].min() if cover.any() else self.floor[np.argsort(d)[:3]].min())
-        hits = sorted(int(i) for i in self.tree.query(Point(x, y), predicate="intersects"))
-        return float(self.floor[hits].min() if hits else self.floor[int(np.argmin(d))])
-
-
-def _box_corners(attrs: Any) -> np.ndarray | None:
-    """The 8 corners (world frame) of the object's bounding box, oriented or axis-aligned."""
-    bb = getattr(attrs, "bounding_box", None)
-    if bb is None or not bb.is_valid():
-        return None
-    dims = np.asarray(bb.dimensions, dtype=float).reshape(-1)
-    centre = np.asarray(bb.world_P_center, dtype=float).reshape(-1)
-    rot = np.asarray(bb.world_R_center, dtype=float).reshape(3, 3)
-    if dims.shape[0] != 3 or centre.shape[0] != 3 or not (np.isfinite(dims).all() and np.isfinite(centre).all() and np.isfinite(rot).all()):
-        return None
-    if (dims <= 0).any():
-        return None
-    signs = np.array([[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) for sz in (-0.5, 0.5)])
-    return centre + (signs * dims) @ rot.T
-
-
-def _footprint(corners: np.ndarray) -> tuple[tuple[float, float], ...]:
-    """The xy-projection of the box: a rectangle for an upright box, a hexagon for a tilted one."""
-    hull = MultiPoint([tuple(c[:2]) for c in corners]).convex_hull
-    ring = list(hull.exterior.coords)[:-1] if isinstance(hull, Polygon) else []
-    return tuple((float(x), float(y)) for x, y in ring)
-
-
-def _object_radius(corners: np.ndarray | None) -> float:
-    """Half the box's xy diagonal: a disk that covers the box from every heading."""
-    if corners is None:  # object nodes without a usable box get the default disk
-        _log.debug("object without a usable bounding box: radius %g m", DEFAULT_OBJECT_RADIUS)
-        return DEFAULT_OBJECT_RADIUS
-    c = corners[:, :2]
-    r = 0.5 * float(np.max(np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))))
-    return r if math.isfinite(r) and r > 0 else DEFAULT_OBJECT_RADIUS
 
 
 def _place_containing(tree: STRtree, places: list[Place], x: float, y: float) -> str | None:
