@@ -1,4 +1,5 @@
-"""The plan format `sgplan-plan/1`: status, PDDL actions, the executable motion sequence, stats."""
+"""The plan format `sgplan-plan/1`: status, PDDL actions, the executable motion sequence, stats,
+and for a plan that is not solved the explanation (`sgplan.explanation`)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 from typing import Any, Literal, Union
 
 from sgplan.errors import InputError
+from sgplan.explanation import Reason, reason_from_dict, reason_to_dict
 from sgplan.io import atomic_write_text, read_json
 
 FORMAT = "sgplan-plan/1"
@@ -76,16 +78,16 @@ class Plan:
     motion: tuple[MotionStep, ...] = ()
     stats: dict[str, Any] = field(default_factory=dict)
     message: str = ""
+    explanation: tuple[Reason, ...] = ()  # why not solved: never empty when status != "solved"
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "format": FORMAT,
-            "status": self.status,
-            "message": self.message,
-            "actions": [{"name": a.name, "args": list(a.args)} for a in self.actions],
-            "motion": [_step_to_dict(s) for s in self.motion],
-            "stats": self.stats,
-        }
+        out: dict[str, Any] = {"format": FORMAT, "status": self.status, "message": self.message}
+        if self.explanation or self.status != "solved":
+            out["explanation"] = [reason_to_dict(r) for r in self.explanation]
+        out["actions"] = [{"name": a.name, "args": list(a.args)} for a in self.actions]
+        out["motion"] = [_step_to_dict(s) for s in self.motion]
+        out["stats"] = self.stats
+        return out
 
     def to_json(self) -> str:
         # Indented for reading, but each point on one line: a city
@@ -174,7 +176,10 @@ def plan_from_dict(d: Any) -> Plan:
             raise InputError(f"actions: 'args' of {str(a['name'])[:40]!r} must be a list, got {str(args)[:40]}")
         actions.append(Action(str(a["name"]), tuple(str(x) for x in args)))
     stats = d.get("stats", {})
-    return Plan(status=status, actions=tuple(actions), motion=tuple(steps), stats=stats if isinstance(stats, dict) else {}, message=str(d.get("message", "")))
+    # Plans written before the field existed have none: read as an empty explanation.
+    why = tuple(reason_from_dict(r, f"explanation[{i}]") for i, r in enumerate(_list(d, "explanation")))
+    return Plan(status=status, actions=tuple(actions), motion=tuple(steps), stats=stats if isinstance(stats, dict) else {},
+                message=str(d.get("message", "")), explanation=why)
 
 
 def load_plan(path: str | Path) -> Plan:
