@@ -166,66 +166,85 @@ def _traversable(v: Any) -> list[str] | None:
 
 
 def problem_from_dict(data: dict[str, Any], base: Path, scene: SceneGraph | None = None) -> Problem:
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise ProblemError(f"not a {FORMAT} document (format={data.get('format') if isinstance(data, dict) else None!r})")
-    if "scene" not in data and scene is None:
-        raise ProblemError("missing field 'scene'")
+    _check_document(data, scene)
     # abspath, not resolve(): a symlink loop or a NUL byte is then reported by the scene loader
     scene_path = Path(os.path.abspath(base / str(data["scene"]))) if "scene" in data else None
     if scene is None:
         assert scene_path is not None
-        try:
-            scene = load_scene(scene_path, traversable=_traversable(data.get("traversable")))
-        except SceneError as e:
-            raise ProblemError(f"scene: {e}") from None
-    rd = data.get("robot")
+        scene = _load_scene(scene_path, data)
+    robot = read_robot(data.get("robot"))
+    mesh = _mesh_ref(data, base)
+    return Problem(
+        scene=_with_mesh(scene, mesh, robot),
+        robot=robot,
+        suspicious=read_suspicious(data.get("suspicious", {})),  # checked in the file's order
+        goal=read_goal(data.get("goal")),
+        home=read_ids(data.get("home", []), "home", "place"),
+        domain=str(data.get("domain", "inspection")),
+        movable=tuple(dict.fromkeys(read_ids(data.get("movable", []), "movable", "object"))),
+        scene_path=scene_path,
+        name=str(data.get("name", "problem")),
+        mesh=mesh,
+    )
+
+
+def _check_document(data: Any, scene: SceneGraph | None) -> None:
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ProblemError(f"not a {FORMAT} document (format={data.get('format') if isinstance(data, dict) else None!r})")
+    if "scene" not in data and scene is None:
+        raise ProblemError("missing field 'scene'")
+
+
+def _load_scene(scene_path: Path, data: dict[str, Any]) -> SceneGraph:
+    try:
+        return load_scene(scene_path, traversable=_traversable(data.get("traversable")))
+    except SceneError as e:
+        raise ProblemError(f"scene: {e}") from None
+
+
+def read_start(start: Any, what: str = "robot.start") -> tuple[float, float, float]:
+    """[x, y] or [x, y, z] in range; z defaults to 0."""
+    if not isinstance(start, (list, tuple)) or len(start) not in (2, 3):
+        raise ProblemError(f"{what} must be [x, y] or [x, y, z], got {start!r}")
+    xyz = tuple(_float(c, what) for c in start)
+    return (xyz[0], xyz[1], xyz[2] if len(xyz) == 3 else 0.0)
+
+
+def read_robot(rd: Any) -> Robot:
     if not isinstance(rd, dict) or "start" not in rd:
         raise ProblemError("missing field 'robot.start'")
-    start = rd["start"]
-    if not isinstance(start, (list, tuple)) or len(start) not in (2, 3):
-        raise ProblemError(f"robot.start must be [x, y] or [x, y, z], got {start!r}")
-    xyz = tuple(_float(c, "robot.start") for c in start)
-    if len(xyz) == 2:
-        xyz = (*xyz, 0.0)
-    robot = Robot(
-        start=xyz,  # type: ignore[arg-type]
+    return Robot(
+        start=read_start(rd["start"]),
         radius=_float(rd.get("radius", 0.3), "robot.radius"),
         inspect_range=_float(rd.get("inspect_range", 3.0), "robot.inspect_range"),
         reach=_float(rd.get("reach", 1.0), "robot.reach"),
         height=_float(rd.get("height", 1.0), "robot.height"),
     )
-    mesh = _mesh_ref(data, base)
-    scene = _with_mesh(scene, mesh, robot)
-    susp_raw = data.get("suspicious", {})
-    if isinstance(susp_raw, list):
-        susp_raw = {str(o): {} for o in susp_raw}
-    if not isinstance(susp_raw, dict):
+
+
+def read_suspicious(raw: Any, hazard_radius: float = 1.0) -> dict[str, float]:
+    """`{id: {"hazard_radius": r}}`, `{id: r}` or a list of ids (each with `hazard_radius`)."""
+    if isinstance(raw, list):
+        raw = {str(o): {} for o in raw}
+    if not isinstance(raw, dict):
         raise ProblemError("suspicious must be an object mapping ids to {hazard_radius}")
-    suspicious = {}
-    for oid, spec in susp_raw.items():
+    out = {}
+    for oid, spec in raw.items():
         spec = spec if isinstance(spec, dict) else {"hazard_radius": spec}
-        suspicious[str(oid)] = _float(spec.get("hazard_radius", 1.0), f"suspicious {oid!r} hazard_radius")
-    goal = data.get("goal")
+        out[str(oid)] = _float(spec.get("hazard_radius", hazard_radius), f"suspicious {oid!r} hazard_radius")
+    return out
+
+
+def read_goal(goal: Any) -> str:
     if not isinstance(goal, str):
         raise ProblemError("missing or non-string field 'goal'")
-    home = data.get("home", [])
-    if not isinstance(home, list):
-        raise ProblemError("home must be a list of place ids")
-    movable = data.get("movable", [])
-    if not isinstance(movable, list):
-        raise ProblemError("movable must be a list of object ids")
-    return Problem(
-        scene=scene,
-        robot=robot,
-        goal=goal,
-        suspicious=suspicious,
-        home=tuple(str(h) for h in home),
-        domain=str(data.get("domain", "inspection")),
-        movable=tuple(dict.fromkeys(str(o) for o in movable)),
-        scene_path=scene_path,
-        name=str(data.get("name", "problem")),
-        mesh=mesh,
-    )
+    return goal
+
+
+def read_ids(v: Any, what: str, kind: str) -> tuple[str, ...]:
+    if not isinstance(v, list):
+        raise ProblemError(f"{what} must be a list of {kind} ids")
+    return tuple(str(i) for i in v)
 
 
 def load_problem(path: str | Path, scene: SceneGraph | None = None, data: Any = None) -> Problem:

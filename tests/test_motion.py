@@ -103,6 +103,18 @@ def test_ompl_repairs_a_segment_blocked_by_an_object():
     assert_valid(sc, ROBOT, res, start, goal)
 
 
+def test_an_ompl_path_depends_on_its_seed_only_not_on_earlier_calls():
+    # A batch solves many goals in one process: an OMPL repair must come out as it would in a
+    # fresh process with the same seed, whatever OMPL planned before it.
+    from sgplan.motion.ompl_plan import ompl_path
+
+    free = shapely.box(0, 0, 10, 10).difference(shapely.box(4, 0, 6, 8))
+    first = ompl_path(free, (1.0, 1.0), (9.0, 1.0), seed=7)
+    others = {ompl_path(free, (1.0, 1.0), (9.0, 1.0), seed=s) for s in (8, 9, 10)}
+    assert first is not None and len(others - {None}) > 1  # the seed matters
+    assert ompl_path(free, (1.0, 1.0), (9.0, 1.0), seed=7) == first
+
+
 def test_carried_object_is_not_an_obstacle():
     sc = grid_scene(3, 1, objects={"B": (15.0, 5.0, 1.5)})
     mp = MotionPlanner(sc, ROBOT)

@@ -1,13 +1,11 @@
 """OMPL adapter: RRTConnect inside a free-space polygon, returning plain tuples.
 
 Everything OMPL allocates stays local to `ompl_path` so nanobind sees no leaked instances at
-exit. OMPL's RNG can be seeded only once per process, before any sampler exists; the first
-planner to call in decides the seed.
+exit. Every call seeds OMPL's random numbers with the caller's seed (see `_ompl`).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 
 import shapely
@@ -19,22 +17,21 @@ XY = tuple[float, float]
 STATE_SPACES = ("rv2", "dubins", "reedsshepp")
 
 
-@functools.cache
-def _ompl_seed_box() -> list[int]:
-    # One box per process: the seed OMPL was given (a guard, not configuration).
-    return []
-
-
 def _ompl(seed: int):  # -> (ou, ob, og)
+    """OMPL's modules, its random numbers seeded with `seed` for the call about to be made.
+
+    OMPL draws every sampler's seed from one process-wide generator. Seeding it again before
+    each call makes a call's path depend on its own seed only, not on the calls made before it
+    in the process, so a batch of goals in one process plans what separate processes plan.
+    Seeding after the first sampler exists logs an error ("will not lead to deterministic
+    sampling"), which is silenced: it still restarts the generator, which is what is wanted."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
 
-    box = _ompl_seed_box()
-    if not box:
-        ou.setLogLevel(ou.LOG_WARN)
-        ou.RNG.setSeed(int(seed) & 0x7FFFFFFF or 1)
-        box.append(seed)
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) & 0x7FFFFFFF or 1)
+    ou.setLogLevel(ou.LOG_WARN)
     return ou, ob, og
 
 
