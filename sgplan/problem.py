@@ -103,9 +103,9 @@ def _validate(p: Problem) -> None:
             raise ProblemError(f"home place {h!r} is not in the scene")
     if not isinstance(p.goal, str) or not p.goal.strip():
         raise ProblemError("goal must be a non-empty formula string")
-    from sgplan.goals import check_goal, parse_goal
+    from sgplan.goals import ground_goal
 
-    check_goal(parse_goal(p.goal), p.scene, p.suspicious)  # a GoalError: bad input, exit 2
+    ground_goal(p.goal, p.scene, p.suspicious)  # a GoalError: bad input, exit 2
 
 
 def _check_start_clear(scene: SceneGraph, r: Robot) -> None:

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 
 from sgplan.errors import GoalError
 from sgplan.goals import (
-    And, Atom, Imply, Lit, Not, Or, check_goal, evaluate, format_goal, objects_of, parse_goal,
+    And, Atom, Exists, Forall, Imply, Lit, Not, Or, Var, check_goal, evaluate, format_goal, objects_of, parse_goal,
     places_of, to_cnf, to_dnf, to_nnf,
 )
 from sgplan.bench.sampler import sample_goal
@@ -40,11 +40,25 @@ def _formulas(atoms):  # type: ignore[no-untyped-def]
 
 
 FORMULAS = _formulas(ATOMS)
+VARS = st.from_regex(r"[a-z0-9_][a-z0-9_-]{0,3}", fullmatch=True).map(Var)
+TYPES = st.text(min_size=1, max_size=6).filter(lambda t: t.lower() not in ("place", "region"))
+
+
+@st.composite
+def _quantified(draw, sub):  # type: ignore[no-untyped-def]
+    """A quantifier whose variables each stand for an object (as the parser requires), over `sub`."""
+    names = draw(st.lists(VARS, min_size=1, max_size=3, unique=True))
+    params = tuple((v, draw(TYPES)) for v in names)
+    uses = tuple(Atom("Safe", (v,)) if i % 2 else Atom("ObjectAtPlace", (v, draw(IDS))) for i, v in enumerate(names))
+    return draw(st.sampled_from([Exists, Forall]))(params, And((*uses, draw(sub))))
+
+
+QUANTIFIED = st.recursive(FORMULAS, lambda sub: st.one_of(_quantified(sub), st.builds(Not, sub)), max_leaves=4)
 # few distinct atoms so random assignments exercise the normal forms
 SMALL = _formulas(st.sampled_from([Atom("VisitedPlace", (p,)) for p in "ABC"] + [Atom("Safe", ("O",)), Atom("Reported", ())]))
 
 
-@given(FORMULAS)
+@given(st.one_of(FORMULAS, QUANTIFIED))
 def test_round_trip(f):
     assert parse_goal(format_goal(f)) == f
 

@@ -165,6 +165,7 @@ def compile_problem(
         objects=kept_objs,
         poses=syms.poses,
         goal=goal,
+        goal_source=problem.goal,
         task_goal=sel.goal,
         start_pose=START_POSE,
         feedback=feedback,

@@ -56,6 +56,7 @@ class CompiledTask:
     objects: tuple[str, ...]  # kept object ids
     poses: Mapping[str, PoseSymbol]  # pose name -> symbol
     goal: Formula  # the problem's goal over scene ids (what a plan must satisfy)
+    goal_source: str = ""  # the goal as the problem wrote it (quantifiers over labels unexpanded)
     task_goal: Formula | bool = True  # the goal the PDDL encodes (after pruning), over scene ids
     start_pose: str = "q0"
     feedback: Feedback = field(default_factory=Feedback)
@@ -98,6 +99,7 @@ class CompiledTask:
             "place_reasons": dict(self.place_reasons),
             "dropped_places": dict(self.dropped_places),
             "objects": list(self.objects),
+            "goal_source": self.goal_source,
             "goal": format_goal(self.goal),
             "task_goal": self.task_goal if isinstance(self.task_goal, bool) else format_goal(self.task_goal),
         }

@@ -1,5 +1,5 @@
 """Goal formulas: syntax (AST, parser, printer, queries), logic (normal forms, substitution,
-entailed literals) and scene (id checks, region expansion). The names below are the package's
+entailed literals) and scene (quantifiers over labels, id checks, region expansion). The names below are the package's
 public vocabulary; import them from here."""
 
 from sgplan.errors import GoalError, NormalFormTooLarge
@@ -13,17 +13,22 @@ from sgplan.goals.logic import (
     to_dnf,
     to_nnf,
 )
-from sgplan.goals.scene import check_goal, expand_regions, read_goal
+from sgplan.goals.scene import MAX_EXPANSION, check_goal, expand_quantifiers, expand_regions, ground_goal, layer_labels, read_goal
 from sgplan.goals.syntax import (
+    KINDS,
     MAX_DEPTH,
     PREDICATES,
     REGION_ATOMS,
     And,
     Atom,
+    Exists,
+    Forall,
     Formula,
     Imply,
     Not,
     Or,
+    Term,
+    Var,
     atoms_of,
     evaluate,
     format_goal,
@@ -35,8 +40,9 @@ from sgplan.goals.syntax import (
 )
 
 __all__ = [
-    "MAX_DEPTH", "PREDICATES", "REGION_ATOMS", "WORK_LIMIT", "And", "Atom", "Clauses", "Formula",
-    "GoalError", "Imply", "Lit", "Not", "NormalFormTooLarge", "Or", "atoms_of", "check_goal",
-    "entailed_literals", "evaluate", "expand_regions", "format_goal", "objects_of", "parse_goal",
+    "KINDS", "MAX_DEPTH", "MAX_EXPANSION", "PREDICATES", "REGION_ATOMS", "WORK_LIMIT", "And", "Atom",
+    "Clauses", "Exists", "Forall", "Formula", "GoalError", "Imply", "Lit", "Not", "NormalFormTooLarge",
+    "Or", "Term", "Var", "atoms_of", "check_goal", "entailed_literals", "evaluate", "expand_quantifiers",
+    "expand_regions", "format_goal", "ground_goal", "layer_labels", "objects_of", "parse_goal",
     "places_of", "read_goal", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visited",
 ]

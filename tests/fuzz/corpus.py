@@ -149,6 +149,13 @@ GOALS: list[tuple[str, str]] = [
     ("not-1000-deep", "(not " * 1000 + "(VisitedPlace P36)" + ")" * 1000),
     ("and-150-deep", "(and " * 150 + "(VisitedPlace P36)" + ")" * 150),
     ("nul-byte", "(VisitedPlace P\u000036)"),
+    ("unknown-label", "(exists (?r - lounge) (VisitedRegion ?r))"),
+    ("label-of-another-layer", "(exists (?r - barrel) (VisitedRegion ?r))"),
+    ("unbound-variable", "(and (VisitedPlace P36) (Safe ?o))"),
+    ("variable-past-its-quantifier", "(and (exists (?p - place) (VisitedPlace ?p)) (VisitedPlace ?p))"),
+    ("unused-variable", "(exists (?o - barrel) (VisitedPlace P36))"),
+    ("untyped-variable", "(exists (?o) (Safe ?o))"),
+    ("expansion-past-limit", "(forall (?a ?b ?c - place) (or (VisitedPlace ?a) (VisitedPlace ?b) (VisitedPlace ?c)))"),
 ]
 
 PLAN_MUTATIONS: list[tuple[str, tuple[Any, ...], Any]] = [

@@ -1,0 +1,160 @@
+"""Goals in the scene's own words: quantifiers over labels, expanded over the scene before
+anything else, on the real b45 graph (a lounge, four hallways, 4 trash cans) and on generated
+scenes; the expansion is checked against one written out by hand here."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sgplan.compile import compile_problem
+from sgplan.errors import GoalError
+from sgplan.goals import MAX_EXPANSION, And, Atom, Or, expand_quantifiers, parse_goal, read_goal
+from sgplan.load import load_any
+from sgplan.problem import Problem, Robot
+from sgplan.scene.generators import generate
+
+ROOT = Path(__file__).resolve().parents[1]
+B45 = ROOT / "tests" / "data" / "real" / "b45_mesh_places.json"
+
+
+@pytest.fixture(scope="module")
+def b45():  # type: ignore[no-untyped-def]
+    return load_any(B45)[0]
+
+
+def sgplan(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "sgplan.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_lounge_and_trash_cans_by_label(b45) -> None:  # type: ignore[no-untyped-def]
+    lounge = [r.id for r in b45.regions if r.label == "lounge"]
+    trash = [o.id for o in b45.objects if o.label == "trash"]
+    assert len(lounge) == 1 and len(trash) == 4
+    assert expand_quantifiers(parse_goal("(exists (?r - lounge) (VisitedRegion ?r))"), b45) == Atom("VisitedRegion", (lounge[0],))
+    got = expand_quantifiers(parse_goal("(forall (?o - TRASH) (Safe ?o))"), b45)  # labels match case-insensitively
+    assert got == And(tuple(Atom("Safe", (o,)) for o in trash))
+
+
+def test_nested_and_multi_variable_quantifiers(b45) -> None:  # type: ignore[no-untyped-def]
+    boxes = [o.id for o in b45.objects if o.label == "box"]
+    halls = [r.id for r in b45.regions if r.label == "hallway"]
+    nested = expand_quantifiers(parse_goal("(exists (?o - box) (exists (?r - hallway) (ObjectInRegion ?o ?r)))"), b45)
+    assert nested == Or(tuple(Or(tuple(Atom("ObjectInRegion", (o, r)) for r in halls)) for o in boxes))
+    flat = expand_quantifiers(parse_goal("(exists (?o - box ?r - hallway) (ObjectInRegion ?o ?r))"), b45)
+    assert flat == Or(tuple(Atom("ObjectInRegion", (o, r)) for o in boxes for r in halls))
+
+
+def test_kinds_name_every_node_of_a_layer(b45) -> None:  # type: ignore[no-untyped-def]
+    f = expand_quantifiers(parse_goal("(forall (?r - region) (exists (?p - place) (and (VisitedRegion ?r) (VisitedPlace ?p))))"), b45)
+    assert isinstance(f, And) and len(f.args) == len(b45.regions)
+    assert all(isinstance(g, Or) and len(g.args) == len(b45.places) for g in f.args)
+
+
+def test_a_variable_rebound_inside_is_another_variable(b45) -> None:  # type: ignore[no-untyped-def]
+    f = expand_quantifiers(parse_goal("(exists (?x - lounge) (and (VisitedRegion ?x) (forall (?x - trash) (Safe ?x))))"), b45)
+    trash = tuple(Atom("Safe", (o.id,)) for o in b45.objects if o.label == "trash")
+    assert f == And((Atom("VisitedRegion", ("R1",)), And(trash)))
+
+
+def test_labels_with_spaces_are_quoted() -> None:
+    office = generate("office", 0)
+    rooms = [r.id for r in office.regions if r.label == "room 0"]
+    assert rooms
+    f = expand_quantifiers(parse_goal('(exists (?r - "Room 0") (VisitedRegion ?r))'), office)
+    assert f == (Atom("VisitedRegion", (rooms[0],)) if len(rooms) == 1 else Or(tuple(Atom("VisitedRegion", (r,)) for r in rooms)))
+
+
+@pytest.mark.parametrize("goal, message", [
+    ("(exists (?r - lunge) (VisitedRegion ?r))", "unknown region label 'lunge' in (exists (?r - lunge) ...) (region labels: hallway, lounge)"),
+    ("(exists (?r - trash) (VisitedRegion ?r))", "unknown region label 'trash' in (exists (?r - trash) ...) (it labels objects)"),
+    ("(and (VisitedPlace P754) (Safe ?o))", "goal: variable ?o at position 32 is not bound by an enclosing exists/forall"),
+    ("(and (forall (?o - trash) (Safe ?o)) (VisitedRegion ?o))", "goal: variable ?o at position 53 is not bound"),
+    ("(exists (?o - trash) (Reported))", "goal: variable ?o of the quantifier at position 1 is never used"),
+    ("(exists (?o - trash) (ObjectAtPlace ?o ?o))", "stands for an object and a place"),
+    ("(exists (?o - region) (Safe ?o))", "has type region but stands for an object"),
+    ("(exists (?o) (Safe ?o))", "goal: variable ?o at position 12 needs a type"),
+    ("(forall (?a - place ?b - place) (or (VisitedPlace ?a) (VisitedPlace ?b)))",
+     f"goal expands to 18,432 atoms over the scene (at most {MAX_EXPANSION:,})"),
+])
+def test_bad_quantified_goals_are_one_line_goal_errors(b45, goal: str, message: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(GoalError) as e:
+        read_goal(goal, b45, {o.id: 1.0 for o in b45.objects})
+    assert message in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("goal, fragment", [
+    ("(exists (?r - lunge) (VisitedRegion ?r))", "unknown region label 'lunge'"),
+    ("(VisitedRegion ?r)", "variable ?r at position 16 is not bound"),
+    ("(forall (?a - place) (forall (?b - place) (or (VisitedPlace ?a) (VisitedPlace ?b))))", "expands to 18,432 atoms"),
+])
+def test_cli_bad_quantified_goal_is_exit_2_with_one_line(goal: str, fragment: str, tmp_path: Path) -> None:
+    r = sgplan("solve", str(B45), "--start", "-12.32,-4.66", "--goal", goal, "-o", str(tmp_path / "plan.json"))
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("sgplan: error: ") and fragment in r.stderr
+    assert not (tmp_path / "plan.json").exists()
+
+
+def test_compile_records_the_goal_as_written_and_its_expansion(tmp_path: Path) -> None:
+    problem = {"format": "sgplan-problem/1", "name": "b45-trash", "scene": str(B45), "robot": {"start": [-12.32, -4.66, 0.0]},
+               "suspicious": {"O19": {"hazard_radius": 0.5}, "O30": {"hazard_radius": 0.5}, "O64": {"hazard_radius": 0.5},
+                              "O79": {"hazard_radius": 0.5}},
+               "goal": "(forall (?o - trash) (Safe ?o))"}
+    (tmp_path / "p.json").write_text(json.dumps(problem))
+    r = sgplan("compile", str(tmp_path / "p.json"), "-o", str(tmp_path / "out"))
+    assert r.returncode == 0, r.stderr
+    symbols = json.loads((tmp_path / "out" / "symbols.json").read_text())
+    assert symbols["goal_source"] == "(forall (?o - trash) (Safe ?o))"
+    assert symbols["goal"] == "(and (Safe O19) (Safe O30) (Safe O64) (Safe O79))"
+
+
+# --- the property: a quantified goal compiles to the same task as its expansion by hand ------
+def _by_hand(quant: str, ids: list[str], body: str) -> str:
+    """The expansion written out: one binding is the body, several an (or ...) / (and ...)."""
+    parts = [body.replace("?v", i) for i in ids]
+    return parts[0] if len(parts) == 1 else f"({'or' if quant == 'exists' else 'and'} {' '.join(parts)})"
+
+
+@st.composite
+def quantified_goals(draw):  # type: ignore[no-untyped-def]
+    scene = generate(draw(st.sampled_from(["grid", "office"])), draw(st.integers(0, 30)), draw(st.integers(3, 7)))
+    layer = draw(st.sampled_from(["region", "object", "place"] if scene.objects else ["region", "place"]))
+    nodes = {"region": [(r.id, r.label) for r in scene.regions], "object": [(o.id, o.label) for o in scene.objects],
+             "place": [(p.id, p.terrain) for p in scene.places]}[layer]
+    label = draw(st.sampled_from(sorted({lb for _, lb in nodes}) + [layer]))
+    ids = [i for i, lb in nodes if lb.casefold() == label.casefold()] if label != layer else [i for i, _ in nodes]
+    body = {"region": "(VisitedRegion ?v)", "object": "(Safe ?v)", "place": "(not (VisitedPlace ?v))"}[layer]
+    quant = draw(st.sampled_from(["exists", "forall"]))
+    typ = f'"{label.upper()}"' if " " in label else label.upper()
+    text = f"({quant} (?v - {typ}) {body})"
+    hand = _by_hand(quant, ids, body)
+    suspicious = {o.id: 0.5 for o in scene.objects} if layer == "object" else {}
+    return scene, text, hand, suspicious
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(quantified_goals(), st.sampled_from(["relaxed", "direct"]))
+def test_quantified_goal_and_its_expansion_by_hand_compile_to_the_same_pddl(case, encoding: str) -> None:  # type: ignore[no-untyped-def]
+    scene, text, hand, suspicious = case
+    start = scene.places[0].centroid
+    robot = Robot(start=(start[0], start[1], 0.0), radius=0.1)
+
+    def task(goal: str):  # type: ignore[no-untyped-def]
+        p = Problem(scene=scene, robot=robot, goal=goal, suspicious=suspicious, name="labels")
+        try:
+            return compile_problem(p, encoding, objects="goal")
+        except GoalError as e:  # e.g. a goal that cannot hold: both must say the same
+            return str(e)
+
+    a, b = task(text), task(hand)
+    if isinstance(a, str) or isinstance(b, str):
+        assert a == b
+        return
+    assert a.domain_pddl == b.domain_pddl and a.problem_pddl == b.problem_pddl
+    assert a.symbols_json() == {**b.symbols_json(), "goal_source": text}
