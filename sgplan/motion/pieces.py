@@ -276,7 +276,9 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     its scene edges, and other places it meets along a line or an area (not at a corner)."""
     n = len(polys)
     nbrs = [list(index.adj[i]) for i in range(n)]
-    a, b = (shapely.STRtree(polys) if tree is None else tree).query(polys, predicate="intersects")
+    # Boxes only: a GEOS predicate on every pair of 3D-place disks (83,000 on uhumans2) cost
+    # seconds; cheap exact tests below settle most pairs first.
+    a, b = (shapely.STRtree(polys) if tree is None else tree).query(polys)
     trav = np.asarray(index.traversable, dtype=bool)
     bounds = shapely.bounds(polys)
     # Places that meet only at a corner have boxes that meet at a point: skip them cheaply.
@@ -289,18 +291,45 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     new = ~np.isin(a.astype(np.int64) * n + b, known, assume_unique=True)
     a, b = a[new], b[new]
     if len(a):
-        # Interiors that meet share area; only the pairs that merely touch need the (costly)
-        # overlay to measure their common border (83,000 pairs on uhumans2's overlapping disks).
-        ok = shapely.relate_pattern(polys[a], polys[b], "T********")
-        touch = np.flatnonzero(~ok)
-        if len(touch):
-            ok[touch] = shapely.length(shapely.intersection(polys[a[touch]], polys[b[touch]])) > MIN_LENGTH
+        ok = _meeting(polys, a, b)
         xy = index.xy
         for i, j in zip(a[ok].tolist(), b[ok].tolist()):
             w = math.dist(xy[i], xy[j])
             nbrs[i].append((j, w))
             nbrs[j].append((i, w))
     return [tuple(v) for v in nbrs]
+
+
+def _meeting(polys: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether polygons a[k] and b[k] share an area or a line longer than MIN_LENGTH."""
+    centre, rho = _inner_disks(polys)
+    xy = shapely.get_coordinates(centre)
+    # Two open disks inside the polygons that overlap, or one's centre strictly inside the
+    # other polygon: the interiors meet (exact, no overlay).
+    ok = np.hypot(*(xy[a] - xy[b]).T) < rho[a] + rho[b]
+    rest = np.flatnonzero(~ok)
+    if len(rest):
+        ra, rb = a[rest], b[rest]
+        shapely.prepare(polys[np.union1d(ra, rb)])
+        ok[rest] = shapely.contains_properly(polys[ra], centre[rb]) | shapely.contains_properly(polys[rb], centre[ra])
+        rest = rest[~ok[rest]]
+        rest = rest[shapely.intersects(polys[a[rest]], polys[b[rest]])]
+        ok[rest] = shapely.relate_pattern(polys[a[rest]], polys[b[rest]], "T********")
+        # Interiors apart: only the pairs that merely touch need the (costly) overlay.
+        touch = rest[~ok[rest]]
+        if len(touch):
+            ok[touch] = shapely.length(shapely.intersection(polys[a[touch]], polys[b[touch]])) > MIN_LENGTH
+    return ok
+
+
+def _inner_disks(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A point strictly inside each polygon and its distance to the boundary (an open disk of
+    that radius lies in the interior)."""
+    centre = shapely.centroid(polys)
+    outside = np.flatnonzero(~shapely.contains_properly(polys, centre))
+    if len(outside):
+        centre[outside] = shapely.point_on_surface(polys[outside])
+    return centre, shapely.distance(centre, shapely.boundary(polys))
 
 
 def _touching(pieces: tuple[Polygon, ...], pt: Point) -> list[int]:
