@@ -67,6 +67,9 @@ class LazyGroup(click.Group):
             ctx.exit(130)
         except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort):
             raise
+        except BrokenPipeError:  # the reader stopped early (`| head`): what it read is what it wanted
+            _silence_stdout()
+            ctx.exit(0)
         except OSError as e:  # an output path that cannot be written, a full disk
             where = f"{e.filename}: " if e.filename else ""
             click.echo(f"sgplan: error: {where}{_one_line(e.strerror or str(e))}", err=True)
@@ -78,6 +81,14 @@ class LazyGroup(click.Group):
             msg = _one_line(f"{e.__class__.__name__}: {e}")
             click.echo(f"sgplan: error: internal error: {msg} (run with -vv for the traceback)", err=True)
             ctx.exit(EXIT_INTERNAL)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's flush at exit does not fail again."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
 
 
 def _one_line(text: str, limit: int = 500) -> str:

@@ -158,3 +158,105 @@ def test_quantified_goal_and_its_expansion_by_hand_compile_to_the_same_pddl(case
         return
     assert a.domain_pddl == b.domain_pddl and a.problem_pddl == b.problem_pddl
     assert a.symbols_json() == {**b.symbols_json(), "goal_source": text}
+
+
+# --- listing, starts named by a node, and solving in the scene's words (real b45 graph) -------
+def listed(*args: str) -> list[dict]:  # type: ignore[type-arg]
+    r = sgplan("info", str(B45), "--list", *args, "--json")
+    assert r.returncode == 0, r.stderr
+    return [json.loads(line) for line in r.stdout.splitlines()]
+
+
+def test_info_lists_the_lounge_by_label() -> None:
+    (row,) = listed("regions", "--label", "LOUNGE")
+    assert row["id"] == "R1" and row["label"] == "lounge" and row["places"] == 22
+    assert {r["label"] for r in listed("regions")} == {"lounge", "hallway"}
+
+
+def test_info_lists_objects_with_their_place_and_problem_flags(b45) -> None:  # type: ignore[no-untyped-def]
+    trash = listed("objects", "--label", "trash")
+    assert [r["id"] for r in trash] == [o.id for o in b45.objects if o.label == "trash"]
+    for r in trash:
+        assert b45.place_index[r["place"]].region == r["region"] and "suspicious" not in r
+    r = sgplan("info", str(ROOT / "problems" / "b45-retrieval.problem.json"), "--list", "objects", "--json")
+    rows = {d["id"]: d for d in map(json.loads, r.stdout.splitlines())}
+    assert rows["O27"]["movable"] and not rows["O27"]["suspicious"] and rows["O43"]["suspicious"] and not rows["O43"]["movable"]
+
+
+def test_info_near_sorts_by_distance_and_within_cuts(b45) -> None:  # type: ignore[no-untyped-def]
+    from shapely.geometry import Point
+
+    rows = listed("places", "--near", "-12.3,-4.7", "--within", "4")
+    want = sorted((p.polygon.distance(Point(-12.3, -4.7)), p.id) for p in b45.places if p.polygon.distance(Point(-12.3, -4.7)) <= 4)
+    assert [r["id"] for r in rows] == [i for _, i in want] and rows[0]["distance"] == 0.0
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--list", "places", "--label", "lounge"], "--label: no place is labelled 'lounge' (it labels regions)"),
+    (["--list", "regions", "--label", "kitchen"], "(region labels: hallway, lounge)"),
+    (["--near", "1,2"], "--label and --near need --list"),
+    (["--list", "objects", "--within", "3"], "--within needs --near"),
+    (["--list", "objects", "--near", "1,nan"], "expected X,Y"),
+])
+def test_info_list_bad_input_is_exit_2_with_one_line(args: list[str], fragment: str) -> None:
+    r = sgplan("info", str(B45), *args)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and fragment in r.stderr, r.stderr
+
+
+def _solve_from_listed_place(tmp_path: Path, goal: str, suspicious: list[str]) -> tuple[dict, Path, str]:  # type: ignore[type-arg]
+    """Solve on the bare scene from the first floor place of a hallway far from the lounge,
+    named by id; then validate the plan against a problem file with the start it used."""
+    start = next(r for r in listed("places", "--label", "floor") if r["region"] == "R5")["id"]
+    plan_path = tmp_path / "plan.json"
+    extra = ["--suspicious", ",".join(suspicious), "--hazard-radius", "0.5"] if suspicious else []
+    r = sgplan("solve", str(B45), "--start", start, "--goal", goal, *extra, "-o", str(plan_path))
+    assert r.returncode == 0, r.stderr
+    plan = json.loads(plan_path.read_text())
+    x, y = plan["motion"][0]["path"][0]
+    problem = {"format": "sgplan-problem/1", "name": "b45-labels", "scene": str(B45), "robot": {"start": [x, y, 0.0]},
+               "suspicious": {o: {"hazard_radius": 0.5} for o in suspicious}, "goal": goal}
+    (tmp_path / "problem.json").write_text(json.dumps(problem))
+    v = sgplan("validate", str(plan_path), str(tmp_path / "problem.json"))
+    assert v.returncode == 0, v.stdout + v.stderr
+    return plan, tmp_path / "problem.json", start
+
+
+def test_visit_the_lounge_from_a_listed_start(b45, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from shapely.geometry import LineString, Point
+
+    (lounge,) = listed("regions", "--label", "lounge")
+    plan, _, start = _solve_from_listed_place(tmp_path, "(exists (?r - lounge) (VisitedRegion ?r))", [])
+    assert plan["status"] == "solved"
+    path = [xy for m in plan["motion"] if m["type"] == "FollowPath" for xy in m["path"]]
+    assert b45.place(start).polygon.covers(Point(path[0]))  # the start is a point of the named place
+    rooms = [p for p in b45.places if p.region == lounge["id"]]
+    assert not any(p.polygon.covers(Point(path[0])) for p in rooms)
+    line = LineString(path)  # independently of the verifier: the drive enters a lounge place
+    assert any(line.intersects(p.polygon.buffer(-1e-3)) for p in rooms)
+
+
+def test_inspect_every_trash_can_from_a_listed_start(tmp_path: Path) -> None:
+    trash = [r["id"] for r in listed("objects", "--label", "trash")]
+    plan, _, _ = _solve_from_listed_place(tmp_path, "(forall (?o - trash) (Safe ?o))", trash)
+    assert plan["status"] == "solved"
+    assert sorted(m["object"] for m in plan["motion"] if m["type"] == "InspectObject") == sorted(trash)
+
+
+def test_start_beside_an_object_is_clear_and_close(b45, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from shapely.geometry import Point
+
+    r = sgplan("solve", str(B45), "--start", "O19", "--goal", "(VisitedRegion R1)", "-o", str(tmp_path / "plan.json"))
+    assert r.returncode == 0, r.stderr
+    x, y = json.loads((tmp_path / "plan.json").read_text())["motion"][0]["path"][0]
+    o19 = b45.object("O19")
+    gap = o19.shape_at().distance(Point(x, y)) - o19.clearance(0.3)
+    assert 0 < gap < 0.01  # as close as the robot may stand, plus the inset
+
+
+@pytest.mark.parametrize("start, fragment", [
+    ("R1", "--start: expected X,Y or a place or object id, got 'R1'"),
+    ("P99", "got 'P99'"),
+])
+def test_start_that_names_no_place_or_object_is_exit_2(start: str, fragment: str, tmp_path: Path) -> None:
+    r = sgplan("solve", str(B45), "--start", start, "--goal", "(VisitedRegion R2)", "-o", str(tmp_path / "plan.json"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and fragment in r.stderr, r.stderr

@@ -50,7 +50,36 @@ class FilePath(click.ParamType):
         return text
 
 
+class Point2(click.ParamType):
+    """`X,Y`: two finite numbers within the scene coordinate bound."""
+
+    name = "X,Y"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> tuple[float, float]:
+        if isinstance(value, tuple):
+            return value
+        xy = parse_xy(str(value))
+        if xy is None:
+            self.fail(f"expected X,Y (two finite numbers), got {value!r}", param, ctx)
+        return xy
+
+
+def parse_xy(text: str) -> tuple[float, float] | None:
+    """`X,Y` as two finite floats within the scene coordinate bound; None if the text is not that."""
+    from sgplan.scene.native import MAX_COORD
+
+    parts = text.split(",")
+    try:
+        vals = [float(v) for v in parts]
+    except ValueError:
+        return None
+    if len(vals) != 2 or not all(abs(v) <= MAX_COORD for v in vals):  # NaN fails this too
+        return None
+    return (vals[0], vals[1])
+
+
 PATH = FilePath()
+POINT = Point2()
 SEED = click.IntRange(0, 2**32 - 1)  # what every random generator sgplan uses accepts
 
 

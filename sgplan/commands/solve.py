@@ -7,6 +7,7 @@ fast."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -19,7 +20,8 @@ from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from sgplan.problem import Problem
+    from sgplan.problem import Problem, Robot
+    from sgplan.scene.model import SceneGraph
 
 MAX_TIME = 86_400.0  # seconds: one day
 
@@ -30,12 +32,21 @@ def _parse_xy(text: str) -> tuple[float, float, float]:
     try:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
-        raise InputError(f"--start: expected X,Y numbers, got {text!r}") from None
+        raise InputError(f"--start: expected X,Y or a place or object id, got {text!r}") from None
     if not all(abs(v) <= MAX_COORD for v in vals):  # NaN fails this too
         raise InputError(f"--start: coordinates must be finite, |value| <= {MAX_COORD:g}, got {text!r}")
     if len(vals) not in (2, 3):
         raise InputError(f"--start: expected X,Y, got {text!r}")
     return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
+
+
+def _start(text: str, scene: SceneGraph, robot: Robot, hazards: dict[str, float]) -> tuple[float, float, float]:
+    """--start X,Y, or a place or object id: a clear point in the place, or beside the object."""
+    if text in scene.place_index or text in scene.object_index:
+        from sgplan.motion.starts import clear_start
+
+        return (*clear_start(scene, robot, text, hazards), 0.0)
+    return _parse_xy(text)
 
 
 def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float,
@@ -51,7 +62,8 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
     if start is None or goal is None:
         raise InputError(f"{file}: a scene file needs --start X,Y and --goal '(...)'")
     susp = {s.strip(): hazard_radius for s in (suspicious or "").split(",") if s.strip()}
-    robot = Robot(start=_parse_xy(start), radius=radius, inspect_range=inspect_range)
+    robot = Robot(start=(0.0, 0.0, 0.0), radius=radius, inspect_range=inspect_range)
+    robot = dataclasses.replace(robot, start=_start(start.strip(), scene, robot, susp))
     try:
         return Problem(scene=scene, robot=robot, goal=goal, suspicious=susp, scene_path=Path(file).resolve(), name=Path(file).stem)
     except ProblemError as e:
@@ -75,8 +87,8 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.option("--samples", type=click.IntRange(1, 100), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")
 @click.option("--state-space", type=click.Choice(["rv2", "dubins", "reedsshepp"]), default="rv2", show_default=True, help="OMPL state space for repairs.")
 @click.option("--planner", "driver", default=None, type=PATH, help="Fast Downward driver (fast-downward.py); default: the one up-fast-downward installs.")
-@click.option("--start", default=None, help="Scene input: robot start X,Y.")
-@click.option("--goal", default=None, help="Scene input: goal formula in PDDL syntax over scene ids.")
+@click.option("--start", default=None, help="Scene input: robot start X,Y, or a place or object id (a clear point in the place, or beside the object).")
+@click.option("--goal", default=None, help="Scene input: goal formula in PDDL syntax over scene ids and labels.")
 @click.option("--suspicious", default=None, help="Scene input: comma-separated suspicious object ids.")
 @click.option("--hazard-radius", type=FiniteFloat(0.0, 1000.0), default=1.0, show_default=True,
               help="Scene input: hazard radius of suspicious objects, 0-1000 m (below --inspect-range).")

@@ -13,7 +13,7 @@ from sgplan.goals.logic import (
     to_dnf,
     to_nnf,
 )
-from sgplan.goals.scene import MAX_EXPANSION, check_goal, expand_quantifiers, expand_regions, ground_goal, layer_labels, read_goal
+from sgplan.goals.scene import MAX_EXPANSION, check_goal, expand_quantifiers, expand_regions, ground_goal, read_goal
 from sgplan.goals.syntax import (
     KINDS,
     MAX_DEPTH,
@@ -43,6 +43,6 @@ __all__ = [
     "KINDS", "MAX_DEPTH", "MAX_EXPANSION", "PREDICATES", "REGION_ATOMS", "WORK_LIMIT", "And", "Atom",
     "Clauses", "Exists", "Forall", "Formula", "GoalError", "Imply", "Lit", "Not", "NormalFormTooLarge",
     "Or", "Term", "Var", "atoms_of", "check_goal", "entailed_literals", "evaluate", "expand_quantifiers",
-    "expand_regions", "format_goal", "ground_goal", "layer_labels", "objects_of", "parse_goal",
+    "expand_regions", "format_goal", "ground_goal", "objects_of", "parse_goal",
     "places_of", "read_goal", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visited",
 ]

@@ -1,10 +1,10 @@
 """Goals against a scene: quantifier expansion over labels, id checks and region expansion.
 
 Labels as types: in `(exists (?r - lounge) ...)` the type `lounge` names every node of one layer
-whose label is `lounge` (compared case-insensitively, the whole label: a label with spaces is
-written quoted, `"room 0"`). The layer is the kind of argument the variable fills (a region in
-`VisitedRegion`, an object in `Safe`, ...); a place's label is its terrain. The types `place`,
-`object` and `region` name every node of their layer. Nodes are taken in scene order.
+whose label matches `lounge` (`sgplan.scene.listing.label_ids`: the whole label, case-insensitively;
+a label with spaces is written quoted, `"room 0"`). The layer is the kind of argument the variable
+fills (a region in `VisitedRegion`, an object in `Safe`, ...). The types `place`, `object` and
+`region` name every node of their layer. Nodes are taken in scene order.
 """
 
 from __future__ import annotations
@@ -20,24 +20,16 @@ from sgplan.goals.syntax import (
     atoms_of, children, format_goal, format_params, parse_goal, var_kinds,
 )
 
+from sgplan.scene.listing import label_hint, label_ids, layer_labels
+
 if TYPE_CHECKING:
     from sgplan.scene.model import SceneGraph
 
 MAX_EXPANSION = 10_000  # atoms a goal may have once its quantifiers are expanded
-_SHOWN_LABELS = 12  # labels an unknown-label message lists
 
 
 def _head(q: Exists | Forall) -> str:
     return f"({'exists' if isinstance(q, Exists) else 'forall'} {format_params(q.params)} ...)"
-
-
-def layer_labels(scene: SceneGraph, kind: str) -> list[tuple[str, str]]:
-    """(id, label) of every node of a layer, in scene order; a place's label is its terrain."""
-    if kind == "place":
-        return [(p.id, p.terrain) for p in scene.places]
-    if kind == "object":
-        return [(o.id, o.label) for o in scene.objects]
-    return [(r.id, r.label) for r in scene.regions]
 
 
 class _Domains:
@@ -55,25 +47,15 @@ class _Domains:
         return self.cache[key]
 
     def _lookup(self, q: Exists | Forall, kind: str, typ: str) -> tuple[str, ...]:
-        nodes = layer_labels(self.scene, kind)
         if typ.casefold() in KINDS:
-            if not nodes:
+            ids = tuple(i for i, _ in layer_labels(self.scene, kind))
+            if not ids:
                 raise GoalError(f"the scene has no {kind} for {_head(q)}")
-            return tuple(i for i, _ in nodes)
-        ids = tuple(i for i, label in nodes if label.casefold() == typ.casefold())
+            return ids
+        ids = label_ids(self.scene, kind, typ)
         if not ids:
-            raise GoalError(f"unknown {kind} label {typ!r} in {_head(q)}{self._hint(kind, typ)}")
+            raise GoalError(f"unknown {kind} label {typ!r} in {_head(q)}{label_hint(self.scene, kind, typ)}")
         return ids
-
-    def _hint(self, kind: str, typ: str) -> str:
-        others = [k for k in KINDS if k != kind and any(lb.casefold() == typ.casefold() for _, lb in layer_labels(self.scene, k))]
-        if others:
-            return f" (it labels {others[0]}s)"
-        labels = sorted({lb for _, lb in layer_labels(self.scene, kind) if lb})
-        if not labels:
-            return f" (no {kind} has a label)"
-        more = ", ..." if len(labels) > _SHOWN_LABELS else ""
-        return f" ({kind} labels: {', '.join(labels[:_SHOWN_LABELS])}{more})"
 
 
 def _kind_of(q: Exists | Forall, v: Var) -> str:
