@@ -41,6 +41,7 @@ XY = tuple[float, float]
 
 
 MAX_EXCLUSIONS = 8  # pieces the low level may give up per query before the query fails
+WINDOW = 48  # chain pieces per low-level corridor
 
 
 @dataclass(frozen=True)
@@ -242,29 +243,46 @@ class MotionPlanner:
         objs = obstacles_near(self.scene, self.robot, corridor, carried)
         return corridor.difference(union_of(objs)) if objs else corridor
 
-    def _waypoints(self, q: _Query, chain: list[Node], comp: BaseGeometry) -> list[XY]:
-        """Start, one free point on each crossing of the chain, goal."""
-        pts: list[XY] = [q.start]
-        for u, v in zip(chain, chain[1:]):
+    def _waypoints(self, q: _Query, start: XY, part: list[Node], nxt: Node | None, comp: BaseGeometry) -> list[XY]:
+        """`start`, one free point on each crossing of the window's pieces (and on the crossing
+        to the next window's first piece `nxt`), then the goal if this is the last window."""
+        pts: list[XY] = [start]
+        for u, v in zip(part, [*part[1:], nxt] if nxt is not None else part[1:]):
             p = self.pieces.via(u, v, q.cuts)
             if p is None:
                 p = border_point(self.index.border(u[0], v[0]), comp)
             if p is not None:
                 pts.append(p)
-        pts.append(q.goal)
+        if nxt is None:
+            pts.append(q.goal)
         return pts
 
     def _low(self, q: _Query, chain: list[Node]) -> _Low:
-        seq = _places(chain)
+        """The trajectory along the chain, built window by window: a window's corridor holds
+        WINDOW pieces of the chain and their neighbours, so a route's geometry work grows with
+        its length (one corridor of all 4,600 places of a kitti 100x100 route took 14 s)."""
+        pts: list[XY] = [q.start]
+        used = False
+        for lo in range(0, len(chain), WINDOW):
+            nxt = chain[lo + WINDOW] if lo + WINDOW < len(chain) else None
+            low = self._window(q, pts[-1], chain[lo:lo + WINDOW], nxt, len(chain) > 1)
+            used |= low.used_ompl
+            if not low.ok:
+                return replace(low, used_ompl=used)
+            pts.extend(low.path[1:])
+        return _Low(True, path=tuple(pts), used_ompl=used)
+
+    def _window(self, q: _Query, start: XY, part: list[Node], nxt: Node | None, several: bool) -> _Low:
+        seq = _places(part)
         base = self._base(seq, q.banned, q.cuts.forbidden, q.cuts.carried)
         near_hz = [h for h in q.cuts.hazards if h.polygon.intersects(base)]
         free = base.difference(union_of(near_hz)) if near_hz else base
-        comp = component_at(free, q.start)
-        if comp is None or not shapely.intersects_xy(comp, q.goal[0], q.goal[1]):
+        comp = component_at(free, start)
+        raw = [] if comp is None else self._waypoints(q, start, part, nxt, comp)
+        if comp is None or len(raw) < 2 or not shapely.intersects_xy(comp, raw[-1][0], raw[-1][1]):
             # The chain says connected, the corridor's geometry disagrees (rounding at a cut).
-            return _Low(False, reason="corridor disconnected", bad=chain[-1] if len(chain) > 1 else None)
+            return _Low(False, reason="corridor disconnected", bad=part[-1] if several else None)
         shapely.prepare(comp)
-        raw = self._waypoints(q, chain, comp)
         pts, bad = shortcut(comp, raw)
         used = False
         if bad:
@@ -276,7 +294,7 @@ class MotionPlanner:
                 if k in badset:
                     piece = self._repair(comp, a, b)
                     if piece is None:
-                        return _Low(False, reason="low-level planner failed", used_ompl=True, bad=_owner(chain, raw, a, b))
+                        return _Low(False, reason="low-level planner failed", used_ompl=True, bad=_owner(part, raw, a, b))
                     repaired.extend(piece[1:])
                 else:
                     repaired.append(b)
@@ -285,8 +303,8 @@ class MotionPlanner:
                 pts, bad = shortcut(comp, pts)
                 if bad:
                     return _Low(False, reason="low-level planner failed", used_ompl=True)
-        # Final exact check on the full corridor free space (comp is a part of it).
-        if pts[0] != q.start or pts[-1] != q.goal or not bool(segments_covered(free, pts).all()):
+        # Final exact check on the window's full corridor free space (comp is a part of it).
+        if pts[0] != raw[0] or pts[-1] != raw[-1] or not bool(segments_covered(free, pts).all()):
             return _Low(False, reason="path failed the final collision check", used_ompl=used)
         return _Low(True, path=tuple(pts), used_ompl=used)
 
