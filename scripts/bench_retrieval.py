@@ -27,7 +27,6 @@ from pathlib import Path
 
 from shapely.geometry import Point
 
-from sgplan.bench.sampler import reachable_places
 from sgplan.io import atomic_write_text
 from sgplan.problem import Problem, load_problem, problem_to_dict
 from sgplan.solve import SolveOptions, solve
@@ -65,7 +64,7 @@ def sample_goal(problem: Problem, seed: int, radius: float) -> str:
     scene = problem.scene
     start = problem.robot.start_xy
     start_place = problem.start_place.id
-    near = [p for p in reachable_places(scene, start_place) if math.dist(scene.place(p).centroid, start) <= radius and p != start_place]
+    near = [p for p in scene.reachable(start_place) if math.dist(scene.place(p).centroid, start) <= radius and p != start_place]
     bins = [o for o in problem.movable if math.dist(scene.object(o).xy, start) <= radius and scene.place_at(*scene.object(o).xy)]
     obj = rng.choice(sorted(bins))
     home = scene.place_at(*scene.object(obj).xy).id  # type: ignore[union-attr]

@@ -120,9 +120,8 @@ def oracle(prob: Any, start: tuple[float, float], goal: Any) -> str:
 
 
 def _retrieval_goal(prob: Any, rng: random.Random, places: list[str]) -> tuple[str, tuple[str, ...]] | None:
-    from sgplan.bench.sampler import reachable_places
 
-    reach = set(reachable_places(prob.scene, prob.start_place.id))
+    reach = set(prob.scene.reachable(prob.start_place.id))
     objs = [o.id for o in prob.scene.objects if o.place in reach and o.id not in prob.suspicious]
     if not objs or not places:
         return None
@@ -136,7 +135,7 @@ def _retrieval_goal(prob: Any, rng: random.Random, places: list[str]) -> tuple[s
 def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argparse.Namespace, out: Path) -> Spec | None:
     from sgplan.errors import SgplanError
     from sgplan.goals import format_goal
-    from sgplan.bench.sampler import reachable_places, sample_goal
+    from sgplan.bench.sampler import sample_goal
     from sgplan.problem import problem_to_dict
 
     xy = clear_start(prob, rng)
@@ -150,7 +149,7 @@ def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argp
     kinds = ["visit_avoid"] * 5 + (["inspect"] * 2 if prob.suspicious else []) + ["retrieval"] * 2
     kinds += ["region"] * 2 if len(prob.scene.regions) > 1 else []
     kind = rng.choice(kinds)
-    places = [p for p in reachable_places(prob.scene, base.start_place.id) if p != base.start_place.id]
+    places = [p for p in prob.scene.reachable(base.start_place.id) if p != base.start_place.id]
     domain, movable = "inspection", ()
     try:
         if kind == "retrieval":

@@ -20,10 +20,12 @@ XY = tuple[float, float]
 @dataclass(frozen=True)
 class Cut:
     """Goal clause `clause` asks to visit `place`, and every place-graph path from the start to
-    it enters one of the avoided `places` (the cut that separates them)."""
+    it enters one of the avoided `places` (the cut that separates them). `place` None: the
+    clause avoids `places` and the robot starts in them. `clause` None: the goal's DNF is too
+    large to number its clauses."""
 
-    clause: int
-    place: str
+    clause: int | None
+    place: str | None
     places: tuple[str, ...]
     message: str = ""
     kind: ClassVar[str] = "cut"
@@ -172,12 +174,10 @@ def reason_from_dict(d: Any, what: str = "explanation") -> Reason:
     return cls(**values)  # type: ignore[no-any-return]
 
 
-def _shown(v: Any) -> bool:
-    return v is not None and v != () and v is not False
-
-
 def summary_line(r: Reason) -> str:
-    """One readable line: the kind and the ids, then the message."""
+    """One readable line: the kind and the message, or the kind and the ids without a message."""
+    if r.message:
+        return f"{r.kind}: {r.message}"
     named = [f"{f.name} {', '.join(v) if isinstance(v, tuple) else v}" for f in fields(r)
-             if f.name not in ("message", "path") and _shown(v := getattr(r, f.name))]
-    return f"{r.kind}: {'; '.join(named)}" + (f" — {r.message}" if r.message else "")
+             if f.name not in ("message", "path") and (v := getattr(r, f.name)) is not None and v != () and v is not False]
+    return f"{r.kind}: {'; '.join(named)}"

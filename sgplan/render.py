@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import zlib
+from dataclasses import dataclass
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -56,6 +57,23 @@ def _rings(scene: SceneGraph, idx: Iterable[int]) -> list:
     return [np.asarray(scene.places[i].polygon.exterior.coords)[:-1, :2] for i in idx]
 
 
+@dataclass(frozen=True)
+class Marked:
+    """One reason of a plan's explanation as drawn: its kind, the ids (places, objects) it marked,
+    and the pixel box of those marks in the PNG (x0, y0, x1, y1 from the top left)."""
+
+    kind: str
+    ids: tuple[str, ...]
+    box: tuple[int, int, int, int] | None
+
+
+@dataclass(frozen=True)
+class Drawing:
+    """What `render` drew beyond the scene: each reason of the plan's explanation."""
+
+    explained: tuple[Marked, ...] = ()
+
+
 def render(
     scene: SceneGraph,
     out: str | Path,
@@ -66,14 +84,35 @@ def render(
     place_path: Sequence[str] = (),
     title: str | None = None,
     dpi: int = 150,
-) -> None:
-    """Draw `scene` (and the problem's start and hazards, the plan's trajectory) to PNG `out`."""
-    import numpy as np
+) -> Drawing:
+    """Draw `scene` (and the problem's start and hazards, the plan's trajectory and the reasons
+    it is not solved) to PNG `out`."""
+    fig, ax = _figure(scene, dpi)
+    big = len(scene.places) > 2000  # thinner strokes so a city does not turn into ink
+    pos = {p.id: p.centroid for p in scene.places}
+    _draw_places(ax, scene, big)
+    _draw_place_graph(ax, scene, pos, big)
+    trajectory = _trajectory(plan)
+    legend = _draw_visits(ax, scene, problem, trajectory)
+    legend += _draw_highlights(ax, scene, highlight_places, place_path, pos, big)
+    legend += _draw_objects(ax, scene, problem.robot.height if problem is not None else 1.0)
+    legend += _draw_mesh(ax, scene)
+    legend += _draw_hazards(ax, scene, problem, plan)
+    legend += _draw_manipulation(ax, scene, plan, problem)
+    legend += _draw_trajectory(ax, trajectory, problem)
+    explained, more = _draw_explanation(ax, scene, plan, pos)
+    _frame(ax, scene, title, _terrain_legend(scene) + legend + more)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    atomic_write_bytes(out, buf.getvalue())  # temp file beside `out`, then os.replace
+    return Drawing(tuple(Marked(kind, ids, _pixel_box(fig, ax, xy)) for kind, ids, xy in explained))
+
+
+def _figure(scene: SceneGraph, dpi: int):  # type: ignore[no-untyped-def]
+    """A figure on its own Agg canvas, sized to the scene's aspect, and its one axes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
     from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
 
     x0, y0, x1, y1 = scene.bounds
     w, h = max(x1 - x0, 1e-3), max(y1 - y0, 1e-3)
@@ -85,21 +124,28 @@ def render(
     ax = fig.add_subplot(1, 1, 1)
     ax.set_aspect("equal")
     ax.set_facecolor("white")
-    big = len(scene.places) > 2000  # thinner strokes so a city does not turn into ink
+    return fig, ax
 
-    # --- places, coloured by terrain ------------------------------------------------------
-    n = len(scene.places)
+
+def _draw_places(ax, scene: SceneGraph, big: bool) -> None:  # type: ignore[no-untyped-def]
+    """Places coloured by terrain, holes in white."""
+    import numpy as np
+    from matplotlib.collections import PolyCollection
+
     faces = [terrain_colour(p.terrain, p.traversable) for p in scene.places]
     ax.add_collection(
-        PolyCollection(_rings(scene, range(n)), facecolors=faces, edgecolors="#ffffff" if not big else "#f4f4f4",
+        PolyCollection(_rings(scene, range(len(scene.places))), facecolors=faces, edgecolors="#ffffff" if not big else "#f4f4f4",
                        linewidths=0.15 if big else 0.6, zorder=1)
     )
     holes = [np.asarray(r.coords)[:, :2] for p in scene.places for r in p.polygon.interiors]
     if holes:
         ax.add_collection(PolyCollection(holes, facecolors="white", edgecolors="none", zorder=1.1))
 
-    # --- the place graph ----------------------------------------------------------------
-    pos = {p.id: p.centroid for p in scene.places}
+
+def _draw_place_graph(ax, scene: SceneGraph, pos: dict[str, tuple[float, float]], big: bool) -> None:  # type: ignore[no-untyped-def]
+    import numpy as np
+    from matplotlib.collections import LineCollection
+
     if scene.edges:
         segs = [(pos[a], pos[b]) for a, b in scene.edges]
         ax.add_collection(LineCollection(segs, colors="#3060a0", linewidths=0.12 if big else 0.5,
@@ -108,19 +154,33 @@ def render(
         c = np.array(list(pos.values()))
         ax.scatter(c[:, 0], c[:, 1], s=4, c="#3060a0", alpha=0.6, zorder=2, linewidths=0)
 
-    # --- visited places tinted, kept places highlighted, place path -----------------------
-    index = {p.id: i for i, p in enumerate(scene.places)}
-    trajectory = _trajectory(plan)
-    legend: list = []
-    if trajectory and problem is not None:
-        from sgplan.verify import visited_places
 
-        flat = [xy for path in trajectory for xy in path]
-        start_place = problem.start_place.id
-        visited = {start_place, *visited_places(scene, flat)}
-        ax.add_collection(PolyCollection(_rings(scene, (index[v] for v in visited)), facecolors="#ffb000",
-                                         edgecolors="none", alpha=0.35, zorder=1.5))
-        legend.append(Patch(facecolor="#ffb000", alpha=0.35, label=f"visited places ({len(visited)})"))
+def _draw_visits(ax, scene: SceneGraph, problem: Problem | None, trajectory: list) -> list:  # type: ignore[no-untyped-def]
+    """The places the trajectory visits, tinted."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.patches import Patch
+
+    if not trajectory or problem is None:
+        return []
+    from sgplan.verify import visited_places
+
+    index = {p.id: i for i, p in enumerate(scene.places)}
+    visited = {problem.start_place.id, *visited_places(scene, [xy for path in trajectory for xy in path])}
+    ax.add_collection(PolyCollection(_rings(scene, (index[v] for v in sorted(visited))), facecolors="#ffb000",
+                                     edgecolors="none", alpha=0.35, zorder=1.5))
+    return [Patch(facecolor="#ffb000", alpha=0.35, label=f"visited places ({len(visited)})")]
+
+
+def _draw_highlights(ax, scene: SceneGraph, highlight_places: Iterable[str], place_path: Sequence[str],  # type: ignore[no-untyped-def]
+                     pos: dict[str, tuple[float, float]], big: bool) -> list:
+    """The kept places outlined, and the place path dashed."""
+    import numpy as np
+    from matplotlib.collections import PolyCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    legend: list = []
+    index = {p.id: i for i, p in enumerate(scene.places)}
     kept = [index[p] for p in highlight_places if p in index]
     if kept:
         ax.add_collection(PolyCollection(_rings(scene, kept), facecolors="none", edgecolors="#7b2cbf",
@@ -135,38 +195,57 @@ def render(
         a = np.array(pp)
         ax.plot(a[:, 0], a[:, 1], "--", color="#7b2cbf", lw=1.0, zorder=4)
         legend.append(Line2D([], [], ls="--", color="#7b2cbf", label="place path"))
+    return legend
 
-    # --- objects and hazards ------------------------------------------------------------
+
+def _draw_mesh(ax, scene: SceneGraph) -> list:  # type: ignore[no-untyped-def]
+    from matplotlib.patches import Patch
+
+    if not scene.mesh_obstacles:
+        return []
+    ax.add_patch(_compound_patch(scene.mesh_obstacles, facecolor="#303040", edgecolor="#101018",
+                                 linewidth=0.3, zorder=4.5))
+    return [Patch(facecolor="#303040", label=f"mesh obstacles ({scene.mesh_obstacle_count})")]
+
+
+def _draw_hazards(ax, scene: SceneGraph, problem: Problem | None, plan: Plan | None) -> list:  # type: ignore[no-untyped-def]
+    """Hazard disks of the suspicious objects (faint once inspected) and the inspected ones ringed."""
+    import numpy as np
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     susp = dict(problem.suspicious) if problem is not None else {}
+    if not susp:
+        return []
     inspected = _inspected(plan)
-    height = problem.robot.height if problem is not None else 1.0
-    legend += _draw_objects(ax, scene, height)
-    if scene.mesh_obstacles:
-        ax.add_patch(_compound_patch(scene.mesh_obstacles, facecolor="#303040", edgecolor="#101018",
-                                     linewidth=0.3, zorder=4.5))
-        legend.append(Patch(facecolor="#303040", label=f"mesh obstacles ({scene.mesh_obstacle_count})"))
-    if susp:
-        objs = [scene.object(o) for o in susp]
-        xy = np.array([o.xy for o in objs])
-        d = np.array([2 * susp[o.id] for o in objs])
-        # an inspected object's hazard is gone: drawn faint so the picture still shows where it was
-        fc = [(0.9, 0.1, 0.1, 0.07 if o.id in inspected else 0.25) for o in objs]
-        ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=xy,
-                                            offset_transform=ax.transData, facecolors=fc,
-                                            edgecolors=(0.8, 0.0, 0.0, 0.8), linewidths=0.8, zorder=6))
-        legend.append(Patch(facecolor=(0.9, 0.1, 0.1, 0.25), edgecolor=(0.8, 0, 0, 0.8), label="hazards (suspicious)"))
-        # a marker too: at city scale a 2 m disk is smaller than a pixel
-        ax.scatter(xy[:, 0], xy[:, 1], marker="x", s=28, c="#d00000", linewidths=1.2, zorder=6.5)
-        done = [scene.object(o).xy for o in susp if o in inspected]
-        if done:
-            a = np.array(done)
-            ax.scatter(a[:, 0], a[:, 1], marker="o", s=60, facecolors="none", edgecolors="#00a000",
-                       linewidths=1.8, zorder=8)
-            legend.append(Line2D([], [], marker="o", ls="", mfc="none", mec="#00a000", mew=1.8, label="inspected"))
+    objs = [scene.object(o) for o in susp]
+    xy = np.array([o.xy for o in objs])
+    d = np.array([2 * susp[o.id] for o in objs])
+    # an inspected object's hazard is gone: drawn faint so the picture still shows where it was
+    fc = [(0.9, 0.1, 0.1, 0.07 if o.id in inspected else 0.25) for o in objs]
+    ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=xy,
+                                        offset_transform=ax.transData, facecolors=fc,
+                                        edgecolors=(0.8, 0.0, 0.0, 0.8), linewidths=0.8, zorder=6))
+    legend = [Patch(facecolor=(0.9, 0.1, 0.1, 0.25), edgecolor=(0.8, 0, 0, 0.8), label="hazards (suspicious)")]
+    # a marker too: at city scale a 2 m disk is smaller than a pixel
+    ax.scatter(xy[:, 0], xy[:, 1], marker="x", s=28, c="#d00000", linewidths=1.2, zorder=6.5)
+    done = [scene.object(o).xy for o in susp if o in inspected]
+    if done:
+        a = np.array(done)
+        ax.scatter(a[:, 0], a[:, 1], marker="o", s=60, facecolors="none", edgecolors="#00a000",
+                   linewidths=1.8, zorder=8)
+        legend.append(Line2D([], [], marker="o", ls="", mfc="none", mec="#00a000", mew=1.8, label="inspected"))
+    return legend
 
-    legend += _draw_manipulation(ax, scene, plan, problem)
 
-    # --- trajectory and start -----------------------------------------------------------
+def _draw_trajectory(ax, trajectory: list, problem: Problem | None) -> list:  # type: ignore[no-untyped-def]
+    """The trajectory in red and the robot's start as a star."""
+    import numpy as np
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
+    legend = []
     if trajectory:
         ax.add_collection(LineCollection([np.asarray(p) for p in trajectory if len(p) >= 2], colors="#d00000",
                                          linewidths=1.4, zorder=7))
@@ -175,16 +254,25 @@ def render(
         sx, sy = problem.robot.start_xy
         ax.plot([sx], [sy], marker="*", ms=14, mfc="#ffd700", mec="black", mew=0.8, ls="", zorder=9)
         legend.append(Line2D([], [], marker="*", ms=12, mfc="#ffd700", mec="black", ls="", label="robot start"))
+    return legend
 
-    # terrain legend: the terrains present, most frequent first
+
+def _terrain_legend(scene: SceneGraph) -> list:
+    """The terrains present, most frequent first."""
+    from matplotlib.patches import Patch
+
     counts: dict[tuple[str, bool], int] = {}
     for p in scene.places:
         counts[(p.terrain, p.traversable)] = counts.get((p.terrain, p.traversable), 0) + 1
     terr = sorted(counts.items(), key=lambda kv: -kv[1])[:8]
-    legend = [Patch(facecolor=terrain_colour(t, tr), edgecolor="#999999",
-                    label=f"{t}{'' if tr else ' (blocked)'}") for (t, tr), _ in terr] + legend
+    return [Patch(facecolor=terrain_colour(t, tr), edgecolor="#999999",
+                  label=f"{t}{'' if tr else ' (blocked)'}") for (t, tr), _ in terr]
 
-    pad = 0.02 * max(w, h)
+
+def _frame(ax, scene: SceneGraph, title: str | None, legend: list) -> None:  # type: ignore[no-untyped-def]
+    """Limits, labels, the title with the scene's counts, and the legend beside the axes."""
+    x0, y0, x1, y1 = scene.bounds
+    pad = 0.02 * max(max(x1 - x0, 1e-3), max(y1 - y0, 1e-3))
     ax.set_xlim(x0 - pad, x1 + pad)
     ax.set_ylim(y0 - pad, y1 + pad)
     ax.set_xlabel("x [m]")
@@ -196,11 +284,6 @@ def render(
     leg = ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     for text in leg.get_texts():
         text.set_parse_math(False)
-    fig.tight_layout()
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    atomic_write_bytes(out, buf.getvalue())  # temp file beside `out`, then os.replace
 
 
 def _draw_objects(ax, scene: SceneGraph, height: float) -> list:  # type: ignore[no-untyped-def]
@@ -299,6 +382,99 @@ def _draw_manipulation(ax, scene: SceneGraph, plan: Plan | None, problem: Proble
         Line2D([], [], marker="o", ls="", mfc="#1f4fd1", mec="black", label=f"placed ({len(places)})"),
         Line2D([], [], marker="^", ls="", color="#1f4fd1", label="robot at pick / place (v)"),
     ]
+
+
+# Explanation kind -> colour of what it marks: cut places, covering objects, the failing move.
+EXPLAIN_COLOURS = {"cut": "#e0005a", "covered": "#ff00c8", "no_pose": "#ff00c8", "blocked": "#00b4d8",
+                   "unsolvable_task": "#6a00f4", "timeout": "#8a8a00"}
+
+
+def _marks(r) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:  # type: ignore[no-untyped-def]
+    """(places filled, places outlined, objects outlined) of one reason: the places it blames
+    are filled, a goal place it is about or a move's end places are outlined."""
+    kind = r.kind
+    if kind == "covered":
+        return (r.place,), (), r.objects
+    if kind == "no_pose":
+        return (r.place,), (), (*r.objects, *([r.object] if r.object else []))
+    if kind == "cut":
+        return r.places, (r.place,) if r.place else (), ()
+    if kind == "blocked":
+        return r.places, (r.source, r.target), ()
+    return (), r.places, r.objects
+
+
+def _draw_explanation(ax, scene: SceneGraph, plan: Plan | None, pos: dict[str, tuple[float, float]]):  # type: ignore[no-untyped-def]
+    """Each reason of the plan's explanation in its kind's colour: the places it blames hatched,
+    the places it is about outlined, the objects it names outlined thick, a failing move as a
+    dotted arrow. Ids the scene does not have are skipped. Returns (what was marked, legend)."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import to_rgba
+    from matplotlib.patches import Patch
+
+    drawn: list = []
+    kinds: dict[str, list] = {}
+    index = {p.id: i for i, p in enumerate(scene.places)}
+    for r in plan.explanation if plan is not None else ():
+        colour = EXPLAIN_COLOURS[r.kind]
+        filled, outlined, objects = (tuple(i for i in ids if i in known) for ids, known in
+                                     zip(_marks(r), (index, index, scene.object_index)))
+        rings = [_rings(scene, (index[p] for p in filled)), _rings(scene, (index[p] for p in outlined)), _outlines(scene, objects)]
+        if filled:
+            ax.add_collection(PolyCollection(rings[0], facecolors=[to_rgba(colour, 0.45)], edgecolors=colour,
+                                             hatch="xx", linewidths=1.5, zorder=3.5))
+        if outlined:
+            ax.add_collection(PolyCollection(rings[1], facecolors="none", edgecolors=colour, linestyles="--",
+                                             linewidths=2.0, zorder=3.6))
+        if objects:
+            ax.add_collection(PolyCollection(rings[2], facecolors="none", edgecolors=colour, linewidths=2.5, zorder=8.5))
+        ends = _draw_move(ax, r, pos, colour)
+        drawn.append((r.kind, (*filled, *outlined, *objects), [*(xy for ring in rings for pts in ring for xy in pts), *ends]))
+        kinds.setdefault(r.kind, []).append(r)
+    legend = [Patch(facecolor=to_rgba(EXPLAIN_COLOURS[k], 0.45), hatch="xx", edgecolor=EXPLAIN_COLOURS[k],
+                    label=_legend_label(rs)) for k, rs in kinds.items()]
+    return tuple(drawn), legend
+
+
+def _outlines(scene: SceneGraph, objects: Iterable[str]) -> list:
+    """Each object's footprint, or its disk (at least 0.1 m, so a point object still shows)."""
+    import numpy as np
+    from shapely.geometry import Point
+
+    shapes = [o.footprint_at() or Point(o.xy).buffer(max(o.radius, 0.1), 16) for o in map(scene.object, objects)]
+    return [np.asarray(g.exterior.coords)[:, :2] for g in shapes]
+
+
+def _draw_move(ax, r, pos: dict[str, tuple[float, float]], colour: str) -> list:  # type: ignore[no-untyped-def]
+    """A blocked reason's failing move as a dotted arrow: its end points, or else its end places'
+    centres; returns the two ends (none for other reasons)."""
+    if r.kind != "blocked":
+        return []
+    ends = list(r.path) if len(r.path) >= 2 else [pos[p] for p in (r.source, r.target) if p in pos]
+    if len(ends) < 2:
+        return []
+    ax.annotate("", xy=ends[-1], xytext=ends[0], zorder=9.2, arrowprops=dict(arrowstyle="-|>", color=colour, lw=2.0, ls=":"))
+    return [ends[0], ends[-1]]
+
+
+def _pixel_box(fig, ax, xy: list) -> tuple[int, int, int, int] | None:  # type: ignore[no-untyped-def]
+    """The extent of these data points in the saved PNG's pixels, from its top left (None: no points)."""
+    import numpy as np
+
+    if not xy:
+        return None
+    px = ax.transData.transform(np.asarray(xy, dtype=float))
+    height = fig.bbox.height
+    (x0, y0), (x1, y1) = px.min(axis=0), px.max(axis=0)
+    return (int(x0), int(height - y1), int(np.ceil(x1)), int(np.ceil(height - y0)))
+
+
+_EXPLAIN_LABELS = {"cut": "cut (avoided places)", "covered": "covered goal place", "no_pose": "no free pose",
+                   "blocked": "blocked move", "unsolvable_task": "unsolvable task", "timeout": "timed out on"}
+
+
+def _legend_label(reasons: Sequence) -> str:
+    return f"{_EXPLAIN_LABELS[reasons[0].kind]} ({len(reasons)})"
 
 
 def _inspected(plan: Plan | None) -> set[str]:

@@ -48,7 +48,7 @@ def test_paths_are_written_one_point_per_line() -> None:
 
 ids = st.lists(ident, max_size=3).map(tuple)
 reasons = st.one_of(
-    st.builds(Cut, st.integers(0, 9), ident, ids, ident),
+    st.builds(Cut, st.one_of(st.none(), st.integers(0, 9)), st.one_of(st.none(), ident), ids, ident),
     st.builds(Covered, ident, ids, st.booleans(), ident),
     st.builds(NoPose, ident, st.one_of(st.none(), ident), ids, st.booleans(), ident),
     st.builds(Blocked, ident, ident, ids, st.lists(xy, max_size=3).map(tuple), ident),

@@ -15,22 +15,6 @@ if TYPE_CHECKING:
 KINDS = ("visit", "avoid", "inspect")
 
 
-def reachable_places(scene: SceneGraph, start_place: str) -> list[str]:
-    """Traversable places connected to `start_place` through traversable places (BFS order)."""
-    idx = scene.place_index
-    adj = scene.adjacency
-    seen = {start_place}
-    order = [start_place]
-    k = 0
-    while k < len(order):
-        for nb in adj[order[k]]:
-            if nb not in seen and idx[nb].traversable:
-                seen.add(nb)
-                order.append(nb)
-        k += 1
-    return order
-
-
 def sample_goal(
     scene: SceneGraph,
     suspicious: Iterable[str] | Mapping[str, object],
@@ -55,7 +39,7 @@ def sample_goal(
     if start_place not in scene.place_index:
         raise GoalError(f"unknown place id {start_place!r}")
     rng = random.Random(seed)
-    places = [p for p in reachable_places(scene, start_place) if p != start_place]
+    places = [p for p in scene.reachable(start_place) if p != start_place]
     objs = sorted(o for o in suspicious if o in scene.object_index)
     avail = [k for k in kinds if (objs if k == "inspect" else places)]
     if not avail:

@@ -74,10 +74,9 @@ def obstruction_goals(prob: Problem, count: int, seed: int = 0) -> list[Formula]
     """`count` goals, each one literal: (Safe O) for a barrel every fourth goal, else
     (VisitedPlace P) for a road place other than the start's."""
     from sgplan.goals import safe
-    from sgplan.bench.sampler import reachable_places
 
     rng = np.random.default_rng(seed)
-    places = [p for p in reachable_places(prob.scene, prob.start_place.id) if p != prob.start_place.id]
+    places = [p for p in prob.scene.reachable(prob.start_place.id) if p != prob.start_place.id]
     barrels = sorted(prob.suspicious)
     return [safe(barrels[int(rng.integers(len(barrels)))]) if i % 4 == 3 else visited(places[int(rng.integers(len(places)))])
             for i in range(count)]

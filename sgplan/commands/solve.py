@@ -178,6 +178,11 @@ def _summary(console, plan, output) -> None:  # type: ignore[no-untyped-def]
         + (f"; wrote {output}" if output and output != "-" else "")
     )
     if plan.status != "solved":
-        console.print(plan.message)
+        from sgplan.explanation import summary_line
+
+        # Plain text: ids and labels come from files, and "[...]" would be read as rich markup.
+        console.print(plan.message, markup=False, highlight=False, soft_wrap=True)
+        for reason in plan.explanation:
+            console.print(f"  {summary_line(reason)}", markup=False, highlight=False, soft_wrap=True)
 
 

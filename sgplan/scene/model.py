@@ -7,7 +7,7 @@ first use and cached, so loading stays cheap and nothing runs at import time.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -169,6 +169,27 @@ class SceneGraph:
 
     def neighbors(self, place_id: str) -> list[str]:
         return list(self.adjacency[place_id])
+
+    def reachable(self, start: str, *, avoid: Collection[str] = frozenset(), until: Collection[str] | None = None) -> list[str]:
+        """Places the robot can reach from `start` through traversable places not in `avoid`,
+        in breadth-first order (the one place-graph reachability of sgplan). An untraversable
+        start still leads to its traversable neighbours; an avoided start reaches nothing.
+        `until`: stop as soon as every one of these places is reached."""
+        if start in avoid:
+            return []
+        places, adj = self.place_index, self.adjacency
+        seen, order = {start}, [start]
+        todo = set(until) - seen if until is not None else None
+        k = 0
+        while k < len(order) and (todo is None or todo):
+            for nb in adj[order[k]]:
+                if nb not in seen and nb not in avoid and places[nb].traversable:
+                    seen.add(nb)
+                    order.append(nb)
+                    if todo is not None:
+                        todo.discard(nb)
+            k += 1
+        return order
 
     def components(self) -> int:
         import networkx as nx

@@ -1,47 +1,43 @@
 """Drop goal clauses the motion level can never achieve, before any planner call.
 
-A DNF clause that asks to visit a place while avoiding others is impossible when every place-graph
-path from the start to that place crosses an avoided place. The motion level only moves along the
-place graph, so removing such clauses loses no plan it could find, and a goal with no clause left
-is infeasible at once instead of after one planner call per pair of poses.
+A DNF clause is impossible when it avoids a place the robot starts in, asks to visit a place that
+fixed objects cover (the robot's centre can never enter it; a skeleton through it would only
+fail to refine, at every sample count, before the next clause is tried), or asks to visit a place
+while avoiding others that every place-graph path to it crosses. The motion level only moves
+along the place graph, so removing such clauses loses no plan it could find, and a goal with no
+clause left is infeasible at once instead of after one planner call per pair of poses; the
+reasons of each dropped clause go into the explanation of a plan that is not solved.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Iterable
+from dataclasses import dataclass
 
-from sgplan.goals import And, Formula, Lit, NormalFormTooLarge, Not, Or, to_dnf
-from sgplan.motion import PlaceIndex
+from sgplan.goals import And, Formula, Lit, Not, Or, substitute, visited
+from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
-from sgplan.solve.consistency import DNF_LIMIT
+from sgplan.solve.explain import (
+    Cut,
+    Reason,
+    clause_places,
+    covered_places,
+    dnf,
+    unreachable_reasons,
+)
+from sgplan.verify import start_visits
 
 
-def _reaches_all(index: PlaceIndex, start: str, targets: set[str], avoid: set[str]) -> bool:
-    """Breadth-first over traversable, non-avoided places; stops once every target is seen."""
-    if not targets:
-        return True
-    if start in avoid:
-        return False
-    pos, adj = index.pos, index.adj
-    banned = {pos[p] for p in avoid if p in pos}
-    s = pos[start]
-    todo = {pos[t] for t in targets} - {s}
-    seen = {s} | banned
-    # The index links traversable places only; an untraversable start still leads to its
-    # traversable neighbours.
-    first = adj[s] if index.traversable[s] else [(pos[nb], 0.0) for nb in index.scene.adjacency[start]
-                                                 if index.traversable[pos[nb]]]
-    queue = deque(v for v, _w in first if v not in seen)
-    seen.update(queue)
-    todo.difference_update(queue)
-    while queue and todo:
-        for v, _w in adj[queue.popleft()]:
-            if v not in seen:
-                seen.add(v)
-                todo.discard(v)
-                queue.append(v)
-    return not todo
+@dataclass(frozen=True)
+class GoalCheck:
+    """The goal as the task level should plan for it. `goal` None: no clause can hold (the plan
+    is infeasible, `message` says which way); `at_start`: the goal holds at the start. `reasons`:
+    why the dropped clauses cannot hold."""
+
+    goal: Formula | None
+    at_start: bool = False
+    reasons: tuple[Reason, ...] = ()
+    message: str = ""
 
 
 def _term(lits: Iterable[Lit]) -> Formula:
@@ -49,23 +45,43 @@ def _term(lits: Iterable[Lit]) -> Formula:
     return parts[0] if len(parts) == 1 else And(tuple(parts))
 
 
-def reachable_goal(goal: Formula, scene: SceneGraph, start_place: str, index: PlaceIndex | None = None) -> Formula | None:
+def _reachable(term: frozenset[Lit], scene: SceneGraph, start_place: str) -> bool:
+    visit, avoid = clause_places(term)
+    return visit <= set(scene.reachable(start_place, avoid=avoid, until=visit))
+
+
+def reachable_goal(goal: Formula, scene: SceneGraph, start_place: str) -> Formula | None:
     """The goal without its unreachable DNF clauses: `goal` itself when all are reachable (or
-    the DNF is too large to build), None when none is. ``index``: the scene's PlaceIndex, when
-    the caller keeps one (built here otherwise)."""
-    try:
-        terms = to_dnf(goal, limit=DNF_LIMIT)
-    except NormalFormTooLarge:
+    the DNF is too large to build), None when none is."""
+    terms = dnf(goal)
+    if terms is None:
         return goal
-    idx = PlaceIndex(scene) if index is None else index
-    keep = []
-    for term in terms:
-        visit = {lit.atom.args[0] for lit in term if lit.positive and lit.atom.pred == "VisitedPlace"}
-        avoid = {lit.atom.args[0] for lit in term if not lit.positive and lit.atom.pred == "VisitedPlace"}
-        if _reaches_all(idx, start_place, visit, avoid):
-            keep.append(term)
+    keep = [t for t in terms if _reachable(t, scene, start_place)]
     if len(keep) == len(terms):
         return goal
     if not keep:
         return None
     return _term(keep[0]) if len(keep) == 1 else Or(tuple(_term(t) for t in keep))
+
+
+def check_goal(problem: Problem, goal: Formula) -> GoalCheck:
+    """Simplify `goal` with what holds before planning: the places visited at time 0 (those the
+    verifier counts, overlapping places and a start on a shared boundary included), the covered
+    goal places, and place-graph reachability."""
+    covered = covered_places(problem, goal)
+    starts = start_visits(problem.scene, problem.robot.start_xy)
+    at_start = substitute(goal, {**{visited(p): False for p in covered}, **{visited(p): True for p in starts}})
+    if at_start is True:
+        return GoalCheck(reachable_goal(goal, problem.scene, problem.start_place.id) or goal, at_start=True)
+    reachable = None if at_start is False else reachable_goal(at_start, problem.scene, problem.start_place.id)
+    if reachable is at_start and not covered:
+        return GoalCheck(at_start)  # nothing dropped
+    terms = dnf(goal)
+    reasons = unreachable_reasons(terms, problem, covered, starts) if terms is not None else (
+        (*covered.values(),) or (Cut(None, None, tuple(starts), "the goal avoids a place where the robot starts"),))
+    if at_start is False:
+        return GoalCheck(None, reasons=reasons, message="every goal clause avoids a place whose interior holds "
+                                                       "the start or asks to visit a place that fixed objects cover")
+    if reachable is None:
+        return GoalCheck(None, reasons=reasons, message="every goal clause asks to reach a place that only avoided places lead to")
+    return GoalCheck(reachable, reasons=reasons)

@@ -199,7 +199,7 @@ def solve(
                                     "or asks to visit a place that fixed objects cover")
     if at_start is True and verify_plan(Plan(status="solved"), problem).valid:
         return finish("solved", "the goal holds at the start: nothing to do")
-    reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id, planner.index)
+    reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id)
     if reachable is None:
         return finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
     goal: Formula = reachable

@@ -1,0 +1,178 @@
+"""Explanations: a crafted scene for each reason kind, where that reason is the right one. The
+plan names the right ids, `sgplan solve` prints the reasons, and `sgplan show` draws them."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import scenes
+from sgplan.explanation import Covered, Cut
+from sgplan.plan import Plan, write_plan
+from sgplan.problem import Problem, Robot, problem_to_dict
+from sgplan.render import EXPLAIN_COLOURS, render
+from sgplan.scene.native import scene_from_dict, write_scene
+from sgplan.solve.explain import cut_between
+
+# A 3x3 grid of 2 m cells P{i}_{j}; a fixed crate whose footprint fills the corner cell P0_2.
+CRATE = {"id": "Crate", "label": "crate", "position": [1.0, 5.0, 0.0], "radius": 0.5, "place": "P0_2",
+         "footprint": scenes.rect(0.0, 4.0, 2.0, 6.0)}
+WALL = "(and (not (VisitedPlace P1_0)) (not (VisitedPlace P1_1)) (not (VisitedPlace P1_2)))"
+# Clause 0: reach P2_1 without crossing column 1 (cut off); clause 1: visit P0_2 (the crate fills it).
+GOAL = f"(or (and (VisitedPlace P2_1) {WALL}) (VisitedPlace P0_2))"
+
+
+def grid_with_crate():  # type: ignore[no-untyped-def]
+    d = {"format": "sgplan-scene/1", "name": "crate-grid", "places": [], "edges": [], "objects": [CRATE]}
+    base = scenes.grid_scene(3, 3, cell=2.0)
+    d["places"] = [{"id": p.id, "polygon": [list(c) for c in p.polygon.exterior.coords[:-1]]} for p in base.places]
+    d["edges"] = [list(e) for e in base.edges]
+    return scene_from_dict(d)
+
+
+def crate_problem(goal: str = GOAL) -> Problem:
+    return Problem(scene=grid_with_crate(), robot=Robot(start=(1.0, 1.0, 0.0)), goal=goal)
+
+
+def test_the_goal_check_names_the_separating_places_and_the_covering_crate() -> None:
+    from sgplan.solve.reachability import check_goal
+
+    p = crate_problem()
+    checked = check_goal(p, _goal(p))
+    assert checked.goal is None  # no clause can hold: decided before planning
+    kinds = {type(r): r for r in checked.reasons}
+    assert set(kinds) == {Cut, Covered}
+    cut = kinds[Cut]
+    assert (cut.clause, cut.place, cut.places) == (0, "P2_1", ("P1_0", "P1_1", "P1_2"))
+    covered = kinds[Covered]
+    assert (covered.place, covered.objects, covered.mesh) == ("P0_2", ("Crate",), False)
+
+
+def test_the_goal_check_keeps_the_clause_that_can_hold_and_says_why_the_other_cannot() -> None:
+    from sgplan.goals import evaluate, visited
+    from sgplan.solve.reachability import check_goal
+
+    p = crate_problem("(or (VisitedPlace P0_2) (VisitedPlace P2_2))")
+    checked = check_goal(p, _goal(p))
+    assert checked.goal is not None
+    assert evaluate(checked.goal, {visited("P2_2")}) and not evaluate(checked.goal, {visited("P0_2")})
+    assert [r.kind for r in checked.reasons] == ["covered"]
+
+
+def test_an_avoided_start_place_is_the_cut_of_its_clause() -> None:
+    from sgplan.solve.reachability import check_goal
+
+    p = crate_problem("(and (VisitedPlace P2_2) (not (VisitedPlace P0_0)))")
+    checked = check_goal(p, _goal(p))
+    assert checked.goal is None
+    assert [(r.kind, r.clause, r.place, r.places) for r in checked.reasons] == [("cut", 0, None, ("P0_0",))]
+
+
+def test_a_covered_place_that_is_movable_is_no_reason() -> None:
+    """A movable crate can be taken away: its place is not covered, so the plan is no longer
+    decided before planning on that account."""
+    from dataclasses import replace
+
+    from sgplan.solve.explain import covered_places
+
+    p = crate_problem("(VisitedPlace P0_2)")
+    assert set(covered_places(p, _goal(p))) == {"P0_2"}
+    moving = replace(p, domain="retrieval", movable=("Crate",))
+    assert covered_places(moving, _goal(moving)) == {}
+
+
+def _goal(p: Problem):  # type: ignore[no-untyped-def]
+    from sgplan.goals import read_goal
+
+    return read_goal(p.goal, p.scene, p.suspicious)
+
+
+# --- the one place-graph reachability and its cut, against networkx ----------------------------
+
+@settings(max_examples=60, deadline=None)
+@given(skip=st.sets(st.tuples(st.integers(0, 3), st.integers(0, 3)), max_size=4),
+       avoid=st.sets(st.tuples(st.integers(0, 3), st.integers(0, 3)), min_size=1, max_size=6),
+       target=st.tuples(st.integers(0, 3), st.integers(0, 3)))
+def test_reachable_and_cut_agree_with_networkx(skip, avoid, target) -> None:  # type: ignore[no-untyped-def]
+    start = (0, 0)
+    skip, avoid = skip - {start, target}, avoid - {start, target}
+    scene = scenes.grid_scene(4, 4, cell=1.0, skip=skip)
+    name = lambda c: f"P{c[0]}_{c[1]}"  # noqa: E731
+    g = nx.Graph(list(scene.edges))
+    g.add_nodes_from(p.id for p in scene.places)
+    banned = {name(c) for c in avoid if c not in skip}
+    free = g.subgraph(set(g) - banned)
+    assert set(scene.reachable(name(start), avoid=banned)) == nx.node_connected_component(free, name(start))
+    if nx.has_path(free, name(start), name(target)):
+        return
+    cut = set(cut_between(scene, name(start), name(target), banned))
+    assert cut <= banned
+    rest = g.subgraph(set(g) - cut)
+    assert not nx.has_path(rest, name(start), name(target))  # the cut separates them
+    if not nx.has_path(g, name(start), name(target)):
+        assert cut == set()  # no way at all: nothing to blame on the avoided places
+
+
+# --- the command line: printed under the message, drawn by show ---------------------------------
+
+def _files(tmp_path: Path) -> Path:
+    prob = crate_problem()
+    write_scene(prob.scene, tmp_path / "s.scene.json")
+    object.__setattr__(prob, "scene_path", tmp_path / "s.scene.json")
+    (tmp_path / "p.json").write_text(json.dumps(problem_to_dict(prob, tmp_path)))
+    return tmp_path / "p.json"
+
+
+def _sgplan(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "sgplan.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def _colour_pixels(png: Path, box: tuple[int, int, int, int], colour: str) -> int:
+    from matplotlib.colors import to_rgb
+
+    img = matplotlib.image.imread(png)[..., :3]
+    x0, y0, x1, y1 = box
+    region = img[y0:y1, x0:x1]
+    return int((np.abs(region - np.array(to_rgb(colour))).max(axis=2) < 0.08).sum())
+
+
+def test_show_draws_the_cut_places_and_the_covering_crate(tmp_path: Path) -> None:
+    problem_file = _files(tmp_path)
+    why = (Cut(0, "P2_1", ("P1_0", "P1_1", "P1_2"), "clause 0: the avoided P1_0, P1_1, P1_2 separate the start from P2_1"),
+           Covered("P0_2", ("Crate",), False, "P0_2 is covered by Crate"))
+    plan = Plan("infeasible", message="no plan", explanation=why)
+    write_plan(plan, tmp_path / "plan.json")
+    r = _sgplan("show", str(problem_file), "--plan", "plan.json", "-o", "why.png", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    # The same picture through the API tells where each reason was drawn.
+    drawing = render(crate_problem().scene, tmp_path / "api.png", problem=crate_problem(), plan=plan,
+                     title="p: plan infeasible")
+    marks = {m.kind: m for m in drawing.explained}
+    assert set(marks["cut"].ids) == {"P1_0", "P1_1", "P1_2", "P2_1"}
+    assert set(marks["covered"].ids) == {"P0_2", "Crate"}
+    for kind in ("cut", "covered"):
+        box = marks[kind].box
+        assert box is not None
+        assert _colour_pixels(tmp_path / "why.png", box, EXPLAIN_COLOURS[kind]) > 30
+    bare = render(crate_problem().scene, tmp_path / "bare.png", problem=crate_problem(), plan=Plan("infeasible"),
+                  title="p: plan infeasible")
+    assert bare.explained == ()
+    assert _colour_pixels(tmp_path / "bare.png", marks["cut"].box, EXPLAIN_COLOURS["cut"]) == 0
+
+
+@pytest.mark.parametrize("bad", [[{"kind": "cut", "clause": 0, "place": "P2_1"}], [{"kind": "soon"}]])
+def test_show_rejects_a_malformed_explanation_without_writing(tmp_path: Path, bad) -> None:  # type: ignore[no-untyped-def]
+    problem_file = _files(tmp_path)
+    (tmp_path / "bad.json").write_text(json.dumps({"format": "sgplan-plan/1", "status": "infeasible", "explanation": bad}))
+    r = _sgplan("show", str(problem_file), "--plan", "bad.json", "-o", "x.png", cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.startswith("sgplan: error:") and len(r.stderr.splitlines()) == 1
+    assert not (tmp_path / "x.png").exists()
