@@ -285,9 +285,9 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     extent = np.minimum(bounds[a, 2:], bounds[b, 2:]) - np.maximum(bounds[a, :2], bounds[b, :2])
     pick = (a < b) & trav[a] & trav[b] & (extent.max(axis=1) > MIN_LENGTH)
     a, b = a[pick], b[pick]
-    known = np.array([min(i, j) * n + max(i, j) for i in range(n) for j, _w in index.adj[i] if i < j], dtype=np.int64)
-    # Both are unique (one key per pair a < b, one per scene edge): saying so skips np.unique,
-    # whose check for masked arrays imports numpy.ma (tens of milliseconds of a cold solve).
+    known = index.edges[:, 0] * n + index.edges[:, 1]
+    # Unique (one key per pair a < b; one per scene edge, which the scene checks): saying so
+    # skips np.unique, whose check for masked arrays imports numpy.ma (tens of milliseconds).
     new = ~np.isin(a.astype(np.int64) * n + b, known, assume_unique=True)
     a, b = a[new], b[new]
     if len(a):
