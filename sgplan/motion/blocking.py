@@ -7,12 +7,13 @@ must fall in the same connected polygon of the corridor's free space.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import shapely
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion.freespace import Obstacle
+from sgplan.motion.pieces import Cuts, FreePieces, Node
 
 XY = tuple[float, float]
 
@@ -52,3 +53,63 @@ def find_blockers(base: BaseGeometry, hazards: Sequence[Obstacle], start: XY, go
         else:
             needed.append(h)
     return frozenset(h.id for h in needed)
+
+
+class TooLarge(Exception):
+    """A component grew past the flood limit: the caller learns less instead of waiting."""
+
+
+class Components:
+    """Connected components of the free-piece graph under one set of cuts, labelled on demand:
+    each flood fill labels one whole component (at most `limit` pieces in all)."""
+
+    def __init__(self, fp: FreePieces, cuts: Cuts, limit: int = 20_000) -> None:
+        self.fp, self.cuts, self.limit = fp, cuts, limit
+        self.label: dict[Node, int] = {}
+        self._count = 0
+
+    def of(self, node: Node) -> int:
+        got = self.label.get(node)
+        if got is not None:
+            return got
+        c = self._count
+        self._count += 1
+        self.label[node] = c
+        stack = [node]
+        while stack:
+            for v, _w, _via in self.fp.links(stack.pop(), self.cuts, set()):
+                if v not in self.label:
+                    if len(self.label) >= self.limit:
+                        raise TooLarge(f"more than {self.limit} free pieces")
+                    self.label[v] = c
+                    stack.append(v)
+        return c
+
+    def of_region(self, region: BaseGeometry) -> frozenset[int]:
+        """The components of every free piece that meets `region` (a pose anywhere in it)."""
+        fp = self.fp
+        out: set[int] = set()
+        for p in fp.scene.places_intersecting(region):
+            i = fp.index.pos[p.id]
+            if not p.traversable:
+                continue
+            for k, piece in enumerate(fp.pieces(i, self.cuts)):
+                if piece.intersects(region):
+                    out.add(self.of((i, k)))
+        return frozenset(out)
+
+
+def separated(inside: Mapping[str, frozenset[int]], outside: Mapping[str, frozenset[int]] | None = None) -> set[tuple[str, str]]:
+    """Pose pairs whose regions share no component in `inside` (every position of one is cut off
+    from every position of the other), both directions; with `outside`, only the pairs that do
+    share one there (the pairs the difference between the two graphs separates)."""
+    names = sorted(q for q, c in inside.items() if c)
+    out: set[tuple[str, str]] = set()
+    for n, a in enumerate(names):
+        for b in names[n + 1:]:
+            if inside[a] & inside[b]:
+                continue
+            if outside is not None and not (outside.get(a, frozenset()) & outside.get(b, frozenset())):
+                continue
+            out |= {(a, b), (b, a)}
+    return out

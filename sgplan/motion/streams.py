@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import Obstacle, hazard_obstacles, object_obstacle, obstacles_near, point_free, union_of
+from sgplan.motion.freespace import Obstacle, hazard_obstacles, mesh_obstacles, object_obstacle, obstacles_near, point_free, union_of
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
 
@@ -265,3 +266,75 @@ def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, hazard
         if _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden):
             return cand
     return None
+
+
+# --- why a stream gives nothing ----------------------------------------------------------------
+@dataclass(frozen=True)
+class PoseCover:
+    """Why no spot of a pose's region is free. `dead`: the fixed obstacles (objects that are not
+    movable, the mesh) alone leave none, so the pose is never usable; else `blockers` are movable
+    or suspicious objects that must be moved or inspected first (empty: not known). `objects` and
+    `mesh` say what occupies the region, for explanations."""
+
+    dead: bool
+    blockers: frozenset[str] = frozenset()
+    objects: tuple[str, ...] = ()
+    mesh: bool = False
+
+
+def pose_region(scene: SceneGraph, robot: Robot, kind: str, place: str | None, obj: str | None, hazard_radius: float = 0.0) -> BaseGeometry | None:
+    """Where the robot's centre may stand for an optimistic pose (a region containing every
+    candidate its stream can give), or None for the start pose (a point the caller knows)."""
+    if kind == "place" and place is not None:
+        p = scene.place(place)
+        return p.polygon if p.traversable else Polygon()
+    if kind == "put" and place is not None:  # within reach of a spot in the place
+        return _on_ground(scene, scene.place(place).polygon.buffer(robot.reach))
+    if kind not in ("grasp", "inspect") or obj is None:
+        return None
+    centre = _pt(scene.object(obj).xy)
+    lo, hi = (_inner(scene, robot, obj), robot.reach) if kind == "grasp" else (hazard_radius, robot.inspect_range)
+    return _on_ground(scene, centre.buffer(hi).difference(centre.buffer(lo)) if hi > lo else Polygon())
+
+
+def _on_ground(scene: SceneGraph, area: BaseGeometry) -> BaseGeometry:
+    ground = [p.polygon for p in scene.places_intersecting(area) if p.traversable]
+    return area.intersection(shapely.union_all(ground)) if ground else Polygon()
+
+
+def spot_region(scene: SceneGraph, object_id: str, place_id: str, removed: frozenset[str]) -> BaseGeometry:
+    """Centres in the place where `object_id` might be put with the objects other than `removed`
+    where they stand: a spot nearer another object than the moved object's inscribed radius
+    surely overlaps it (so an empty region proves that no spot is free)."""
+    obj = scene.object(object_id)
+    poly = scene.place(place_id).polygon
+    outline = obj.outline_at()
+    inscribed = max(0.0, outline.exterior.distance(_pt(obj.xy))) if outline.contains(_pt(obj.xy)) else 0.0
+    others = [o for o in scene.objects_intersecting(poly, margin=inscribed) if o.id != object_id and o.id not in removed]
+    grown = [o.outline_at().buffer(inscribed) for o in others]
+    return poly.difference(shapely.union_all(grown)) if grown else poly
+
+
+def pose_cover(scene: SceneGraph, robot: Robot, free_of: Callable[[frozenset[str], Mapping[str, float]], bool],
+               region: BaseGeometry, every: frozenset[str], movable: frozenset[str], hazards: Mapping[str, float]) -> PoseCover:
+    """Classify an empty pose region. `free_of(removed, hazards)`: whether some spot is free with
+    the objects `removed` out of the way and `hazards` present; `every`: all movable objects.
+    The candidates to blame are the `movable` objects still in place and the `hazards` that meet
+    the region (greedy: remove all, put each back and keep it there while a spot stays free)."""
+    objects = tuple(o.id for o in scene.objects_intersecting(region, robot.radius))
+    mesh = bool(mesh_obstacles(scene, robot, region)) if len(scene.mesh_obstacles) else False
+    if not free_of(every, {}):
+        return PoseCover(True, objects=objects, mesh=mesh)
+    near_m = [o for o in objects if o in movable]
+    near_h = sorted(h for h, r in hazards.items() if r > 0 and region.distance(_pt(scene.object(h).xy)) < r)
+    back_m: set[str] = set()
+    back_h: dict[str, float] = {}
+    needed: set[str] = set()
+    for o in sorted(set(near_m) | set(near_h)):
+        m = back_m | ({o} if o in near_m else set())
+        h = {**back_h, **({o: hazards[o]} if o in near_h else {})}
+        if free_of(every - m, h):
+            back_m, back_h = m, h
+        else:
+            needed.add(o)
+    return PoseCover(False, frozenset(needed), objects, mesh)

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 from shapely.geometry import LineString, Point
+from shapely.geometry.base import BaseGeometry
 
 from sgplan.compile import CompiledTask, PoseSymbol
 from sgplan.motion import (
@@ -29,6 +30,7 @@ from sgplan.motion import (
     sample_poses_in_place,
 )
 from sgplan.motion.freespace import Obstacle, object_obstacle
+from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, spot_region
 from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
@@ -53,6 +55,9 @@ class RefineOutcome:
     blocks: frozenset[tuple[str, str, str]]  # (blocker, q1, q2), blockers inside or outside the task
     failed_motions: frozenset[tuple[str, str]]
     blocked_outside: frozenset[tuple[str, str]]
+    dead_poses: frozenset[str]  # poses no spot of which is free with only the fixed obstacles
+    pose_blockers: frozenset[tuple[str, str]]  # (object, pose): it occupies every spot of the pose
+    no_pose: tuple[tuple[str, PoseCover], ...]  # (pose, what covers it) for the two above
     uncertain: bool  # a failure came from sampling or the motion planner's time, not geometry
     reason: str
     motion_calls: int
@@ -122,6 +127,7 @@ class _Refiner:
     blocks: set[tuple[str, str, str]] = field(default_factory=set)
     failed: set[tuple[str, str]] = field(default_factory=set)
     outside: set[tuple[str, str]] = field(default_factory=set)  # motions blocked by objects not in the task
+    no_pose: dict[str, PoseCover] = field(default_factory=dict)
     calls: int = 0
     ompl_calls: int = 0
     time_mid: float = 0.0
@@ -139,7 +145,8 @@ class _Refiner:
         while stack:
             move = stack[-1]
             if move.tried == len(move.candidates):
-                self._conclude(move)
+                if self._conclude(move):
+                    return None
                 if not move.moved and move.blockers & set(self.problem.movable):
                     # Moving an object is a task-level decision: no other earlier pose makes
                     # the way through it free, so hand the Blocks fact to the solver now.
@@ -268,18 +275,24 @@ class _Refiner:
             cands = inspection_poses(p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0), from_xy=here, **common)  # type: ignore[arg-type]
         return [c for c in cands if clear_of_placed(p.scene, p.robot, c, w.placed_at)]
 
-    def _conclude(self, move: _Move) -> None:
-        """Learn from a move whose candidates are all spent.
+    def _conclude(self, move: _Move) -> bool:
+        """Learn from a move whose candidates are all spent; True when what it learnt holds
+        whatever the earlier choices (a pose no spot of which is free): stop refining.
 
         Only a move with no successful candidate says something about its own motion.
         """
         if move.moved:
-            return
+            return False
         spec = self.task.action(move.action.name)
         q1, q2 = _arg(move.action, spec.source), _arg(move.action, spec.target)
         if not move.candidates:
-            self.uncertain = True
             self.reason = f"step {move.index + 1} {move.action}: no free pose for {q2}"
+            cover = self._cover(move)
+            if cover is not None and (cover.dead or cover.blockers):
+                self.no_pose[q2] = cover
+                self.new_objects |= cover.blockers - set(self.task.objects)
+                return True
+            self.uncertain = True
         for b in move.blockers:
             # Objects outside the task join it with the fact of what they block.
             self.blocks.add((b, q1, q2))
@@ -288,6 +301,25 @@ class _Refiner:
                 self.outside.add((q1, q2))
         if not move.blockers:
             self.failed.add((q1, q2))
+        return False
+
+    def _cover(self, move: _Move) -> PoseCover | None:
+        """What leaves the target pose of a move without a free spot (None: not known)."""
+        p, sym = self.problem, move.target
+        own = frozenset([sym.object]) if sym.kind in ("grasp", "inspect") and sym.object else frozenset()
+        if sym.kind == "put" and sym.object is not None and sym.place is not None:
+            obj, place = sym.object, sym.place
+            region: BaseGeometry | None = p.scene.place(place).polygon
+            free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed).is_empty  # noqa: E731
+        else:
+            radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
+            region = pose_region(p.scene, p.robot, sym.kind, sym.place, sym.object, radius)
+            free_of = lambda removed, h: not free_part(p.scene, p.robot, region, hazards=h, carried=removed).is_empty  # noqa: E731
+        if region is None:
+            return None
+        every = frozenset(p.movable) - own
+        hazards = {o: r for o, r in move.hazards.items() if o not in own}
+        return pose_cover(p.scene, p.robot, free_of, region, every, every - move.world.carried, hazards)
 
 
 def _touches(obstacles: list[Obstacle], path: tuple[XY, ...]) -> bool:
@@ -325,6 +357,9 @@ def refine(
         blocks=frozenset(r.blocks),
         failed_motions=frozenset(r.failed),
         blocked_outside=frozenset(r.outside),
+        dead_poses=frozenset(q for q, c in r.no_pose.items() if c.dead),
+        pose_blockers=frozenset((o, q) for q, c in r.no_pose.items() for o in c.blockers),
+        no_pose=tuple(sorted(r.no_pose.items())),
         uncertain=r.uncertain,
         reason="" if steps is not None else (r.reason or "refinement budget spent"),
         motion_calls=r.calls,

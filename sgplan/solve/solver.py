@@ -73,6 +73,7 @@ class _Stats:
     time_refine: float = 0.0
     time_verify: float = 0.0
     failures: list[str] = field(default_factory=list)
+    facts_learnt: dict[str, int] = field(default_factory=dict)  # kind -> facts added to the tasks
 
     def as_dict(self, total: float, task: CompiledTask | None) -> dict[str, Any]:
         return {
@@ -86,6 +87,7 @@ class _Stats:
             "time_verify": round(self.time_verify, 4),
             "planner_calls": self.planner_calls,
             "skeletons_tried": self.skeletons_tried,
+            "facts_learnt": dict(sorted(self.facts_learnt.items())),
             "tasks_compiled": self.tasks_compiled,
             "objects_added": list(self.objects_added),
             "motion_calls": self.motion_calls,
@@ -290,7 +292,7 @@ def _refine_adaptively(
         stats.time_mid += outcome.time_mid
         stats.time_low += outcome.time_low
         stats.time_refine += outcome.time_total
-        done = outcome.motion is not None or outcome.new_objects or outcome.blocks or not outcome.uncertain
+        done = outcome.motion is not None or outcome.new_objects or outcome.blocks or outcome.no_pose or not outcome.uncertain
         if done or samples * 2 > options.max_samples or time.perf_counter() >= deadline:
             return outcome
         samples *= 2
@@ -312,7 +314,14 @@ def _learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode:
         # Objects may not join the task: a motion they block is simply not available.
         failed = failed | outcome.blocked_outside
     failed = failed - feedback.failed_motions
-    if not (add or blocks or failed):
+    # An object that may not join the task leaves the pose it occupies dead for this task.
+    pose_blockers = {(o, q) for o, q in outcome.pose_blockers if o in allowed}
+    dead = (outcome.dead_poses | {q for o, q in outcome.pose_blockers if o not in allowed}) - feedback.dead_poses
+    pose_blockers -= feedback.pose_blockers
+    if not (add or blocks or failed or dead or pose_blockers):
         return None
     stats.objects_added.extend(sorted(add))
-    return feedback.merge(Feedback(objects=add, blocks=frozenset(blocks), failed_motions=failed))
+    for kind, facts in (("objects", add), ("blocks", blocks), ("motion_failed", failed), ("no_pose", dead), ("pose_blocked", pose_blockers)):
+        stats.facts_learnt[kind] = stats.facts_learnt.get(kind, 0) + len(facts)
+    return feedback.merge(Feedback(objects=add, blocks=frozenset(blocks), failed_motions=failed, dead_poses=frozenset(dead),
+                                   pose_blockers=frozenset(pose_blockers)))
