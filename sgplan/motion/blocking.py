@@ -13,7 +13,6 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion.freespace import Obstacle
-from sgplan.motion.pieces import Cuts, FreePieces, Node
 
 XY = tuple[float, float]
 
@@ -55,48 +54,27 @@ def find_blockers(base: BaseGeometry, hazards: Sequence[Obstacle], start: XY, go
     return frozenset(h.id for h in needed)
 
 
-class TooLarge(Exception):
-    """A component grew past the flood limit: the caller learns less instead of waiting."""
+class FreeComponents:
+    """The connected parts of a free space (polygons), to tell which parts a pose region meets."""
 
+    def __init__(self, parts: Sequence[BaseGeometry]) -> None:
+        self.parts = [g for part in parts for g in getattr(part, "geoms", [part]) if g.geom_type == "Polygon" and not g.is_empty]
+        self.tree = shapely.STRtree(self.parts)
 
-class Components:
-    """Connected components of the free-piece graph under one set of cuts, labelled on demand:
-    each flood fill labels one whole component (at most `limit` pieces in all)."""
+    @classmethod
+    def of(cls, ground: BaseGeometry, obstacles: Sequence[Obstacle]) -> FreeComponents:
+        """The parts of `ground` (where the robot's centre may be) minus the obstacles."""
+        return cls([ground.difference(shapely.union_all([o.polygon for o in obstacles])) if obstacles else ground])
 
-    def __init__(self, fp: FreePieces, cuts: Cuts, limit: int = 20_000) -> None:
-        self.fp, self.cuts, self.limit = fp, cuts, limit
-        self.label: dict[Node, int] = {}
-        self._count = 0
-
-    def of(self, node: Node) -> int:
-        got = self.label.get(node)
-        if got is not None:
-            return got
-        c = self._count
-        self._count += 1
-        self.label[node] = c
-        stack = [node]
-        while stack:
-            for v, _w, _via in self.fp.links(stack.pop(), self.cuts, set()):
-                if v not in self.label:
-                    if len(self.label) >= self.limit:
-                        raise TooLarge(f"more than {self.limit} free pieces")
-                    self.label[v] = c
-                    stack.append(v)
-        return c
+    def minus(self, obstacles: Sequence[Obstacle]) -> FreeComponents:
+        """The parts with more obstacles: only the parts they meet are cut again."""
+        cut = shapely.union_all([o.polygon for o in obstacles])
+        hit = {int(i) for i in self.tree.query(cut, predicate="intersects")}
+        return FreeComponents([p for i, p in enumerate(self.parts) if i not in hit] + [self.parts[i].difference(cut) for i in sorted(hit)])
 
     def of_region(self, region: BaseGeometry) -> frozenset[int]:
-        """The components of every free piece that meets `region` (a pose anywhere in it)."""
-        fp = self.fp
-        out: set[int] = set()
-        for p in fp.scene.places_intersecting(region):
-            i = fp.index.pos[p.id]
-            if not p.traversable:
-                continue
-            for k, piece in enumerate(fp.pieces(i, self.cuts)):
-                if piece.intersects(region):
-                    out.add(self.of((i, k)))
-        return frozenset(out)
+        """The parts a pose anywhere in `region` may stand in."""
+        return frozenset(int(i) for i in self.tree.query(region, predicate="intersects"))
 
 
 def separated(inside: Mapping[str, frozenset[int]], outside: Mapping[str, frozenset[int]] | None = None) -> set[tuple[str, str]]:
