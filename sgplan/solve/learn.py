@@ -110,8 +110,7 @@ class Learnt:
                 "no_pose": len(f.dead_poses), "pose_blocked": len(f.pose_blockers)}
 
 
-def learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: str, encoding: str,
-          classes: Classes) -> Learnt | None:
+def learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: str, classes: Classes) -> Learnt | None:
     """New facts for the next task, or None when the motion level taught nothing new."""
     add: frozenset[str] = frozenset()
     if mode == "incremental":
@@ -122,7 +121,7 @@ def learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: 
     blocks = {(o, a, b) for o, a, b in outcome.blocks if o in allowed}
     blocks = block_classes(classes, task, blocks | {(o, b, a) for o, a, b in blocks}) - feedback.blocks
     failed = outcome.failed_motions
-    if mode != "incremental" and encoding == "relaxed":
+    if mode != "incremental":
         # Objects may not join the task: a motion they block is simply not available.
         failed = failed | outcome.blocked_outside
     failed, proofs = failed_classes(classes, task, failed)

@@ -25,7 +25,6 @@ from sgplan.motion import (
     clear_of_placed,
     grasp_poses,
     inspection_poses,
-    placed_obstacles,
     placements,
     sample_poses_in_place,
 )
@@ -188,20 +187,23 @@ class _Refiner:
         res = self.cache.get(key)
         if res is None:
             res = self._plan(move.here, cand, move.hazards, w, w.carried)
-            if not res.ok and not res.blockers and res.reason == "blocked":
+            if not res.ok and w.placed and self._plan(move.here, cand, move.hazards, w, w.carried, placed={}).ok:
+                # Where the skeleton put an object is a choice, not the scene: no fact to learn.
+                res = replace(res, reason="closed by an object put down earlier", blockers=frozenset())
+            elif not res.ok and not res.blockers and res.reason == "blocked":
                 res = self._movable_blockers(move.here, cand, move.hazards, w, res)
             self.cache[key] = res
         return res
 
-    def _plan(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, carried: frozenset[str]) -> MotionResult:
-        """One motion query; a path through an object put down earlier is a failure."""
+    def _plan(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, carried: frozenset[str],
+              placed: Mapping[str, XY] | None = None) -> MotionResult:
+        """One motion query around the objects put down so far (`placed` replaces them)."""
         self.calls += 1
-        res = self.planner.plan(a, b, hazards=hazards, forbidden=self.forbidden, carried=carried)
+        res = self.planner.plan(a, b, hazards=hazards, forbidden=self.forbidden, carried=carried,
+                                placed=w.placed_at if placed is None else placed)
         self.time_mid += res.time_mid
         self.time_low += res.time_low
         self.ompl_calls += int(res.used_ompl)
-        if res.ok and _touches(placed_obstacles(self.problem.scene, self.problem.robot, w.placed_at), res.path):
-            return replace(res, ok=False, path=(), reason="path meets an object put down earlier")
         return res
 
     def _movable_blockers(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, failed: MotionResult) -> MotionResult:

@@ -327,7 +327,7 @@ class _Run:
         stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")
         self.covers.update(outcome.no_pose)
         assert self.classes is not None
-        learnt = learn(self.feedback, outcome, task, self.mode, self.options.encoding, self.classes)
+        learnt = learn(self.feedback, outcome, task, self.mode, self.classes)
         return outcome.uncertain if learnt is None else learnt
 
     def refine(self, skeleton: tuple[GroundAction, ...], task: CompiledTask, forbidden: frozenset[str]) -> RefineOutcome:
