@@ -164,9 +164,12 @@ def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, P
         if sym is None:
             continue
         who = f"object {sym.object}" if sym.kind == "put" else "the robot"
-        what = "fixed obstacles" if cover.dead else f"{', '.join(sorted(cover.blockers))} (not moved or inspected)"
-        out.append(NoPose(pose_place(problem, sym), sym.object if sym.kind == "put" else None, cover.objects, cover.mesh,
-                          f"no free spot for {who} ({sym.kind} pose): {what} occupy it"))
+        what = "fixed obstacles occupy it" if cover.dead else f"{', '.join(sorted(cover.blockers))} occupy it until moved or inspected"
+        if cover.sampled:
+            what = "none found at the largest sample count"
+        others = tuple(o for o in cover.objects if o != sym.object)
+        out.append(NoPose(pose_place(problem, sym), sym.object if sym.kind == "put" else None, others, cover.mesh,
+                          f"no free spot for {who} ({sym.kind} pose): {what}"))
     return out
 
 

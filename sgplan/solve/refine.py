@@ -25,11 +25,12 @@ from sgplan.motion import (
     clear_of_placed,
     grasp_poses,
     inspection_poses,
+    placed_obstacles,
     placements,
     sample_poses_in_place,
 )
 from sgplan.motion.freespace import Obstacle, object_obstacle
-from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, spot_region
+from sgplan.motion.streams import PoseCover, free_part, ground_for, pose_cover, pose_region, spot_region
 from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
@@ -44,6 +45,7 @@ class RefineOptions:
     budget: int = 60  # motion queries per skeleton beyond one per move, before it is given up
     seed: int = 0
     deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
+    last: bool = False  # the largest sample count: a pose stream that gives nothing now is given up
 
 
 @dataclass(frozen=True)
@@ -122,6 +124,7 @@ class _Refiner:
     cache: dict[tuple, MotionResult]
     spots: dict[tuple[str, XY], XY] = field(default_factory=dict)  # (object, robot xy) -> where it is put
     deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
+    last: bool = False  # see RefineOptions.last
     new_objects: set[str] = field(default_factory=set)
     blocks: set[tuple[str, str, str]] = field(default_factory=set)
     failed: set[tuple[str, str]] = field(default_factory=set)
@@ -187,20 +190,27 @@ class _Refiner:
         res = self.cache.get(key)
         if res is None:
             res = self._plan(move.here, cand, move.hazards, w, w.carried)
-            if not res.ok and w.placed and self._plan(move.here, cand, move.hazards, w, w.carried, placed={}).ok:
-                # Where the skeleton put an object is a choice, not the scene: no fact to learn.
-                res = replace(res, reason="closed by an object put down earlier", blockers=frozenset())
-            elif not res.ok and not res.blockers and res.reason == "blocked":
+            if not res.ok and not res.blockers and res.reason == "blocked":
                 res = self._movable_blockers(move.here, cand, move.hazards, w, res)
             self.cache[key] = res
         return res
 
-    def _plan(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, carried: frozenset[str],
-              placed: Mapping[str, XY] | None = None) -> MotionResult:
-        """One motion query around the objects put down so far (`placed` replaces them)."""
+    def _plan(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, carried: frozenset[str]) -> MotionResult:
+        """One motion query. The objects put down so far are planned around only when the path
+        without them meets one: each new spot cuts the pieces of every place it touches again,
+        and most paths pass none. A failure then comes from a spot the skeleton chose, not from
+        the scene: no fact to learn from it."""
+        res = self._query_planner(a, b, hazards, carried, {})
+        placed = placed_obstacles(self.problem.scene, self.problem.robot, w.placed_at)
+        if res.ok and _touches(placed, res.path):
+            res = self._query_planner(a, b, hazards, carried, w.placed_at)
+            if not res.ok:
+                res = replace(res, reason="closed by an object put down earlier", blockers=frozenset())
+        return res
+
+    def _query_planner(self, a: XY, b: XY, hazards: Mapping[str, float], carried: frozenset[str], placed: Mapping[str, XY]) -> MotionResult:
         self.calls += 1
-        res = self.planner.plan(a, b, hazards=hazards, forbidden=self.forbidden, carried=carried,
-                                placed=w.placed_at if placed is None else placed)
+        res = self.planner.plan(a, b, hazards=hazards, forbidden=self.forbidden, carried=carried, placed=placed)
         self.time_mid += res.time_mid
         self.time_low += res.time_low
         self.ompl_calls += int(res.used_ompl)
@@ -290,6 +300,9 @@ class _Refiner:
         if not move.candidates:
             self.reason = f"step {move.index + 1} {move.action}: no free pose for {q2}"
             cover = self._cover(move)
+            if cover is not None and not (cover.dead or cover.blockers) and self.last:
+                # The adaptive retries are spent: the pose is gone for every move into it.
+                cover = replace(cover, dead=True, sampled=True)
             if cover is not None and (cover.dead or cover.blockers):
                 self.no_pose[q2] = cover
                 self.new_objects |= cover.blockers - set(self.task.objects)
@@ -312,7 +325,8 @@ class _Refiner:
         if sym.kind == "put" and sym.object is not None and sym.place is not None:
             obj, place = sym.object, sym.place
             region: BaseGeometry | None = p.scene.place(place).polygon
-            free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed).is_empty  # noqa: E731
+            ground = ground_for(p.scene, obj, region)
+            free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed, ground).is_empty  # noqa: E731
         else:
             radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
             region = pose_region(p.scene, p.robot, sym.kind, sym.place, sym.object, radius)
@@ -349,7 +363,7 @@ def refine(
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
     moves = sum(1 for a in skeleton if task.action(a.name).is_move)
     r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache,
-                 deadline=options.deadline)
+                 deadline=options.deadline, last=options.last)
     found = r.run()
     steps, places = found if found is not None else (None, ())
     return RefineOutcome(

@@ -340,7 +340,8 @@ class _Run:
             outcome = refine(
                 skeleton, task, self.problem, self.planner, forbidden,
                 RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
-                              seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=self.deadline),
+                              seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=self.deadline,
+                              last=samples * 2 > options.max_samples),
                 cache=self.motion_cache,
             )
             stats.motion_calls += outcome.motion_calls
