@@ -15,7 +15,7 @@ from pathlib import Path
 
 from sgplan.errors import GoalError
 from sgplan.goals import And, Formula, format_goal, object_at, visited
-from sgplan.bench.sampler import reachable_places, sample_goal
+from sgplan.bench.sampler import sample_goal
 from sgplan.motion.freespace import point_free
 from sgplan.problem import Problem, Robot
 from sgplan.scene.model import SceneGraph
@@ -99,7 +99,7 @@ def retrieval_cases(scene: SceneGraph, n: int, seed: int, radius: float = 0.2) -
         if i % 2:
             here = scene.place_at(*xy)
             assert here is not None  # clear_start checked it
-            goal = And((goal, visited(rng.choice(reachable_places(scene, here.id)))))
+            goal = And((goal, visited(rng.choice(scene.reachable(here.id)))))
         out.append(RealCase(i, xy, format_goal(goal)))
     return out
 
