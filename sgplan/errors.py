@@ -62,6 +62,20 @@ class InvalidPlan(SgplanError):
     exit_code = 1
 
 
+class InternalError(SgplanError):
+    """A bug in sgplan that another process met (a batch worker): reported here, exit 6."""
+
+    exit_code = EXIT_INTERNAL
+
+
+class BatchUnsolved(SgplanError):
+    """Some goals of a batch were not solved: the exit code is the largest their lines gave."""
+
+    def __init__(self, message: str, exit_code: int) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
 EXIT_CODES = {
     0: "success (solved / valid)",
     1: "plan invalid (validate)",

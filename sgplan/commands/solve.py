@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 import click
 
+from sgplan.commands import batch
 from sgplan.commands._options import PATH, SEED, FiniteFloat, example
 from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
 
@@ -22,6 +23,7 @@ if TYPE_CHECKING:
 
     from sgplan.problem import Problem, Robot
     from sgplan.scene.model import SceneGraph
+    from sgplan.solve import SolveOptions
 
 MAX_TIME = 86_400.0  # seconds: one day
 
@@ -94,13 +96,24 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
               help="Scene input: hazard radius of suspicious objects, 0-1000 m (below --inspect-range).")
 @click.option("--radius", type=FiniteFloat(0.0, 100.0), default=0.3, show_default=True, help="Scene input: robot footprint radius, 0-100 m.")
 @click.option("--inspect-range", type=FiniteFloat(0.0, 1000.0), default=3.0, show_default=True, help="Scene input: inspection range, 0-1000 m.")
+@click.option("--goals", default=None, type=PATH,
+              help="Batch: a JSON-lines file of goals ('-': standard input), one plan line each to -o; the options above are their defaults.")
+@click.option("--workers", type=click.IntRange(1, 64), default=1, show_default=True, help="Batch: processes solving the lines, 1-64.")
 def command(file: str, output: str | None, png: str | None, encoding: str, objects: str, time_limit: float, seed: int, search: str,
             max_skeletons: int, samples: int, state_space: str, driver: str | None, start: str | None, goal: str | None, suspicious: str | None,
-            hazard_radius: float, radius: float, inspect_range: float) -> None:
+            hazard_radius: float, radius: float, inspect_range: float, goals: str | None, workers: int) -> None:
     """Solve FILE (a problem, or a scene with --start and --goal) and write the plan.
 
     Exit 0 when solved, 5 when infeasible, 4 on time-out; the plan JSON is written in every case.
+    With --goals, one plan line per goal line; the exit code is the worst the lines met.
     """
+    def options() -> SolveOptions:
+        return _solve_options(encoding, objects, time_limit, seed, search, max_skeletons, samples, state_space, driver)
+
+    if goals is not None or workers != 1:
+        _batch(file, goals, output, png, goal, workers, options,
+               batch.SceneInputs(start, suspicious, hazard_radius, radius, inspect_range))
+        return
     from sgplan.task.runner import TaskPlanner
 
     # Closed when the command ends, however it ends. Its worker imports Fast Downward's translator
@@ -111,7 +124,7 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     from rich.console import Console
 
     from sgplan.plan import write_plan
-    from sgplan.solve import OBJECT_MODES, SolveOptions, solve
+    from sgplan.solve import solve
 
     from sgplan.io import output_target
 
@@ -120,15 +133,12 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     for out in (output, png):  # an unwritable name is reported before the work, not after
         if out is not None:
             output_target(out)
-    obj_sel: str | tuple[str, ...] = objects if objects in OBJECT_MODES else tuple(o.strip() for o in objects.split(",") if o.strip())
     problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range)
-    if isinstance(obj_sel, tuple):
-        missing = [o for o in obj_sel if o not in problem.suspicious]
+    opts = options()
+    if isinstance(opts.objects, tuple):
+        missing = [o for o in opts.objects if o not in problem.suspicious]
         if missing:
             raise InputError(f"--objects: {missing[0]!r} is not a suspicious object of {file}")
-    opts = SolveOptions(encoding=encoding, objects=obj_sel, time_limit=time_limit, seed=seed, search=search,
-                        max_skeletons=max_skeletons, samples=samples, state_space=state_space,
-                        driver=Path(driver) if driver is not None else None)
     console = Console(stderr=True)
     with _status(console) as progress:
         result = solve(problem, opts, progress=progress, task_planner=task_planner)
@@ -146,6 +156,27 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
         raise PlannerTimeout(plan.message)
     if plan.status == "infeasible":
         raise Infeasible(plan.message)
+
+
+def _solve_options(encoding: str, objects: str, time_limit: float, seed: int, search: str, max_skeletons: int,
+                   samples: int, state_space: str, driver: str | None) -> SolveOptions:
+    from sgplan.solve import OBJECT_MODES, SolveOptions
+
+    obj_sel: str | tuple[str, ...] = objects if objects in OBJECT_MODES else tuple(o.strip() for o in objects.split(",") if o.strip())
+    return SolveOptions(encoding=encoding, objects=obj_sel, time_limit=time_limit, seed=seed, search=search,
+                        max_skeletons=max_skeletons, samples=samples, state_space=state_space,
+                        driver=Path(driver) if driver is not None else None)
+
+
+def _batch(file: str, goals: str | None, output: str | None, png: str | None, goal: str | None, workers: int,
+           options: Callable[[], SolveOptions], scene_inputs: batch.SceneInputs) -> None:
+    """`--goals`: the options that make no sense there are bad input, the rest are the lines' defaults."""
+    if goals is None:
+        raise InputError("--workers applies to a batch: give --goals FILE")
+    for given, name in ((png, "--png"), (goal, "--goal")):
+        if given is not None:
+            raise InputError(f"{name} is for one goal; with --goals each line gives its own")
+    batch.run_batch(file, goals, output, workers, scene_inputs, options)
 
 
 @contextlib.contextmanager

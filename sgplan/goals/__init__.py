@@ -35,7 +35,6 @@ from sgplan.goals.syntax import (
     objects_of,
     parse_goal,
     places_of,
-    object_at,
     safe,
     visited,
 )
@@ -45,5 +44,5 @@ __all__ = [
     "Clauses", "Exists", "Forall", "Formula", "GoalError", "Imply", "Lit", "Not", "NormalFormTooLarge",
     "Or", "Term", "Var", "atoms_of", "check_goal", "entailed_literals", "evaluate", "expand_quantifiers",
     "expand_regions", "format_goal", "ground_goal", "objects_of", "parse_goal",
-    "object_at", "places_of", "read_goal", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visited",
+    "places_of", "read_goal", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visited",
 ]

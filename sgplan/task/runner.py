@@ -42,7 +42,7 @@ def _import_paths() -> list[str]:
     return paths
 
 
-def _ended(returncode: int) -> str:
+def exit_reason(returncode: int) -> str:
     if returncode < 0:
         try:
             return f"was killed by {signal.Signals(-returncode).name}"
@@ -83,7 +83,7 @@ class _Conn:
                 return None
             chunk = os.read(fd, 1 << 20)
             if not chunk:
-                raise PlannerError(f"Fast Downward's translator crashed: the planner worker {_ended(self.proc.wait())}")
+                raise PlannerError(f"Fast Downward's translator crashed: the planner worker {exit_reason(self.proc.wait())}")
             self.buf += chunk
         line, self.buf = self.buf.split(b"\n", 1)
         msg: dict[str, Any] = json.loads(line)

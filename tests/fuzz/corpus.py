@@ -203,6 +203,7 @@ OPTIONS: list[tuple[str, tuple[str, ...], str, tuple[str, ...]]] = [
     ("solve", ("solve", "{problem}", "-o", "{out}"), "--encoding", ("bogus",)),
     ("solve", ("solve", "{problem}", "-o", "{out}"), "--state-space", ("se3",)),
     ("solve", ("solve", "{problem}", "-o", "{out}"), "--objects", ("NOPE", "O1")),
+    ("solve-goals", ("solve", "{problem}", "--goals", "{bad}", "-o", "{out}"), "--workers", ("0", "-1", "65", "x")),
     ("solve-scene", ("solve", "{scene}", "--goal", "(VisitedPlace P36)", "-o", "{out}"), "--start",
      ("nan,1", "1", "1,2,3,4", "a,b", "1e400,1", "1e308,1", "-50,-50")),
     ("solve-scene", ("solve", "{scene}", "--start", "1,1", "--goal", "(VisitedPlace P36)", "-o", "{out}"), "--radius",
@@ -240,6 +241,15 @@ USAGE: list[tuple[str, tuple[str, ...]]] = [
     ("option-needs-value", ("solve", "{problem}", "--time-limit")),
 ]
 
+# Batch command lines that are bad input as a whole (`{bad}` holds one valid goal line).
+BATCH_USAGE: list[tuple[str, tuple[str, ...]]] = [
+    ("no-output", ("--goals", "{bad}")),
+    ("with-png", ("--goals", "{bad}", "-o", "{out}", "--png", "x.png")),
+    ("with-goal", ("--goals", "{bad}", "-o", "{out}", "--goal", "(VisitedPlace P36)")),
+    ("workers-alone", ("--workers", "2", "-o", "{out}")),
+    ("scene-options-on-a-problem", ("--goals", "{bad}", "-o", "{out}", "--start", "1,1")),
+]
+
 # Command lines with one input slot `{x}`: every non-regular path goes there.
 INPUT_SLOTS: list[tuple[str, tuple[str, ...]]] = [
     ("info", ("info", "{x}")),
@@ -250,6 +260,7 @@ INPUT_SLOTS: list[tuple[str, tuple[str, ...]]] = [
     ("goal-problem", ("goal", "{scene}", "--problem", "{x}")),
     ("compile", ("compile", "{x}", "-o", "{outdir}")),
     ("solve", ("solve", "{x}", "-o", "{out}")),
+    ("solve-goals", ("solve", "{problem}", "--goals", "{x}", "-o", "{out}")),
     ("validate-plan", ("validate", "{x}", "{problem}")),
     ("validate-problem", ("validate", "{plan}", "{x}")),
     ("bench-report-db", ("bench", "report", "--db", "{x}")),
@@ -323,4 +334,9 @@ def build(scene: dict[str, Any], problem: dict[str, Any], plan: dict[str, Any]) 
         add(Case(f"input-solve-planner-{p.strip('{}') or 'empty'}", ("solve", "{problem}", "--planner", p, "-o", "{out}"),
                  BAD_INPUT if p == "{nul}" else MISSING_PLANNER))
     add(Case("output-solve-same-as-png", ("solve", "{problem}", "-o", "{out}", "--png", "{out}"), BAD_INPUT))
+    goals = b'{"goal": "(VisitedPlace P36)"}\n'
+    for p in BAD_OUTPUTS:  # a batch's output is checked before any line is solved
+        add(Case(f"output-solve-goals-{p.strip('{}') or 'empty'}", ("solve", "{problem}", "--goals", "{bad}", "-o", p), BAD_INPUT, goals))
+    for name, extra in BATCH_USAGE:
+        add(Case(f"batch-{name}", ("solve", "{problem}", *extra), BAD_INPUT, goals))
     return cases

@@ -130,6 +130,7 @@ FIFO_LINES = [
     ["show", "fifo.json", "-o", "out.png"],
     ["validate", "fifo.json", "problem.json"],
     ["solve", "fifo-problem.json", "-o", "out.json"],
+    ["solve", "problem.json", "--goals", "fifo.json", "-o", "out.json"],
     ["compile", "fifo-problem.json", "-o", "outdir"],
 ]
 
