@@ -100,6 +100,19 @@ def _short_int(text: str) -> int:
     return int(text)
 
 
+# Only a number with more than MAX_INT_DIGITS digits in a row or a positive exponent of three
+# digits can be out of range. A text without one is parsed without the Python hooks above
+# (uhumans2's 199k vertices called them 400k times: 1.1 s); the scan maps every digit to 0
+# and E to e, then looks for those shapes (a string that merely looks so takes the slow path).
+_SHAPES = bytes.maketrans(b"123456789E", b"000000000e")
+_RISKY = (b"0" * (MAX_INT_DIGITS + 1), b"e000", b"e+000")
+
+
+def _risky_numbers(text: str) -> bool:
+    shapes = text.encode("utf-8", "surrogatepass").translate(_SHAPES)
+    return any(r in shapes for r in _RISKY)
+
+
 def _no_constant(name: str) -> Any:
     raise ValueError(f"{name} is not a JSON number")
 
@@ -108,6 +121,8 @@ def parse_json(text: str, name: str, error: type[InputError] = InputError) -> An
     """Parse JSON text; nesting past Python's recursion limit, non-finite or overlong numbers
     and NaN/Infinity are bad input (`error`) with a one-line message naming `name`."""
     try:
+        if not _risky_numbers(text):  # no number in it can be out of range: C speed
+            return json.loads(text, parse_constant=_no_constant)
         return json.loads(text, parse_float=_finite_float, parse_int=_short_int, parse_constant=_no_constant)
     except json.JSONDecodeError as e:
         raise error(f"{name}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None

@@ -15,6 +15,7 @@ from sgplan.errors import ProblemError
 from sgplan.plan import FollowPath, Pick, PlaceObject, Plan
 from sgplan.problem import Problem, Robot, problem_from_dict
 from sgplan.solve import SolveOptions, solve
+from sgplan.scene.native import scene_from_dict
 from sgplan.verify import verify_plan
 from scenes import rect
 
@@ -169,3 +170,36 @@ def test_show_draws_picks_places_and_moved_objects(scene, tmp_path: Path) -> Non
     render(scene, still, problem=p, plan=walk)
     assert moved.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert moved.read_bytes() != still.read_bytes()  # the same trajectory, plus the hand's marks
+
+
+# A 1 m corridor from room A to room B with one shallow lay-by L above it. The box M closes the
+# corridor; the crate G in A must go to B, and the hand holds one object: M goes into L first,
+# where it still reaches into the corridor, and the robot carries G past it.
+LAYBY = {
+    "format": "sgplan-scene/1",
+    "name": "layby",
+    "places": [
+        {"id": "A", "polygon": rect(0, 0, 4, 4)},
+        {"id": "C1", "polygon": rect(4, 1.5, 6, 2.5)},
+        {"id": "L", "polygon": rect(4.6, 2.5, 5.4, 2.9)},
+        {"id": "C2", "polygon": rect(6, 1.5, 8, 2.5)},
+        {"id": "B", "polygon": rect(8, 0, 12, 4)},
+    ],
+    "edges": [["A", "C1"], ["C1", "L"], ["C1", "C2"], ["C2", "B"]],
+    "objects": [{"id": "M", "label": "box", "position": [5.0, 2.0, 0], "radius": 0.35, "place": "C1"},
+                {"id": "G", "label": "crate", "position": [2.0, 2.0, 0], "radius": 0.2, "place": "A"}],
+}
+
+
+@pytest.mark.parametrize("encoding", ["relaxed", "direct"])
+def test_the_robot_drives_past_an_object_it_has_just_put_down(encoding: str) -> None:
+    scene = scene_from_dict(LAYBY)
+    robot = Robot(start=(1.0, 2.0, 0.0), radius=0.3, reach=1.0)
+    p = Problem(scene=scene, robot=robot, goal="(and (ObjectAtPlace M L) (ObjectAtPlace G B))", domain="retrieval",
+                movable=("M", "G"))
+    plan = solved(p, encoding=encoding)
+    steps = [(type(m).__name__, getattr(m, "object", None)) for m in plan.motion if not isinstance(m, FollowPath)]
+    assert steps == [("Pick", "M"), ("PlaceObject", "M"), ("Pick", "G"), ("PlaceObject", "G")]
+    put = plan.motion.index(next(m for m in plan.motion if isinstance(m, PlaceObject)))
+    xs = [x for m in plan.motion[put:] if isinstance(m, FollowPath) for x, _y in m.path]
+    assert min(xs) < 4.6 and max(xs) > 5.4  # back past the lay-by to G, and past it again to B

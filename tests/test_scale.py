@@ -47,3 +47,56 @@ def test_routes_longer_than_a_window_are_valid_and_cross_the_same_places(kitti, 
         assert whole.ok and whole.places == res.places
         long_routes += len(res.places) > window
     assert long_routes >= 3
+
+
+# --- loading -------------------------------------------------------------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from sgplan.errors import InputError, SceneError  # noqa: E402
+from sgplan.io import _finite_float, _no_constant, _short_int, parse_json  # noqa: E402
+from sgplan.scene import native  # noqa: E402
+
+_coord = st.one_of(st.floats(-20, 20, allow_nan=False), st.integers(-20, 20), st.sampled_from([True, None, "1", 1e8, 1e300, 10**40]))
+_vertex = st.one_of(st.lists(_coord, min_size=2, max_size=2), st.lists(_coord, min_size=1, max_size=3), st.just("x"))
+_place = st.fixed_dictionaries({"id": st.text("ab", min_size=1, max_size=3), "polygon": st.lists(_vertex, min_size=2, max_size=5)})
+
+
+def _outcome(read):
+    try:
+        return [(p.id, p.polygon.wkb) for p in read()]
+    except (SceneError, TypeError, ValueError, KeyError) as e:
+        return (type(e).__name__, str(e))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_place, max_size=4))
+def test_vectorised_place_reading_equals_the_vertex_by_vertex_one(items) -> None:
+    """The one-call polygon building must give the same polygons, or the same error, as
+    reading each vertex with its checks (whose messages users see)."""
+    assert _outcome(lambda: native._places(items)) == _outcome(lambda: [native._place(p) for p in items])
+
+
+_number = st.one_of(st.floats(allow_nan=False, allow_infinity=False).map(repr), st.integers().map(str),
+                    st.sampled_from(["1e309", "-1E+400", "1e-999", "2.5e99", "1" * 31, "1" * 30, "12e0300", "NaN", "\"e000\""]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_number, max_size=6))
+def test_json_numbers_parse_as_with_the_range_hooks(numbers) -> None:
+    text = "[" + ", ".join(numbers) + "]"
+
+    def careful():
+        try:
+            import json
+
+            return json.loads(text, parse_float=_finite_float, parse_int=_short_int, parse_constant=_no_constant)
+        except ValueError as e:
+            return f"x: malformed JSON: {e}"
+
+    try:
+        got = parse_json(text, "x")
+    except InputError as e:
+        got = str(e)
+    assert got == careful()

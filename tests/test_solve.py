@@ -268,15 +268,18 @@ def test_refinement_of_a_skeleton_longer_than_the_recursion_limit() -> None:
     assert out.motion is not None and len(out.motion) == 300
 
 
-def test_incremental_solver_reports_infeasible_only_with_every_object_in() -> None:
+def test_incremental_solver_proves_infeasible_without_objects_the_motion_level_did_not_name() -> None:
     # A plain (not suspicious) object fills the corridor: no hazard to blame, no way through.
     scene = scenes.grid_scene(3, 1, cell=2.0, pid=lambda i, j: f"C{i}_{j}",
                               objects={"Wall": (3.0, 1.0, 0.9), "Far": (5.5, 1.5, 0.1)})
     prob = Problem(scene=scene, robot=Robot(start=centre(0, 0)), goal="(VisitedPlace C2_0)", suspicious={"Far": 0.5})
     result = solve(prob, SolveOptions(objects="incremental"))
     assert result.plan.status == "infeasible"
-    assert result.plan.stats["objects_added"] == ["Far"]
-    assert result.task is not None and "Far" in result.task.objects
+    assert result.plan.stats["objects_added"] == []  # the suspicious object behind the wall is never blamed
+    assert result.task is not None and "Far" not in result.task.objects
+    blocked = [r for r in result.plan.explanation if r.kind == "blocked"]
+    assert blocked and blocked[0].source == "C0_0" and blocked[0].places == ("C1_0", "C2_0")  # the wall stands in C1_0
+    assert result.plan.stats["facts_learnt"]["motion_failed"] >= 2
 
 
 def test_unreachable_avoid_clauses_are_dropped_before_planning() -> None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sgplan.errors import GoalError
-from sgplan.goals import format_goal
+from sgplan.goals import And, Formula, format_goal, object_at, visited
 from sgplan.bench.sampler import sample_goal
 from sgplan.motion.freespace import point_free
 from sgplan.problem import Problem, Robot
@@ -66,3 +66,45 @@ def sample_cases(scene: SceneGraph, n: int, seed: int, radius: float = 0.2, clau
 def case_problem(scene: SceneGraph, case: RealCase, radius: float = 0.2, scene_path: Path | None = None) -> Problem:
     robot = Robot(start=(case.start[0], case.start[1], 0.0), radius=radius)
     return Problem(scene=scene, robot=robot, goal=case.goal, scene_path=scene_path, name=f"{scene.name}-{case.index}")
+
+
+# --- retrieval on real scenes (the decisive-failures protocol) ----------------------------------
+def standing_objects(scene: SceneGraph) -> tuple[str, ...]:
+    """Objects whose position lies in a place: the ones a retrieval case makes movable."""
+    return tuple(o.id for o in scene.objects if scene.place_at(*o.xy) is not None)
+
+
+def _within_hops(scene: SceneGraph, place: str, lo: int, hi: int) -> list[str]:
+    """Traversable places lo..hi place-graph hops from `place` (breadth first)."""
+    depth = {place: 0}
+    frontier = [place]
+    for d in range(1, hi + 1):
+        frontier = [nb for p in frontier for nb in scene.adjacency[p]
+                    if nb not in depth and scene.place_index[nb].traversable and depth.setdefault(nb, d) == d]
+    return sorted(p for p, d in depth.items() if lo <= d <= hi)
+
+
+def retrieval_cases(scene: SceneGraph, n: int, seed: int, radius: float = 0.2) -> list[RealCase]:
+    """n cases: `(ObjectAtPlace O P)` for a standing object O and a place P 1-4 hops from O's
+    place, every odd case with a `(VisitedPlace Q)` too (Q reachable from the start); clear starts."""
+    objects = standing_objects(scene)
+    out: list[RealCase] = []
+    for i in range(n):
+        rng = random.Random(seed * 100_003 + i)
+        xy = clear_start(scene, Robot(start=(0.0, 0.0, 0.0), radius=radius), rng)
+        obj = rng.choice(objects)
+        home = scene.place_at(*scene.object(obj).xy)
+        assert home is not None  # standing_objects checked it
+        goal: Formula = object_at(obj, rng.choice(_within_hops(scene, home.id, 1, 4) or [home.id]))
+        if i % 2:
+            here = scene.place_at(*xy)
+            assert here is not None  # clear_start checked it
+            goal = And((goal, visited(rng.choice(scene.reachable(here.id)))))
+        out.append(RealCase(i, xy, format_goal(goal)))
+    return out
+
+
+def retrieval_problem(scene: SceneGraph, case: RealCase, radius: float = 0.2) -> Problem:
+    robot = Robot(start=(case.start[0], case.start[1], 0.0), radius=radius)
+    return Problem(scene=scene, robot=robot, goal=case.goal, domain="retrieval", movable=standing_objects(scene),
+                   name=f"{scene.name}-retrieval-{case.index}")

@@ -43,7 +43,7 @@ def _kept_objects(problem: Problem, goal: Formula, objects: str | Sequence[str],
         raise InputError(f"objects must be 'goal', 'all' or a list of object ids, got {objects!r}")
     else:
         chosen = [*goal_objs, *objects]  # the goal's Safe objects must exist in the PDDL
-    chosen += sorted(feedback.objects) + sorted({b[0] for b in feedback.blocks})
+    chosen += sorted(feedback.objects) + sorted({b[0] for b in feedback.blocks} | {o for o, _q in feedback.pose_blockers})
     out: dict[str, None] = {}
     for o in chosen:
         if o not in scene.object_index:
@@ -236,9 +236,13 @@ def _motion_facts(
         return name.lower()
 
     init: list[tuple[str, ...]] = []
-    for o, qa, qb in sorted(feedback.blocks):
-        init.append(("Blocks", syms.add("object", o), check_pose(qa, "blocks"), check_pose(qb, "blocks")))
+    blocks = {(o, check_pose(qa, "blocks"), check_pose(qb, "blocks")) for o, qa, qb in feedback.blocks}
+    # A pose class holds for every move into the pose, from each pose of this task.
+    blocks |= {(o, q, check_pose(qb, "pose blocker")) for o, qb in feedback.pose_blockers for q in syms.poses if q != qb.lower()}
+    for o, qa, qb in sorted(blocks):
+        init.append(("Blocks", syms.add("object", o), qa, qb))
     failed = {(check_pose(a, "failed motion"), check_pose(b, "failed motion")) for a, b in feedback.failed_motions}
+    failed |= {(q, check_pose(d, "dead pose")) for d in feedback.dead_poses for q in syms.poses if q != d.lower()}
     if encoding == "relaxed":
         return init + [("MotionFailed", a, b) for a, b in sorted(failed)]
     motions = _direct_motions(problem, place_pose, special)

@@ -24,9 +24,14 @@ class Feedback:
     objects: frozenset[str] = frozenset()  # extra scene object ids to include
     blocks: frozenset[tuple[str, str, str]] = frozenset()  # (object id, pose name, pose name)
     failed_motions: frozenset[tuple[str, str]] = frozenset()  # (pose name, pose name)
+    # Whole classes: no move enters a dead pose; none enters the pose of (object, pose) while the
+    # object is neither safe nor moved (it occupies every spot of that pose).
+    dead_poses: frozenset[str] = frozenset()  # pose names
+    pose_blockers: frozenset[tuple[str, str]] = frozenset()  # (object id, pose name)
 
     def merge(self, other: Feedback) -> Feedback:
-        return Feedback(self.objects | other.objects, self.blocks | other.blocks, self.failed_motions | other.failed_motions)
+        return Feedback(self.objects | other.objects, self.blocks | other.blocks, self.failed_motions | other.failed_motions,
+                        self.dead_poses | other.dead_poses, self.pose_blockers | other.pose_blockers)
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,7 @@ from sgplan.goals.syntax import (
     objects_of,
     parse_goal,
     places_of,
+    object_at,
     safe,
     visited,
 )
@@ -44,5 +45,5 @@ __all__ = [
     "Clauses", "Exists", "Forall", "Formula", "GoalError", "Imply", "Lit", "Not", "NormalFormTooLarge",
     "Or", "Term", "Var", "atoms_of", "check_goal", "entailed_literals", "evaluate", "expand_quantifiers",
     "expand_regions", "format_goal", "ground_goal", "objects_of", "parse_goal",
-    "places_of", "read_goal", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visited",
+    "object_at", "places_of", "read_goal", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visited",
 ]

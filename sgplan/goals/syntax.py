@@ -100,6 +100,10 @@ def safe(obj: str) -> Atom:
     return Atom("Safe", (obj,))
 
 
+def object_at(obj: str, place: str) -> Atom:
+    return Atom("ObjectAtPlace", (obj, place))
+
+
 # --- parsing -------------------------------------------------------------------------------
 MAX_DEPTH = 100  # nesting of connectives; every walk over a formula recurses this deep
 _TOKEN = re.compile(r'\s*(?:(\()|(\))|("(?:[^"\\]|\\.)*")|([^\s()";\\]+)|(\S))', re.S)

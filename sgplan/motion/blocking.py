@@ -7,7 +7,7 @@ must fall in the same connected polygon of the corridor's free space.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import shapely
 from shapely.geometry.base import BaseGeometry
@@ -52,3 +52,42 @@ def find_blockers(base: BaseGeometry, hazards: Sequence[Obstacle], start: XY, go
         else:
             needed.append(h)
     return frozenset(h.id for h in needed)
+
+
+class FreeComponents:
+    """The connected parts of a free space (polygons), to tell which parts a pose region meets."""
+
+    def __init__(self, parts: Sequence[BaseGeometry]) -> None:
+        self.parts = [g for part in parts for g in getattr(part, "geoms", [part]) if g.geom_type == "Polygon" and not g.is_empty]
+        self.tree = shapely.STRtree(self.parts)
+
+    @classmethod
+    def of(cls, ground: BaseGeometry, obstacles: Sequence[Obstacle]) -> FreeComponents:
+        """The parts of `ground` (where the robot's centre may be) minus the obstacles."""
+        return cls([ground.difference(shapely.union_all([o.polygon for o in obstacles])) if obstacles else ground])
+
+    def minus(self, obstacles: Sequence[Obstacle]) -> FreeComponents:
+        """The parts with more obstacles: only the parts they meet are cut again."""
+        cut = shapely.union_all([o.polygon for o in obstacles])
+        hit = {int(i) for i in self.tree.query(cut, predicate="intersects")}
+        return FreeComponents([p for i, p in enumerate(self.parts) if i not in hit] + [self.parts[i].difference(cut) for i in sorted(hit)])
+
+    def of_region(self, region: BaseGeometry) -> frozenset[int]:
+        """The parts a pose anywhere in `region` may stand in."""
+        return frozenset(int(i) for i in self.tree.query(region, predicate="intersects"))
+
+
+def separated(inside: Mapping[str, frozenset[int]], outside: Mapping[str, frozenset[int]] | None = None) -> set[tuple[str, str]]:
+    """Pose pairs whose regions share no component in `inside` (every position of one is cut off
+    from every position of the other), both directions; with `outside`, only the pairs that do
+    share one there (the pairs the difference between the two graphs separates)."""
+    names = sorted(q for q, c in inside.items() if c)
+    out: set[tuple[str, str]] = set()
+    for n, a in enumerate(names):
+        for b in names[n + 1:]:
+            if inside[a] & inside[b]:
+                continue
+            if outside is not None and not (outside.get(a, frozenset()) & outside.get(b, frozenset())):
+                continue
+            out |= {(a, b), (b, a)}
+    return out

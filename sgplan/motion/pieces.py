@@ -48,10 +48,16 @@ class Cuts:
     forbidden_hits: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
 
     def without_hazards(self) -> Cuts:
-        return replace(self, hazards=(), hazard_hits={})
+        """Objects put down (obstacles in `hazards` that are not hazards) stay."""
+        return self._keeping(lambda h: not h.hazard)
 
     def without_objects(self) -> Cuts:
-        return replace(self, objects=False)
+        """The bare place graph: no object obstacles, put down or not (the hazards stay)."""
+        return replace(self._keeping(lambda h: h.hazard), objects=False)
+
+    def _keeping(self, keep: Callable[[Obstacle], bool]) -> Cuts:
+        hits = {i: kept for i, hs in self.hazard_hits.items() if (kept := tuple(h for h in hs if keep(h)))}
+        return replace(self, hazards=tuple(h for h in self.hazards if keep(h)), hazard_hits=hits)
 
 
 def _union(polys: list[BaseGeometry]) -> BaseGeometry | None:
@@ -120,18 +126,18 @@ class FreePieces:
         return (cuts.objects and self._has_objects[i]) or i in cuts.hazard_hits or i in cuts.forbidden_hits
 
     def _key(self, i: int, cuts: Cuts) -> tuple:
-        """What cuts place i: (place, static obstacle ids, hazards as (id, xy, radius), forbidden places)."""
+        """What cuts place i: (place, static obstacle ids, hazards and objects put down, forbidden places)."""
         obs = self._objects[i] if cuts.objects else ()
         if cuts.carried:
             obs = tuple(o for o in obs if o not in cuts.carried)
-        hz = tuple((h.id, h.xy, h.radius) for h in cuts.hazard_hits.get(i, ()))
+        hz = cuts.hazard_hits.get(i, ())  # obstacles compare by shape and position
         return (i, obs, hz, cuts.forbidden_hits.get(i, ()))
 
     def _cut_geometry(self, key: tuple) -> BaseGeometry | None:
         got = self._cut_geoms.get(key, False)
         if got is False:
             _i, obs, hz, forb = key
-            polys = [self._obstacle[o].polygon for o in obs] + [Obstacle(h, xy, r, True).polygon for h, xy, r in hz]
+            polys = [self._obstacle[o].polygon for o in obs] + [h.polygon for h in hz]
             polys += [self._pad(j) for j in forb]
             got = self._cut_geoms[key] = _union(polys)
         return got
@@ -285,9 +291,9 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     extent = np.minimum(bounds[a, 2:], bounds[b, 2:]) - np.maximum(bounds[a, :2], bounds[b, :2])
     pick = (a < b) & trav[a] & trav[b] & (extent.max(axis=1) > MIN_LENGTH)
     a, b = a[pick], b[pick]
-    known = np.array([min(i, j) * n + max(i, j) for i in range(n) for j, _w in index.adj[i] if i < j], dtype=np.int64)
-    # Both are unique (one key per pair a < b, one per scene edge): saying so skips np.unique,
-    # whose check for masked arrays imports numpy.ma (tens of milliseconds of a cold solve).
+    known = index.edges[:, 0] * n + index.edges[:, 1]
+    # Unique (one key per pair a < b; one per scene edge, which the scene checks): saying so
+    # skips np.unique, whose check for masked arrays imports numpy.ma (tens of milliseconds).
     new = ~np.isin(a.astype(np.int64) * n + b, known, assume_unique=True)
     a, b = a[new], b[new]
     if len(a):

@@ -40,13 +40,16 @@ class PlaceIndex:
         self.xy: list[XY] = [(float(x), float(y)) for x, y in cs.tolist()] if len(scene.places) else []
         self.traversable: list[bool] = [p.traversable for p in scene.places]
         self.adj: list[list[tuple[int, float]]] = [[] for _ in self.ids]
-        for a, b in scene.edges:
-            i, j = self.pos[a], self.pos[b]
-            if not (self.traversable[i] and self.traversable[j]):
-                continue
-            w = math.dist(self.xy[i], self.xy[j])
-            self.adj[i].append((j, w))
-            self.adj[j].append((i, w))
+        pos = self.pos
+        ends = np.array([(pos[a], pos[b]) for a, b in scene.edges], dtype=np.int64).reshape(-1, 2)
+        trav = np.asarray(self.traversable, dtype=bool)
+        # The traversable edges as index pairs, lower index first (one row per scene edge).
+        self.edges: np.ndarray = np.sort(ends[trav[ends].all(axis=1)], axis=1)
+        xy = self.xy
+        for a, b in self.edges.tolist():
+            d = math.dist(xy[a], xy[b])  # what the searches' straight-line bounds compute
+            self.adj[a].append((b, d))
+            self.adj[b].append((a, d))
         self._borders: dict[Edge, BaseGeometry] = {}
 
     def index(self, place_id: str) -> int:

@@ -27,6 +27,7 @@ from sgplan.motion.freespace import (
 from sgplan.motion.ompl_plan import STATE_SPACES, ompl_path
 from sgplan.motion.pieces import Cuts, FreePieces, Node
 from sgplan.motion.places import PlaceIndex
+from sgplan.motion.streams import placed_obstacles
 from sgplan.motion.trajectory import (
     border_point,
     corridor_geometry,
@@ -148,8 +149,10 @@ class MotionPlanner:
         hazards: Mapping[str, float] = {},
         forbidden: frozenset[str] = frozenset(),
         carried: frozenset[str] = frozenset(),
+        placed: Mapping[str, XY] = {},
     ) -> MotionResult:
-        """A trajectory from start to goal in free space, or why there is none.
+        """A trajectory from start to goal in free space, or why there is none; `placed`: objects
+        put down earlier (they should be in `carried` too), planned around where they stand now.
 
         Complete over the place graph: a piece chain (places cut by the obstacles of this query)
         exists exactly when a free trajectory does; a chain whose trajectory the low level cannot
@@ -159,11 +162,11 @@ class MotionPlanner:
         start = (float(start[0]), float(start[1]))
         goal = (float(goal[0]), float(goal[1]))
         hazards = {k: float(v) for k, v in hazards.items() if k not in carried}
-        hz = tuple(hazard_obstacles(self.scene, hazards))
+        hz = tuple(hazard_obstacles(self.scene, hazards)) + tuple(placed_obstacles(self.scene, self.robot, placed))
         for what, xy in (("start", start), ("goal", goal)):
-            if not self.free_at(xy, hazards=hazards, carried=carried, forbidden=forbidden):
-                inside = frozenset(h.id for h in hz if math.dist(h.xy, xy) <= h.radius + 1e-6)
-                free_wo = self.free_at(xy, hazards={}, carried=carried, forbidden=forbidden)
+            if not point_free(self.scene, self.robot, xy, hazards=hazards, carried=carried, forbidden=forbidden, moved=placed):
+                inside = frozenset(h.id for h in hz if h.hazard and math.dist(h.xy, xy) <= h.radius + 1e-6)
+                free_wo = point_free(self.scene, self.robot, xy, hazards={}, carried=carried, forbidden=forbidden, moved=placed)
                 return MotionResult(
                     False,
                     reason=f"{what} not in free space",
@@ -193,7 +196,9 @@ class MotionPlanner:
         if chain is not None:
             seq = _places(chain)
             base = self._base(seq, q.banned, q.cuts.forbidden, q.cuts.carried)
-            blockers = find_blockers(base, q.cuts.hazards, q.start, q.goal)
+            put_down = [h for h in q.cuts.hazards if not h.hazard]
+            base = base.difference(union_of(put_down)) if put_down else base
+            blockers = find_blockers(base, [h for h in q.cuts.hazards if h.hazard], q.start, q.goal)
             names = tuple(idx.ids[i] for i in seq)
             return MotionResult(False, places=names, reason="blocked", blockers=blockers, tried=(names,))
         free_seq = self._chain(q, bare.without_objects())

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import Obstacle, hazard_obstacles, object_obstacle, obstacles_near, point_free, union_of
+from sgplan.motion.freespace import Obstacle, hazard_obstacles, mesh_obstacles, object_obstacle, obstacles_near, point_free, union_of
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
 
@@ -176,12 +177,23 @@ def grasp_poses(
     forbidden: frozenset[str] = frozenset(),
     attempts: int = 60,
 ) -> list[XY]:
-    """Free robot positions within `reach` of the object's centre, nearest to `from_xy` first."""
+    """Free robot positions within `reach` of the object's centre, nearest to `from_xy` first.
+
+    Drawn where the ring around the object is free (the ring minus the obstacles' clearance
+    regions), so a small free part is found and a ring without one gives none at once."""
     r_in, r_out = _inner(scene, robot, object_id), robot.reach - 1e-3
     if n <= 0 or r_out <= r_in:
         return []
     centre = scene.object(object_id).xy
-    out = [c for c in (_ring(rng, centre, r_in, r_out) for _ in range(attempts)) if _robot_free(scene, robot, c, hazards, held, placed, forbidden)]
+    ring = _on_ground(scene, _pt(centre).buffer(r_out).difference(_pt(centre).buffer(r_in)))
+    obs = [*obstacles_near(scene, robot, ring, held, placed), *hazard_obstacles(scene, hazards)]
+    free = ring.difference(union_of(obs)) if obs else ring
+    if free.is_empty:
+        return []
+    shapely.prepare(free)
+    x0, y0, x1, y1 = free.bounds
+    cands = [_xy(free.representative_point())] + [(rng.uniform(x0, x1), rng.uniform(y0, y1)) for _ in range(attempts)]
+    out = [c for c in cands if free.covers(_pt(c)) and _robot_free(scene, robot, c, hazards, held, placed, forbidden)]
     out.sort(key=lambda p: math.dist(p, from_xy))
     return out[:n]
 
@@ -211,12 +223,18 @@ def placements(
     if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - 1e-3:
         return []
     borders = _borders(scene, place_id)
-    ground = _ground(scene, object_id, place.polygon)
-    x0, y0, x1, y1 = place.polygon.bounds
+    ground = ground_for(scene, object_id, place.polygon)
+    # Spots are drawn where one can be (moved objects stand elsewhere now): a tight place's few
+    # spots are found, and a place without one gives none at once.
+    region = spot_region(scene, object_id, place_id, frozenset(placed) | {object_id}, ground)
+    if region.is_empty:
+        return []
+    shapely.prepare(region)
+    x0, y0, x1, y1 = region.bounds
     scored: list[tuple[float, XY, XY]] = []
     for _ in range(attempts):
         spot = (rng.uniform(x0, x1), rng.uniform(y0, y1))
-        if not _spot_free(scene, object_id, place.polygon, ground, spot, placed):
+        if not region.covers(_pt(spot)) or not _spot_free(scene, object_id, place.polygon, ground, spot, placed):
             continue
         stand = _stand_for(scene, robot, object_id, spot, hazards, held, {**placed, object_id: spot}, forbidden, rng)
         if stand is not None:
@@ -231,7 +249,7 @@ def _borders(scene: SceneGraph, place_id: str) -> BaseGeometry:
     return shapely.union_all(parts)  # empty for a place without neighbours
 
 
-def _ground(scene: SceneGraph, object_id: str, poly: Polygon) -> BaseGeometry:
+def ground_for(scene: SceneGraph, object_id: str, poly: Polygon) -> BaseGeometry:
     """Traversable space wherever the object's outline can reach with its centre in `poly`:
     one union per placement query, not one per candidate spot (overlapping 3D-place disks made
     that union most of a retrieval solve)."""
@@ -260,8 +278,89 @@ def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, hazard
     """A free robot position within reach of `spot` and clear of the object put there
     (`placed` already holds it at `spot`; the hand no longer does)."""
     r_in = _inner(scene, robot, object_id)
+    obj = scene.object(object_id)
+    # An object above the robot's height is no obstacle, but the robot may not stand inside it
+    # when it puts it down (the verifier's rule for Place).
+    shape, clearance = obj.shape_at(spot), obj.clearance(robot.radius) + 1e-3
     for _ in range(tries):
         cand = _ring(rng, spot, r_in, robot.reach - 1e-3)
-        if _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden):
+        if shapely.distance(shape, _pt(cand)) >= clearance and _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden):
             return cand
     return None
+
+
+# --- why a stream gives nothing ----------------------------------------------------------------
+@dataclass(frozen=True)
+class PoseCover:
+    """Why no spot of a pose's region is free. `dead`: the fixed obstacles (objects that are not
+    movable, the mesh) alone leave none, so the pose is never usable; else `blockers` are movable
+    or suspicious objects that must be moved or inspected first (empty: not known). `objects` and
+    `mesh` say what occupies the region, for explanations; `sampled`: the region is not empty,
+    but the stream found no spot in it at its largest sample count."""
+
+    dead: bool
+    blockers: frozenset[str] = frozenset()
+    objects: tuple[str, ...] = ()
+    mesh: bool = False
+    sampled: bool = False  # dead because every sample count failed, not by the geometry alone
+
+
+def pose_region(scene: SceneGraph, robot: Robot, kind: str, place: str | None, obj: str | None, hazard_radius: float = 0.0) -> BaseGeometry | None:
+    """Where the robot's centre may stand for an optimistic pose (a region containing every
+    candidate its stream can give), or None for the start pose (a point the caller knows)."""
+    if kind == "place" and place is not None:
+        p = scene.place(place)
+        return p.polygon if p.traversable else Polygon()
+    if kind == "put" and place is not None:  # within reach of a spot in the place
+        return _on_ground(scene, scene.place(place).polygon.buffer(robot.reach))
+    if kind not in ("grasp", "inspect") or obj is None:
+        return None
+    centre = _pt(scene.object(obj).xy)
+    lo, hi = (_inner(scene, robot, obj), robot.reach) if kind == "grasp" else (hazard_radius, robot.inspect_range)
+    return _on_ground(scene, centre.buffer(hi).difference(centre.buffer(lo)) if hi > lo else Polygon())
+
+
+def _on_ground(scene: SceneGraph, area: BaseGeometry) -> BaseGeometry:
+    ground = [p.polygon for p in scene.places_intersecting(area) if p.traversable]
+    return area.intersection(shapely.union_all(ground)) if ground else Polygon()
+
+
+def spot_region(scene: SceneGraph, object_id: str, place_id: str, removed: frozenset[str], ground: BaseGeometry | None = None) -> BaseGeometry:
+    """Centres in the place where `object_id` might be put with the objects other than `removed`
+    where they stand. The disk of the object's inscribed radius around its centre lies inside its
+    outline, so a spot nearer another object or the edge of traversable space (`ground`) than that
+    radius surely fails: an empty region proves that no spot is free."""
+    obj = scene.object(object_id)
+    poly = scene.place(place_id).polygon
+    ground = ground_for(scene, object_id, poly) if ground is None else ground
+    outline = obj.outline_at()
+    inscribed = max(0.0, outline.exterior.distance(_pt(obj.xy))) if outline.contains(_pt(obj.xy)) else 0.0
+    inside = poly.intersection(ground.buffer(-inscribed)) if inscribed > 0 else poly
+    others = [o for o in scene.objects_intersecting(poly, margin=inscribed) if o.id != object_id and o.id not in removed]
+    grown = [o.outline_at().buffer(inscribed) for o in others]
+    return inside.difference(shapely.union_all(grown)) if grown else inside
+
+
+def pose_cover(scene: SceneGraph, robot: Robot, free_of: Callable[[frozenset[str], Mapping[str, float]], bool],
+               region: BaseGeometry, every: frozenset[str], movable: frozenset[str], hazards: Mapping[str, float]) -> PoseCover:
+    """Classify an empty pose region. `free_of(removed, hazards)`: whether some spot is free with
+    the objects `removed` out of the way and `hazards` present; `every`: all movable objects.
+    The candidates to blame are the `movable` objects still in place and the `hazards` that meet
+    the region (greedy: remove all, put each back and keep it there while a spot stays free)."""
+    objects = tuple(o.id for o in scene.objects_intersecting(region, robot.radius))
+    mesh = bool(mesh_obstacles(scene, robot, region)) if len(scene.mesh_obstacles) else False
+    if not free_of(every, {}):
+        return PoseCover(True, objects=objects, mesh=mesh)
+    near_m = [o for o in objects if o in movable]
+    near_h = sorted(h for h, r in hazards.items() if r > 0 and region.distance(_pt(scene.object(h).xy)) < r)
+    back_m: set[str] = set()
+    back_h: dict[str, float] = {}
+    needed: set[str] = set()
+    for o in sorted(set(near_m) | set(near_h)):
+        m = back_m | ({o} if o in near_m else set())
+        h = {**back_h, **({o: hazards[o]} if o in near_h else {})}
+        if free_of(every - m, h):
+            back_m, back_h = m, h
+        else:
+            needed.add(o)
+    return PoseCover(False, frozenset(needed), objects, mesh)

@@ -292,25 +292,8 @@ def _validate(scene: SceneGraph) -> None:
         raise SceneError(f"duplicate id {dup[0]!r}")
     place_ids = {p.id for p in scene.places}
     region_ids = {r.id for r in scene.regions}
-    for p in scene.places:
-        if not isinstance(p.polygon, Polygon) or p.polygon.is_empty:
-            raise SceneError(f"place {p.id!r} has an empty or non-polygon footprint")
-        if not p.polygon.is_valid:
-            reason = shapely.is_valid_reason(p.polygon)
-            raise SceneError(f"place {p.id!r} has an invalid polygon ({reason})")
-        if p.region is not None and p.region not in region_ids:
-            raise SceneError(f"place {p.id!r} names missing region {p.region!r}")
-    seen_edges: set[frozenset[str]] = set()
-    for a, b in scene.edges:
-        for end in (a, b):
-            if end not in place_ids:
-                raise SceneError(f"edge {a!r}-{b!r} names missing place {end!r}")
-        if a == b:
-            raise SceneError(f"edge {a!r}-{b!r} is a self loop")
-        key = frozenset((a, b))
-        if key in seen_edges:
-            raise SceneError(f"duplicate edge {a!r}-{b!r}")
-        seen_edges.add(key)
+    _validate_places(scene.places, region_ids)
+    _validate_edges(scene.edges, place_ids)
     for o in scene.objects:
         if not (o.radius >= 0 and math.isfinite(o.radius)):
             raise SceneError(f"object {o.id!r} has an invalid radius {o.radius!r}")
@@ -319,6 +302,42 @@ def _validate(scene: SceneGraph) -> None:
         if o.place is not None and o.place not in place_ids:
             raise SceneError(f"object {o.id!r} names missing place {o.place!r}")
         _validate_extent(o)
+
+
+def _validate_places(places: tuple[Place, ...], region_ids: set[str]) -> None:
+    """The checks of `_check_place` on every place: GEOS's validity test on all polygons in one
+    call (one by one it cost 0.6 s on 70,000 places), then the named error of the first bad one."""
+    polys = np.array([p.polygon for p in places], dtype=object)
+    ok = np.array([isinstance(g, Polygon) for g in polys.tolist()], dtype=bool)
+    idx = np.flatnonzero(ok)
+    ok[idx] = shapely.is_valid(polys[idx]) & ~shapely.is_empty(polys[idx])
+    ok &= np.array([p.region is None or p.region in region_ids for p in places], dtype=bool)
+    for k in np.flatnonzero(~ok).tolist():
+        _check_place(places[k], region_ids)
+
+
+def _check_place(p: Place, region_ids: set[str]) -> None:
+    if not isinstance(p.polygon, Polygon) or p.polygon.is_empty:
+        raise SceneError(f"place {p.id!r} has an empty or non-polygon footprint")
+    if not p.polygon.is_valid:
+        reason = shapely.is_valid_reason(p.polygon)
+        raise SceneError(f"place {p.id!r} has an invalid polygon ({reason})")
+    if p.region is not None and p.region not in region_ids:
+        raise SceneError(f"place {p.id!r} names missing region {p.region!r}")
+
+
+def _validate_edges(edges: tuple[tuple[str, str], ...], place_ids: set[str]) -> None:
+    seen_edges: set[tuple[str, str]] = set()
+    for a, b in edges:
+        for end in (a, b):
+            if end not in place_ids:
+                raise SceneError(f"edge {a!r}-{b!r} names missing place {end!r}")
+        if a == b:
+            raise SceneError(f"edge {a!r}-{b!r} is a self loop")
+        key = (a, b) if a < b else (b, a)
+        if key in seen_edges:
+            raise SceneError(f"duplicate edge {a!r}-{b!r}")
+        seen_edges.add(key)
 
 
 def _validate_extent(o: SceneObject) -> None:

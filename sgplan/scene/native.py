@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
-import math
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import shapely
 from shapely.geometry import Polygon
 
 from sgplan.errors import SceneError
@@ -73,27 +75,58 @@ def _object(o: dict[str, Any]) -> SceneObject:
     )
 
 
+def _place(p: dict[str, Any], polygon: Polygon | None = None) -> Place:
+    """One place; its polygon is read vertex by vertex unless it was built (and checked) already."""
+    pid = str(p["id"])
+    if polygon is None:
+        ring = [_point(c, f"place {pid!r} polygon") for c in p["polygon"]]
+        if len(ring) < 3:
+            raise SceneError(f"place {pid!r} polygon has fewer than 3 vertices")
+        holes = [[_point(c, f"place {pid!r} hole") for c in h] for h in p.get("holes", [])]
+        polygon = Polygon(ring, holes)
+    trav = p.get("traversable", True)
+    if type(trav) is not bool:  # the message only when it is needed: 70,000 places
+        _flag(trav, f"place {pid!r} traversable")
+    region = p.get("region")
+    return Place(id=pid, polygon=polygon, terrain=str(p.get("terrain", "floor")), traversable=trav,
+                 region=None if region is None else str(region))
+
+
+def _places(items: Any) -> list[Place]:
+    polygons = _plain_polygons(items)
+    if polygons is None:  # something unusual: the vertex-by-vertex reading names it
+        return [_place(p) for p in items]
+    return [_place(p, g) for p, g in zip(items, polygons)]
+
+
+def _plain_polygons(items: Any) -> list[Polygon] | None:
+    """The polygons of places without holes whose vertices are all [x, y] pairs of numbers in
+    range, built in one vectorised call (per-vertex checks in Python cost 1 s on uhumans2's
+    199k vertices); None when any place is not like that."""
+    if type(items) is not list or not all(type(p) is dict and "holes" not in p for p in items):
+        return None
+    rings = [p.get("polygon") for p in items]
+    if not all(type(r) is list and len(r) >= 3 for r in rings):
+        return None
+    verts = list(chain.from_iterable(rings))
+    if set(map(type, verts)) != {list} or set(map(len, verts)) != {2}:
+        return None
+    nums = list(chain.from_iterable(verts))
+    if not set(map(type, nums)) <= {float, int}:  # bool is neither
+        return None
+    xy = np.array(nums, dtype=float).reshape(-1, 2)
+    if not bool((np.abs(xy) <= MAX_COORD).all()):
+        return None
+    counts = np.fromiter(map(len, rings), dtype=np.int64, count=len(rings))
+    return shapely.polygons(shapely.linearrings(xy, indices=np.repeat(np.arange(len(rings)), counts))).tolist()
+
+
 def scene_from_dict(data: dict[str, Any]) -> SceneGraph:
     """Build a SceneGraph from parsed `sgplan-scene/1` JSON; raises SceneError on bad content."""
     if data.get("format") != FORMAT:
         raise SceneError(f"not a {FORMAT} document (format={data.get('format')!r})")
     try:
-        places = []
-        for i, p in enumerate(data.get("places", [])):
-            pid = str(p["id"])
-            ring = [_point(c, f"place {pid!r} polygon") for c in p["polygon"]]
-            if len(ring) < 3:
-                raise SceneError(f"place {pid!r} polygon has fewer than 3 vertices")
-            holes = [[_point(c, f"place {pid!r} hole") for c in h] for h in p.get("holes", [])]
-            places.append(
-                Place(
-                    id=pid,
-                    polygon=Polygon(ring, holes),
-                    terrain=str(p.get("terrain", "floor")),
-                    traversable=_flag(p.get("traversable", True), f"place {pid!r} traversable"),
-                    region=None if p.get("region") is None else str(p["region"]),
-                )
-            )
+        places = _places(data.get("places", []))
         edges = []
         for e in data.get("edges", []):
             if not isinstance(e, (list, tuple)) or len(e) != 2:

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 from shapely.geometry import LineString, Point
+from shapely.geometry.base import BaseGeometry
 
 from sgplan.compile import CompiledTask, PoseSymbol
 from sgplan.motion import (
@@ -29,6 +30,7 @@ from sgplan.motion import (
     sample_poses_in_place,
 )
 from sgplan.motion.freespace import Obstacle, object_obstacle
+from sgplan.motion.streams import PoseCover, free_part, ground_for, pose_cover, pose_region, spot_region
 from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
@@ -43,6 +45,7 @@ class RefineOptions:
     budget: int = 60  # motion queries per skeleton beyond one per move, before it is given up
     seed: int = 0
     deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
+    last: bool = False  # the largest sample count: a pose stream that gives nothing now is given up
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,9 @@ class RefineOutcome:
     blocks: frozenset[tuple[str, str, str]]  # (blocker, q1, q2), blockers inside or outside the task
     failed_motions: frozenset[tuple[str, str]]
     blocked_outside: frozenset[tuple[str, str]]
+    dead_poses: frozenset[str]  # poses no spot of which is free with only the fixed obstacles
+    pose_blockers: frozenset[tuple[str, str]]  # (object, pose): it occupies every spot of the pose
+    no_pose: tuple[tuple[str, PoseCover], ...]  # (pose, what covers it) for the two above
     uncertain: bool  # a failure came from sampling or the motion planner's time, not geometry
     reason: str
     motion_calls: int
@@ -118,10 +124,12 @@ class _Refiner:
     cache: dict[tuple, MotionResult]
     spots: dict[tuple[str, XY], XY] = field(default_factory=dict)  # (object, robot xy) -> where it is put
     deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
+    last: bool = False  # see RefineOptions.last
     new_objects: set[str] = field(default_factory=set)
     blocks: set[tuple[str, str, str]] = field(default_factory=set)
     failed: set[tuple[str, str]] = field(default_factory=set)
     outside: set[tuple[str, str]] = field(default_factory=set)  # motions blocked by objects not in the task
+    no_pose: dict[str, PoseCover] = field(default_factory=dict)
     calls: int = 0
     ompl_calls: int = 0
     time_mid: float = 0.0
@@ -139,7 +147,8 @@ class _Refiner:
         while stack:
             move = stack[-1]
             if move.tried == len(move.candidates):
-                self._conclude(move)
+                if self._conclude(move):
+                    return None
                 if not move.moved and move.blockers & set(self.problem.movable):
                     # Moving an object is a task-level decision: no other earlier pose makes
                     # the way through it free, so hand the Blocks fact to the solver now.
@@ -187,14 +196,24 @@ class _Refiner:
         return res
 
     def _plan(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, carried: frozenset[str]) -> MotionResult:
-        """One motion query; a path through an object put down earlier is a failure."""
+        """One motion query. The objects put down so far are planned around only when the path
+        without them meets one: each new spot cuts the pieces of every place it touches again,
+        and most paths pass none. A failure then comes from a spot the skeleton chose, not from
+        the scene: no fact to learn from it."""
+        res = self._query_planner(a, b, hazards, carried, {})
+        placed = placed_obstacles(self.problem.scene, self.problem.robot, w.placed_at)
+        if res.ok and _touches(placed, res.path):
+            res = self._query_planner(a, b, hazards, carried, w.placed_at)
+            if not res.ok:
+                res = replace(res, reason="closed by an object put down earlier", blockers=frozenset())
+        return res
+
+    def _query_planner(self, a: XY, b: XY, hazards: Mapping[str, float], carried: frozenset[str], placed: Mapping[str, XY]) -> MotionResult:
         self.calls += 1
-        res = self.planner.plan(a, b, hazards=hazards, forbidden=self.forbidden, carried=carried)
+        res = self.planner.plan(a, b, hazards=hazards, forbidden=self.forbidden, carried=carried, placed=placed)
         self.time_mid += res.time_mid
         self.time_low += res.time_low
         self.ompl_calls += int(res.used_ompl)
-        if res.ok and _touches(placed_obstacles(self.problem.scene, self.problem.robot, w.placed_at), res.path):
-            return replace(res, ok=False, path=(), reason="path meets an object put down earlier")
         return res
 
     def _movable_blockers(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, failed: MotionResult) -> MotionResult:
@@ -268,18 +287,27 @@ class _Refiner:
             cands = inspection_poses(p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0), from_xy=here, **common)  # type: ignore[arg-type]
         return [c for c in cands if clear_of_placed(p.scene, p.robot, c, w.placed_at)]
 
-    def _conclude(self, move: _Move) -> None:
-        """Learn from a move whose candidates are all spent.
+    def _conclude(self, move: _Move) -> bool:
+        """Learn from a move whose candidates are all spent; True when what it learnt holds
+        whatever the earlier choices (a pose no spot of which is free): stop refining.
 
         Only a move with no successful candidate says something about its own motion.
         """
         if move.moved:
-            return
+            return False
         spec = self.task.action(move.action.name)
         q1, q2 = _arg(move.action, spec.source), _arg(move.action, spec.target)
         if not move.candidates:
-            self.uncertain = True
             self.reason = f"step {move.index + 1} {move.action}: no free pose for {q2}"
+            cover = self._cover(move)
+            if cover is not None and not (cover.dead or cover.blockers) and self.last:
+                # The adaptive retries are spent: the pose is gone for every move into it.
+                cover = replace(cover, dead=True, sampled=True)
+            if cover is not None and (cover.dead or cover.blockers):
+                self.no_pose[q2] = cover
+                self.new_objects |= cover.blockers - set(self.task.objects)
+                return True
+            self.uncertain = True
         for b in move.blockers:
             # Objects outside the task join it with the fact of what they block.
             self.blocks.add((b, q1, q2))
@@ -288,6 +316,26 @@ class _Refiner:
                 self.outside.add((q1, q2))
         if not move.blockers:
             self.failed.add((q1, q2))
+        return False
+
+    def _cover(self, move: _Move) -> PoseCover | None:
+        """What leaves the target pose of a move without a free spot (None: not known)."""
+        p, sym = self.problem, move.target
+        own = frozenset([sym.object]) if sym.kind in ("grasp", "inspect") and sym.object else frozenset()
+        if sym.kind == "put" and sym.object is not None and sym.place is not None:
+            obj, place = sym.object, sym.place
+            region: BaseGeometry | None = p.scene.place(place).polygon
+            ground = ground_for(p.scene, obj, region)
+            free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed, ground).is_empty  # noqa: E731
+        else:
+            radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
+            region = pose_region(p.scene, p.robot, sym.kind, sym.place, sym.object, radius)
+            free_of = lambda removed, h: not free_part(p.scene, p.robot, region, hazards=h, carried=removed).is_empty  # noqa: E731
+        if region is None:
+            return None
+        every = frozenset(p.movable) - own
+        hazards = {o: r for o, r in move.hazards.items() if o not in own}
+        return pose_cover(p.scene, p.robot, free_of, region, every, every - move.world.carried, hazards)
 
 
 def _touches(obstacles: list[Obstacle], path: tuple[XY, ...]) -> bool:
@@ -315,7 +363,7 @@ def refine(
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
     moves = sum(1 for a in skeleton if task.action(a.name).is_move)
     r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache,
-                 deadline=options.deadline)
+                 deadline=options.deadline, last=options.last)
     found = r.run()
     steps, places = found if found is not None else (None, ())
     return RefineOutcome(
@@ -325,6 +373,9 @@ def refine(
         blocks=frozenset(r.blocks),
         failed_motions=frozenset(r.failed),
         blocked_outside=frozenset(r.outside),
+        dead_poses=frozenset(q for q, c in r.no_pose.items() if c.dead),
+        pose_blockers=frozenset((o, q) for q, c in r.no_pose.items() for o in c.blockers),
+        no_pose=tuple(sorted(r.no_pose.items())),
         uncertain=r.uncertain,
         reason="" if steps is not None else (r.reason or "refinement budget spent"),
         motion_calls=r.calls,

@@ -23,6 +23,9 @@ from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.reachability import reachable_goal
+from sgplan.motion.streams import PoseCover
+from sgplan.solve.explain import Reason, Timeout
+from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, learnt_facts, no_pose_reasons
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons
 from sgplan.verify import start_visits, verify_plan
@@ -73,6 +76,7 @@ class _Stats:
     time_refine: float = 0.0
     time_verify: float = 0.0
     failures: list[str] = field(default_factory=list)
+    facts_learnt: dict[str, int] = field(default_factory=dict)  # kind -> facts added to the tasks
 
     def as_dict(self, total: float, task: CompiledTask | None) -> dict[str, Any]:
         return {
@@ -86,6 +90,7 @@ class _Stats:
             "time_verify": round(self.time_verify, 4),
             "planner_calls": self.planner_calls,
             "skeletons_tried": self.skeletons_tried,
+            "facts_learnt": dict(sorted(self.facts_learnt.items())),
             "tasks_compiled": self.tasks_compiled,
             "objects_added": list(self.objects_added),
             "motion_calls": self.motion_calls,
@@ -164,9 +169,7 @@ def solve(
         with TaskPlanner() as own:
             own.prestart()  # the worker starts up while the goal is checked and the task compiled
             return solve(problem, options, progress, own, context)
-    say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
-    deadline = t0 + options.time_limit
     original = read_goal(problem.goal, problem.scene, problem.suspicious)
     if options.encoding == "auto":
         from sgplan.solve.auto import choose_encoding
@@ -174,145 +177,209 @@ def solve(
         options = replace(options, encoding=choose_encoding(problem, original))
     if isinstance(options.objects, str) and options.objects not in OBJECT_MODES:
         raise InputError(f"objects must be one of {', '.join(OBJECT_MODES)} or a list of object ids, got {options.objects!r}")
-    mode = options.objects if isinstance(options.objects, str) else "explicit"
-    base_objects: str | Sequence[str] = {"incremental": "goal", "goal": "goal", "all": "all"}.get(mode, options.objects)  # type: ignore[arg-type]
     planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time,
                             state_space=options.state_space, context=context)
-    stats = _Stats(encoding=options.encoding)
-    motion_cache: dict[tuple, MotionResult] = {}  # every motion planned in this solve, failures too
-    feedback = Feedback()
-    task: CompiledTask | None = None
+    run = _Run(problem, options, progress or (lambda _msg: None), task_planner, planner, t0, original)
+    return run.before_planning() or run.search()
 
-    def finish(status: str, message: str, skeleton: Sequence[GroundAction] = (), motion: Sequence[MotionStep] = (), places: Sequence[str] = ()) -> SolveResult:
+
+@dataclass
+class _Run:
+    """The mutable state of one solve: the tasks compiled so far, what they learnt, the stats."""
+
+    problem: Problem
+    options: SolveOptions
+    say: Progress
+    task_planner: TaskPlanner
+    planner: MotionPlanner
+    t0: float
+    original: Formula
+    goal: Formula = True
+    stats: _Stats = field(default_factory=_Stats)
+    motion_cache: dict[tuple, MotionResult] = field(default_factory=dict)  # every motion planned in this solve, failures too
+    feedback: Feedback = field(default_factory=Feedback)
+    task: CompiledTask | None = None
+    classes: Classes | None = None
+    proofs: set[tuple[str, str]] = field(default_factory=set)  # moves shown impossible with only fixed obstacles
+    covers: dict[str, PoseCover] = field(default_factory=dict)  # poses without a free spot, and why
+    max_skeletons: int = 0  # per task, grown when a task's skeletons taught nothing
+    doing: str = "checking the goal before planning"  # what a time-out reports
+    samples: int = 0
+
+    def __post_init__(self) -> None:
+        self.deadline = self.t0 + self.options.time_limit
+        self.mode = self.options.objects if isinstance(self.options.objects, str) else "explicit"
+        self.stats.encoding = self.options.encoding
+        self.classes = Classes(self.problem)
+        self.max_skeletons, self.samples = self.options.max_skeletons, self.options.samples
+
+    def finish(self, status: str, message: str, skeleton: Sequence[GroundAction] = (), motion: Sequence[MotionStep] = (),
+               places: Sequence[str] = (), why: Sequence[Reason] = ()) -> SolveResult:
+        task = self.task
         plan = Plan(
             status=status,
             actions=_actions(skeleton, task) if task is not None and skeleton else (),
             motion=tuple(motion),
-            stats=stats.as_dict(time.perf_counter() - t0, task),
+            stats=self.stats.as_dict(time.perf_counter() - self.t0, task),
             message=message,
+            explanation=() if status == "solved" else tuple(dict.fromkeys([*why, *self.learnt_reasons()])),
         )
         return SolveResult(plan=plan, task=task, place_path=tuple(places))
 
-    at_start = substitute(original, {**_covered(problem, original), **_visited_at_start(problem)})
-    if at_start is False:
-        return finish("infeasible", "no plan: every goal clause avoids a place whose interior holds the start "
-                                    "or asks to visit a place that fixed objects cover")
-    if at_start is True and verify_plan(Plan(status="solved"), problem).valid:
-        return finish("solved", "the goal holds at the start: nothing to do")
-    reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id)
-    if reachable is None:
-        return finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
-    goal: Formula = reachable
-    # The task level plans for the reachable clauses; plans are still verified on the full goal.
-    planned = problem if goal is original else replace(problem, goal=format_goal(goal))
+    def learnt_reasons(self) -> list[Reason]:
+        """What the motion level proved: poses without a free spot, moves without a trajectory."""
+        if self.task is None or self.classes is None:
+            return []
+        return [*no_pose_reasons(self.problem, self.task, self.covers), *blocked_reasons(self.classes, self.task, self.proofs)]
 
-    while True:
-        if time.perf_counter() >= deadline:
-            return finish("timeout", f"time limit of {options.time_limit:g} s reached")
-        tc = time.perf_counter()
-        task = compile_problem(planned, options.encoding, objects=base_objects, feedback=feedback)
-        stats.time_compile += time.perf_counter() - tc
-        stats.tasks_compiled += 1
-        say(f"task {stats.tasks_compiled}: {len(task.places)} places, {len(task.objects)} objects ({options.encoding})")
-        learnt: Feedback | None = None
-        config = PlannerConfig(search=options.search, time_limit=options.planner_time_limit, driver=options.driver)
-        skeletons = iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=options.max_skeletons,
-                                   planner=task_planner, budget=lambda: deadline - time.perf_counter(), distinct=options.distinct)
+    def timeout(self, message: str) -> SolveResult:
+        return self.finish("timeout", message, why=[Timeout(self.doing, objects=self.task.objects if self.task else (), message=message)])
+
+    def before_planning(self) -> SolveResult | None:
+        """Simplify the goal with what holds before any planner call; a result when that decides it."""
+        problem, original = self.problem, self.original
+        at_start = substitute(original, {**_covered(problem, original), **_visited_at_start(problem)})
+        if at_start is False:
+            return self.finish("infeasible", "no plan: every goal clause avoids a place whose interior holds the start "
+                                             "or asks to visit a place that fixed objects cover")
+        if at_start is True and verify_plan(Plan(status="solved"), problem).valid:
+            return self.finish("solved", "the goal holds at the start: nothing to do")
+        reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id)
+        if reachable is None:
+            return self.finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
+        self.goal = reachable
+        return None
+
+    def search(self) -> SolveResult:
+        """Compile, plan, refine, learn, until a plan verifies, the task is proved unsolvable or time runs out."""
+        # The task level plans for the reachable clauses; plans are still verified on the full goal.
+        planned = self.problem if self.goal is self.original else replace(self.problem, goal=format_goal(self.goal))
+        base_objects = {"incremental": "goal", "goal": "goal", "all": "all"}.get(self.mode, self.options.objects)
+        while True:
+            if time.perf_counter() >= self.deadline:
+                return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
+            self.doing = f"compiling task {self.stats.tasks_compiled + 1}"
+            tc = time.perf_counter()
+            self.task = compile_problem(planned, self.options.encoding, objects=base_objects, feedback=self.feedback)  # type: ignore[arg-type]
+            self.stats.time_compile += time.perf_counter() - tc
+            self.stats.tasks_compiled += 1
+            self.say(f"task {self.stats.tasks_compiled}: {len(self.task.places)} places, {len(self.task.objects)} objects ({self.options.encoding})")
+            got = self.one_task(self.task)
+            if isinstance(got, SolveResult):
+                return got
+            if isinstance(got, Learnt):
+                self.take(got)
+                continue
+            done = self.stuck(self.task, got)
+            if done is not None:
+                return done
+
+    def one_task(self, task: CompiledTask) -> SolveResult | Learnt | _Exhausted:
+        """Skeletons of one task in turn: a result, new facts for the next task, or how it ended."""
+        config = PlannerConfig(search=self.options.search, time_limit=self.options.planner_time_limit, driver=self.options.driver)
+        skeletons = iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=self.max_skeletons,
+                                   planner=self.task_planner, budget=lambda: self.deadline - time.perf_counter(),
+                                   distinct=self.options.distinct)
+        ended = _Exhausted()
+        self.doing = f"planning task {self.stats.tasks_compiled} ({len(task.places)} places, {len(task.objects)} objects) with Fast Downward"
         for res in skeletons:
             if res.commands:  # a call was made (not "no time left")
-                stats.planner_calls += 1
-            stats.time_task += res.wall_time
+                self.stats.planner_calls += 1
+            self.stats.time_task += res.wall_time
             if res.status == PlannerStatus.TIMEOUT:
-                return finish("timeout", f"time limit reached at the task level ({res.message})")
+                return self.timeout(f"time limit reached at the task level ({res.message})")
             if res.status == PlannerStatus.UNSOLVABLE:
-                break
+                return replace(ended, unsolvable=True)
             if res.status == PlannerStatus.INCOMPLETE:
-                stats.failures.append(f"the task planner gave up without a plan ({res.message})")
-                break
+                self.stats.failures.append(f"the task planner gave up without a plan ({res.message})")
+                return replace(ended, uncertain=True)
             if res.status != PlannerStatus.SOLVED or res.plan is None:
                 raise PlannerError(res.message)
-            skeleton = tuple(res.plan)
-            stats.skeletons_tried += 1
-            say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")
-            true, params = _symbolic_final_state(skeleton, task, problem)
-            forbidden = forbidden_places(goal, true, params)
-            if forbidden is None:
-                stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
-                continue
-            outcome = _refine_adaptively(skeleton, task, problem, planner, forbidden, options, stats, deadline, say, motion_cache)
-            if outcome.motion is not None:
-                tv = time.perf_counter()
-                candidate = Plan(status="solved", actions=_actions(skeleton, task), motion=outcome.motion)
-                verdict = verify_plan(candidate, problem)
-                stats.time_verify += time.perf_counter() - tv
-                if verdict.valid:
-                    return finish("solved", "plan verified on the full scene", skeleton, outcome.motion, outcome.place_path)
-                stats.failures.append(f"skeleton {stats.skeletons_tried} refined but failed verification: {verdict.violation}")
-                continue
-            stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")
-            learnt = _learn(feedback, outcome, task, mode, options.encoding, stats)
-            if learnt is not None:
-                break
-            if time.perf_counter() >= deadline:
-                return finish("timeout", f"time limit of {options.time_limit:g} s reached")
-        if learnt is None:
-            rest = frozenset([*problem.suspicious, *problem.movable]) - set(task.objects)
-            if mode == "incremental" and rest:
-                # Stuck with nothing to blame: the paper's solver ends with every object in the
-                # task, so a blocker the motion level could not name still gets its chance.
-                say(f"no progress: adding the {len(rest)} remaining suspicious or movable objects")
-                stats.objects_added.extend(sorted(rest))
-                feedback = feedback.merge(Feedback(objects=rest))
-                continue
-            why = stats.failures[-1] if stats.failures else "the task planner proved the task unsolvable"
-            return finish("infeasible", f"no plan: {why}")
-        feedback = learnt
+            got = self.skeleton(tuple(res.plan), task)
+            if isinstance(got, (SolveResult, Learnt)):
+                return got
+            ended = replace(ended, tried=ended.tried + 1, uncertain=ended.uncertain or got)
+            if time.perf_counter() >= self.deadline:
+                return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
+        return ended
 
+    def skeleton(self, skeleton: tuple[GroundAction, ...], task: CompiledTask) -> SolveResult | Learnt | bool:
+        """Refine one skeleton: the verified plan, new facts, or whether its failure was uncertain."""
+        stats = self.stats
+        stats.skeletons_tried += 1
+        self.say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")
+        self.doing = f"refining skeleton {stats.skeletons_tried} of task {stats.tasks_compiled} ({len(skeleton)} actions)"
+        true, params = _symbolic_final_state(skeleton, task, self.problem)
+        forbidden = forbidden_places(self.goal, true, params)
+        if forbidden is None:
+            stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
+            return False
+        outcome = self.refine(skeleton, task, forbidden)
+        if outcome.motion is not None:
+            tv = time.perf_counter()
+            candidate = Plan(status="solved", actions=_actions(skeleton, task), motion=outcome.motion)
+            verdict = verify_plan(candidate, self.problem)
+            stats.time_verify += time.perf_counter() - tv
+            if verdict.valid:
+                return self.finish("solved", "plan verified on the full scene", skeleton, outcome.motion, outcome.place_path)
+            stats.failures.append(f"skeleton {stats.skeletons_tried} refined but failed verification: {verdict.violation}")
+            return True
+        stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")
+        self.covers.update(outcome.no_pose)
+        assert self.classes is not None
+        learnt = learn(self.feedback, outcome, task, self.mode, self.classes)
+        return outcome.uncertain if learnt is None else learnt
 
-def _refine_adaptively(
-    skeleton: tuple[GroundAction, ...], task: CompiledTask, problem: Problem, planner: MotionPlanner,
-    forbidden: frozenset[str], options: SolveOptions, stats: _Stats, deadline: float, say: Progress,
-    cache: dict[tuple, MotionResult],
-) -> RefineOutcome:
-    """Refine one skeleton, as PDDLStream's adaptive algorithm: a failure with nothing to blame
-    that came from sampling or planning time (not geometry) is retried with more samples before
-    the skeleton's motions are given up."""
-    samples = options.samples
-    while True:
-        outcome = refine(
-            skeleton, task, problem, planner, forbidden,
-            RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
-                          seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=deadline),
-            cache=cache,
-        )
-        stats.motion_calls += outcome.motion_calls
-        stats.ompl_calls += outcome.ompl_calls
-        stats.time_mid += outcome.time_mid
-        stats.time_low += outcome.time_low
-        stats.time_refine += outcome.time_total
-        done = outcome.motion is not None or outcome.new_objects or outcome.blocks or not outcome.uncertain
-        if done or samples * 2 > options.max_samples or time.perf_counter() >= deadline:
-            return outcome
-        samples *= 2
-        say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
+    def refine(self, skeleton: tuple[GroundAction, ...], task: CompiledTask, forbidden: frozenset[str]) -> RefineOutcome:
+        """Refine one skeleton, as PDDLStream's adaptive algorithm: a failure with nothing to blame
+        that came from sampling or planning time (not geometry) is retried with more samples before
+        the skeleton's motions are given up."""
+        options, stats = self.options, self.stats
+        samples = self.samples
+        while True:
+            outcome = refine(
+                skeleton, task, self.problem, self.planner, forbidden,
+                RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
+                              seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=self.deadline,
+                              last=samples * 2 > options.max_samples),
+                cache=self.motion_cache,
+            )
+            stats.motion_calls += outcome.motion_calls
+            stats.ompl_calls += outcome.ompl_calls
+            stats.time_mid += outcome.time_mid
+            stats.time_low += outcome.time_low
+            stats.time_refine += outcome.time_total
+            done = outcome.motion is not None or outcome.new_objects or outcome.blocks or outcome.no_pose or not outcome.uncertain
+            if done or samples * 2 > options.max_samples or time.perf_counter() >= self.deadline:
+                return outcome
+            samples *= 2
+            self.say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
 
+    def take(self, learnt: Learnt) -> None:
+        self.stats.objects_added.extend(sorted(learnt.feedback.objects))
+        self.stats.facts_learnt = add_counts(self.stats.facts_learnt, learnt)
+        self.proofs |= learnt.proofs
+        self.feedback = self.feedback.merge(learnt.feedback)
 
-def _learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: str, encoding: str, stats: _Stats) -> Feedback | None:
-    """New facts for the next task, or None when the motion level taught nothing new."""
-    add: frozenset[str] = frozenset()
-    if mode == "incremental":
-        add = outcome.new_objects - set(task.objects) - feedback.objects
-    allowed = set(task.objects) | add  # a Blocks fact brings its object into the task
-    # Free space is the same in both directions at one step, so a hazard that blocks q1 -> q2
-    # blocks q2 -> q1 too.
-    blocks = {(o, a, b) for o, a, b in outcome.blocks if o in allowed}
-    blocks = (blocks | {(o, b, a) for o, a, b in blocks}) - feedback.blocks
-    failed = outcome.failed_motions
-    if mode != "incremental" and encoding == "relaxed":
-        # Objects may not join the task: a motion they block is simply not available.
-        failed = failed | outcome.blocked_outside
-    failed = failed - feedback.failed_motions
-    if not (add or blocks or failed):
+    def stuck(self, task: CompiledTask, ended: _Exhausted) -> SolveResult | None:
+        """A task whose skeletons taught nothing new. Proved unsolvable (its first call, or every
+        skeleton failing on geometry): infeasible. Otherwise no object joins that the motion level
+        did not name: the next task tries more skeletons, with more samples per pose."""
+        if ended.unsolvable and not ended.uncertain:
+            why = self.stats.failures[-1] if self.stats.failures and ended.tried else "the task planner proved the task unsolvable"
+            return self.finish("infeasible", f"no plan: {why}", why=[learnt_facts(self.feedback, task, self.proofs, f"no plan: {why}")])
+        if time.perf_counter() >= self.deadline:
+            return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
+        self.max_skeletons *= 2
+        self.samples = min(self.samples * 2, self.options.max_samples)
+        self.say(f"no progress: {self.max_skeletons} skeletons per task, {self.samples} samples per pose")
         return None
-    stats.objects_added.extend(sorted(add))
-    return feedback.merge(Feedback(objects=add, blocks=frozenset(blocks), failed_motions=failed))
+
+
+@dataclass(frozen=True)
+class _Exhausted:
+    """How a task's skeletons ended without a plan or new facts."""
+
+    tried: int = 0  # skeletons refined
+    unsolvable: bool = False  # the task planner found no (further) skeleton
+    uncertain: bool = False  # some failure came from sampling, time or the task planner giving up

@@ -1,0 +1,230 @@
+"""What the solver learns from a failed refinement: the most general facts that are still sound.
+
+A failure is one move between two sampled poses, but what made it fail usually holds for a whole
+class of moves, and learning one pose pair per skeleton took dozens of skeletons (kitti `Safe`
+goals, far-object city retrievals). So each failure becomes a class:
+- a pose with no free spot: dead for every move into it when fixed obstacles cover it, or closed
+  to every move into it until the movable / suspicious objects covering it are moved / inspected
+  (`Feedback.dead_poses`, `Feedback.pose_blockers`; the refinement finds them);
+- a move between poses in different components of the free space with only the fixed obstacles
+  (every movable object moved, every suspicious one inspected) fails for every pose pair across
+  those components (`MotionFailed`, or no `Motion` fact), and is a proof;
+- an object that blocks one move blocks every pose pair of the task that it alone separates:
+  connected with only the fixed obstacles, cut off with the object added (`Blocks`).
+Both tests are one labelling of the free-piece graph's components per obstacle set (the fixed
+one, and the fixed one plus each blamed object), not one motion query per pose pair.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import shapely
+from shapely.geometry import Point
+from shapely.geometry.base import BaseGeometry
+
+from sgplan.compile import CompiledTask, Feedback, PoseSymbol
+from sgplan.motion.blocking import FreeComponents, separated
+from sgplan.motion.freespace import hazard_obstacles, object_obstacle, scene_obstacles
+from sgplan.motion.streams import PoseCover, pose_region
+from sgplan.problem import Problem
+from sgplan.solve.explain import Blocked, NoPose, UnsolvableTask
+from sgplan.solve.refine import RefineOutcome
+
+Pair = tuple[str, str]
+
+
+@dataclass
+class Classes:
+    """The free space of one solve with only the fixed obstacles (key None), and with each blamed
+    object added, split into connected parts; built on first use and kept for later failures."""
+
+    problem: Problem
+    graphs: dict[str | None, FreeComponents] = field(default_factory=dict)
+    regions: dict[tuple, BaseGeometry | None] = field(default_factory=dict)
+
+    def graph(self, obj: str | None) -> FreeComponents:
+        got = self.graphs.get(obj)
+        if got is None:
+            p = self.problem
+            if obj is None:
+                movable = set(p.movable)
+                fixed = [o for o in scene_obstacles(p.scene, p.robot) if o.id not in movable]
+                ground = shapely.union_all([pl.polygon for pl in p.scene.places if pl.traversable])
+                got = FreeComponents.of(ground, fixed)
+            else:
+                own = object_obstacle(p.scene.object(obj), p.robot) if obj in p.movable else None
+                hz = hazard_obstacles(p.scene, {obj: p.suspicious[obj]}) if obj in p.suspicious else []
+                got = self.graph(None).minus([*([own] if own else []), *hz])
+            self.graphs[obj] = got
+        return got
+
+    def region(self, sym: PoseSymbol) -> BaseGeometry | None:
+        key = (sym.kind, sym.place, sym.object)
+        if key not in self.regions:
+            p = self.problem
+            radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
+            start = Point(p.robot.start_xy) if sym.kind == "start" else None
+            self.regions[key] = start or pose_region(p.scene, p.robot, sym.kind, sym.place, sym.object, radius)
+        return self.regions[key]
+
+    def labels(self, task: CompiledTask, obj: str | None) -> dict[str, frozenset[int]]:
+        """Per pose of the task, the parts its region meets (empty: none free)."""
+        g = self.graph(obj)
+        out: dict[str, frozenset[int]] = {}
+        for name, sym in task.poses.items():
+            reg = self.region(sym)
+            out[name] = frozenset() if reg is None or reg.is_empty else g.of_region(reg)
+        return out
+
+
+def failed_classes(classes: Classes, task: CompiledTask, failed: frozenset[Pair]) -> tuple[set[Pair], set[Pair]]:
+    """(every pose pair that a failed move proves impossible, the failed moves that are proofs):
+    a failed move whose poses lie in different fixed parts extends to all pairs across."""
+    if not failed:
+        return set(failed), set()
+    cut = separated(classes.labels(task, None))
+    proofs = {pair for pair in failed if pair in cut}
+    return (set(failed) | cut) if proofs else set(failed), proofs
+
+
+def block_classes(classes: Classes, task: CompiledTask, blocks: set[tuple[str, str, str]]) -> set[tuple[str, str, str]]:
+    """The Blocks facts plus, for each blamed object, every pose pair it alone separates."""
+    out = set(blocks)
+    if blocks:
+        fixed = classes.labels(task, None)
+        for o in sorted({b[0] for b in blocks}):
+            out |= {(o, a, b) for a, b in separated(classes.labels(task, o), fixed)}
+    return out
+
+
+@dataclass(frozen=True)
+class Learnt:
+    feedback: Feedback  # the new facts only
+    proofs: frozenset[Pair]  # failed moves shown impossible with every movable / suspicious object out of the way
+
+    def counts(self) -> dict[str, int]:
+        f = self.feedback
+        return {"objects": len(f.objects), "blocks": len(f.blocks), "motion_failed": len(f.failed_motions),
+                "no_pose": len(f.dead_poses), "pose_blocked": len(f.pose_blockers)}
+
+
+def learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: str, classes: Classes) -> Learnt | None:
+    """New facts for the next task, or None when the motion level taught nothing new."""
+    add: frozenset[str] = frozenset()
+    if mode == "incremental":
+        add = outcome.new_objects - set(task.objects) - feedback.objects
+    allowed = set(task.objects) | add  # a Blocks fact brings its object into the task
+    # Free space is the same in both directions at one step, so a hazard that blocks q1 -> q2
+    # blocks q2 -> q1 too.
+    blocks = {(o, a, b) for o, a, b in outcome.blocks if o in allowed}
+    blocks = block_classes(classes, task, blocks | {(o, b, a) for o, a, b in blocks}) - feedback.blocks
+    failed = outcome.failed_motions
+    if mode != "incremental":
+        # Objects may not join the task: a motion they block is simply not available.
+        failed = failed | outcome.blocked_outside
+    failed, proofs = failed_classes(classes, task, failed)
+    failed -= feedback.failed_motions
+    # An object that may not join the task leaves the pose it occupies dead for this task.
+    pose_blockers = {(o, q) for o, q in outcome.pose_blockers if o in allowed} - feedback.pose_blockers
+    dead = (outcome.dead_poses | {q for o, q in outcome.pose_blockers if o not in allowed}) - feedback.dead_poses
+    if not (add or blocks or failed or dead or pose_blockers):
+        return None
+    new = Feedback(objects=add, blocks=frozenset(blocks), failed_motions=frozenset(failed), dead_poses=frozenset(dead),
+                   pose_blockers=frozenset(pose_blockers))
+    return Learnt(new, frozenset(proofs))
+
+
+def add_counts(total: Mapping[str, int], learnt: Learnt) -> dict[str, int]:
+    out = dict(total)
+    for kind, n in learnt.counts().items():
+        if n:
+            out[kind] = out.get(kind, 0) + n
+    return out
+
+
+# --- reasons for a plan that is not solved ------------------------------------------------------
+def pose_place(problem: Problem, sym: PoseSymbol) -> str:
+    """The scene place a pose is about: its own, or where the object it serves stands."""
+    if sym.kind == "start":
+        return problem.start_place.id
+    if sym.place is not None:
+        return sym.place
+    assert sym.object is not None
+    xy = problem.scene.object(sym.object).xy
+    here = problem.scene.place_at(*xy) or min(problem.scene.places, key=lambda p: p.polygon.distance(Point(xy)))
+    return here.id
+
+
+def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, PoseCover]) -> list[NoPose]:
+    out = []
+    for name, cover in sorted(covers.items()):
+        sym = task.poses.get(name)
+        if sym is None:
+            continue
+        who = f"object {sym.object}" if sym.kind == "put" else "the robot"
+        what = "fixed obstacles occupy it" if cover.dead else f"{', '.join(sorted(cover.blockers))} occupy it until moved or inspected"
+        if cover.sampled:
+            what = "none found at the largest sample count"
+        others = tuple(o for o in cover.objects if o != sym.object)
+        out.append(NoPose(pose_place(problem, sym), sym.object if sym.kind == "put" else None, others, cover.mesh,
+                          f"no free spot for {who} ({sym.kind} pose): {what}"))
+    return out
+
+
+def blocked_reasons(classes: Classes, task: CompiledTask, proofs: set[Pair]) -> list[Blocked]:
+    """One reason per proved move (one direction): the places where the free space of its
+    source ends, along a shortest place-graph path to its target."""
+    p = classes.problem
+    out = []
+    for a, b in sorted(proofs):
+        if (b, a) in proofs and b < a:
+            continue
+        sa, sb = task.poses[a], task.poses[b]
+        src, dst = pose_place(p, sa), pose_place(p, sb)
+        out.append(Blocked(src, dst, _free_space_ends(classes, sa, src, dst),
+                           message=f"no trajectory from {src} to {dst} with every movable object moved and every suspicious one inspected"))
+    return out
+
+
+def _free_space_ends(classes: Classes, sym: PoseSymbol, src: str, dst: str) -> tuple[str, ...]:
+    import networkx as nx  # lazily: `sgplan solve` without a failure never needs it
+
+    scene, fixed = classes.problem.scene, classes.graph(None)
+    reg = classes.region(sym)
+    mine = fixed.of_region(reg) if reg is not None and not reg.is_empty else frozenset()
+    trav = scene.graph.subgraph(pl.id for pl in scene.places if pl.traversable)
+    try:
+        path = nx.shortest_path(trav, src, dst)
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return (src, dst)
+    for prev, here in zip(path, path[1:]):
+        if not fixed.of_region(scene.place(here).polygon) & mine:
+            return (prev, here)
+    return (src, dst)
+
+
+def _pose_words(task: CompiledTask, name: str) -> str:
+    sym = task.poses.get(name.lower())
+    if sym is None or sym.kind == "start":
+        return "start" if sym is not None else name
+    return sym.place if sym.kind == "place" and sym.place else f"{sym.kind}:{sym.object}" + (f"@{sym.place}" if sym.kind == "put" else "")
+
+
+def learnt_facts(feedback: Feedback, task: CompiledTask, proofs: set[Pair], message: str) -> UnsolvableTask:
+    """The task planner found no plan for the task that `feedback` made: the learnt facts in scene
+    ids (a class of moves as the one move that proved it), the objects and places they name."""
+    w = lambda q: _pose_words(task, q)  # noqa: E731
+    facts = [f"(NoPose {w(q)})" for q in sorted(feedback.dead_poses)]
+    facts += [f"(Occupies {o} {w(q)})" for o, q in sorted(feedback.pose_blockers)]
+    facts += [f"(MotionFailed {w(a)} {w(b)})" for a, b in sorted(proofs) if a < b or (b, a) not in proofs]
+    single = sorted(feedback.failed_motions)
+    if not proofs:  # no class: the single failed moves are the facts
+        facts += [f"(MotionFailed {w(a)} {w(b)})" for a, b in single[:20]]
+    blockers = sorted({o for o, _a, _b in feedback.blocks})
+    facts += [f"(Blocks {o} ...: {sum(1 for b in feedback.blocks if b[0] == o)} pose pairs)" for o in blockers]
+    objects = sorted(feedback.objects | set(blockers) | {o for o, _q in feedback.pose_blockers})
+    poses = {q for m in [*proofs, *single[:20]] for q in m} | set(feedback.dead_poses) | {q for _o, q in feedback.pose_blockers}
+    places = sorted({p.place for q in poses if (p := task.poses.get(q.lower())) is not None and p.place is not None})
+    return UnsolvableTask(tuple(facts), tuple(objects), tuple(places), message)
