@@ -1,0 +1,104 @@
+"""When no plan exists the solver says so fast and says why: classes learnt from each failure,
+no all-objects fallback, and an explanation on every plan that is not solved. Real Fast Downward,
+real scenes (tests/data/real), plans checked by the verifier."""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import pytest
+
+from sgplan.bench.realcases import clear_start, retrieval_cases, retrieval_problem, standing_objects
+from sgplan.load import load_any
+from sgplan.motion import SceneContext
+from sgplan.problem import Problem, Robot
+from sgplan.solve import SolveOptions, solve
+from sgplan.task import TaskPlanner
+from sgplan.verify import verify_plan
+
+import scenes
+
+REAL = Path(__file__).resolve().parent / "data" / "real"
+SCENES = {"b45": "b45_mesh_places.json", "mp3d": "mp3d_x8F5xyUWy9e_places3d.json", "apartment": "uhumans_apartment_places3d.json"}
+
+
+def _scene(name: str):  # type: ignore[no-untyped-def]
+    return load_any(REAL / SCENES[name])[0]
+
+
+def test_an_unreachable_object_is_infeasible_fast_with_a_blocked_move_and_no_object_added() -> None:
+    # The issue's case: every standing object movable; O252 stands where the start's free space
+    # does not reach. The old solver put all 41 movable objects into the task and timed out.
+    scene = _scene("mp3d")
+    xy = clear_start(scene, Robot(start=(0.0, 0.0, 0.0), radius=0.2), random.Random(0))
+    p = Problem(scene=scene, robot=Robot(start=(xy[0], xy[1], 0.0), radius=0.2), goal="(ObjectAtPlace O252 p8899)",
+                domain="retrieval", movable=standing_objects(scene))
+    plan = solve(p, SolveOptions(time_limit=30)).plan
+    assert plan.status == "infeasible"
+    assert plan.stats["time_total"] < 20 and plan.stats["objects_added"] == []
+    kinds = {r.kind: r for r in plan.explanation}
+    assert "unsolvable_task" in kinds and "blocked" in kinds
+    assert kinds["blocked"].source == p.start_place.id and kinds["blocked"].target == scene.place_at(*scene.object("O252").xy).id
+    # independent check: with every object out of the way, no place path joins the two places
+    assert kinds["blocked"].target not in scene.reachable(p.start_place.id)
+
+
+def test_a_hazard_that_closes_a_road_blocks_every_pose_pair_it_separates_at_once() -> None:
+    # C0 C1 C2 C3 in a row, the barrel's hazard closes C1: one failure teaches that the barrel
+    # blocks every move from the start side to C2 and to C3 (learning one pair at a time took
+    # 7 skeletons here).
+    scene = scenes.grid_scene(4, 1, cell=2.0, pid=lambda i, j: f"C{i}_{j}", objects={"Barrel": (3.0, 1.0, 0.2)})
+    p = Problem(scene=scene, robot=Robot(start=(1.0, 1.0, 0.0)), goal="(and (VisitedPlace C2_0) (VisitedPlace C3_0))",
+                suspicious={"Barrel": 1.5})
+    plan = solve(p, SolveOptions(time_limit=60)).plan
+    assert plan.status == "solved" and verify_plan(plan, p).valid
+    assert plan.stats["facts_learnt"]["blocks"] >= 4  # start -> C2, C3 and back, at least
+    assert plan.stats["skeletons_tried"] <= 4
+
+
+def test_a_put_pose_that_a_fixed_object_fills_is_dead_for_every_move_into_it() -> None:
+    # C0 C1 C2 in a row; the fixed pillar leaves no spot in C2 for the box (1.3 m + 0.2 m from
+    # its centre reaches every corner of the 2 m cell): one failure, then the proof.
+    scene = scenes.grid_scene(3, 1, cell=2.0, pid=lambda i, j: f"C{i}_{j}", objects={"Box": (1.0, 1.5, 0.2), "Pillar": (5.0, 1.0, 1.3)})
+    p = Problem(scene=scene, robot=Robot(start=(1.0, 0.6, 0.0), radius=0.2), goal="(ObjectAtPlace Box C2_0)",
+                domain="retrieval", movable=("Box",))
+    plan = solve(p, SolveOptions(time_limit=60)).plan
+    assert plan.status == "infeasible" and plan.stats["skeletons_tried"] == 1
+    no_pose = [r for r in plan.explanation if r.kind == "no_pose"]
+    assert [(r.place, r.object, r.objects) for r in no_pose] == [("C2_0", "Box", ("Pillar",))]
+    assert plan.stats["facts_learnt"] == {"no_pose": 1}
+
+
+def _decided(name: str, n: int, direct_limit: float = 0.0) -> None:
+    scene = _scene(name)
+    cases = retrieval_cases(scene, n, 0)
+    context = SceneContext(scene, retrieval_problem(scene, cases[0]).robot)
+    statuses = []
+    with TaskPlanner() as planner:
+        for case in cases:
+            p = retrieval_problem(scene, case)
+            plan = solve(p, SolveOptions(time_limit=30), task_planner=planner, context=context).plan
+            statuses.append(plan.status)
+            if plan.status == "solved":
+                v = verify_plan(plan, p)
+                assert v.valid, f"{p.name}: {v.violation}"
+            else:
+                assert plan.explanation, p.name
+            if plan.status == "infeasible" and direct_limit:
+                direct = solve(p, SolveOptions(encoding="direct", time_limit=direct_limit, planner_time_limit=direct_limit),
+                               task_planner=planner, context=context).plan
+                assert direct.status != "solved", f"{p.name}: infeasible, but the direct encoding solved it"
+    undecided = sum(s not in ("solved", "infeasible") for s in statuses)
+    assert undecided <= len(statuses) // 30, statuses  # at least 29 of 30 (97% of the three scenes' 90)
+
+
+@pytest.mark.parametrize("name", ["b45", "mp3d", "apartment"])
+def test_sampled_real_retrieval_goals_are_decided_explained_and_valid(name: str) -> None:
+    _decided(name, 3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["b45", "mp3d", "apartment"])
+def test_thirty_real_retrieval_goals_are_decided_and_no_infeasible_one_has_a_direct_plan(name: str) -> None:
+    _decided(name, 30, direct_limit=120.0)
