@@ -146,12 +146,31 @@ def _pose_words(task: CompiledTask, name: str) -> str:
     return f"{p.kind} {p.object}" + (f" in {p.place}" if p.kind == "put" else "")
 
 
-def learnt_facts(feedback: Feedback, task: CompiledTask, message: str) -> UnsolvableTask:
+MAX_FACTS = 20  # single facts listed per kind; the rest are counted
+
+
+def _listed(facts: list[str], what: str) -> list[str]:
+    return facts if len(facts) <= MAX_FACTS else [*facts[:MAX_FACTS], f"... and {len(facts) - MAX_FACTS} more {what}"]
+
+
+def learnt_facts(feedback: Feedback, task: CompiledTask, message: str, proofs: Collection[tuple[str, str]] = ()) -> UnsolvableTask:
     """The task planner found no plan for the task that `feedback` made: the learnt facts in
-    scene ids, the objects they and the task's extra objects name, and the places of the poses."""
-    poses = {q for _o, a, b in feedback.blocks for q in (a, b)} | {q for m in feedback.failed_motions for q in m}
-    facts = [f"{o} blocks {_pose_words(task, a)} -> {_pose_words(task, b)}" for o, a, b in sorted(feedback.blocks)]
-    facts += [f"no motion {_pose_words(task, a)} -> {_pose_words(task, b)}" for a, b in sorted(feedback.failed_motions)]
-    objects = sorted(feedback.objects | {o for o, _a, _b in feedback.blocks})
+    scene ids, the objects they and the task's extra objects name, and the places of the poses.
+    A class of failed motions (`proofs`: the moves shown impossible with only the fixed
+    obstacles, each standing for every pose pair across the same parts of free space) is given
+    as the move that proved it; a blocker's class as its count."""
+    w = lambda q: _pose_words(task, q)  # noqa: E731
+    facts = [f"no free spot at {w(q)}" for q in sorted(feedback.dead_poses)]
+    facts += [f"{o} occupies {w(q)}" for o, q in sorted(feedback.pose_blockers)]
+    shown = sorted((a, b) for a, b in proofs if a < b or (b, a) not in proofs)
+    facts += [f"no motion {w(a)} -> {w(b)}, nor between any poses on the two sides" for a, b in shown]
+    if not proofs:
+        facts += _listed([f"no motion {w(a)} -> {w(b)}" for a, b in sorted(feedback.failed_motions)], "failed motions")
+    for o in sorted({o for o, _a, _b in feedback.blocks}):
+        mine = sorted((a, b) for oo, a, b in feedback.blocks if oo == o)
+        facts += _listed([f"{o} blocks {w(a)} -> {w(b)}" for a, b in mine], f"pose pairs {o} blocks")
+    objects = sorted(feedback.objects | {o for o, _a, _b in feedback.blocks} | {o for o, _q in feedback.pose_blockers})
+    poses = {q for _o, a, b in feedback.blocks for q in (a, b)} | {q for m in (*shown, *feedback.failed_motions) for q in m}
+    poses |= set(feedback.dead_poses) | {q for _o, q in feedback.pose_blockers}
     places = sorted({p.place for q in poses if (p := task.poses.get(q.lower())) is not None and p.place is not None})
     return UnsolvableTask(tuple(facts), tuple(objects), tuple(places), message)

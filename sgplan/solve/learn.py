@@ -29,7 +29,7 @@ from sgplan.motion.blocking import FreeComponents, separated
 from sgplan.motion.freespace import hazard_obstacles, object_obstacle, scene_obstacles
 from sgplan.motion.streams import PoseCover, pose_region
 from sgplan.problem import Problem
-from sgplan.solve.explain import Blocked, NoPose, UnsolvableTask
+from sgplan.solve.explain import Blocked, NoPose
 from sgplan.solve.refine import RefineOutcome
 
 Pair = tuple[str, str]
@@ -173,9 +173,11 @@ def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, P
     return out
 
 
-def blocked_reasons(classes: Classes, task: CompiledTask, proofs: set[Pair]) -> list[Blocked]:
+def blocked_reasons(classes: Classes, task: CompiledTask, proofs: set[Pair],
+                    ends: Mapping[Pair, tuple[tuple[float, float], tuple[float, float]]] = {}) -> list[Blocked]:
     """One reason per proved move (one direction): the places where the free space of its
-    source ends, along a shortest place-graph path to its target."""
+    source ends, along a shortest place-graph path to its target; `ends`: the end points of the
+    move's last query, where known."""
     p = classes.problem
     out = []
     for a, b in sorted(proofs):
@@ -183,7 +185,7 @@ def blocked_reasons(classes: Classes, task: CompiledTask, proofs: set[Pair]) -> 
             continue
         sa, sb = task.poses[a], task.poses[b]
         src, dst = pose_place(p, sa), pose_place(p, sb)
-        out.append(Blocked(src, dst, _free_space_ends(classes, sa, src, dst),
+        out.append(Blocked(src, dst, _free_space_ends(classes, sa, src, dst), ends.get((a, b), tuple(reversed(ends.get((b, a), ())))),
                            message=f"no trajectory from {src} to {dst} with every movable object moved and every suspicious one inspected"))
     return out
 
@@ -204,27 +206,3 @@ def _free_space_ends(classes: Classes, sym: PoseSymbol, src: str, dst: str) -> t
             return (prev, here)
     return (src, dst)
 
-
-def _pose_words(task: CompiledTask, name: str) -> str:
-    sym = task.poses.get(name.lower())
-    if sym is None or sym.kind == "start":
-        return "start" if sym is not None else name
-    return sym.place if sym.kind == "place" and sym.place else f"{sym.kind}:{sym.object}" + (f"@{sym.place}" if sym.kind == "put" else "")
-
-
-def learnt_facts(feedback: Feedback, task: CompiledTask, proofs: set[Pair], message: str) -> UnsolvableTask:
-    """The task planner found no plan for the task that `feedback` made: the learnt facts in scene
-    ids (a class of moves as the one move that proved it), the objects and places they name."""
-    w = lambda q: _pose_words(task, q)  # noqa: E731
-    facts = [f"(NoPose {w(q)})" for q in sorted(feedback.dead_poses)]
-    facts += [f"(Occupies {o} {w(q)})" for o, q in sorted(feedback.pose_blockers)]
-    facts += [f"(MotionFailed {w(a)} {w(b)})" for a, b in sorted(proofs) if a < b or (b, a) not in proofs]
-    single = sorted(feedback.failed_motions)
-    if not proofs:  # no class: the single failed moves are the facts
-        facts += [f"(MotionFailed {w(a)} {w(b)})" for a, b in single[:20]]
-    blockers = sorted({o for o, _a, _b in feedback.blocks})
-    facts += [f"(Blocks {o} ...: {sum(1 for b in feedback.blocks if b[0] == o)} pose pairs)" for o in blockers]
-    objects = sorted(feedback.objects | set(blockers) | {o for o, _q in feedback.pose_blockers})
-    poses = {q for m in [*proofs, *single[:20]] for q in m} | set(feedback.dead_poses) | {q for _o, q in feedback.pose_blockers}
-    places = sorted({p.place for q in poses if (p := task.poses.get(q.lower())) is not None and p.place is not None})
-    return UnsolvableTask(tuple(facts), tuple(objects), tuple(places), message)

@@ -59,6 +59,7 @@ class RefineOutcome:
     dead_poses: frozenset[str]  # poses no spot of which is free with only the fixed obstacles
     pose_blockers: frozenset[tuple[str, str]]  # (object, pose): it occupies every spot of the pose
     no_pose: tuple[tuple[str, PoseCover], ...]  # (pose, what covers it) for the two above
+    failed_ends: tuple[tuple[tuple[str, str], tuple[XY, XY]], ...]  # a failed motion's last query's end points
     uncertain: bool  # a failure came from sampling or the motion planner's time, not geometry
     reason: str
     motion_calls: int
@@ -130,6 +131,7 @@ class _Refiner:
     failed: set[tuple[str, str]] = field(default_factory=set)
     outside: set[tuple[str, str]] = field(default_factory=set)  # motions blocked by objects not in the task
     no_pose: dict[str, PoseCover] = field(default_factory=dict)
+    ends: dict[tuple[str, str], tuple[XY, XY]] = field(default_factory=dict)  # a failed motion's last query
     calls: int = 0
     ompl_calls: int = 0
     time_mid: float = 0.0
@@ -316,6 +318,7 @@ class _Refiner:
                 self.outside.add((q1, q2))
         if not move.blockers:
             self.failed.add((q1, q2))
+            self.ends[(q1, q2)] = (move.here, move.candidates[-1])
         return False
 
     def _cover(self, move: _Move) -> PoseCover | None:
@@ -376,6 +379,7 @@ def refine(
         dead_poses=frozenset(q for q, c in r.no_pose.items() if c.dead),
         pose_blockers=frozenset((o, q) for q, c in r.no_pose.items() for o in c.blockers),
         no_pose=tuple(sorted(r.no_pose.items())),
+        failed_ends=tuple(sorted(r.ends.items())),
         uncertain=r.uncertain,
         reason="" if steps is not None else (r.reason or "refinement budget spent"),
         motion_calls=r.calls,

@@ -24,12 +24,13 @@ from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.reachability import reachable_goal
 from sgplan.motion.streams import PoseCover
-from sgplan.solve.explain import Reason, Timeout
-from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, learnt_facts, no_pose_reasons
+from sgplan.solve.explain import Reason, Timeout, learnt_facts
+from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, no_pose_reasons
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons
 from sgplan.verify import start_visits, verify_plan
 
+XY = tuple[float, float]
 OBJECT_MODES = ("incremental", "all", "goal")
 Progress = Callable[[str], None]
 
@@ -202,6 +203,7 @@ class _Run:
     classes: Classes | None = None
     proofs: set[tuple[str, str]] = field(default_factory=set)  # moves shown impossible with only fixed obstacles
     covers: dict[str, PoseCover] = field(default_factory=dict)  # poses without a free spot, and why
+    ends: dict[tuple[str, str], tuple[XY, XY]] = field(default_factory=dict)  # failed moves' end points
     max_skeletons: int = 0  # per task, grown when a task's skeletons taught nothing
     doing: str = "checking the goal before planning"  # what a time-out reports
     samples: int = 0
@@ -230,7 +232,7 @@ class _Run:
         """What the motion level proved: poses without a free spot, moves without a trajectory."""
         if self.task is None or self.classes is None:
             return []
-        return [*no_pose_reasons(self.problem, self.task, self.covers), *blocked_reasons(self.classes, self.task, self.proofs)]
+        return [*no_pose_reasons(self.problem, self.task, self.covers), *blocked_reasons(self.classes, self.task, self.proofs, self.ends)]
 
     def timeout(self, message: str) -> SolveResult:
         return self.finish("timeout", message, why=[Timeout(self.doing, objects=self.task.objects if self.task else (), message=message)])
@@ -326,6 +328,7 @@ class _Run:
             return True
         stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")
         self.covers.update(outcome.no_pose)
+        self.ends.update(outcome.failed_ends)
         assert self.classes is not None
         learnt = learn(self.feedback, outcome, task, self.mode, self.classes)
         return outcome.uncertain if learnt is None else learnt
@@ -367,7 +370,7 @@ class _Run:
         did not name: the next task tries more skeletons, with more samples per pose."""
         if ended.unsolvable and not ended.uncertain:
             why = self.stats.failures[-1] if self.stats.failures and ended.tried else "the task planner proved the task unsolvable"
-            return self.finish("infeasible", f"no plan: {why}", why=[learnt_facts(self.feedback, task, self.proofs, f"no plan: {why}")])
+            return self.finish("infeasible", f"no plan: {why}", why=[learnt_facts(self.feedback, task, f"no plan: {why}", self.proofs)])
         if time.perf_counter() >= self.deadline:
             return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
         self.max_skeletons *= 2
