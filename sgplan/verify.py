@@ -111,12 +111,16 @@ class _Geometry:
         for i in cand:  # the common case: the segment lies inside one place
             if self.polys[i].covers(geom):
                 return 0.0
-        u = self.union(cand)
         if isinstance(geom, Point):
-            return float(u.distance(geom))
-        if u.covers(geom):
-            return 0.0
-        return float(geom.difference(u).length)
+            return float(self.union(cand).distance(geom))
+        # Cut the places out of the segment one by one: line-polygon overlays, not a union of
+        # the polygons (1,100 such unions took 1.7 s on a kitti 100x100 route).
+        rest = geom
+        for g in self.polys[cand].tolist():
+            rest = rest.difference(g)
+            if rest.is_empty:
+                return 0.0
+        return float(rest.length)
 
     def covered(self, geom: BaseGeometry) -> bool:
         """Is the point/area `geom` inside traversable space, up to the tolerance?"""
@@ -130,30 +134,36 @@ class _Geometry:
         return u.covers(geom) or float(geom.difference(u).area) <= self.tol * max(1.0, geom.length)
 
     # --- visits ------------------------------------------------------------------------
-    def deep(self, i: int) -> BaseGeometry:
-        """The polygon shrunk by the tolerance: entering it means entering the interior."""
-        g = self._deep.get(i)
-        if g is None:
-            g = _deep_polygon(self.polys[i], self.tol)
-            shapely.prepare(g)
-            self._deep[i] = g
-        return g
+    def deep_all(self, idx: np.ndarray) -> np.ndarray:
+        """`deep` of each place index, the missing ones shrunk in one vectorised call."""
+        need = sorted({int(i) for i in idx.tolist()} - self._deep.keys())
+        if need:
+            shrunk = _deep_polygons(self.polys[need], self.tol)
+            shapely.prepare(shrunk)
+            self._deep.update(zip(need, shrunk.tolist()))
+        return np.array([self._deep[i] for i in idx.tolist()], dtype=object)
 
-    def entered(self, geom: BaseGeometry, cand: Sequence[int]) -> list[tuple[float, int]]:
-        """(distance along geom of first entry, place index) of places whose interior geom enters."""
-        out: list[tuple[float, int]] = []
-        start = Point(geom.coords[0])
-        for i in cand:
-            i = int(i)
-            # interior(place) ∩ interior(geom) non-empty; for a point its interior is itself
-            if not shapely.relate_pattern(self.polys[i], geom, "T********"):
-                continue
-            d = self.deep(i)
-            if not shapely.relate_pattern(d, geom, "T********"):
-                continue
-            inter = geom.intersection(d)
-            out.append((0.0 if inter.is_empty else float(start.distance(inter)), i))
-        return out
+    def entries(self, segs: np.ndarray, seg_i: np.ndarray, place_i: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Of the (segment, place) pairs, those where the segment enters the place's interior
+        (by more than the tolerance), with the distance along the segment of the first entry."""
+        # interior(place) ∩ interior(geom) non-empty; for a point its interior is itself
+        m = shapely.relate_pattern(self.polys[place_i], segs[seg_i], "T********")
+        seg_i, place_i = seg_i[m], place_i[m]
+        deep = self.deep_all(place_i)
+        m = shapely.relate_pattern(deep, segs[seg_i], "T********")
+        seg_i, place_i, deep = seg_i[m], place_i[m], deep[m]
+        inter = shapely.intersection(segs[seg_i], deep)
+        starts = shapely.points(np.array([g.coords[0] for g in segs.tolist()], dtype=float).reshape(-1, 2))
+        d = np.where(shapely.is_empty(inter), 0.0, shapely.distance(starts[seg_i], inter))
+        return seg_i, place_i, d
+
+
+def _deep_polygons(polys: np.ndarray, tol: float) -> np.ndarray:
+    """`_deep_polygon` of each polygon, in one GEOS call."""
+    if tol <= 0:
+        return polys.copy()
+    g = shapely.buffer(polys, -tol, quad_segs=16)  # Polygon.buffer's default, as _deep_polygon's
+    return np.where(shapely.is_empty(g), polys, g)
 
 
 def _deep_polygon(poly: BaseGeometry, tol: float) -> BaseGeometry:
@@ -186,17 +196,18 @@ def visited_places(scene: SceneGraph, path: Sequence[XY], *, tolerance: float = 
 
 
 def _visit_order(geo: _Geometry, segs: list[BaseGeometry], already: set[int]) -> list[int]:
+    if not segs:
+        return []
+    arr = np.array(segs, dtype=object)
+    seg_i, place_i = geo.tree.query(arr, predicate="intersects")
+    fresh = ~np.isin(place_i, np.fromiter(already, dtype=np.int64, count=len(already)))
+    seg_i, place_i, d = geo.entries(arr, seg_i[fresh], place_i[fresh])
     order: list[int] = []
     seen = set(already)
-    if not segs:
-        return order
-    seg_i, place_i = geo.tree.query(np.array(segs, dtype=object), predicate="intersects")
-    by_seg: dict[int, list[int]] = {}
-    for s, p in zip(seg_i.tolist(), place_i.tolist()):
-        by_seg.setdefault(s, []).append(p)
-    for s in sorted(by_seg):
-        cand = [p for p in by_seg[s] if p not in seen]
-        for _, p in sorted(geo.entered(segs[s], cand)):
+    # segment by segment, each segment's places by distance of entry (then index)
+    for k in np.lexsort((place_i, d, seg_i)).tolist():
+        p = int(place_i[k])
+        if p not in seen:
             seen.add(p)
             order.append(p)
     return order
@@ -282,7 +293,13 @@ class _Replay:
         for s, p in zip(seg_i.tolist(), place_i.tolist()):
             cand.setdefault(s, []).append(p)
         problems: dict[int, str] = {}
+        # The common case, a segment inside one traversable place, for all segments in one call.
+        inside = self.geo.trav[place_i]
+        inside[inside] = shapely.covers(self.geo.polys[place_i[inside]], arr[seg_i[inside]])
+        whole = set(seg_i[inside].tolist())
         for s, g in enumerate(segs):
+            if s in whole:
+                continue
             out = self.geo.outside_length(g, cand.get(s, []))
             if out > self.tol:
                 extra = "" if math.isinf(out) else f" ({out:.3g} m outside)"
