@@ -50,12 +50,8 @@ class _Budget:
 
 
 def _minimise(sets: Iterable[frozenset[Lit]], budget: _Budget) -> Clauses:
-    """Drop complementary sets (tautological clause / contradictory term) and subsumed ones."""
-    uniq: dict[frozenset[Lit], None] = {}
-    for s in sets:
-        if any(lit.negate() in s for lit in s):
-            continue
-        uniq.setdefault(s, None)
+    """Drop repeated and subsumed sets (none is complementary: `_product` drops those)."""
+    uniq: dict[frozenset[Lit], None] = dict.fromkeys(sets)
     by_size = sorted(uniq, key=len)
     kept: list[frozenset[Lit]] = []
     for s in by_size:
@@ -64,6 +60,50 @@ def _minimise(sets: Iterable[frozenset[Lit]], budget: _Budget) -> Clauses:
             kept.append(s)
     order = {s: i for i, s in enumerate(uniq)}
     return tuple(sorted(kept, key=order.__getitem__))
+
+
+def _clash(a: Iterable[Lit], b: frozenset[Lit] | set[Lit]) -> bool:
+    """Whether the union of two non-complementary sets is complementary (a tautological clause,
+    a contradictory term): only a literal of one against the other can be."""
+    return any(lit.negate() in b for lit in a)
+
+
+def _product(parts: list[Clauses], limit: int | None, budget: _Budget) -> Clauses:
+    """The unions of one set from each part (an Or in CNF, an And in DNF), minimised part by
+    part. A union is tested for complementary literals from its smaller side only, and a run of
+    one-set parts met while there is one set grows that set in place: re-testing and copying
+    every literal of every union made an (or ...) of n atoms cost n² (50 s for 2,000 city places).
+    The result is the same, in the same order."""
+    acc: Clauses = (frozenset(),)
+    i = 0
+    while i < len(parts):
+        if len(acc) == 1 and len(parts[i]) == 1:
+            grown, j = _grow(acc[0], parts, i)
+            budget.spend(j - i)
+            if grown is None:  # complementary: no union is left, and none will be
+                return ()
+            acc, i = (grown,), j
+            continue
+        p = parts[i]
+        if limit is not None and len(acc) * len(p) > limit:
+            raise NormalFormTooLarge(f"normal form exceeds {limit} clauses")
+        budget.spend(len(acc) * len(p))
+        acc = _minimise((a | b for a in acc for b in p if not (_clash(b, a) if len(b) <= len(a) else _clash(a, b))), budget)
+        i += 1
+    return acc
+
+
+def _grow(start: frozenset[Lit], parts: list[Clauses], i: int) -> tuple[frozenset[Lit] | None, int]:
+    """`start` united with the one set of each of parts[i:j] (the run of one-set parts), and j;
+    None if the union is complementary."""
+    grown = set(start)
+    j = i
+    while j < len(parts) and len(parts[j]) == 1:
+        if _clash(parts[j][0], grown):
+            return None, j
+        grown.update(parts[j][0])
+        j += 1
+    return frozenset(grown), j
 
 
 def _normal(f: Formula, outer_and: bool, limit: int | None, budget: _Budget) -> Clauses:
@@ -77,12 +117,7 @@ def _normal(f: Formula, outer_and: bool, limit: int | None, budget: _Budget) -> 
     if isinstance(f, And) == outer_and:
         acc = _minimise((s for p in parts for s in p), budget)
     else:
-        acc = (frozenset(),)
-        for p in parts:
-            if limit is not None and len(acc) * len(p) > limit:
-                raise NormalFormTooLarge(f"normal form exceeds {limit} clauses")
-            budget.spend(len(acc) * len(p))
-            acc = _minimise((a | b for a in acc for b in p), budget)
+        acc = _product(parts, limit, budget)
     if limit is not None and len(acc) > limit:
         raise NormalFormTooLarge(f"normal form exceeds {limit} clauses")
     return acc
