@@ -5,6 +5,9 @@ directory is bad input, never a hang); JSON is parsed with bounded nesting and f
 Outputs: `-` is standard output; a symlink is written through to its target; a character device
 or a FIFO (`/dev/null`, `/dev/stdout`) is written straight through; a regular file is replaced
 atomically (temporary file beside it, then rename), so readers never see a partial file.
+The outputs of one command are one set (`write_outputs`): every file is written in full to its
+temporary beside the target and every stream written before any file is renamed, so a failed
+command leaves all its files as they were, never some new beside some old.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import os
 import stat
 import sys
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -167,24 +170,95 @@ def _is_stream(path: Path) -> bool:
     return not stat.S_ISREG(mode)
 
 
+def check_outputs(paths: Iterable[str | Path | None]) -> None:
+    """InputError unless every named output can be a target of one set (see `write_outputs`);
+    commands call this before their work, so a bad name costs no planning. None is skipped."""
+    _resolve([(p, b"") for p in paths if p is not None])
+
+
+def _resolve(outputs: Iterable[tuple[str | Path, bytes]]) -> list[tuple[str, Path | None, bytes]]:
+    """(name, target, data) per output: the target as `output_target`; two names for one
+    target (or two `-`) are bad input: one of them would be lost."""
+    seen: dict[Path | None, str] = {}
+    out = []
+    for path, data in outputs:
+        target = output_target(path)
+        if target in seen:
+            raise InputError(f"{seen[target]!r} and {str(path)!r} name the same output")
+        seen[target] = str(path)
+        out.append((str(path), target, data))
+    return out
+
+
+def write_outputs(outputs: Mapping[str | Path, bytes]) -> None:
+    """Write every output of one command as one set: all or none of the files are replaced.
+
+    First every name is resolved and every target checked (writable name, replaceable file);
+    then every regular file is written in full to a temporary file beside its target; then the
+    streams (`-`, devices, FIFOs: they cannot be staged) are written; only when all of that
+    succeeded are the temporary files renamed into place. A failure at any step removes the
+    temporary files (and any directory made for them) and leaves every existing file as it was;
+    a stream written before the failure stays written.
+    """
+    resolved = _resolve(outputs.items())
+    files = [(t, d) for _n, t, d in resolved if t is not None and not _is_stream(t)]
+    for target, _d in files:
+        _check_replaceable(target)
+    with contextlib.ExitStack() as stack:
+        for parent in sorted({t.parent for t, _d in files}):
+            stack.enter_context(_directory(parent))
+        staged = [(stack.enter_context(_temp_beside(t, d)), t) for t, d in files]
+        for name, target, data in resolved:
+            if target is None or _is_stream(target):
+                _write_stream(name, target, data)
+        for tmp, target in staged:
+            os.replace(tmp, target)
+
+
+def _write_stream(name: str, target: Path | None, data: bytes) -> None:
+    if target is None:
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+        return
+    try:
+        with open(target, "wb") as f:  # /dev/full fails here with ENOSPC, as it should
+            f.write(data)
+    except OSError as e:
+        raise OSError(e.errno, e.strerror, name) from None
+
+
+def _check_replaceable(target: Path) -> None:
+    """InputError or PermissionError for a file `os.replace` would refuse to replace: another
+    user's file in a sticky directory such as /tmp (a directory is refused by `output_target`)."""
+    try:
+        st = os.lstat(target)
+        parent = os.stat(target.parent)
+    except FileNotFoundError:
+        return
+    if parent.st_mode & stat.S_ISVTX and os.geteuid() not in (0, st.st_uid, parent.st_uid):
+        raise PermissionError(errno.EPERM, "cannot replace another user's file in a sticky directory", str(target))
+
+
+@contextlib.contextmanager
+def _directory(path: Path) -> Iterator[None]:
+    """`path`, made with its missing parents; on the way out, what was made is removed again
+    if it is empty (the write failed: nothing was renamed into it)."""
+    made = []
+    for d in reversed([path, *path.parents]):
+        if not d.exists():
+            d.mkdir()
+            made.append(d)
+    try:
+        yield
+    finally:
+        for d in reversed(made):
+            with contextlib.suppress(OSError):  # not empty: it holds the new files
+                d.rmdir()
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     """Write `data` to `path` (see the module docstring for `-`, symlinks and devices)."""
-    target = output_target(path)
-    if target is None:
-        out = sys.stdout.buffer
-        out.write(data)
-        out.flush()
-        return
-    if _is_stream(target):
-        try:
-            with open(target, "wb") as f:  # /dev/full fails here with ENOSPC, as it should
-                f.write(data)
-        except OSError as e:
-            raise OSError(e.errno, e.strerror, str(path)) from None
-        return
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with _temp_beside(target, data) as tmp:
-        os.replace(tmp, target)
+    write_outputs({path: data})
 
 
 @contextlib.contextmanager
@@ -203,17 +277,13 @@ def _temp_beside(target: Path, data: bytes) -> Iterator[str]:
 
 
 def write_file_set(directory: str | Path, files: Mapping[str, bytes]) -> None:
-    """Replace the files of `directory` as one set: every new file is written in full first,
-    then all are renamed into place, so a failure never leaves new files beside old ones."""
+    """Replace the files of `directory` as one set (`write_outputs`): never a new file beside
+    an old one of the same set."""
     name = _check_name(directory, InputError)
     d = Path(os.path.realpath(name))
     if d.exists() and not d.is_dir():
         raise InputError(f"{name}: exists and is not a directory")
-    d.mkdir(parents=True, exist_ok=True)
-    with contextlib.ExitStack() as stack:
-        temps = {fname: stack.enter_context(_temp_beside(d / fname, data)) for fname, data in files.items()}
-        for fname, tmp in temps.items():  # renames within one directory: cannot run out of space
-            os.replace(tmp, d / fname)
+    write_outputs({Path(name) / fname: data for fname, data in files.items()})
 
 
 def _umask() -> int:

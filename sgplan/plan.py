@@ -11,7 +11,7 @@ from typing import Any, Literal, Union
 
 from sgplan.errors import InputError
 from sgplan.explanation import Reason, reason_from_dict, reason_to_dict
-from sgplan.io import atomic_write_text, read_json
+from sgplan.io import atomic_write_bytes, read_json
 
 FORMAT = "sgplan-plan/1"
 _FLAT_LIST = re.compile(r"\[((?:\s*-?[0-9][0-9.eE+-]*,)*\s*-?[0-9][0-9.eE+-]*)\s*\]")  # numbers only
@@ -190,5 +190,10 @@ def load_plan(path: str | Path) -> Plan:
         raise InputError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
 
 
+def plan_bytes(plan: Plan) -> bytes:
+    """The plan file's contents (UTF-8 JSON, one final newline)."""
+    return (plan.to_json() + "\n").encode("utf-8")
+
+
 def write_plan(plan: Plan, path: str | Path) -> None:
-    atomic_write_text(path, plan.to_json() + "\n")
+    atomic_write_bytes(path, plan_bytes(plan))

@@ -81,10 +81,7 @@ def _validate(p: Problem) -> None:
     place = p.scene.place_at(x, y)
     if place is None or not place.traversable:
         raise ProblemError(f"robot start ({x:g}, {y:g}) lies outside every traversable place")
-    _check_start_clear(p.scene, r)
     for oid, hz in p.suspicious.items():
-        if oid in p.scene.object_index and math.dist(p.scene.object_index[oid].xy, (x, y)) < hz:
-            raise ProblemError(f"robot start ({x:g}, {y:g}) lies inside the hazard disk of suspicious object {oid!r}")
         if oid not in p.scene.object_index:
             raise ProblemError(f"suspicious object {oid!r} is not in the scene")
         if not (math.isfinite(hz) and hz >= 0):
@@ -93,6 +90,7 @@ def _validate(p: Problem) -> None:
             raise ProblemError(
                 f"suspicious object {oid!r}: hazard_radius {hz:g} must be below inspect_range {r.inspect_range:g}"
             )
+    _check_start_clear(p)
     if p.movable and p.domain != "retrieval":
         raise ProblemError(f"movable objects need the retrieval domain, not {p.domain!r}")
     for oid in p.movable:
@@ -108,18 +106,16 @@ def _validate(p: Problem) -> None:
     ground_goal(p.goal, p.scene, p.suspicious)  # a GoalError: bad input, exit 2
 
 
-def _check_start_clear(scene: SceneGraph, r: Robot) -> None:
-    """The start keeps the robot radius from every object footprint and mesh obstacle."""
-    import shapely
-    from shapely.geometry import Point
+def _check_start_clear(p: Problem) -> None:
+    """The start is free by the motion level's own test (`sgplan.motion.freespace`, with its
+    planning margin): clear of every object footprint, the mesh and every hazard disk, so the
+    planner can leave it."""
+    from sgplan.motion.freespace import point_conflict
 
-    x, y = r.start_xy
-    pt = Point(x, y)
-    for o in scene.objects_intersecting(pt, margin=r.radius):
-        if o.blocks_below(r.height) and shapely.distance(o.shape_at(), pt) < o.clearance(r.radius):
-            raise ProblemError(f"robot start ({x:g}, {y:g}) collides with object {o.id!r} (robot radius {r.radius:g} m)")
-    if len(scene.mesh_tree.query(pt, predicate="dwithin", distance=r.radius)):
-        raise ProblemError(f"robot start ({x:g}, {y:g}) is within the robot radius of the mesh")
+    why = point_conflict(p.scene, p.robot, p.robot.start_xy, hazards=p.suspicious)
+    if why is not None:
+        x, y = p.robot.start_xy
+        raise ProblemError(f"robot start ({x:g}, {y:g}) {why}")
 
 
 def _mesh_ref(data: dict[str, Any], base: Path) -> MeshRef | None:

@@ -12,7 +12,7 @@ import zlib
 from dataclasses import dataclass
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from sgplan.io import atomic_write_bytes
 from sgplan.scene.model import SceneGraph
@@ -74,9 +74,15 @@ class Drawing:
     explained: tuple[Marked, ...] = ()
 
 
-def render(
+def render(scene: SceneGraph, out: str | Path, **how: Any) -> Drawing:
+    """Draw `scene` (see `render_png`) to the PNG file `out`."""
+    png, drawing = render_png(scene, **how)
+    atomic_write_bytes(out, png)  # temp file beside `out`, then os.replace
+    return drawing
+
+
+def render_png(
     scene: SceneGraph,
-    out: str | Path,
     *,
     problem: Problem | None = None,
     plan: Plan | None = None,
@@ -84,9 +90,9 @@ def render(
     place_path: Sequence[str] = (),
     title: str | None = None,
     dpi: int = 150,
-) -> Drawing:
-    """Draw `scene` (and the problem's start and hazards, the plan's trajectory and the reasons
-    it is not solved) to PNG `out`."""
+) -> tuple[bytes, Drawing]:
+    """`scene` (and the problem's start and hazards, the plan's trajectory and the reasons it is
+    not solved) as PNG bytes, and what was drawn beyond the scene."""
     fig, ax = _figure(scene, dpi)
     big = len(scene.places) > 2000  # thinner strokes so a city does not turn into ink
     pos = {p.id: p.centroid for p in scene.places}
@@ -105,8 +111,7 @@ def render(
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
-    atomic_write_bytes(out, buf.getvalue())  # temp file beside `out`, then os.replace
-    return Drawing(tuple(Marked(kind, ids, _pixel_box(fig, ax, xy)) for kind, ids, xy in explained))
+    return buf.getvalue(), Drawing(tuple(Marked(kind, ids, _pixel_box(fig, ax, xy)) for kind, ids, xy in explained))
 
 
 def _figure(scene: SceneGraph, dpi: int):  # type: ignore[no-untyped-def]

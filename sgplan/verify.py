@@ -34,7 +34,7 @@ from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import InputError
-from sgplan.motion.freespace import MESH_PREFIX, object_obstacle, scene_obstacles
+from sgplan.motion.freespace import MESH_PREFIX, object_obstacle, scene_obstacles, too_close
 from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph, SceneObject
@@ -253,7 +253,7 @@ class _Replay:
             si, oi = self.obj_tree.query(arr, predicate="dwithin", distance=self.max_clear)
             if len(si):
                 d = shapely.distance(arr[si], self.shapes[oi])
-                bad = d < self.clear[oi] - self.tol
+                bad = too_close(d, self.clear[oi], -self.tol)
                 for s, o, dd in zip(si[bad].tolist(), oi[bad].tolist(), d[bad].tolist()):
                     ob = self.static[o]
                     if ob.id in self.moved or ob.id == st.held:
@@ -265,7 +265,7 @@ class _Replay:
             if ob is None:
                 continue
             d = shapely.distance(arr, ob.shape)
-            for s in np.nonzero(d < ob.radius - self.tol)[0].tolist():
+            for s in np.nonzero(too_close(d, ob.radius, -self.tol))[0].tolist():
                 if s not in hits or d[s] < hits[s][1]:
                     hits[s] = (oid, float(d[s]), ob.radius)
         return hits
@@ -280,7 +280,7 @@ class _Replay:
             # a held, un-inspected object carries its hazard along with the robot
             centre = st.pos if oid == st.held else st.positions[oid]
             d = shapely.distance(arr, Point(centre))
-            for s in np.nonzero(d < hz - self.tol)[0].tolist():
+            for s in np.nonzero(too_close(d, hz, -self.tol))[0].tolist():
                 if s not in hits:
                     hits[s] = (oid, float(d[s]), hz)
         return hits

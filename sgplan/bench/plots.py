@@ -1,4 +1,4 @@
-"""The paper's figures from a results database, as PNG files (written atomically).
+"""The paper's figures from a results database, as PNG images (the command writes them as one set).
 
 - panel A (scale suite): direct against relaxed solve time per trial, log-log, the y = x line,
   one colour per map, hollow markers for the Inspection variant; a failure sits at its limit.
@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 from sgplan.bench.report import SYMBOL_BIN, crossover, obstruction_table, paired_times, solve_time, symbol_curves
-from sgplan.io import atomic_write_bytes
 
 Row = Mapping[str, Any]
 
@@ -29,15 +27,14 @@ def _figure(size: tuple[float, float]):  # type: ignore[no-untyped-def]
     return fig
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _png(fig: Any) -> bytes:
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
-    atomic_write_bytes(path, buf.getvalue())
-    return path
+    return buf.getvalue()
 
 
-def panel_a(rows: Sequence[Row], path: Path) -> Path:
+def panel_a(rows: Sequence[Row]) -> bytes:
     fig = _figure((5.5, 5))
     ax = fig.add_subplot()
     pairs = paired_times(rows)
@@ -58,7 +55,7 @@ def panel_a(rows: Sequence[Row], path: Path) -> Path:
            ylabel="direct: solve time [s]", title="A: direct vs relaxed, per trial")
     _plain_log_ticks(ax.xaxis, ax.yaxis)
     ax.legend(fontsize=7, loc="upper left")
-    return _save(fig, path)
+    return _png(fig)
 
 
 def _plain_log_ticks(*axes: Any) -> None:
@@ -69,7 +66,7 @@ def _plain_log_ticks(*axes: Any) -> None:
         a.set_minor_formatter(NullFormatter())
 
 
-def panel_b(rows: Sequence[Row], path: Path) -> Path:
+def panel_b(rows: Sequence[Row]) -> bytes:
     fig = _figure((5.5, 4))
     ax = fig.add_subplot()
     for i, (enc, curve) in enumerate(sorted(symbol_curves(rows).items())):
@@ -86,10 +83,10 @@ def panel_b(rows: Sequence[Row], path: Path) -> Path:
     for fmt in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
         fmt(FuncFormatter(lambda v, _pos: f"{v:g}"))  # the range is within a decade or two
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return _png(fig)
 
 
-def obstruction_figure(rows: Sequence[Row], path: Path) -> Path:
+def obstruction_figure(rows: Sequence[Row]) -> bytes:
     data = obstruction_table(rows)
     fig = _figure((6.5, 1.2 + 0.35 * len(data)))
     ax = fig.add_subplot()
@@ -100,22 +97,14 @@ def obstruction_figure(rows: Sequence[Row], path: Path) -> Path:
     table = ax.table(cellText=cells, colLabels=["setting", "solved", "with inspection", "objects added", "median s"], loc="center")
     table.scale(1, 1.4)
     ax.set_title("Obstruction: 13 suspicious barrels, each closing a road")
-    return _save(fig, path)
+    return _png(fig)
 
 
-def write_figures(rows: Sequence[Row], directory: str | Path) -> list[Path]:
-    """Every figure whose suite has rows; returns the files written."""
-    d = Path(directory)
+def figures(rows: Sequence[Row]) -> dict[str, bytes]:
+    """File name -> PNG of every figure whose suite has rows."""
     by_suite: dict[str, list[Row]] = {}
     for r in rows:
         by_suite.setdefault(r["suite"], []).append(r)
-    out = []
-    if by_suite.get("scale"):
-        out.append(panel_a(by_suite["scale"], d / "panel_a_scale.png"))
-    if by_suite.get("real"):
-        out.append(panel_a(by_suite["real"], d / "panel_a_real.png"))
-    if by_suite.get("complexity"):
-        out.append(panel_b(by_suite["complexity"], d / "panel_b_complexity.png"))
-    if by_suite.get("obstruction"):
-        out.append(obstruction_figure(by_suite["obstruction"], d / "obstruction.png"))
-    return out
+    draw = {"panel_a_scale.png": ("scale", panel_a), "panel_a_real.png": ("real", panel_a),
+            "panel_b_complexity.png": ("complexity", panel_b), "obstruction.png": ("obstruction", obstruction_figure)}
+    return {name: fn(by_suite[suite]) for name, (suite, fn) in draw.items() if by_suite.get(suite)}

@@ -14,7 +14,6 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 from sgplan.bench.db import iter_csv_rows
-from sgplan.io import atomic_write_text
 
 Row = Mapping[str, Any]
 
@@ -165,10 +164,10 @@ def print_summary(console: Any, rows: Sequence[Row]) -> None:
         console.print(f"components: {len(by_suite['components'])} measurements (in the CSV)")
 
 
-def write_csv(rows: Sequence[Row], path: str) -> None:
-    """One row per trial; written atomically."""
+def csv_bytes(rows: Sequence[Row]) -> bytes:
+    """One row per trial, as a CSV file's contents."""
     buf = io.StringIO()
     w = csv.writer(buf)
     for line in iter_csv_rows(rows):
         w.writerow(line)
-    atomic_write_text(path, buf.getvalue())
+    return buf.getvalue().encode("utf-8")

@@ -88,18 +88,19 @@ def report(db: str, csv_path: str | None, plots: str | None) -> None:
     from rich.console import Console
 
     from sgplan.bench.db import ResultsDB
-    from sgplan.bench.report import print_summary, write_csv
+    from sgplan.bench.report import csv_bytes, print_summary
+    from sgplan.io import write_outputs
 
     if not Path(db).is_file():
         raise InputError(f"{db}: no such results database")
     rows = ResultsDB(db).rows()
+    outputs: dict[str | Path, bytes] = {csv_path: csv_bytes(rows)} if csv_path else {}
+    if plots:
+        from sgplan.bench.plots import figures
+
+        outputs.update({Path(plots) / name: png for name, png in figures(rows).items()})
+    write_outputs(outputs)  # the CSV and the figures: all or none
     print_summary(Console(), rows)  # the tables are the report: stdout
     console = Console(stderr=True)
-    if csv_path:
-        write_csv(rows, csv_path)
-        console.print(f"wrote {csv_path}: {len(rows)} rows")
-    if plots:
-        from sgplan.bench.plots import write_figures
-
-        for path in write_figures(rows, plots):
-            console.print(f"wrote {path}")
+    for path in outputs:
+        console.print(f"wrote {path}" + (f": {len(rows)} rows" if path == csv_path else ""))

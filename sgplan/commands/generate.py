@@ -21,9 +21,10 @@ from sgplan.scene.generators import KINDS
 def command(kind: str, seed: int, output: str, size: int | None, mesh_out: str | None) -> None:
     """Generate a map of KIND (alley, grid, office, city, kitti) and write it as sgplan-scene/1 JSON."""
     from sgplan.errors import InputError
+    from sgplan.io import check_outputs, write_outputs
     from sgplan.scene.generators import MESH_KINDS, generate, generate_mesh
     from sgplan.scene.mesh import MESH_SUFFIXES
-    from sgplan.scene.native import write_scene
+    from sgplan.scene.native import scene_bytes
 
     if size is not None and kind not in ("grid", "kitti"):
         raise click.UsageError(f"--size applies to the grid and kitti kinds only, not {kind!r}")
@@ -31,14 +32,16 @@ def command(kind: str, seed: int, output: str, size: int | None, mesh_out: str |
         raise InputError(f"--mesh applies to {' and '.join(MESH_KINDS)} only, not {kind!r}")
     if mesh_out is not None and Path(mesh_out).suffix.lower() not in MESH_SUFFIXES:
         raise InputError(f"--mesh {mesh_out}: the name must end in one of {', '.join(MESH_SUFFIXES)}")
+    check_outputs((output, mesh_out))
     scene = generate(kind, seed=seed, size=size)
-    mesh = generate_mesh(kind, scene) if mesh_out is not None else None  # build all before writing
-    write_scene(scene, output)
+    outputs = {output: scene_bytes(scene)}
     if mesh_out is not None:
-        from sgplan.io import atomic_write_bytes
         from sgplan.scene.generators.meshes import mesh_bytes
 
-        atomic_write_bytes(mesh_out, mesh_bytes(mesh, Path(mesh_out).suffix))
+        mesh = generate_mesh(kind, scene)
+        outputs[mesh_out] = mesh_bytes(mesh, Path(mesh_out).suffix)
+    write_outputs(outputs)  # the scene and its mesh: both or neither
+    if mesh_out is not None:
         click.echo(f"wrote {mesh_out}: {len(mesh.faces):,} triangles", err=True)
     c = scene.counts() if len(scene.places) < 5000 else {"places": len(scene.places), "objects": len(scene.objects)}
     click.echo(f"wrote {output}: {kind} seed={seed}, " + ", ".join(f"{k}={v}" for k, v in c.items()), err=True)

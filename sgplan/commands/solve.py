@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 
     from sgplan.problem import Problem, Robot
     from sgplan.scene.model import SceneGraph
-    from sgplan.solve import SolveOptions
+    from sgplan.solve import SolveOptions, SolveResult
 
 MAX_TIME = 86_400.0  # seconds: one day
 
@@ -110,6 +110,9 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     def options() -> SolveOptions:
         return _solve_options(encoding, objects, time_limit, seed, search, max_skeletons, samples, state_space, driver)
 
+    from sgplan.task.searchcheck import check_search
+
+    check_search(search, Path(driver) if driver is not None else None)  # before any planning, batch or not
     if goals is not None or workers != 1:
         _batch(file, goals, output, png, goal, workers, options,
                batch.SceneInputs(start, suspicious, hazard_radius, radius, inspect_range))
@@ -123,16 +126,10 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
 
     from rich.console import Console
 
-    from sgplan.plan import write_plan
+    from sgplan.io import check_outputs
     from sgplan.solve import solve
 
-    from sgplan.io import output_target
-
-    if output is not None and output == png:
-        raise InputError(f"-o and --png name the same output {output!r}")
-    for out in (output, png):  # an unwritable name is reported before the work, not after
-        if out is not None:
-            output_target(out)
+    check_outputs((output, png))  # an unwritable name is reported before the work, not after
     problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range)
     opts = options()
     if isinstance(opts.objects, tuple):
@@ -143,19 +140,27 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     with _status(console) as progress:
         result = solve(problem, opts, progress=progress, task_planner=task_planner)
     plan = result.plan
-    if output is not None:
-        write_plan(plan, output)  # '-' is stdout
-    if png:
-        from sgplan.render import render
-
-        render(problem.scene, png, problem=problem, plan=plan,
-               highlight_places=result.task.places if result.task else (), place_path=result.place_path,
-               title=f"{problem.name}: {plan.status}")
+    _write(output, png, problem, result)
     _summary(console, plan, output)
     if plan.status == "timeout":
         raise PlannerTimeout(plan.message)
     if plan.status == "infeasible":
         raise Infeasible(plan.message)
+
+
+def _write(output: str | None, png: str | None, problem: Problem, result: SolveResult) -> None:
+    """The plan (`-` is stdout) and its picture, written as one set: both or neither."""
+    from sgplan.io import write_outputs
+    from sgplan.plan import plan_bytes
+
+    outputs = {output: plan_bytes(result.plan)} if output is not None else {}
+    if png:
+        from sgplan.render import render_png
+
+        outputs[png], _drawn = render_png(problem.scene, problem=problem, plan=result.plan,
+                                          highlight_places=result.task.places if result.task else (), place_path=result.place_path,
+                                          title=f"{problem.name}: {result.plan.status}")
+    write_outputs(outputs)
 
 
 def _solve_options(encoding: str, objects: str, time_limit: float, seed: int, search: str, max_skeletons: int,

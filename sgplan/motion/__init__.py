@@ -1,10 +1,36 @@
 """Motion planning in a scene graph: place-graph A* (mid level), shortcut polylines with OMPL
-repair (low level), blocking feedback for the incremental solver, and pose streams."""
+repair (low level), blocking feedback for the incremental solver, and pose streams.
 
-from sgplan.motion.context import SceneContext
-from sgplan.motion.places import PlaceIndex, place_path
-from sgplan.motion.planner import MotionPlanner, MotionResult
-from sgplan.motion.streams import clear_of_placed, grasp_poses, inspection_poses, placed_obstacles, placements, sample_poses_in_place
+The names below are imported from their modules on first use, so that importing one module of
+the package (the problem's start check needs only `sgplan.motion.freespace`) loads no planner."""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from sgplan.motion.context import SceneContext
+    from sgplan.motion.places import PlaceIndex, place_path
+    from sgplan.motion.planner import MotionPlanner, MotionResult
+    from sgplan.motion.streams import (
+        clear_of_placed,
+        grasp_poses,
+        inspection_poses,
+        placed_obstacles,
+        placements,
+        sample_poses_in_place,
+    )
+
+_MODULE_OF = {
+    "SceneContext": "context",
+    "PlaceIndex": "places",
+    "place_path": "places",
+    "MotionPlanner": "planner",
+    "MotionResult": "planner",
+    **dict.fromkeys(("clear_of_placed", "grasp_poses", "inspection_poses", "placed_obstacles", "placements",
+                     "sample_poses_in_place"), "streams"),
+}
 
 __all__ = [
     "MotionPlanner",
@@ -14,8 +40,14 @@ __all__ = [
     "clear_of_placed",
     "grasp_poses",
     "inspection_poses",
+    "place_path",
     "placed_obstacles",
     "placements",
-    "place_path",
     "sample_poses_in_place",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _MODULE_OF:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"sgplan.motion.{_MODULE_OF[name]}"), name)

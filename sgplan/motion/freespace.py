@@ -6,9 +6,21 @@ Obstacles, each a shape the robot centre keeps a clearance from:
   objects excluded; a moved object is the same shape translated to where it stands now;
 - a piece of the problem's mesh cut to the robot's height band (clearance robot radius);
 - the hazard disk of a suspicious object that is not yet safe (hazard radius around its position).
-Forbidden places are excluded by their interior. Grown shapes are polygons that *contain* the
-true clearance region (circumscribed arcs plus a micrometre), so anything outside the polygon
-is outside the region, whatever tolerance a verifier uses.
+Forbidden places are excluded by their interior.
+
+The margin policy. The semantics lets the robot centre touch a clearance boundary: a point
+violates an obstacle only when closer to its shape than the clearance, less the verifier's
+tolerance (`too_close(d, clearance, -tolerance)`). Planning treats each obstacle as its *grown
+polygon* (`Obstacle.polygon`): a 32-gon that contains every point within clearance + `CONTACT`
+(2 micrometres) and reaches at most `_grown(clearance)` from the shape (0.5 % of the clearance
+more, plus 3 micrometres: 8.4 mm for a 1.75 m hazard disk). The piece search and OMPL avoid these
+polygons, and every point test of planning is `Obstacle.hits` (point in the polygon; for a
+hazard `in_hazard`): the pose streams, the motion level's start and goal check and the problem's
+start check. So whatever is planned keeps more than `CONTACT` from every boundary and verifies
+under any tolerance, and a start that the check accepts is one the motion level can leave. A
+start on the edge of a hazard disk (distance = hazard radius), or in the polygon's margin beyond
+it, is therefore bad input (exit 2, naming the object), not a problem to solve: accepting it
+would need a special first step out of the margin in the piece search, OMPL and the streams.
 
 This module is the one producer of obstacle geometry: the motion level, the pose streams, the
 verifier and the renderer all take their obstacles from here.
@@ -20,6 +32,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import shapely
 from shapely.geometry import Point, Polygon
@@ -32,16 +45,31 @@ XY = tuple[float, float]
 
 QUAD_SEGS = 8  # 32-gon: coarse enough for fast unions, inflated below to stay conservative
 EPS = 1e-6
+CONTACT = 2 * EPS  # m: what planning keeps beyond every clearance (the margin policy above)
 FORBIDDEN_PAD = 1e-7  # keep paths off a forbidden border by a hair: "entering" is strict
 MESH_PREFIX = "mesh:"  # ids of mesh pieces, "mesh:0", ...; `Obstacle.fixed` tells them from objects
 
 
+def too_close(distance: float, clearance: float, margin: float) -> bool:
+    """The clearance comparison: closer to a shape than `clearance` + `margin`. The verifier's
+    margin is -tolerance; planning's is `CONTACT`, refined by the grown polygon (`Obstacle.hits`).
+    Elementwise on arrays of distances."""
+    return distance < clearance + margin
+
+
+def in_hazard(centre: XY, radius: float, xy: XY) -> bool:
+    """The planning hazard test: the robot centre at `xy` is in the hazard disk of `radius`
+    around `centre`, as the motion level sees it (`Obstacle.hits`; a radius of 0 is no hazard)."""
+    return radius > 0 and Obstacle("", centre, radius, True).hits(xy)
+
+
 def _grown(radius: float) -> float:
-    return radius / math.cos(math.pi / (4 * QUAD_SEGS)) + EPS
+    """The buffer distance of a grown polygon: its 32-gon's inradius exceeds `radius` + `CONTACT`."""
+    return (radius + CONTACT) / math.cos(math.pi / (4 * QUAD_SEGS)) + EPS
 
 
 def disk(xy: XY, radius: float) -> Polygon:
-    """A polygon containing the closed disk of `radius` around `xy` (circumscribed)."""
+    """A polygon containing the closed disk of `radius` + `CONTACT` around `xy` (circumscribed)."""
     return Point(xy).buffer(_grown(radius), quad_segs=QUAD_SEGS)
 
 
@@ -66,16 +94,27 @@ class Obstacle:
 
     @cached_property
     def polygon(self) -> Polygon:
-        """A polygon containing every point closer than `radius` to the shape."""
+        """The obstacle as planning sees it: every point within `radius` + `CONTACT` of the shape,
+        and at most `_grown(radius)` from it."""
         if self.footprint is None:
             return disk(self.xy, self.radius)
         return self.footprint.buffer(_grown(self.radius), quad_segs=QUAD_SEGS)
 
+    def distance(self, xy: XY) -> float:
+        return math.dist(self.xy, xy) if self.footprint is None else float(shapely.distance(self.footprint, Point(xy)))
+
     def hits(self, xy: XY) -> bool:
-        """Whether the robot centre at `xy` is too close (contact within 2 EPS counts)."""
-        if self.footprint is None:
-            return math.dist(self.xy, xy) <= self.radius + 2 * EPS
-        return bool(shapely.dwithin(self.footprint, Point(xy), self.radius + 2 * EPS))
+        """The one planning test of a point: the robot centre at `xy` is in `polygon`, the
+        region the piece search and OMPL avoid. The distance decides outside the thin band
+        between the true clearance and the polygon's outer circle; the polygon, inside it."""
+        d = self.distance(xy)
+        if d > _grown(self.radius):
+            return False
+        return too_close(d, self.radius, CONTACT) or bool(self.polygon.covers(Point(xy)))
+
+    def touches(self, geom: BaseGeometry) -> bool:
+        """Whether some point of `geom` (a path) comes within `radius` + `CONTACT` of the shape."""
+        return too_close(float(shapely.distance(self.shape, geom)), self.radius, CONTACT)
 
 
 def object_obstacle(obj: SceneObject, robot: Robot, xy: XY | None = None) -> Obstacle | None:
@@ -88,11 +127,11 @@ def object_obstacle(obj: SceneObject, robot: Robot, xy: XY | None = None) -> Obs
 
 
 def mesh_obstacles(scene: SceneGraph, robot: Robot, geom: BaseGeometry | None = None) -> list[Obstacle]:
-    """The scene's mesh pieces (all, or those within the robot radius of `geom`)."""
+    """The scene's mesh pieces (all, or those whose grown polygon may meet `geom`)."""
     if geom is None:
         idx = range(len(scene.mesh_obstacles))
     else:
-        idx = sorted(scene.mesh_tree.query(geom, predicate="dwithin", distance=robot.radius + 2 * EPS))
+        idx = sorted(scene.mesh_tree.query(geom, predicate="dwithin", distance=_grown(robot.radius)))
     return [_mesh_obstacle(scene, int(k), robot) for k in idx]
 
 
@@ -124,11 +163,12 @@ def obstacles_near(
     carried: frozenset[str] = frozenset(),
     moved: Mapping[str, XY] = {},
 ) -> list[Obstacle]:
-    """Object and mesh obstacles whose clearance region meets `geom`.
+    """Object and mesh obstacles whose grown polygon may meet `geom` (every one that does).
 
     `moved` maps objects that no longer stand at their scene position to where they are now.
     """
-    margin = robot.radius + 2 * EPS
+    r = scene.max_disk_radius  # a disk's polygon reaches _grown(radius + robot radius) from its centre
+    margin = _grown(robot.radius + r) - r
     out = []
     for o in scene.objects_intersecting(geom, margin=margin):
         if o.id not in carried and o.id not in moved:
@@ -147,7 +187,13 @@ def union_of(obstacles: Iterable[Obstacle]) -> BaseGeometry:
     return shapely.union_all(polys) if polys else Polygon()
 
 
-def point_free(
+def point_free(scene: SceneGraph, robot: Robot, xy: XY, **where: Any) -> bool:
+    """The execution-semantics test for one robot position, on the full scene, with the
+    planning margin; `where`: `point_conflict`'s keywords (which says what is in the way)."""
+    return point_conflict(scene, robot, xy, **where) is None
+
+
+def point_conflict(
     scene: SceneGraph,
     robot: Robot,
     xy: XY,
@@ -156,22 +202,25 @@ def point_free(
     carried: frozenset[str] = frozenset(),
     forbidden: frozenset[str] = frozenset(),
     moved: Mapping[str, XY] = {},
-) -> bool:
-    """The execution-semantics test for one robot position, on the full scene."""
+) -> str | None:
+    """What keeps the robot centre from `xy` (a phrase naming it), or None where it is free."""
     x, y = float(xy[0]), float(xy[1])
     places = scene.places_at(x, y)
     if not any(p.traversable for p in places):
-        return False
+        return "lies outside every traversable place"
     pt = Point(x, y)
     for p in places:
         if p.id in forbidden and p.polygon.buffer(FORBIDDEN_PAD).contains(pt):
-            return False
-    if _in_hazard(scene, hazards, moved, (x, y)):
-        return False
-    return not any(ob.hits((x, y)) for ob in obstacles_near(scene, robot, pt, carried, moved))
-
-
-def _in_hazard(scene: SceneGraph, hazards: Mapping[str, float], moved: Mapping[str, XY], xy: XY) -> bool:
-    """`Obstacle.hits` for each of `hazard_obstacles`' disks, without building and sorting them
-    on every call: pose streams test hundreds of candidate points per move."""
-    return any(r > 0 and math.dist(moved.get(oid, scene.object(oid).xy), xy) <= float(r) + 2 * EPS for oid, r in hazards.items())
+            return f"lies in forbidden place {p.id!r}"
+    for oid, r in hazards.items():  # not `hazard_obstacles`: pose streams test hundreds of points
+        centre = moved.get(oid, scene.object(oid).xy)
+        if in_hazard(centre, float(r), (x, y)):
+            return (f"lies in the hazard disk of suspicious object {oid!r} or within the planning margin around it "
+                    f"(distance {math.dist(centre, (x, y)):.6g} m, hazard radius {float(r):g} m, margin at most "
+                    f"{_grown(float(r)) - float(r):.2g} m)")
+    for ob in obstacles_near(scene, robot, pt, carried, moved):
+        if ob.hits((x, y)):
+            if ob.fixed:
+                return "is within the robot radius of the mesh (or its planning margin)"
+            return f"collides with object {ob.id!r} (distance {ob.distance((x, y)):.6g} m, clearance {ob.radius:g} m and the planning margin)"
+    return None

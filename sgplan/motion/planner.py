@@ -165,7 +165,7 @@ class MotionPlanner:
         hz = tuple(hazard_obstacles(self.scene, hazards)) + tuple(placed_obstacles(self.scene, self.robot, placed))
         for what, xy in (("start", start), ("goal", goal)):
             if not point_free(self.scene, self.robot, xy, hazards=hazards, carried=carried, forbidden=forbidden, moved=placed):
-                inside = frozenset(h.id for h in hz if h.hazard and math.dist(h.xy, xy) <= h.radius + 1e-6)
+                inside = frozenset(h.id for h in hz if h.hazard and h.hits(xy))
                 free_wo = point_free(self.scene, self.robot, xy, hazards={}, carried=carried, forbidden=forbidden, moved=placed)
                 return MotionResult(
                     False,

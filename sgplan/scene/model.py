@@ -206,6 +206,12 @@ class SceneGraph:
         return STRtree([o.outline_at() for o in self.objects])
 
     @cached_property
+    def max_disk_radius(self) -> float:
+        """The largest radius of an object without a footprint (0 without one): how much farther
+        than a footprint's a disk's grown polygon can reach beyond `outline_at`."""
+        return max((o.radius for o in self.objects if o.footprint is None), default=0.0)
+
+    @cached_property
     def mesh_tree(self) -> STRtree:
         return STRtree(list(self.mesh_obstacles))
 

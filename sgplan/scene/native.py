@@ -190,9 +190,13 @@ def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
     return out
 
 
+def scene_bytes(scene: SceneGraph) -> bytes:
+    """The sgplan-scene/1 file's contents (compact UTF-8 JSON, one final newline)."""
+    return (json.dumps(scene_to_dict(scene), separators=(",", ":")) + "\n").encode("utf-8")
+
+
 def write_scene(scene: SceneGraph, path: str | Path) -> None:
     """Write atomically: a crash never leaves a half-written scene behind."""
-    from sgplan.io import atomic_write_text
+    from sgplan.io import atomic_write_bytes
 
-    text = json.dumps(scene_to_dict(scene), separators=(",", ":"))
-    atomic_write_text(path, text + "\n")
+    atomic_write_bytes(path, scene_bytes(scene))

@@ -342,9 +342,9 @@ class _Refiner:
 
 
 def _touches(obstacles: list[Obstacle], path: tuple[XY, ...]) -> bool:
-    """Whether the path comes closer to one of the obstacles than its clearance."""
+    """Whether the path comes too close to one of the obstacles (`Obstacle.touches`: the planning margin)."""
     line = LineString(path) if len(path) > 1 else Point(path[0])
-    return any(ob.shape.distance(line) < ob.radius - 1e-9 for ob in obstacles)
+    return any(ob.touches(line) for ob in obstacles)
 
 
 def _arg(act: GroundAction, position: int | None) -> str:

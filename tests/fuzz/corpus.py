@@ -2,8 +2,9 @@
 
 A case names its files by placeholder: `{scene}`, `{problem}`, `{plan}` are valid shipped-style
 files, `{bad}` is the case's own document (`Case.document`), `{out}` / `{outdir}` existing outputs
-that a failing run must leave untouched, and `{dir}`, `{loop}`, `{nul}`, `{missing}`, `{zero}` the
-non-regular paths. Exit codes are the README's: 1 invalid plan, 2 bad input, 3 planner missing.
+that a failing run must leave untouched, `{setdir}` a compile output whose `problem.pddl` is a
+directory (its other two files exist), `{mesh}` an existing mesh file, and `{dir}`, `{loop}`,
+`{nul}`, `{missing}`, `{zero}` the non-regular paths. Exit codes are the README's: 1 invalid plan, 2 bad input, 3 planner missing.
 """
 
 from __future__ import annotations
@@ -116,6 +117,10 @@ PROBLEM_MUTATIONS: list[tuple[str, tuple[Any, ...], Any]] = [
     ("start-bigint", ("robot", "start"), [BIG, 1]),
     ("start-1e308", ("robot", "start"), [1e308, 1e308]),
     ("start-in-object", ("robot", "start"), [1.0, 7.0]),
+    # exactly on the edge of O0's hazard disk (O0 at (9.040974, 3.45), hazard radius 1.75), and
+    # 5 mm beyond it, inside the planning margin: the motion level could not leave either
+    ("start-on-hazard-edge", ("robot", "start"), [9.040974 - 1.75, 3.45]),
+    ("start-in-hazard-margin", ("robot", "start"), [9.040974 - 1.755, 3.45]),
     ("radius-negative", ("robot", "radius"), -0.3),
     ("radius-string", ("robot", "radius"), "wide"),
     ("radius-bool", ("robot", "radius"), True),
@@ -204,6 +209,8 @@ OPTIONS: list[tuple[str, tuple[str, ...], str, tuple[str, ...]]] = [
     ("solve", ("solve", "{problem}", "-o", "{out}"), "--state-space", ("se3",)),
     ("solve", ("solve", "{problem}", "-o", "{out}"), "--objects", ("NOPE", "O1")),
     ("solve-goals", ("solve", "{problem}", "--goals", "{bad}", "-o", "{out}"), "--workers", ("0", "-1", "65", "x")),
+    ("solve", ("solve", "{problem}", "-o", "{out}"), "--search",
+     ("", " ", "lama-frist", "astar(blind()", "astar(blind()))", "astar)", "ff()", "nosuch()")),
     ("solve-scene", ("solve", "{scene}", "--goal", "(VisitedPlace P36)", "-o", "{out}"), "--start",
      ("nan,1", "1", "1,2,3,4", "a,b", "1e400,1", "1e308,1", "-50,-50")),
     ("solve-scene", ("solve", "{scene}", "--start", "1,1", "--goal", "(VisitedPlace P36)", "-o", "{out}"), "--radius",
@@ -339,4 +346,10 @@ def build(scene: dict[str, Any], problem: dict[str, Any], plan: dict[str, Any]) 
         add(Case(f"output-solve-goals-{p.strip('{}') or 'empty'}", ("solve", "{problem}", "--goals", "{bad}", "-o", p), BAD_INPUT, goals))
     for name, extra in BATCH_USAGE:
         add(Case(f"batch-{name}", ("solve", "{problem}", *extra), BAD_INPUT, goals))
+    # several outputs of one command are one set: when one cannot be written, none is replaced
+    add(Case("output-set-solve-png-full", ("solve", "{problem}", "-o", "{out}", "--png", "/dev/full"), BAD_INPUT))
+    add(Case("output-set-solve-plan-full", ("solve", "{problem}", "-o", "/dev/full", "--png", "{mesh}"), BAD_INPUT))
+    add(Case("output-set-compile-target-is-dir", ("compile", "{problem}", "-o", "{setdir}"), BAD_INPUT))
+    add(Case("output-set-generate-scene-full", ("generate", "office", "-o", "/dev/full", "--mesh", "{mesh}"), BAD_INPUT))
+    add(Case("output-set-generate-same-twice", ("generate", "office", "-o", "{mesh}", "--mesh", "{mesh}"), BAD_INPUT))
     return cases

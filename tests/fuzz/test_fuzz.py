@@ -34,7 +34,8 @@ SCENE = json.loads((ROOT / "problems/scenes/alley.scene.json").read_text())
 PROBLEM = {**json.loads((ROOT / "problems/alley.problem.json").read_text()), "scene": "scene.json"}
 CASE_SECONDS = 30
 SENTINELS = {"out.json": b"old output\n", "outdir/domain.pddl": b"old domain\n", "outdir/problem.pddl": b"old problem\n",
-             "outdir/symbols.json": b"old symbols\n"}
+             "outdir/symbols.json": b"old symbols\n", "setdir/domain.pddl": b"old domain\n", "setdir/symbols.json": b"old symbols\n",
+             "old.ply": b"old mesh\n"}
 
 
 @pytest.fixture(scope="module")
@@ -58,12 +59,14 @@ def _workdir(d: Path, plan: dict[str, Any]) -> dict[str, str]:
     (d / "plan.json").write_text(json.dumps(plan))
     (d / "dir").mkdir()
     (d / "outdir").mkdir()
+    (d / "setdir" / "problem.pddl").mkdir(parents=True)  # one target of the set cannot be replaced
     for name, data in SENTINELS.items():
         (d / name).write_bytes(data)
     os.symlink("loop.json", d / "loop.json")
     return {"scene": "scene.json", "problem": "problem.json", "plan": "plan.json", "bad": "bad.json", "out": "out.json",
             "outdir": "outdir", "dir": "dir", "loop": "loop.json", "nul": "a\0b.json", "missing": "missing.json",
-            "zero": "/dev/zero", "under_file": "out.json/x.json", "sparkdsg_missing": "missing.sparkdsg"}
+            "zero": "/dev/zero", "under_file": "out.json/x.json", "sparkdsg_missing": "missing.sparkdsg",
+            "setdir": "setdir", "mesh": "old.ply"}
 
 
 def _snapshot(d: Path) -> dict[str, bytes | str]:
