@@ -182,7 +182,7 @@ def run_batch(file: str, goals: str, output: str | None, workers: int, scene_inp
                 writer.write(outcome.line)
                 tally.add(outcome)
                 advance(str(tally))
-    console.print(tally.summary(output), soft_wrap=True)
+    console.print(tally.summary(output), soft_wrap=True, highlight=False, markup=False)
     if tally.worst:
         n = tally.counts.total()
         raise BatchUnsolved(f"{n - tally.counts['solved']} of {n} goals not solved ({tally})", tally.worst)
