@@ -115,26 +115,43 @@ def test_compile_records_the_goal_as_written_and_its_expansion(tmp_path: Path) -
 
 
 # --- the property: a quantified goal compiles to the same task as its expansion by hand ------
-def _by_hand(quant: str, ids: list[str], body: str) -> str:
+def _by_hand(quant: str, ids: list[str], body: str, var: str = "?v") -> str:
     """The expansion written out: one binding is the body, several an (or ...) / (and ...)."""
-    parts = [body.replace("?v", i) for i in ids]
+    parts = [body.replace(var, i) for i in ids]
     return parts[0] if len(parts) == 1 else f"({'or' if quant == 'exists' else 'and'} {' '.join(parts)})"
+
+
+def _nodes(scene, layer: str) -> list[tuple[str, str]]:  # type: ignore[no-untyped-def]
+    return {"region": [(r.id, r.label) for r in scene.regions], "object": [(o.id, o.label) for o in scene.objects],
+            "place": [(p.id, p.terrain) for p in scene.places]}[layer]
+
+
+def _typed(draw, scene, layer: str) -> tuple[str, list[str]]:  # type: ignore[no-untyped-def]
+    """A type for the layer as a user would write it (a label in upper case, quoted if it has a
+    space, or the layer's kind) and the ids it names, found here by reading the nodes."""
+    nodes = _nodes(scene, layer)
+    label = draw(st.sampled_from(sorted({lb for _, lb in nodes}) + [layer]))
+    ids = [i for i, lb in nodes if lb.casefold() == label.casefold()] if label != layer else [i for i, _ in nodes]
+    return (f'"{label.upper()}"' if " " in label else label.upper()), ids
 
 
 @st.composite
 def quantified_goals(draw):  # type: ignore[no-untyped-def]
     scene = generate(draw(st.sampled_from(["grid", "office"])), draw(st.integers(0, 30)), draw(st.integers(3, 7)))
-    layer = draw(st.sampled_from(["region", "object", "place"] if scene.objects else ["region", "place"]))
-    nodes = {"region": [(r.id, r.label) for r in scene.regions], "object": [(o.id, o.label) for o in scene.objects],
-             "place": [(p.id, p.terrain) for p in scene.places]}[layer]
-    label = draw(st.sampled_from(sorted({lb for _, lb in nodes}) + [layer]))
-    ids = [i for i, lb in nodes if lb.casefold() == label.casefold()] if label != layer else [i for i, _ in nodes]
-    body = {"region": "(VisitedRegion ?v)", "object": "(Safe ?v)", "place": "(not (VisitedPlace ?v))"}[layer]
-    quant = draw(st.sampled_from(["exists", "forall"]))
-    typ = f'"{label.upper()}"' if " " in label else label.upper()
-    text = f"({quant} (?v - {typ}) {body})"
-    hand = _by_hand(quant, ids, body)
-    suspicious = {o.id: 0.5 for o in scene.objects} if layer == "object" else {}
+    layers = ["region", "object", "place"] if scene.objects else ["region", "place"]
+    pieces = []
+    for layer in draw(st.lists(st.sampled_from(layers), min_size=1, max_size=2)):
+        typ, ids = _typed(draw, scene, layer)
+        body = {"region": "(VisitedRegion ?v)", "object": "(Safe ?v)", "place": "(not (VisitedPlace ?v))"}[layer]
+        quant = draw(st.sampled_from(["exists", "forall"]))
+        pieces.append((f"({quant} (?v - {typ}) {body})", _by_hand(quant, ids, body)))
+    if scene.objects and draw(st.booleans()):  # two variables, nested: some object of a label in some region
+        (otyp, oids), (rtyp, rids) = _typed(draw, scene, "object"), _typed(draw, scene, "region")
+        inner = "(exists (?r - " + rtyp + ") (ObjectInRegion ?o ?r))"
+        pieces.append((f"(exists (?o - {otyp}) {inner})",
+                       _by_hand("exists", oids, _by_hand("exists", rids, "(ObjectInRegion ?o ?r)", "?r"), "?o")))
+    text, hand = pieces[0] if len(pieces) == 1 else ("(and " + " ".join(t for t, _ in pieces) + ")", "(and " + " ".join(h for _, h in pieces) + ")")
+    suspicious = {o.id: 0.5 for o in scene.objects} if "Safe" in text else {}
     return scene, text, hand, suspicious
 
 
@@ -260,3 +277,13 @@ def test_start_beside_an_object_is_clear_and_close(b45, tmp_path: Path) -> None:
 def test_start_that_names_no_place_or_object_is_exit_2(start: str, fragment: str, tmp_path: Path) -> None:
     r = sgplan("solve", str(B45), "--start", start, "--goal", "(VisitedRegion R2)", "-o", str(tmp_path / "plan.json"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and fragment in r.stderr, r.stderr
+
+
+def test_batch_lines_take_quantified_goals_and_start_ids() -> None:
+    lines = [{"id": "lounge", "goal": "(exists (?r - lounge) (VisitedRegion ?r))", "start": "P3095"},
+             {"id": "bad", "goal": "(exists (?r - lunge) (VisitedRegion ?r))", "start": "P3095"}]
+    r = subprocess.run([sys.executable, "-m", "sgplan.cli", "solve", str(B45), "--goals", "-", "-o", "-"], capture_output=True,
+                       text=True, timeout=300, input="".join(json.dumps(d) + "\n" for d in lines))
+    out = {d["id"]: d for d in map(json.loads, r.stdout.splitlines())}
+    assert out["lounge"]["status"] == "solved" and r.returncode == 2
+    assert out["bad"]["exit_code"] == 2 and "unknown region label 'lunge'" in out["bad"]["message"]
