@@ -112,6 +112,8 @@ def test_a_bad_line_gives_its_error_line_and_the_rest_still_solve(tmp_path: Path
         ({"goal": "(VisitedPlace P2)", "time_limit": 0}, "time_limit"),
         ({"goal": "(VisitedPlace P2)", "seed": -1}, "seed"),
         ({"goal": "(VisitedPlace P2)", "objects": ["NOPE"]}, "NOPE"),
+        ({"goal": "(VisitedPlace P2)", "search": "lama-fist"}, "unknown alias 'lama-fist'"),
+        ({"goal": "(VisitedPlace P2)", "search": "astar(nonsense())"}, "Fast Downward rejects it"),
         ({"goal": "(VisitedPlace P2)", "suspicious": ["NOPE"]}, "NOPE"),
         ({"id": True, "goal": "(VisitedPlace P2)"}, "id must be"),
         ({"goal": 5}, "non-string field 'goal'"),

@@ -208,8 +208,11 @@ def line_options(line: GoalLine, problem: Problem, defaults: SolveOptions) -> So
         if name in line.fields:
             changes[name] = _choice(line.fields[name], name, choices)
     if "search" in line.fields:
-        if not isinstance(line.fields["search"], str) or not line.fields["search"].strip():
-            raise InputError(f"search must be a Fast Downward alias or --search string, got {str(line.fields['search'])[:40]}")
+        if not isinstance(line.fields["search"], str):
+            raise InputError(f"search must be a Fast Downward alias or search string, got {str(line.fields['search'])[:40]}")
+        from sgplan.task.searchcheck import check_search
+
+        check_search(line.fields["search"], defaults.driver)  # bad input (2), not a failed planner call (3)
         changes["search"] = line.fields["search"]
     objects = _objects(line.fields.get("objects", defaults.objects), problem)  # the default's ids too
     return replace(defaults, **changes, objects=objects)
