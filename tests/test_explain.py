@@ -16,11 +16,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import scenes
-from sgplan.explanation import Covered, Cut
-from sgplan.plan import Plan, write_plan
+from sgplan.explanation import Blocked, Covered, Cut, NoPose, Timeout
+from sgplan.plan import Plan, load_plan, write_plan
 from sgplan.problem import Problem, Robot, problem_to_dict
 from sgplan.render import EXPLAIN_COLOURS, render
 from sgplan.scene.native import scene_from_dict, write_scene
+from sgplan.solve import SolveOptions, solve
 from sgplan.solve.explain import cut_between
 
 # A 3x3 grid of 2 m cells P{i}_{j}; a fixed crate whose footprint fills the corner cell P0_2.
@@ -176,3 +177,114 @@ def test_show_rejects_a_malformed_explanation_without_writing(tmp_path: Path, ba
     r = _sgplan("show", str(problem_file), "--plan", "bad.json", "-o", "x.png", cwd=tmp_path)
     assert r.returncode == 2 and r.stderr.startswith("sgplan: error:") and len(r.stderr.splitlines()) == 1
     assert not (tmp_path / "x.png").exists()
+
+
+# --- the solver gives the reasons: one crafted scene per kind --------------------------------------
+
+def test_solve_names_the_separating_places_and_the_covering_crate() -> None:
+    plan = solve(crate_problem(), SolveOptions(time_limit=30.0)).plan
+    assert plan.status == "infeasible"
+    assert plan.stats["planner_calls"] == 0  # decided before planning
+    assert [(r.kind, getattr(r, "place", None)) for r in plan.explanation] == [("cut", "P2_1"), ("covered", "P0_2")]
+    assert plan.explanation[0].places == ("P1_0", "P1_1", "P1_2")
+    assert plan.explanation[1].objects == ("Crate",)
+
+
+def test_a_dropped_clause_still_explains_a_later_failure() -> None:
+    """Clause 1 (the covered corner) is dropped before planning; clause 0 then times out: both say why."""
+    plan = solve(crate_problem("(or (VisitedPlace P2_2) (VisitedPlace P0_2))"), SolveOptions(time_limit=1e-6)).plan
+    assert plan.status == "timeout"
+    assert [r.kind for r in plan.explanation] == ["timeout", "covered"]
+
+
+def _alley(objects: list) -> object:
+    places = [{"id": "West", "polygon": scenes.rect(0, 0, 6, 6)}, {"id": "Alley", "polygon": scenes.rect(6, 2.4, 12, 3.6)},
+              {"id": "East", "polygon": scenes.rect(12, 0, 18, 6)}]
+    return scene_from_dict({"format": "sgplan-scene/1", "name": "alley", "places": places,
+                            "edges": [["West", "Alley"], ["Alley", "East"]], "objects": objects})
+
+
+# A fixed box as wide as the alley, where it meets East: nothing to move or inspect opens it.
+BOX = {"id": "Box", "label": "box", "position": [11.9, 3.0, 0.0], "radius": 0.5, "footprint": scenes.rect(11.4, 2.3, 12.4, 3.7)}
+CRATE_W = {"id": "Crate", "label": "crate", "position": [2.0, 2.0, 0.0], "radius": 0.2, "place": "West"}
+PILE = {"id": "Pile", "label": "pile", "position": [15.0, 3.0, 0.0], "radius": 1.0, "footprint": scenes.rect(12, 0, 18, 6)}
+
+
+@pytest.mark.parametrize("encoding", ["relaxed", "direct"])
+def test_blocked_names_the_move_no_trajectory_makes(encoding: str, tmp_path: Path) -> None:
+    prob = Problem(scene=_alley([BOX]), robot=Robot(start=(3.0, 3.0, 0.0)), goal="(VisitedPlace East)")
+    plan = solve(prob, SolveOptions(time_limit=60.0, encoding=encoding)).plan
+    assert plan.status == "infeasible"
+    blocked = [r for r in plan.explanation if isinstance(r, Blocked)]
+    assert blocked and blocked[-1].target == "East"
+    drawn = {m.kind: m for m in render(prob.scene, tmp_path / "b.png", problem=prob, plan=plan).explained}
+    assert drawn["blocked"].box is not None
+    assert _colour_pixels(tmp_path / "b.png", drawn["blocked"].box, EXPLAIN_COLOURS["blocked"]) > 30
+
+
+def test_no_pose_names_the_place_the_object_and_what_fills_the_place(tmp_path: Path) -> None:
+    prob = Problem(scene=_alley([CRATE_W, PILE]), robot=Robot(start=(3.0, 3.0, 0.0)), goal="(ObjectAtPlace Crate East)",
+                   domain="retrieval", movable=("Crate",))
+    plan = solve(prob, SolveOptions(time_limit=60.0)).plan
+    assert plan.status == "infeasible"
+    (why,) = [r for r in plan.explanation if isinstance(r, NoPose)]
+    assert (why.place, why.object, why.objects) == ("East", "Crate", ("Pile",))
+    drawn = {m.kind: m for m in render(prob.scene, tmp_path / "n.png", problem=prob, plan=plan).explained}
+    assert set(drawn["no_pose"].ids) == {"East", "Pile", "Crate"}
+    assert _colour_pixels(tmp_path / "n.png", drawn["no_pose"].box, EXPLAIN_COLOURS["no_pose"]) > 30
+
+
+def test_unsolvable_task_lists_the_learnt_facts() -> None:
+    """The barrel's hazard closes the only road and goal-objects mode may not inspect it: the motion
+    level learns that no motion reaches East, and the task planner then proves there is no plan
+    (not `blocked`: inspecting the barrel would open the road)."""
+    from test_solve import alley_scene
+
+    prob = Problem(scene=alley_scene(), robot=Robot(start=(3.0, 3.0, 0.0)), goal="(VisitedPlace East)", suspicious={"Barrel": 2.0})
+    plan = solve(prob, SolveOptions(objects="goal", time_limit=60.0)).plan
+    assert plan.status == "infeasible"
+    assert [r.kind for r in plan.explanation] == ["unsolvable_task"]
+    (why,) = plan.explanation
+    assert "East" in why.places and any("East" in f for f in why.facts)
+
+
+def test_timeout_says_what_was_being_done_and_on_which_clause() -> None:
+    plan = solve(crate_problem("(VisitedPlace P2_2)"), SolveOptions(time_limit=1e-6)).plan
+    assert plan.status == "timeout"
+    (why,) = plan.explanation
+    assert isinstance(why, Timeout) and why.clause == 0 and why.doing.startswith("compiling task 1")
+
+
+def test_solve_prints_the_reasons_under_its_message(tmp_path: Path) -> None:
+    problem_file = _files(tmp_path)
+    r = _sgplan("solve", str(problem_file), "-o", "plan.json", cwd=tmp_path)
+    assert r.returncode == 5, r.stderr
+    lines = r.stderr.splitlines()
+    at = next(i for i, line in enumerate(lines) if line.strip().startswith("cut: clause 0:"))
+    assert "P1_0, P1_1, P1_2" in lines[at] and "P2_1" in lines[at]
+    assert lines[at + 1].strip().startswith("covered: P0_2") and "Crate" in lines[at + 1]
+    assert lines[at - 1].startswith("no plan")  # right under the one-line message
+    assert [r.kind for r in load_plan(tmp_path / "plan.json").explanation] == ["cut", "covered"]
+
+
+def test_every_sampled_goal_that_is_not_solved_says_why() -> None:
+    """Sampled visit/avoid goals on the crate grid, some cut off, some covered, some too slow for
+    their time limit: each plan is solved and valid, or carries a reason of a kind that fits its status."""
+    from sgplan.bench.sampler import sample_goal
+    from sgplan.goals import format_goal
+    from sgplan.verify import verify_plan
+
+    base = crate_problem()
+    statuses = set()
+    for seed in range(10):
+        goal = format_goal(sample_goal(base.scene, {}, "P0_0", 2, 3, seed, kinds=("visit", "avoid")))
+        prob = Problem(scene=base.scene, robot=base.robot, goal=goal)
+        plan = solve(prob, SolveOptions(time_limit=0.5 if seed % 3 == 2 else 30.0, seed=seed)).plan
+        statuses.add(plan.status)
+        if plan.status == "solved":
+            assert verify_plan(plan, prob).valid
+            continue
+        assert plan.explanation, (goal, plan.message)
+        kinds = {r.kind for r in plan.explanation}
+        assert ("timeout" in kinds) == (plan.status == "timeout"), (goal, kinds)
+    assert {"solved", "infeasible"} <= statuses  # the sample did reach both

@@ -16,19 +16,18 @@ from typing import Any
 from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import Atom, Formula, atoms_of, format_goal, read_goal, substitute
+from sgplan.goals import Atom, Clauses, Formula, format_goal, read_goal
 from sgplan.motion import MotionPlanner, MotionResult, SceneContext
-from sgplan.motion.streams import free_part
+from sgplan.motion.streams import PoseCover
 from sgplan.plan import Action, MotionStep, Plan
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
-from sgplan.solve.reachability import reachable_goal
-from sgplan.motion.streams import PoseCover
-from sgplan.solve.explain import Reason, Timeout, learnt_facts
+from sgplan.solve.explain import Reason, Timeout, clause_of, dnf, learnt_facts
 from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, no_pose_reasons
+from sgplan.solve.reachability import check_goal
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons
-from sgplan.verify import start_visits, verify_plan
+from sgplan.verify import verify_plan
 
 XY = tuple[float, float]
 OBJECT_MODES = ("incremental", "all", "goal")
@@ -128,28 +127,6 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
     return true, params
 
 
-def _visited_at_start(problem: Problem) -> dict[Atom, bool]:
-    """Every place the verifier counts as visited at time 0 (overlapping places, a start on a
-    shared boundary), not only the start place the task level starts in."""
-    return {Atom("VisitedPlace", (p,)): True for p in start_visits(problem.scene, problem.robot.start_xy)}
-
-
-def _covered(problem: Problem, goal: Formula) -> dict[Atom, bool]:
-    """The goal's places that fixed objects (and the mesh) cover entirely, as never visited: the
-    robot's centre can never enter them, and a skeleton through one would only fail to refine,
-    at every sample count, before the next clause is tried."""
-    scene, robot = problem.scene, problem.robot
-    out: dict[Atom, bool] = {}
-    for a in atoms_of(goal):
-        if a.pred != "VisitedPlace":
-            continue
-        poly = scene.place_index[a.args[0]].polygon
-        crowded = scene.objects_intersecting(poly, robot.radius) or len(scene.mesh_obstacles)
-        if crowded and free_part(scene, robot, poly, carried=frozenset(problem.movable)).is_empty:
-            out[a] = False
-    return out
-
-
 def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Action, ...]:
     # Fast Downward lower-cases names; the plan spells them as the domain file does.
     return tuple(Action(task.action(a.name).name, tuple(a.args)) for a in skeleton)
@@ -206,6 +183,10 @@ class _Run:
     ends: dict[tuple[str, str], tuple[XY, XY]] = field(default_factory=dict)  # failed moves' end points
     max_skeletons: int = 0  # per task, grown when a task's skeletons taught nothing
     doing: str = "checking the goal before planning"  # what a time-out reports
+    clause: int | None = None  # the goal clause the skeleton being refined satisfies, for a time-out
+    places: tuple[str, ...] = ()  # that skeleton's place parameters
+    dropped: tuple[Reason, ...] = ()  # why the goal clauses dropped before planning cannot hold
+    terms: Clauses | None = None  # the goal's DNF, which numbers the clauses reasons name
     samples: int = 0
 
     def __post_init__(self) -> None:
@@ -224,7 +205,7 @@ class _Run:
             motion=tuple(motion),
             stats=self.stats.as_dict(time.perf_counter() - self.t0, task),
             message=message,
-            explanation=() if status == "solved" else tuple(dict.fromkeys([*why, *self.learnt_reasons()])),
+            explanation=() if status == "solved" else tuple(dict.fromkeys([*why, *self.learnt_reasons(), *self.dropped])),
         )
         return SolveResult(plan=plan, task=task, place_path=tuple(places))
 
@@ -235,21 +216,19 @@ class _Run:
         return [*no_pose_reasons(self.problem, self.task, self.covers), *blocked_reasons(self.classes, self.task, self.proofs, self.ends)]
 
     def timeout(self, message: str) -> SolveResult:
-        return self.finish("timeout", message, why=[Timeout(self.doing, objects=self.task.objects if self.task else (), message=message)])
+        return self.finish("timeout", message, why=[Timeout(self.doing, self.clause, self.places,
+                                                           self.task.objects if self.task else (), message)])
 
     def before_planning(self) -> SolveResult | None:
         """Simplify the goal with what holds before any planner call; a result when that decides it."""
-        problem, original = self.problem, self.original
-        at_start = substitute(original, {**_covered(problem, original), **_visited_at_start(problem)})
-        if at_start is False:
-            return self.finish("infeasible", "no plan: every goal clause avoids a place whose interior holds the start "
-                                             "or asks to visit a place that fixed objects cover")
-        if at_start is True and verify_plan(Plan(status="solved"), problem).valid:
+        checked = check_goal(self.problem, self.original)
+        self.dropped = checked.reasons
+        if checked.goal is None:
+            return self.finish("infeasible", f"no plan: {checked.message}")
+        if checked.at_start and verify_plan(Plan(status="solved"), self.problem).valid:
             return self.finish("solved", "the goal holds at the start: nothing to do")
-        reachable = reachable_goal(original if at_start is True else at_start, problem.scene, problem.start_place.id)
-        if reachable is None:
-            return self.finish("infeasible", "no plan: every goal clause asks to reach a place that only avoided places lead to")
-        self.goal = reachable
+        self.goal = checked.goal
+        self.terms = dnf(self.original)
         return None
 
     def search(self) -> SolveResult:
@@ -258,9 +237,11 @@ class _Run:
         planned = self.problem if self.goal is self.original else replace(self.problem, goal=format_goal(self.goal))
         base_objects = {"incremental": "goal", "goal": "goal", "all": "all"}.get(self.mode, self.options.objects)
         while True:
+            self.doing = f"compiling task {self.stats.tasks_compiled + 1}"
+            # A task works on every clause at once: one to name only when the goal has one.
+            self.clause, self.places = (0 if self.terms is not None and len(self.terms) == 1 else None), ()
             if time.perf_counter() >= self.deadline:
                 return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
-            self.doing = f"compiling task {self.stats.tasks_compiled + 1}"
             tc = time.perf_counter()
             self.task = compile_problem(planned, self.options.encoding, objects=base_objects, feedback=self.feedback)  # type: ignore[arg-type]
             self.stats.time_compile += time.perf_counter() - tc
@@ -312,6 +293,7 @@ class _Run:
         self.say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")
         self.doing = f"refining skeleton {stats.skeletons_tried} of task {stats.tasks_compiled} ({len(skeleton)} actions)"
         true, params = _symbolic_final_state(skeleton, task, self.problem)
+        self.clause, self.places = clause_of(self.terms, true), tuple(sorted(params))
         forbidden = forbidden_places(self.goal, true, params)
         if forbidden is None:
             stats.failures.append(f"skeleton {stats.skeletons_tried} does not reach the goal symbolically")
