@@ -100,3 +100,39 @@ def test_json_numbers_parse_as_with_the_range_hooks(numbers) -> None:
     except InputError as e:
         got = str(e)
     assert got == careful()
+
+
+# --- the scale-xl suite --------------------------------------------------------------------
+
+
+def test_scale_xl_quick_solves_cold_and_warm_with_valid_plans_and_draws_its_figure(tmp_path) -> None:
+    """`sgplan bench run scale-xl --quick` as users run it: each goal solved in a fresh process
+    cold and warm, every plan valid on its map's full scene, the log-log figure written."""
+    import dataclasses
+    import json
+    import sqlite3
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from sgplan.plan import plan_from_dict
+    from sgplan.problem import load_problem
+    from sgplan.verify import verify_plan
+
+    root = Path(__file__).resolve().parents[1]
+    db = tmp_path / "b.sqlite"
+    for args in (("run", "scale-xl", "--quick", "--db", str(db), "--workers", "2"), ("report", "--db", str(db), "--plots", str(tmp_path))):
+        r = subprocess.run([sys.executable, "-m", "sgplan.cli", "bench", *args], capture_output=True, text=True, cwd=root, timeout=300)
+        assert r.returncode == 0, r.stderr
+    con = sqlite3.connect(db)
+    con.row_factory = sqlite3.Row
+    rows = [dict(x) for x in con.execute("SELECT * FROM trials WHERE suite = 'scale-xl'")]
+    assert {(r["map"], r["setting"]) for r in rows} == {(m, s) for m in ("kitti10", "kitti25", "apartment") for s in ("cold", "warm")}
+    for r in rows:
+        assert r["status"] == "solved", r["message"]
+        assert json.loads(r["metrics"])["places"] > 100
+        params = json.loads(r["params"])
+        prob = load_problem(tmp_path / "b-maps" / f"{r['map']}.problem.json")
+        prob = dataclasses.replace(prob, robot=dataclasses.replace(prob.robot, start=(*params["start"], 0.0)), goal=r["goal"], suspicious={})
+        assert verify_plan(plan_from_dict(json.loads(r["plan"])), prob).valid
+    assert (tmp_path / "scale_xl.png").stat().st_size > 10_000

@@ -39,6 +39,7 @@ MAPS: dict[str, MapSpec] = {
     "city": MapSpec("city"),
     "kitti": MapSpec("kitti", size=10),
     "kitti-small": MapSpec("kitti", size=4),
+    **{f"kitti{n}": MapSpec("kitti", size=n) for n in (10, 25, 50, 100, 160)},  # the scale-xl suite
     "apartment": MapSpec("real", file="uhumans_apartment_places3d.json"),
     "mp3d": MapSpec("real", file="mp3d_x8F5xyUWy9e_places3d.json"),
     "b45": MapSpec("real", file="b45_mesh_places.json"),

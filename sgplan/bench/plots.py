@@ -5,11 +5,13 @@
 - panel B (complexity suite): median time against unique goal symbols, one line per encoding,
   the crossover marked.
 - the obstruction table (obstruction suite).
+- scale-xl: median time per goal against places, log-log, cold and warm.
 """
 
 from __future__ import annotations
 
 import io
+import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -100,11 +102,45 @@ def obstruction_figure(rows: Sequence[Row]) -> bytes:
     return _png(fig)
 
 
+def _xl_points(rows: Sequence[Row], setting: str, kitti: bool) -> list[tuple[int, float, str]]:
+    """(places, median seconds, map) per map: cold is the whole fresh process (as `sgplan solve`),
+    warm the solve alone with the scene's structures held."""
+    from statistics import median
+
+    times: dict[tuple[int, str], list[float]] = {}
+    for r in rows:
+        metrics = r.get("metrics") or {}
+        places = (json.loads(metrics) if isinstance(metrics, str) else metrics).get("places")  # stored as JSON text
+        if r["setting"] == setting and r["status"] == "solved" and places and r["map"].startswith("kitti") == kitti:
+            times.setdefault((int(places), r["map"]), []).append(float(r["wall_s"]) if setting == "cold" else solve_time(r))
+    return [(n, median(ts), m) for (n, m), ts in sorted(times.items())]
+
+
+def scale_xl_figure(rows: Sequence[Row]) -> bytes:
+    """Median solve time against places, log-log: kitti maps as lines, real graphs as markers."""
+    fig = _figure((6.5, 4.8))
+    ax = fig.add_subplot()
+    for setting, colour in (("cold", "C0"), ("warm", "C1")):
+        line = _xl_points(rows, setting, kitti=True)
+        ax.plot([n for n, _t, _m in line], [t for _n, t, _m in line], "o-", color=colour, label=f"kitti, {setting}")
+        real = _xl_points(rows, setting, kitti=False)
+        ax.scatter([n for n, _t, _m in real], [t for _n, t, _m in real], marker="s", facecolors="none", edgecolors=colour,
+                   label=f"real graphs, {setting}")
+        for n, t, m in real if setting == "cold" else ():
+            ax.annotate(m, (n, t), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    ax.set(xscale="log", yscale="log", xlabel="places", ylabel="median time per goal [s]",
+           title="scale-xl: (2,2) visit/avoid goals, cold process vs warm solve")
+    _plain_log_ticks(ax.xaxis, ax.yaxis)
+    ax.legend(fontsize=7, loc="lower right")
+    return _png(fig)
+
+
 def figures(rows: Sequence[Row]) -> dict[str, bytes]:
     """File name -> PNG of every figure whose suite has rows."""
     by_suite: dict[str, list[Row]] = {}
     for r in rows:
         by_suite.setdefault(r["suite"], []).append(r)
     draw = {"panel_a_scale.png": ("scale", panel_a), "panel_a_real.png": ("real", panel_a),
-            "panel_b_complexity.png": ("complexity", panel_b), "obstruction.png": ("obstruction", obstruction_figure)}
+            "panel_b_complexity.png": ("complexity", panel_b), "obstruction.png": ("obstruction", obstruction_figure),
+            "scale_xl.png": ("scale-xl", scale_xl_figure)}
     return {name: fn(by_suite[suite]) for name, (suite, fn) in draw.items() if by_suite.get(suite)}

@@ -8,12 +8,13 @@
   each `(VisitedPlace P)` or `(Safe O)`; object settings none (no object is suspicious), all
   (every suspicious object in the task from the start) and incremental.
 - real: scene graphs built from perception (tests/data/real), sampled goals, both encodings.
+- scale-xl: kitti maps up to 179,512 places and the real graphs, cold and warm solves.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -108,8 +109,22 @@ def real(ctx: Context) -> list[Trial]:
     return [t for m in maps for t in _sampled(ctx, "real", m, "visit-avoid", ENCODINGS, seeds, 2 if ctx.quick else 3, 3)]
 
 
+SCALE_XL_MAPS = ("kitti10", "kitti25", "kitti50", "kitti100", "kitti160", "apartment", "mp3d", "b45", "uhumans2")
+XL_SETTINGS = ("cold", "warm")  # warm: the scene's SceneContext is built before the solve (trial.py)
+
+
+def scale_xl(ctx: Context) -> list[Trial]:
+    """Beyond the paper: kitti maps of 10 to 160 junctions a side (712 to 179,512 places) and the
+    real graphs, (2,2) visit/avoid goals from clear starts, barrels plain obstacles; each goal
+    solved cold (a fresh process, as `sgplan solve`) and warm (the scene's structures built)."""
+    maps = ("kitti10", "kitti25", "apartment") if ctx.quick else SCALE_XL_MAPS
+    seeds = 1 if ctx.quick else 3
+    return [replace(t, suspicious=False) for m in maps for setting in XL_SETTINGS
+            for t in _sampled(ctx, "scale-xl", m, setting, ("relaxed",), seeds, 2, 2)]
+
+
 SUITES: dict[str, Callable[[Context], list[Trial]]] = {
-    "scale": scale, "complexity": complexity, "obstruction": obstruction, "real": real,
+    "scale": scale, "complexity": complexity, "obstruction": obstruction, "real": real, "scale-xl": scale_xl,
 }
 
 

@@ -58,14 +58,26 @@ def run_trial(trial: Trial) -> dict[str, Any]:
             prob = dataclasses.replace(prob, robot=robot, goal=trial.goal, suspicious=prob.suspicious if trial.suspicious else {})
             planner.warm()  # its start-up is the process's, like the imports: not the solve's time
             res = solve(prob, SolveOptions(encoding=trial.encoding, objects=trial.objects, time_limit=trial.time_limit,
-                                           planner_time_limit=trial.time_limit, seed=trial.seed), task_planner=planner)
+                                           planner_time_limit=trial.time_limit, seed=trial.seed), task_planner=planner,
+                        context=_held_context(prob) if trial.setting == "warm" else None)
     except SgplanError as e:
         return {"status": "error", "exit_code": e.exit_code, "message": str(e)}
     plan = res.plan
     return {
         "status": plan.status, "exit_code": EXIT.get(plan.status, 1), "message": plan.message, "stats": dict(plan.stats),
         "plan": plan.to_json(), "inspections": sum(a.name.lower() == "inspect" for a in plan.actions),
+        "places": len(prob.scene.places),
     }
+
+
+def _held_context(prob: Any) -> Any:
+    """The SceneContext of a process that holds the scene (a batch, a robot that replans): its
+    place index and piece graph built before the goal arrives."""
+    from sgplan.motion.context import SceneContext
+
+    ctx = SceneContext(prob.scene, prob.robot)
+    _ = ctx.pieces  # builds the index too
+    return ctx
 
 
 def execute(trial: Trial, memory_mb: float | None = 4096.0) -> dict[str, Any]:
@@ -92,5 +104,6 @@ def to_row(trial: Trial, m: Measured) -> dict[str, Any]:
         "objects_added": len(added) if added is not None else None, "inspections": out.get("inspections"),
         "kept_places": st.get("kept_places"), "peak_mb": m.peak_mb if m.peak_mb == m.peak_mb else None,
         "message": out.get("message", ""), "params": trial.identity(),
-        "metrics": {"objects_added": added} if added else None, "plan": out.get("plan"),
+        "metrics": {k: v for k, v in (("objects_added", added), ("places", out.get("places"))) if v} or None,
+        "plan": out.get("plan"),
     }

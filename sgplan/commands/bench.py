@@ -9,15 +9,15 @@ import click
 from sgplan.commands._options import PATH, FiniteFloat, example
 from sgplan.errors import InputError
 
-SUITE_NAMES = ("scale", "complexity", "obstruction", "real")
+SUITE_NAMES = ("scale", "complexity", "obstruction", "real", "scale-xl")
 # seconds per trial unless --time-limit says otherwise: the obstruction suite's `all` setting
 # mostly times out (as in the paper), so its limit bounds the suite's length
-TIME_LIMITS = {"scale": 60.0, "complexity": 60.0, "obstruction": 30.0, "real": 60.0}
+TIME_LIMITS = {"scale": 60.0, "complexity": 60.0, "obstruction": 30.0, "real": 60.0, "scale-xl": 120.0}
 
 
 @click.group(epilog=example("sgplan bench run scale --quick --db bench.sqlite", "sgplan bench report --db bench.sqlite"))
 def command() -> None:
-    """Benchmark suites (scale, complexity, obstruction, real) and their report."""
+    """Benchmark suites (scale, complexity, obstruction, real, scale-xl) and their report."""
 
 
 @command.command("run", epilog=example("sgplan bench run scale --quick --db bench.sqlite --workers 2"))
@@ -27,7 +27,7 @@ def command() -> None:
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True, help="Trials at once, each in its own process, 1-1024.")
 @click.option("--scheduler", default=None, help="Dask scheduler address (tcp://HOST:PORT): run the trials on that cluster.")
 @click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=None,
-              help="Seconds per trial, (0, 86400]; default 60, obstruction 30.")
+              help="Seconds per trial, (0, 86400]; default 60, obstruction 30, scale-xl 120.")
 @click.option("--memory-limit", type=FiniteFloat(64.0, 2.0**20), default=4096.0, show_default=True,
               help="MiB of address space per trial, [64, 1048576].")
 @click.option("--maps-dir", default=None, type=PATH, help="Where map files are written (default: beside the database).")
