@@ -206,6 +206,7 @@ def test_info_near_sorts_by_distance_and_within_cuts(b45) -> None:  # type: igno
     rows = listed("places", "--near", "-12.3,-4.7", "--within", "4")
     want = sorted((p.polygon.distance(Point(-12.3, -4.7)), p.id) for p in b45.places if p.polygon.distance(Point(-12.3, -4.7)) <= 4)
     assert [r["id"] for r in rows] == [i for _, i in want] and rows[0]["distance"] == 0.0
+    assert all(r["traversable"] == b45.place(r["id"]).traversable and r["region"] == b45.place(r["id"]).region for r in rows)
 
 
 @pytest.mark.parametrize("args, fragment", [

@@ -75,7 +75,7 @@ def _list(scene: SceneGraph, prob: Problem | None, q: Query, as_json: bool) -> N
 def _columns(got: list[Row]) -> list[str]:
     """The fields some row has, in Row's order: a column no row fills is left out."""
     present = {k for r in got for k in r.to_json()}
-    return [c for c in ("id", "label", "position", "region", "place", "places", "suspicious", "movable", "distance") if c in present]
+    return [c for c in ("id", "label", "position", "region", "traversable", "place", "places", "suspicious", "movable", "distance") if c in present]
 
 
 def _cell(r: Row, column: str) -> str:

@@ -49,7 +49,7 @@ def label_hint(scene: SceneGraph, kind: str, label: str) -> str:
     return f" ({kind} labels: {', '.join(labels[:_SHOWN_LABELS])}{more})"
 
 
-_LAYER_FIELDS = {"place": ("region",), "object": ("region", "place"), "region": ("places",)}
+_LAYER_FIELDS = {"place": ("region", "traversable"), "object": ("region", "place"), "region": ("places",)}
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,7 @@ class Row:
     label: str
     position: XY | None  # a place's centroid, an object's position, the area centroid of a region's places
     region: str | None = None
+    traversable: bool | None = None  # places: whether the robot may drive there
     place: str | None = None  # the place an object stands in
     places: int | None = None  # a region's place count
     suspicious: bool | None = None  # objects of a problem
@@ -102,7 +103,7 @@ def rows(scene: SceneGraph, q: Query, suspicious: Collection[str] | None = None,
 
 
 def _place_rows(scene: SceneGraph, suspicious: Collection[str] | None, movable: Collection[str]) -> list[Row]:
-    return [Row("place", p.id, p.terrain, p.centroid, region=p.region) for p in scene.places]
+    return [Row("place", p.id, p.terrain, p.centroid, region=p.region, traversable=p.traversable) for p in scene.places]
 
 
 def _object_rows(scene: SceneGraph, suspicious: Collection[str] | None, movable: Collection[str]) -> list[Row]:
