@@ -176,6 +176,17 @@ def check_outputs(paths: Iterable[str | Path | None]) -> None:
     _resolve([(p, b"") for p in paths if p is not None])
 
 
+def check_not_an_input(output: str | Path, inputs: Iterable[str | Path]) -> None:
+    """InputError when `output` is the same file as one of `inputs` (through links and
+    symlinks): a command that reads while it writes would truncate what it is reading."""
+    target = output_target(output)
+    if target is None or not target.exists():
+        return
+    for name in inputs:
+        if not is_stdio(name) and os.path.exists(name) and os.path.samefile(target, name):
+            raise InputError(f"{output}: is also an input ({name}); write the output elsewhere")
+
+
 def _resolve(outputs: Iterable[tuple[str | Path, bytes]]) -> list[tuple[str, Path | None, bytes]]:
     """(name, target, data) per output: the target as `output_target`; two names for one
     target (or two `-`) are bad input: one of them would be lost."""

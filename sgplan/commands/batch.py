@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sgplan.errors import BatchUnsolved, InputError
-from sgplan.io import STDIO, check_input_file, output_target
+from sgplan.io import STDIO, check_input_file, check_not_an_input, output_target
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -76,6 +76,7 @@ class LineWriter:
 
     def __init__(self, path: str) -> None:
         target = output_target(path)
+        self.path = path
         self.fd = 1 if target is None else os.open(target, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
         self.owned = target is not None
 
@@ -85,6 +86,8 @@ class LineWriter:
         try:
             while data:
                 data = data[os.write(self.fd, data):]
+        except OSError as e:  # /dev/full, a full disk: the error names the output
+            raise OSError(e.errno, e.strerror, self.path) from None
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a held signal ends sgplan here
 
@@ -162,6 +165,7 @@ def run_batch(file: str, goals: str, output: str | None, workers: int, scene_inp
     if output is None:
         raise InputError("--goals needs -o OUT.jsonl (or -o - for standard output)")
     output_target(output)  # an unwritable name is reported before the work, not after
+    check_not_an_input(output, (goals, file))  # truncating the goals would end the batch at once
     source, total = open_goals(goals)
     tally = Tally()
     console = Console(stderr=True)
