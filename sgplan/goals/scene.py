@@ -92,7 +92,8 @@ def expand_quantifiers(f: Formula, scene: SceneGraph) -> Formula:
     return _ground(f, {}, dom)
 
 
-def _ground(f: Formula, env: Mapping[Var, str], dom: _Domains) -> Formula:
+def _ground(f: Formula, env: Mapping[str, str], dom: _Domains) -> Formula:
+    # env maps variable names (str keys: hashing the Var dataclass was most of the time) to ids
     if isinstance(f, Atom):
         return _ground_atom(f, env)
     if isinstance(f, Not):
@@ -100,20 +101,18 @@ def _ground(f: Formula, env: Mapping[Var, str], dom: _Domains) -> Formula:
     if isinstance(f, Imply):
         return Imply(_ground(f.left, env, dom), _ground(f.right, env, dom))
     if isinstance(f, Quantifier):
-        names = [v for v, _ in f.params]
+        names = [v.name for v, _ in f.params]
         combos = itertools.product(*(dom.ids(f, p) for p in f.params))
         parts = tuple(_ground(f.body, {**env, **dict(zip(names, c))}, dom) for c in combos)
         return parts[0] if len(parts) == 1 else (Or(parts) if isinstance(f, Exists) else And(parts))
     return type(f)(tuple(_ground(a, env, dom) for a in f.args))
 
 
-def _ground_atom(a: Atom, env: Mapping[Var, str]) -> Atom:
-    if not any(isinstance(t, Var) for t in a.args):
-        return a
-    for t in a.args:
-        if isinstance(t, Var) and t not in env:
-            raise GoalError(f"variable ?{t.name} in {format_goal(a)} is not bound by an enclosing exists/forall")
-    return Atom(a.pred, tuple(env[t] if isinstance(t, Var) else t for t in a.args))
+def _ground_atom(a: Atom, env: Mapping[str, str]) -> Atom:
+    try:
+        return Atom(a.pred, tuple(env[t.name] if isinstance(t, Var) else t for t in a.args))
+    except KeyError as e:
+        raise GoalError(f"variable ?{e.args[0]} in {format_goal(a)} is not bound by an enclosing exists/forall") from None
 
 
 def check_goal(f: Formula, scene: SceneGraph, suspicious: Iterable[str] | Mapping[str, object] = ()) -> None:
