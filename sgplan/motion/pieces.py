@@ -254,6 +254,10 @@ class FreePieces:
         # The straight distance to the goal is a lower bound too; the larger of two is tighter.
         return lambda u: max(bound(u[0]), math.hypot(xy[u[0]][0] - gx, xy[u[0]][1] - gy))
 
+    def uncut(self, i: int, j: int, cuts: Cuts) -> bool:
+        """Whether nothing cuts places i and j: their whole border is free."""
+        return not self._cut(i, cuts) and not self._cut(j, cuts)
+
     def via(self, u: Node, v: Node, cuts: Cuts) -> XY | None:
         """The crossing point from piece u to piece v (None: any point of the uncut border)."""
         i, j = u[0], v[0]

@@ -255,7 +255,8 @@ class MotionPlanner:
         for u, v in zip(part, [*part[1:], nxt] if nxt is not None else part[1:]):
             p = self.pieces.via(u, v, q.cuts)
             if p is None:
-                p = border_point(self.index.border(u[0], v[0]), comp)
+                uncut = self.pieces.uncut(u[0], v[0], q.cuts)  # no covers test on the corridor then
+                p = border_point(self.index.border(u[0], v[0]), None if uncut else comp)
             if p is not None:
                 pts.append(p)
         if nxt is None:

@@ -34,12 +34,13 @@ def corridor_geometry(scene: SceneGraph, places: Iterable[int], forbidden: froze
     return geom
 
 
-def border_point(border: BaseGeometry, free: BaseGeometry) -> XY | None:
-    """A point on the free part of a shared border: the middle of its longest free piece."""
+def border_point(border: BaseGeometry, free: BaseGeometry | None) -> XY | None:
+    """A point on the free part of a shared border (`free` None: all of it is free): the middle
+    of its longest free piece."""
     if border.is_empty:
         return None
     # Most borders lie wholly in the free corridor: a (prepared) covers test spares the overlay.
-    part = border if free.covers(border) else border.intersection(free)
+    part = border if free is None or free.covers(border) else border.intersection(free)
     if part.is_empty:
         return None
     pieces = list(getattr(part, "geoms", [part]))
