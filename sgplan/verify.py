@@ -25,7 +25,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -34,10 +35,13 @@ from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import InputError
-from sgplan.motion.freespace import MESH_PREFIX, object_obstacle, scene_obstacles, too_close
+from sgplan.motion.freespace import MESH_PREFIX, Obstacle, object_obstacle, scene_obstacles, too_close
 from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
-from sgplan.problem import Problem
+from sgplan.problem import Problem, Robot
 from sgplan.scene.model import SceneGraph, SceneObject
+
+if TYPE_CHECKING:
+    from sgplan.motion import SceneContext
 
 XY = tuple[float, float]
 
@@ -81,15 +85,50 @@ def _fmt(p: XY) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f})"
 
 
-class _Geometry:
-    """Spatial indexes of one scene, with caches; built per verification (cheap, ~ms)."""
+class SceneIndex:
+    """What verification reads of a scene for one robot body and never changes: the places'
+    spatial tree and (on first use) the static obstacles' (objects at their scene positions,
+    the mesh). Built per verification, or kept in a `SceneContext` by a caller that verifies
+    many plans on one scene (about 0.06 s of a city verification)."""
 
-    def __init__(self, scene: SceneGraph, tolerance: float) -> None:
-        self.scene = scene
-        self.tol = tolerance
+    def __init__(self, scene: SceneGraph, robot: Robot | None) -> None:
+        self.scene, self.robot = scene, robot
         self.polys = np.array([p.polygon for p in scene.places], dtype=object)
         self.trav = np.array([p.traversable for p in scene.places], dtype=bool)
         self.tree = STRtree(self.polys)
+
+    @cached_property
+    def obstacles(self) -> _Static:
+        assert self.robot is not None
+        static = scene_obstacles(self.scene, self.robot)
+        shapes = np.array([ob.shape for ob in static], dtype=object)
+        clear = np.array([ob.radius for ob in static], dtype=float)
+        return _Static(static, shapes, clear, float(clear.max()) if len(static) else 0.0,
+                       STRtree(shapes) if len(static) else None)
+
+    @staticmethod
+    def of(scene: SceneGraph, robot: Robot, context: SceneContext | None) -> SceneIndex:
+        if context is None:
+            return SceneIndex(scene, robot)
+        return context.check(scene, robot).kept("verify.SceneIndex", lambda: SceneIndex(scene, robot))
+
+
+@dataclass(frozen=True)
+class _Static:
+    obstacles: list[Obstacle]
+    shapes: np.ndarray
+    clear: np.ndarray
+    max_clear: float
+    tree: STRtree | None
+
+
+class _Geometry:
+    """Spatial indexes of one scene, with caches for one verification."""
+
+    def __init__(self, scene: SceneGraph, tolerance: float, index: SceneIndex) -> None:
+        self.scene = scene
+        self.tol = tolerance
+        self.polys, self.trav, self.tree = index.polys, index.trav, index.tree
         self._unions: dict[tuple[int, ...], BaseGeometry] = {}
         self._deep: dict[int, BaseGeometry] = {}
 
@@ -191,7 +230,7 @@ def visited_places(scene: SceneGraph, path: Sequence[XY], *, tolerance: float = 
     """Ids of the places whose interior the path enters, in order of first visit."""
     if not path:
         return []
-    geo = _Geometry(scene, tolerance)
+    geo = _Geometry(scene, tolerance, SceneIndex(scene, None))
     return [scene.places[i].id for i in _visit_order(geo, _segments(path), set())]
 
 
@@ -225,20 +264,17 @@ class _State:
 
 
 class _Replay:
-    def __init__(self, problem: Problem, tolerance: float) -> None:
+    def __init__(self, problem: Problem, tolerance: float, index: SceneIndex) -> None:
         self.problem = problem
         self.scene = problem.scene
         self.tol = tolerance
         self.R = problem.robot.radius
-        self.geo = _Geometry(self.scene, tolerance)
+        self.geo = _Geometry(self.scene, tolerance, index)
         objs = self.scene.objects
         self.robot = problem.robot
         # Static obstacles at the scene's positions (objects below the robot's height, mesh).
-        self.static = scene_obstacles(self.scene, problem.robot)
-        self.shapes = np.array([ob.shape for ob in self.static], dtype=object)
-        self.clear = np.array([ob.radius for ob in self.static], dtype=float)
-        self.max_clear = float(self.clear.max()) if len(self.static) else 0.0
-        self.obj_tree = STRtree(self.shapes) if len(self.static) else None
+        st = index.obstacles
+        self.static, self.shapes, self.clear, self.max_clear, self.obj_tree = st.obstacles, st.shapes, st.clear, st.max_clear, st.tree
         self.state = _State(pos=problem.robot.start_xy, positions={o.id: o.xy for o in objs})
         self.moved: set[str] = set()  # objects whose position differs from the scene's
         self.reported = False
@@ -444,15 +480,16 @@ def _true_atoms(rep: _Replay) -> set[Any]:
     return atoms
 
 
-def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6) -> Verdict:
-    """Replay `plan` on the full scene of `problem`; the Verdict names the first violation."""
+def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, context: SceneContext | None = None) -> Verdict:
+    """Replay `plan` on the full scene of `problem`; the Verdict names the first violation.
+    `context`: the scene's `SceneContext`, which keeps the verifier's `SceneIndex` across calls."""
     from sgplan.goals import evaluate, read_goal
 
     if not (isinstance(tolerance, (int, float)) and 0 <= tolerance <= MAX_TOLERANCE):  # NaN fails too
         raise InputError(f"tolerance must be a finite number in [0, {MAX_TOLERANCE:g}] m, got {tolerance!r}")
     # a bad goal is bad input (GoalError), not an invalid plan
     formula = read_goal(problem.goal, problem.scene, problem.suspicious)
-    rep = _Replay(problem, float(tolerance))
+    rep = _Replay(problem, float(tolerance), SceneIndex.of(problem.scene, problem.robot, context))
     st = rep.state
     notes: list[str] = []
 

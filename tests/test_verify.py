@@ -71,6 +71,23 @@ def test_valid_plan_passes(scene):
     assert v.safe == ("S1",)
 
 
+def test_a_kept_scene_index_gives_the_same_verdicts(scene):
+    """A batch keeps the verifier's scene index in its SceneContext: verdicts do not change, on
+    plans that pass and plans that fail, and the index is built once."""
+    from sgplan.motion import SceneContext
+    from sgplan.verify import SceneIndex
+
+    context = SceneContext(scene, problem(scene, GOAL_C).robot)
+    through_o1 = plan(fp((1, 1), (6, 3.0), (7.5, 1)))  # clips the barrel's clearance
+    for p, goal, start in [(GOOD, GOAL_C, (1.0, 1.0)), (through_o1, "(VisitedPlace B)", (1.0, 1.0)),
+                           (plan(fp((2, 2), (10, 1))), "(VisitedPlace C)", (2.0, 2.0))]:
+        prob = problem(scene, goal, start)
+        assert verify_plan(p, prob, context=context) == verify_plan(p, prob)
+    assert not verify_plan(through_o1, problem(scene, "(VisitedPlace B)"), context=context).valid
+    first = SceneIndex.of(scene, problem(scene, GOAL_C).robot, context)
+    assert SceneIndex.of(scene, problem(scene, GOAL_C, (2.0, 2.0)).robot, context) is first
+
+
 def test_plan_status_not_solved_is_invalid(scene):
     v = verify_plan(Plan(status="infeasible"), problem(scene, GOAL_C))
     assert not v.valid and v.violation == "plan status is 'infeasible'"

@@ -9,11 +9,16 @@ crossings it computes for one goal's queries serve the next goal's too.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TypeVar
+
 from sgplan.errors import InputError
 from sgplan.motion.pieces import FreePieces
 from sgplan.motion.places import PlaceIndex
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
+
+T = TypeVar("T")
 
 
 class SceneContext:
@@ -28,6 +33,7 @@ class SceneContext:
         self.robot = robot
         self._index: PlaceIndex | None = None
         self._pieces: FreePieces | None = None
+        self._kept: dict[str, object] = {}
 
     @property
     def index(self) -> PlaceIndex:
@@ -40,6 +46,14 @@ class SceneContext:
         if self._pieces is None:
             self._pieces = FreePieces(self.index, self.robot)
         return self._pieces
+
+    def kept(self, key: str, build: Callable[[], T]) -> T:
+        """What `build` makes of this scene and body, built once: a stage above motion (the
+        verifier's indexes) keeps its own read-only structures here without this module
+        knowing them."""
+        if key not in self._kept:
+            self._kept[key] = build()
+        return self._kept[key]  # type: ignore[return-value]
 
     def fits(self, scene: SceneGraph, robot: Robot) -> bool:
         return scene is self.scene and (robot.radius, robot.height) == (self.robot.radius, self.robot.height)

@@ -225,7 +225,7 @@ class _Run:
         self.dropped = checked.reasons
         if checked.goal is None:
             return self.finish("infeasible", f"no plan: {checked.message}")
-        if checked.at_start and verify_plan(Plan(status="solved"), self.problem).valid:
+        if checked.at_start and verify_plan(Plan(status="solved"), self.problem, context=self.planner.context).valid:
             return self.finish("solved", "the goal holds at the start: nothing to do")
         self.goal = checked.goal
         self.terms = dnf(self.original)
@@ -302,7 +302,7 @@ class _Run:
         if outcome.motion is not None:
             tv = time.perf_counter()
             candidate = Plan(status="solved", actions=_actions(skeleton, task), motion=outcome.motion)
-            verdict = verify_plan(candidate, self.problem)
+            verdict = verify_plan(candidate, self.problem, context=self.planner.context)  # its scene index kept across goals
             stats.time_verify += time.perf_counter() - tv
             if verdict.valid:
                 return self.finish("solved", "plan verified on the full scene", skeleton, outcome.motion, outcome.place_path)
