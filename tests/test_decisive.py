@@ -8,16 +8,20 @@ import random
 from pathlib import Path
 
 import pytest
+import scenes
 
-from sgplan.bench.realcases import clear_start, retrieval_cases, retrieval_problem, standing_objects
+from sgplan.bench.realcases import (
+    clear_start,
+    retrieval_cases,
+    retrieval_problem,
+    standing_objects,
+)
 from sgplan.load import load_any
 from sgplan.motion import SceneContext
 from sgplan.problem import Problem, Robot
 from sgplan.solve import SolveOptions, solve
 from sgplan.task import TaskPlanner
 from sgplan.verify import verify_plan
-
-import scenes
 
 REAL = Path(__file__).resolve().parent / "data" / "real"
 SCENES = {"b45": "b45_mesh_places.json", "mp3d": "mp3d_x8F5xyUWy9e_places3d.json", "apartment": "uhumans_apartment_places3d.json"}

@@ -17,6 +17,7 @@ one, and the fixed one plus each blamed object), not one motion query per pose p
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -201,7 +202,7 @@ def _free_space_ends(classes: Classes, sym: PoseSymbol, src: str, dst: str) -> t
         path = nx.shortest_path(trav, src, dst)
     except (nx.NetworkXNoPath, nx.NodeNotFound):
         return (src, dst)
-    for prev, here in zip(path, path[1:]):
+    for prev, here in itertools.pairwise(path):
         if not fixed.of_region(scene.place(here).polygon) & mine:
             return (prev, here)
     return (src, dst)
