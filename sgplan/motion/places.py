@@ -161,6 +161,7 @@ def lower_bounds(
     heap = [(c + e(s), c, s) for s, c in seeds.items() if s not in banned]
     heapq.heapify(heap)
     pop, push = heapq.heappop, heapq.heappush
+    best: dict[int, float] = {}  # pushed distances: overlapping places have ~50 neighbours each
     while heap and todo:
         _f, d, u = pop(heap)
         if u in dist:
@@ -168,7 +169,8 @@ def lower_bounds(
         dist[u] = d
         todo.discard(u)
         for v, w in nbrs[u]:
-            if v not in dist and v not in banned:
+            if v not in dist and v not in banned and d + w < best.get(v, math.inf):
+                best[v] = d + w
                 push(heap, (d + w + e(v), d + w, v))
     if todo or not heap:  # the sources are cut off from the seeds: so is every unsettled node
         return lambda v: dist.get(v, math.inf)
@@ -183,7 +185,18 @@ def _nearest(xy: Sequence[XY], points: list[XY]) -> Callable[[int], float]:
         return lambda v: math.hypot(xy[v][0] - px, xy[v][1] - py)
     if not points:
         return lambda v: 0.0
-    return lambda v: min(math.hypot(xy[v][0] - px, xy[v][1] - py) for px, py in points)
+    # Each node is pushed once per neighbour (about 50 of them among uhumans2's overlapping
+    # disks): compute its minimum over the points once.
+    memo: dict[int, float] = {}
+
+    def nearest(v: int) -> float:
+        d = memo.get(v)
+        if d is None:
+            x, y = xy[v]
+            d = memo[v] = min(math.hypot(x - px, y - py) for px, py in points)
+        return d
+
+    return nearest
 
 
 def _unwind(parent: Mapping[N, N | None], last: N) -> list[N]:
