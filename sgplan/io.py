@@ -170,21 +170,27 @@ def _is_stream(path: Path) -> bool:
     return not stat.S_ISREG(mode)
 
 
-def check_outputs(paths: Iterable[str | Path | None]) -> None:
-    """InputError unless every named output can be a target of one set (see `write_outputs`);
-    commands call this before their work, so a bad name costs no planning. None is skipped."""
-    _resolve([(p, b"") for p in paths if p is not None])
+def check_outputs(paths: Iterable[str | Path | None], inputs: Iterable[str | Path | None] = ()) -> None:
+    """InputError unless every named output can be a target of one set (see `write_outputs`)
+    and none is one of the command's `inputs`; commands call this before their work, so a bad
+    name costs no planning. None is skipped."""
+    outs = [p for p in paths if p is not None]
+    _resolve([(p, b"") for p in outs])
+    ins = [i for i in inputs if i is not None]
+    for out in outs:
+        check_not_an_input(out, ins)
 
 
 def check_not_an_input(output: str | Path, inputs: Iterable[str | Path]) -> None:
     """InputError when `output` is the same file as one of `inputs` (through links and
-    symlinks): a command that reads while it writes would truncate what it is reading."""
+    symlinks): the output would destroy the input (a batch reading it would even see it empty)."""
     target = output_target(output)
     if target is None or not target.exists():
         return
     for name in inputs:
         if not is_stdio(name) and os.path.exists(name) and os.path.samefile(target, name):
-            raise InputError(f"{output}: is also an input ({name}); write the output elsewhere")
+            also = "" if str(name) == str(output) else f" ({name})"
+            raise InputError(f"{output}: is also an input{also}; write the output elsewhere")
 
 
 def _resolve(outputs: Iterable[tuple[str | Path, bytes]]) -> list[tuple[str, Path | None, bytes]]:

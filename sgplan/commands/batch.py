@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sgplan.errors import BatchUnsolved, InputError
-from sgplan.io import STDIO, check_input_file, check_not_an_input, output_target
+from sgplan.io import STDIO, check_input_file, check_outputs, output_target
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -164,8 +164,7 @@ def run_batch(file: str, goals: str, output: str | None, workers: int, scene_inp
 
     if output is None:
         raise InputError("--goals needs -o OUT.jsonl (or -o - for standard output)")
-    output_target(output)  # an unwritable name is reported before the work, not after
-    check_not_an_input(output, (goals, file))  # truncating the goals would end the batch at once
+    check_outputs((output,), inputs=(goals, file))  # before the work; truncating the goals would end the batch
     source, total = open_goals(goals)
     tally = Tally()
     console = Console(stderr=True)

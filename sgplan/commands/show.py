@@ -20,6 +20,9 @@ def command(file: str, output: str, plan_file: str | None, title: str | None, dp
     from sgplan.plan import load_plan
     from sgplan.render import render
 
+    from sgplan.io import check_outputs
+
+    check_outputs((output,), inputs=(file, plan_file))
     scene, problem = load_any(file)
     plan = load_plan(plan_file) if plan_file is not None else None  # read everything before writing anything
     if plan is not None and not title:

@@ -129,7 +129,7 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     from sgplan.io import check_outputs
     from sgplan.solve import solve
 
-    check_outputs((output, png))  # an unwritable name is reported before the work, not after
+    check_outputs((output, png), inputs=(file,))  # a bad name is reported before the work, not after
     problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range)
     opts = options()
     if isinstance(opts.objects, tuple):

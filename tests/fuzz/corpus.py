@@ -348,6 +348,9 @@ def build(scene: dict[str, Any], problem: dict[str, Any], plan: dict[str, Any]) 
         add(Case(f"batch-{name}", ("solve", "{problem}", *extra), BAD_INPUT, goals))
     for name, out in (("goals", "{bad}"), ("problem", "{problem}")):  # writing an input would truncate it
         add(Case(f"output-solve-goals-is-the-{name}", ("solve", "{problem}", "--goals", "{bad}", "-o", out), BAD_INPUT, goals))
+    for name, args in (("solve", ("solve", "{problem}", "-o", "{problem}")), ("solve-png", ("solve", "{problem}", "--png", "{problem}")),
+                       ("show", ("show", "{scene}", "-o", "{scene}")), ("show-plan", ("show", "{scene}", "--plan", "{plan}", "-o", "{plan}"))):
+        add(Case(f"output-{name}-is-an-input", args, BAD_INPUT))  # the output would destroy the input
     # several outputs of one command are one set: when one cannot be written, none is replaced
     add(Case("output-set-solve-png-full", ("solve", "{problem}", "-o", "{out}", "--png", "/dev/full"), BAD_INPUT))
     add(Case("output-set-solve-plan-full", ("solve", "{problem}", "-o", "/dev/full", "--png", "{mesh}"), BAD_INPUT))
