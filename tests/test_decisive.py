@@ -106,3 +106,20 @@ def test_sampled_real_retrieval_goals_are_decided_explained_and_valid(name: str)
 @pytest.mark.parametrize("name", ["b45", "mp3d", "apartment"])
 def test_thirty_real_retrieval_goals_are_decided_and_no_infeasible_one_has_a_direct_plan(name: str) -> None:
     _decided(name, 30, direct_limit=120.0)
+
+
+def test_a_pose_without_candidates_for_a_reason_the_geometry_does_not_show_is_retried_not_learnt() -> None:
+    # The target place is forbidden to this skeleton: its stream gives nothing, but nothing covers
+    # it, so the failure is uncertain (more samples, another skeleton) and no class is learnt.
+    from sgplan.compile import compile_problem
+    from sgplan.motion import MotionPlanner
+    from sgplan.solve.refine import RefineOptions, refine
+    from sgplan.task import GroundAction
+
+    scene = scenes.grid_scene(2, 1, cell=2.0, pid=lambda i, j: f"C{i}_{j}")
+    p = Problem(scene=scene, robot=Robot(start=(1.0, 1.0, 0.0)), goal="(VisitedPlace C1_0)")
+    task = compile_problem(p, "relaxed")
+    skeleton = (GroundAction("moveRelaxed", ("q0", task.pose_of_place("C1_0"), task.symbols.name("place", "C1_0"))),)
+    out = refine(skeleton, task, p, MotionPlanner(scene, p.robot), frozenset({"C1_0"}), RefineOptions())
+    assert out.motion is None and out.uncertain and "no free pose" in out.reason
+    assert not out.no_pose and not out.dead_poses

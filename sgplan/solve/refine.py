@@ -318,7 +318,8 @@ class _Refiner:
                 self.outside.add((q1, q2))
         if not move.blockers:
             self.failed.add((q1, q2))
-            self.ends[(q1, q2)] = (move.here, move.candidates[-1])
+            if move.candidates:
+                self.ends[(q1, q2)] = (move.here, move.candidates[-1])
         return False
 
     def _cover(self, move: _Move) -> PoseCover | None:
