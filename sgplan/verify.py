@@ -425,7 +425,7 @@ class _Replay:
         if d > reach + self.tol:
             raise _Violation(step, f"step {step} (Place): position {_fmt(pos)} is {d:.3f} m away, beyond reach {reach:g}")
         obj = self.scene.object(m.object)
-        if shapely.distance(obj.shape_at(pos), Point(st.pos)) < obj.clearance(self.R) - self.tol:
+        if too_close(shapely.distance(obj.shape_at(pos), Point(st.pos)), obj.clearance(self.R), -self.tol):
             raise _Violation(step, f"step {step} (Place): object {m.object!r} at {_fmt(pos)} would overlap the robot")
         for oid, q in st.positions.items():
             if oid != m.object and _overlap(obj, pos, self.scene.object(oid), q, self.tol):

@@ -352,7 +352,7 @@ def pose_cover(scene: SceneGraph, robot: Robot, free_of: Callable[[frozenset[str
     if not free_of(every, {}):
         return PoseCover(True, objects=objects, mesh=mesh)
     near_m = [o for o in objects if o in movable]
-    near_h = sorted(h for h, r in hazards.items() if r > 0 and region.distance(_pt(scene.object(h).xy)) < r)
+    near_h = sorted(h.id for h in hazard_obstacles(scene, hazards) if h.polygon.intersects(region))  # as planning sees them
     back_m: set[str] = set()
     back_h: dict[str, float] = {}
     needed: set[str] = set()
