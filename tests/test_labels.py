@@ -15,7 +15,15 @@ from hypothesis import strategies as st
 
 from sgplan.compile import compile_problem
 from sgplan.errors import GoalError
-from sgplan.goals import MAX_EXPANSION, And, Atom, Or, expand_quantifiers, parse_goal, read_goal
+from sgplan.goals import (
+    MAX_EXPANSION,
+    And,
+    Atom,
+    Or,
+    expand_quantifiers,
+    parse_goal,
+    read_goal,
+)
 from sgplan.load import load_any
 from sgplan.problem import Problem, Robot
 from sgplan.scene.generators import generate
@@ -30,7 +38,7 @@ def b45():  # type: ignore[no-untyped-def]
 
 
 def sgplan(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sgplan.cli", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "sgplan.cli", *args], capture_output=True, text=True, timeout=300, check=False)
 
 
 def test_lounge_and_trash_cans_by_label(b45) -> None:  # type: ignore[no-untyped-def]
@@ -283,7 +291,7 @@ def test_start_that_names_no_place_or_object_is_exit_2(start: str, fragment: str
 def test_batch_lines_take_quantified_goals_and_start_ids() -> None:
     lines = [{"id": "lounge", "goal": "(exists (?r - lounge) (VisitedRegion ?r))", "start": "P3095"},
              {"id": "bad", "goal": "(exists (?r - lunge) (VisitedRegion ?r))", "start": "P3095"}]
-    r = subprocess.run([sys.executable, "-m", "sgplan.cli", "solve", str(B45), "--goals", "-", "-o", "-"], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "sgplan.cli", "solve", str(B45), "--goals", "-", "-o", "-"], check=False, capture_output=True,
                        text=True, timeout=300, input="".join(json.dumps(d) + "\n" for d in lines))
     out = {d["id"]: d for d in map(json.loads, r.stdout.splitlines())}
     assert out["lounge"]["status"] == "solved" and r.returncode == 2

@@ -13,7 +13,14 @@ from sgplan.goals.logic import (
     to_dnf,
     to_nnf,
 )
-from sgplan.goals.scene import MAX_EXPANSION, check_goal, expand_quantifiers, expand_regions, ground_goal, read_goal
+from sgplan.goals.scene import (
+    MAX_EXPANSION,
+    check_goal,
+    expand_quantifiers,
+    expand_regions,
+    ground_goal,
+    read_goal,
+)
 from sgplan.goals.syntax import (
     KINDS,
     MAX_DEPTH,
@@ -32,10 +39,10 @@ from sgplan.goals.syntax import (
     atoms_of,
     evaluate,
     format_goal,
+    object_at,
     objects_of,
     parse_goal,
     places_of,
-    object_at,
     safe,
     visited,
 )
