@@ -170,6 +170,21 @@ class SceneGraph:
     def neighbors(self, place_id: str) -> list[str]:
         return list(self.adjacency[place_id])
 
+    @cached_property
+    def _walkable(self) -> tuple[dict[str, int], list[list[int]]]:
+        """Each place's position in `places`, and per position its traversable neighbours'
+        positions: the steps `reachable` may take, as integers because a breadth-first search
+        over a city of ~18,000 places is several times faster on lists than on id strings."""
+        pos = {p.id: i for i, p in enumerate(self.places)}
+        out: list[list[int]] = [[] for _ in self.places]
+        for a, b in self.edges:
+            i, j = pos[a], pos[b]
+            if self.places[j].traversable:
+                out[i].append(j)
+            if self.places[i].traversable:
+                out[j].append(i)
+        return pos, out
+
     def reachable(self, start: str, *, avoid: Collection[str] = frozenset(), until: Collection[str] | None = None) -> list[str]:
         """Places the robot can reach from `start` through traversable places not in `avoid`,
         in breadth-first order (the one place-graph reachability of sgplan). An untraversable
@@ -177,19 +192,25 @@ class SceneGraph:
         `until`: stop as soon as every one of these places is reached."""
         if start in avoid:
             return []
-        places, adj = self.place_index, self.adjacency
-        seen, order = {start}, [start]
-        todo = set(until) - seen if until is not None else None
+        pos, walk = self._walkable
+        seen = bytearray(len(walk))
+        for p in avoid:
+            if p in pos:
+                seen[pos[p]] = 1
+        order = [pos[start]]
+        seen[order[0]] = 1
+        todo = {pos[p] for p in until if p in pos and not seen[pos[p]]} if until is not None else None
         k = 0
         while k < len(order) and (todo is None or todo):
-            for nb in adj[order[k]]:
-                if nb not in seen and nb not in avoid and places[nb].traversable:
-                    seen.add(nb)
+            for nb in walk[order[k]]:
+                if not seen[nb]:
+                    seen[nb] = 1
                     order.append(nb)
                     if todo is not None:
                         todo.discard(nb)
             k += 1
-        return order
+        names = self.places
+        return [names[i].id for i in order]
 
     def components(self) -> int:
         import networkx as nx

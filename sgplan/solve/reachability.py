@@ -45,18 +45,19 @@ def _term(lits: Iterable[Lit]) -> Formula:
     return parts[0] if len(parts) == 1 else And(tuple(parts))
 
 
-def _reachable(term: frozenset[Lit], scene: SceneGraph, start_place: str) -> bool:
-    visit, avoid = clause_places(term)
-    return visit <= set(scene.reachable(start_place, avoid=avoid, until=visit))
-
-
 def reachable_goal(goal: Formula, scene: SceneGraph, start_place: str) -> Formula | None:
     """The goal without its unreachable DNF clauses: `goal` itself when all are reachable (or
-    the DNF is too large to build), None when none is."""
+    the DNF is too large to build), None when none is. One breadth-first search per distinct
+    set of avoided places (a city goal of 27 clauses that avoid nothing needs one, not 27)."""
     terms = dnf(goal)
     if terms is None:
         return goal
-    keep = [t for t in terms if _reachable(t, scene, start_place)]
+    places = [clause_places(t) for t in terms]
+    wanted: dict[frozenset[str], set[str]] = {}
+    for visit, avoid in places:
+        wanted.setdefault(frozenset(avoid), set()).update(visit)
+    reached = {avoid: set(scene.reachable(start_place, avoid=avoid, until=visit)) for avoid, visit in wanted.items()}
+    keep = [t for t, (visit, avoid) in zip(terms, places) if visit <= reached[frozenset(avoid)]]
     if len(keep) == len(terms):
         return goal
     if not keep:
