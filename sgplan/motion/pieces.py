@@ -319,16 +319,24 @@ def _meeting(polys: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ok = np.hypot(*(xy[a] - xy[b]).T) < rho[a] + rho[b]
     rest = np.flatnonzero(~ok)
     if len(rest):
-        ra, rb = a[rest], b[rest]
-        shapely.prepare(polys[np.union1d(ra, rb)])
-        ok[rest] = shapely.contains_properly(polys[ra], centre[rb]) | shapely.contains_properly(polys[rb], centre[ra])
-        rest = rest[~ok[rest]]
-        rest = rest[shapely.intersects(polys[a[rest]], polys[b[rest]])]
-        ok[rest] = shapely.relate_pattern(polys[a[rest]], polys[b[rest]], "T********")
-        # Interiors apart: only the pairs that merely touch need the (costly) overlay.
-        touch = rest[~ok[rest]]
-        if len(touch):
-            ok[touch] = shapely.length(shapely.intersection(polys[a[touch]], polys[b[touch]])) > MIN_LENGTH
+        ok[rest] = _meeting_slowly(polys, a[rest], b[rest], centre)
+    return ok
+
+
+def _meeting_slowly(polys: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """`_meeting` by GEOS predicates on prepared polygons (prepared only meanwhile: 40 MiB on
+    uhumans2)."""
+    used = polys[np.union1d(a, b)]
+    shapely.prepare(used)
+    ok = shapely.contains_properly(polys[a], centre[b]) | shapely.contains_properly(polys[b], centre[a])
+    rest = np.flatnonzero(~ok)
+    rest = rest[shapely.intersects(polys[a[rest]], polys[b[rest]])]
+    ok[rest] = shapely.relate_pattern(polys[a[rest]], polys[b[rest]], "T********")
+    # Interiors apart: only the pairs that merely touch need the (costly) overlay.
+    touch = rest[~ok[rest]]
+    if len(touch):
+        ok[touch] = shapely.length(shapely.intersection(polys[a[touch]], polys[b[touch]])) > MIN_LENGTH
+    shapely.destroy_prepared(used)
     return ok
 
 
