@@ -398,10 +398,10 @@ def _marks(r) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:  # ty
     """(places filled, places outlined, objects outlined) of one reason: the places it blames
     are filled, a goal place it is about or a move's end places are outlined."""
     kind = r.kind
-    if kind == "covered":
-        return (r.place,), (), r.objects
+    if kind == "covered":  # outlined too: what covers the place hides its fill
+        return (r.place,), (r.place,), r.objects
     if kind == "no_pose":
-        return (r.place,), (), (*r.objects, *([r.object] if r.object else []))
+        return (r.place,), (r.place,), (*r.objects, *([r.object] if r.object else []))
     if kind == "cut":
         return r.places, (r.place,) if r.place else (), ()
     if kind == "blocked":
@@ -430,11 +430,11 @@ def _draw_explanation(ax, scene: SceneGraph, plan: Plan | None, pos: dict[str, t
                                              hatch="xx", linewidths=1.5, zorder=3.5))
         if outlined:
             ax.add_collection(PolyCollection(rings[1], facecolors="none", edgecolors=colour, linestyles="--",
-                                             linewidths=2.0, zorder=3.6))
+                                             linewidths=2.0, zorder=8.4))
         if objects:
             ax.add_collection(PolyCollection(rings[2], facecolors="none", edgecolors=colour, linewidths=2.5, zorder=8.5))
         ends = _draw_move(ax, r, pos, colour)
-        drawn.append((r.kind, (*filled, *outlined, *objects), [*(xy for ring in rings for pts in ring for xy in pts), *ends]))
+        drawn.append((r.kind, tuple(dict.fromkeys((*filled, *outlined, *objects))), [*(xy for ring in rings for pts in ring for xy in pts), *ends]))
         kinds.setdefault(r.kind, []).append(r)
     legend = [Patch(facecolor=to_rgba(EXPLAIN_COLOURS[k], 0.45), hatch="xx", edgecolor=EXPLAIN_COLOURS[k],
                     label=_legend_label(rs)) for k, rs in kinds.items()]

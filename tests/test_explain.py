@@ -234,7 +234,7 @@ def test_no_pose_names_the_place_the_object_and_what_fills_the_place(tmp_path: P
     assert _colour_pixels(tmp_path / "n.png", drawn["no_pose"].box, EXPLAIN_COLOURS["no_pose"]) > 30
 
 
-def test_unsolvable_task_lists_the_learnt_facts() -> None:
+def test_unsolvable_task_lists_the_learnt_facts(tmp_path: Path) -> None:
     """The barrel's hazard closes the only road and goal-objects mode may not inspect it: the motion
     level learns that no motion reaches East, and the task planner then proves there is no plan
     (not `blocked`: inspecting the barrel would open the road)."""
@@ -246,6 +246,9 @@ def test_unsolvable_task_lists_the_learnt_facts() -> None:
     assert [r.kind for r in plan.explanation] == ["unsolvable_task"]
     (why,) = plan.explanation
     assert "East" in why.places and any("East" in f for f in why.facts)
+    (drawn,) = render(prob.scene, tmp_path / "u.png", problem=prob, plan=plan).explained
+    assert drawn.kind == "unsolvable_task" and set(why.places) <= set(drawn.ids)
+    assert _colour_pixels(tmp_path / "u.png", drawn.box, EXPLAIN_COLOURS["unsolvable_task"]) > 30
 
 
 def test_timeout_says_what_was_being_done_and_on_which_clause() -> None:
