@@ -215,7 +215,9 @@ def write_outputs(outputs: Mapping[str | Path, bytes]) -> None:
     streams (`-`, devices, FIFOs: they cannot be staged) are written; only when all of that
     succeeded are the temporary files renamed into place. A failure at any step removes the
     temporary files (and any directory made for them) and leaves every existing file as it was;
-    a stream written before the failure stays written.
+    a stream written before the failure stays written. The renames themselves are not undone if
+    one fails: every target was checked first, so that takes a change made meanwhile by another
+    process.
     """
     resolved = _resolve(outputs.items())
     files = [(t, d) for _n, t, d in resolved if t is not None and not _is_stream(t)]
