@@ -113,8 +113,8 @@ def _driver_package(home: Path) -> Iterator[str]:
 
 
 def _rejected(binary: Path, search: str) -> str | None:
-    """Fast Downward's reason for refusing `search` (its last line before "Usage error"), or
-    None when it accepts it (or the binary is missing: the run will say so)."""
+    """Fast Downward's reason for refusing `search`, or None when it accepts it (or the binary
+    is missing: the run will say so)."""
     if not binary.is_file():
         return None
     with tempfile.TemporaryDirectory(prefix="sgplan-search-") as work:
@@ -125,6 +125,14 @@ def _rejected(binary: Path, search: str) -> str | None:
             return None  # it parsed the options and is searching: accepted
     if done.returncode != SEARCH_INPUT_ERROR:
         return None
-    lines = [ln.strip() for ln in done.stderr.splitlines()]
-    lines = [ln for ln in lines if ln and ln != "Usage error occurred."]
-    return lines[-1] if lines else "a usage error"
+    return _reason(done.stderr, search)
+
+
+def _reason(stderr: str, search: str) -> str:
+    """The binary's own words: its lines after the traceback of parse steps, without the echo
+    of the string and its caret ("Plugin 'foo' is not defined.", "Unknown keyword argument: x
+    Valid keyword arguments are: ...")."""
+    echo = search.replace(" ", "")
+    words = [ln.strip() for ln in stderr.splitlines()
+             if ln.strip() and not ln.startswith(" ") and ln.strip() not in ("Traceback:", "Usage error occurred.", echo)]
+    return " ".join(words) or "a usage error"
