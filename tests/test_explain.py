@@ -300,3 +300,23 @@ def test_every_sampled_goal_that_is_not_solved_says_why() -> None:
         kinds = {r.kind for r in plan.explanation}
         assert ("timeout" in kinds) == (plan.status == "timeout"), (goal, kinds)
     assert {"solved", "infeasible"} <= statuses  # the sample did reach both
+
+
+def test_covered_on_the_real_apartment_names_objects_that_do_fill_the_place(tmp_path: Path) -> None:
+    """Place p4187 of the uHumans2 apartment: the robot (0.2 m) fits nowhere in it. The solve says
+    so before planning, and the objects it names fill the place by an independent shapely check."""
+    import shapely
+
+    from sgplan.load import load_any
+
+    scene = load_any(Path(__file__).resolve().parent / "data" / "real" / "uhumans_apartment_places3d.json")[0]
+    prob = Problem(scene=scene, robot=Robot(start=(-10.3005, -6.4634, 0.0), radius=0.2), goal="(VisitedPlace p4187)")
+    plan = solve(prob, SolveOptions(time_limit=30.0)).plan
+    assert plan.status == "infeasible" and plan.stats["planner_calls"] == 0
+    (why,) = plan.explanation
+    assert isinstance(why, Covered) and why.place == "p4187" and why.objects and not why.mesh
+    fill = shapely.union_all([scene.object(o).outline_at().buffer(prob.robot.radius) for o in why.objects])
+    assert scene.place("p4187").polygon.difference(fill).area < 1e-3
+    (drawn,) = render(scene, tmp_path / "apt.png", problem=prob, plan=plan).explained
+    assert set(drawn.ids) == {"p4187", *why.objects}
+    assert _colour_pixels(tmp_path / "apt.png", drawn.box, EXPLAIN_COLOURS["covered"]) > 10
