@@ -89,10 +89,11 @@ def report(db: str, csv_path: str | None, plots: str | None) -> None:
 
     from sgplan.bench.db import ResultsDB
     from sgplan.bench.report import csv_bytes, print_summary
-    from sgplan.io import write_outputs
+    from sgplan.io import check_outputs, write_outputs
 
     if not Path(db).is_file():
         raise InputError(f"{db}: no such results database")
+    check_outputs((csv_path,), inputs=(db,))  # a CSV over the database would lose every result
     rows = ResultsDB(db).rows()
     outputs: dict[str | Path, bytes] = {csv_path: csv_bytes(rows)} if csv_path else {}
     if plots:

@@ -351,6 +351,7 @@ def build(scene: dict[str, Any], problem: dict[str, Any], plan: dict[str, Any]) 
     for name, args in (("solve", ("solve", "{problem}", "-o", "{problem}")), ("solve-png", ("solve", "{problem}", "--png", "{problem}")),
                        ("show", ("show", "{scene}", "-o", "{scene}")), ("show-plan", ("show", "{scene}", "--plan", "{plan}", "-o", "{plan}"))):
         add(Case(f"output-{name}-is-an-input", args, BAD_INPUT))  # the output would destroy the input
+    add(Case("output-bench-report-csv-is-the-db", ("bench", "report", "--db", "{out}", "--csv", "{out}"), BAD_INPUT))
     # several outputs of one command are one set: when one cannot be written, none is replaced
     add(Case("output-set-solve-png-full", ("solve", "{problem}", "-o", "{out}", "--png", "/dev/full"), BAD_INPUT))
     add(Case("output-set-solve-plan-full", ("solve", "{problem}", "-o", "/dev/full", "--png", "{mesh}"), BAD_INPUT))
