@@ -106,7 +106,7 @@ def render_png(
     legend += _draw_hazards(ax, scene, problem, plan)
     legend += _draw_manipulation(ax, scene, plan, problem)
     legend += _draw_trajectory(ax, trajectory, problem)
-    explained, more = _draw_explanation(ax, scene, plan, pos)
+    explained, more = _draw_explanation(ax, scene, plan, pos, big)
     _frame(ax, scene, title, _terrain_legend(scene) + legend + more)
     fig.tight_layout()
     buf = io.BytesIO()
@@ -409,7 +409,7 @@ def _marks(r) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:  # ty
     return (), r.places, r.objects
 
 
-def _draw_explanation(ax, scene: SceneGraph, plan: Plan | None, pos: dict[str, tuple[float, float]]):  # type: ignore[no-untyped-def]
+def _draw_explanation(ax, scene: SceneGraph, plan: Plan | None, pos: dict[str, tuple[float, float]], big: bool):  # type: ignore[no-untyped-def]
     """Each reason of the plan's explanation in its kind's colour: the places it blames hatched,
     the places it is about outlined, the objects it names outlined thick, a failing move as a
     dotted arrow. Ids the scene does not have are skipped. Returns (what was marked, legend)."""
@@ -433,6 +433,10 @@ def _draw_explanation(ax, scene: SceneGraph, plan: Plan | None, pos: dict[str, t
                                              linewidths=2.0, zorder=8.4))
         if objects:
             ax.add_collection(PolyCollection(rings[2], facecolors="none", edgecolors=colour, linewidths=2.5, zorder=8.5))
+        if big and (filled or outlined):  # at city scale a place is a few pixels: mark it too
+            c = [pos[p] for p in (*filled, *outlined)]
+            ax.scatter([x for x, _ in c], [y for _, y in c], marker="s", s=30, facecolors="none", edgecolors=colour,
+                       linewidths=1.5, zorder=8.6)
         ends = _draw_move(ax, r, pos, colour)
         drawn.append((r.kind, tuple(dict.fromkeys((*filled, *outlined, *objects))), [*(xy for ring in rings for pts in ring for xy in pts), *ends]))
         kinds.setdefault(r.kind, []).append(r)
