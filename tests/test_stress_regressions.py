@@ -137,14 +137,14 @@ def test_placement_ground_is_the_union_of_the_places_under_the_outline() -> None
     object's outline for every candidate spot; with the apartment's overlapping 3D-place disks
     that was 17 of a 30 s retrieval solve (then a timeout). One union per query must give the
     same verdict on every spot as the definition."""
-    from sgplan.motion.streams import _ground
+    from sgplan.motion.streams import ground_for
 
     scene = load_scene(REAL / "uhumans_apartment_places3d.json")
     rng = random.Random(0)
     verdicts = []
     for place in ("p720", "p4701", "p531"):
         poly = scene.place_index[place].polygon
-        ground = _ground(scene, "O24", poly)
+        ground = ground_for(scene, "O24", poly)
         x0, y0, x1, y1 = poly.bounds
         for _ in range(60):
             spot = (rng.uniform(x0, x1), rng.uniform(y0, y1))

@@ -275,7 +275,7 @@ class _Run:
                 return replace(ended, unsolvable=True)
             if res.status == PlannerStatus.INCOMPLETE:
                 self.stats.failures.append(f"the task planner gave up without a plan ({res.message})")
-                return replace(ended, uncertain=True)
+                return replace(ended, uncertain=True, gave_up=True)
             if res.status != PlannerStatus.SOLVED or res.plan is None:
                 raise PlannerError(res.message)
             got = self.skeleton(tuple(res.plan), task)
@@ -353,6 +353,10 @@ class _Run:
         if ended.unsolvable and not ended.uncertain:
             why = self.stats.failures[-1] if self.stats.failures and ended.tried else "the task planner proved the task unsolvable"
             return self.finish("infeasible", f"no plan: {why}", why=[learnt_facts(self.feedback, task, f"no plan: {why}", self.proofs)])
+        if ended.gave_up and not ended.tried:
+            # the same task would get the same incomplete search again: no budget helps, and no proof either
+            why = self.stats.failures[-1]
+            return self.finish("infeasible", f"no plan: {why}", why=[learnt_facts(self.feedback, task, f"no plan: {why}", self.proofs)])
         if time.perf_counter() >= self.deadline:
             return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
         self.max_skeletons *= 2
@@ -368,3 +372,4 @@ class _Exhausted:
     tried: int = 0  # skeletons refined
     unsolvable: bool = False  # the task planner found no (further) skeleton
     uncertain: bool = False  # some failure came from sampling, time or the task planner giving up
+    gave_up: bool = False  # the task planner's search ended without a plan and without a proof
