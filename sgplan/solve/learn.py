@@ -36,6 +36,11 @@ from sgplan.solve.refine import RefineOutcome
 Pair = tuple[str, str]
 
 
+# Scenes with more places learn single pairs only: the free space of the fixed obstacles is one
+# union of every place (7 s for the city's 17,921 places at load 10, paid by a solve's first failure).
+MAX_PLACES = 4000
+
+
 @dataclass
 class Classes:
     """The free space of one solve with only the fixed obstacles (key None), and with each blamed
@@ -44,6 +49,10 @@ class Classes:
     problem: Problem
     graphs: dict[str | None, FreeComponents] = field(default_factory=dict)
     regions: dict[tuple, BaseGeometry | None] = field(default_factory=dict)
+
+    @property
+    def usable(self) -> bool:
+        return len(self.problem.scene.places) <= MAX_PLACES
 
     def graph(self, obj: str | None) -> FreeComponents:
         got = self.graphs.get(obj)
@@ -83,7 +92,7 @@ class Classes:
 def failed_classes(classes: Classes, task: CompiledTask, failed: frozenset[Pair]) -> tuple[set[Pair], set[Pair]]:
     """(every pose pair that a failed move proves impossible, the failed moves that are proofs):
     a failed move whose poses lie in different fixed parts extends to all pairs across."""
-    if not failed:
+    if not failed or not classes.usable:
         return set(failed), set()
     cut = separated(classes.labels(task, None))
     proofs = {pair for pair in failed if pair in cut}
@@ -93,7 +102,7 @@ def failed_classes(classes: Classes, task: CompiledTask, failed: frozenset[Pair]
 def block_classes(classes: Classes, task: CompiledTask, blocks: set[tuple[str, str, str]]) -> set[tuple[str, str, str]]:
     """The Blocks facts plus, for each blamed object, every pose pair it alone separates."""
     out = set(blocks)
-    if blocks:
+    if blocks and classes.usable:
         fixed = classes.labels(task, None)
         for o in sorted({b[0] for b in blocks}):
             out |= {(o, a, b) for a, b in separated(classes.labels(task, o), fixed)}
