@@ -174,23 +174,20 @@ def check_outputs(paths: Iterable[str | Path | None], inputs: Iterable[str | Pat
     """InputError unless every named output can be a target of one set (see `write_outputs`)
     and none is one of the command's `inputs`; commands call this before their work, so a bad
     name costs no planning. None is skipped."""
-    outs = [p for p in paths if p is not None]
-    _resolve([(p, b"") for p in outs])
-    ins = [i for i in inputs if i is not None]
-    for out in outs:
-        check_not_an_input(out, ins)
+    ins = [i for i in inputs if i is not None and not is_stdio(i) and os.path.exists(i)]
+    for name, target, _data in _resolve([(p, b"") for p in paths if p is not None]):
+        _not_an_input(name, target, ins)
 
 
-def check_not_an_input(output: str | Path, inputs: Iterable[str | Path]) -> None:
-    """InputError when `output` is the same file as one of `inputs` (through links and
+def _not_an_input(name: str, target: Path | None, inputs: list[str | Path]) -> None:
+    """InputError when output `name` is the same file as one of `inputs` (through links and
     symlinks): the output would destroy the input (a batch reading it would even see it empty)."""
-    target = output_target(output)
     if target is None or not target.exists():
         return
-    for name in inputs:
-        if not is_stdio(name) and os.path.exists(name) and os.path.samefile(target, name):
-            also = "" if str(name) == str(output) else f" ({name})"
-            raise InputError(f"{output}: is also an input{also}; write the output elsewhere")
+    for i in inputs:
+        if os.path.samefile(target, i):
+            also = "" if str(i) == name else f" ({i})"
+            raise InputError(f"{name}: is also an input{also}; write the output elsewhere")
 
 
 def _resolve(outputs: Iterable[tuple[str | Path, bytes]]) -> list[tuple[str, Path | None, bytes]]:
@@ -219,17 +216,20 @@ def write_outputs(outputs: Mapping[str | Path, bytes]) -> None:
     one fails: every target was checked first, so that takes a change made meanwhile by another
     process.
     """
-    resolved = _resolve(outputs.items())
-    files = [(t, d) for _n, t, d in resolved if t is not None and not _is_stream(t)]
-    for target, _d in files:
-        _check_replaceable(target)
+    files: list[tuple[Path, bytes]] = []
+    streams: list[tuple[str, Path | None, bytes]] = []
+    for name, target, data in _resolve(outputs.items()):
+        if target is None or _is_stream(target):
+            streams.append((name, target, data))
+        else:
+            _check_replaceable(target)
+            files.append((target, data))
     with contextlib.ExitStack() as stack:
         for parent in sorted({t.parent for t, _d in files}):
             stack.enter_context(_directory(parent))
         staged = [(stack.enter_context(_temp_beside(t, d)), t) for t, d in files]
-        for name, target, data in resolved:
-            if target is None or _is_stream(target):
-                _write_stream(name, target, data)
+        for name, target, data in streams:
+            _write_stream(name, target, data)
         for tmp, target in staged:
             os.replace(tmp, target)
 
@@ -247,8 +247,8 @@ def _write_stream(name: str, target: Path | None, data: bytes) -> None:
 
 
 def _check_replaceable(target: Path) -> None:
-    """InputError or PermissionError for a file `os.replace` would refuse to replace: another
-    user's file in a sticky directory such as /tmp (a directory is refused by `output_target`)."""
+    """PermissionError for a file `os.replace` would refuse to replace: another user's file in
+    a sticky directory such as /tmp (a directory is refused by `output_target`)."""
     try:
         st = os.lstat(target)
         parent = os.stat(target.parent)
