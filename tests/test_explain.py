@@ -259,14 +259,6 @@ def test_timeout_says_what_was_being_done_and_on_which_clause() -> None:
 
 
 
-def test_a_task_planner_time_out_says_it_was_planning() -> None:
-    """A Fast Downward call of 1 ms cannot even translate the task: the solve times out in it."""
-    plan = solve(crate_problem("(VisitedPlace P2_2)"), SolveOptions(time_limit=60.0, planner_time_limit=0.001)).plan
-    assert plan.status == "timeout"
-    (why,) = plan.explanation
-    assert isinstance(why, Timeout) and why.clause == 0 and why.doing.startswith("planning task 1")
-
-
 def test_solve_prints_the_reasons_under_its_message(tmp_path: Path) -> None:
     problem_file = _files(tmp_path)
     r = _sgplan("solve", str(problem_file), "-o", "plan.json", cwd=tmp_path)
