@@ -2,7 +2,8 @@
 ; in the problem and `move` follows (Motion ?q1 ?q2) facts between poses of adjacent places.
 (define (domain inspection-direct)
   (:requirements :typing :negative-preconditions :disjunctive-preconditions
-                 :universal-preconditions)
+                 :universal-preconditions
+                 :action-costs)
   (:types place pose obj)
   (:predicates
     (AtPose ?q - pose)
@@ -15,6 +16,11 @@
     (HomeBase ?p - place)
     (Reported)
     (Motion ?q1 - pose ?q2 - pose))
+  ; Costs (sgplan.compile.costs): a move's estimated drive in centimetres; any other action
+  ; ActionCost. The problem gives both, and minimises total-cost.
+  (:functions (total-cost) - number
+              (MoveCost ?q1 - pose ?q2 - pose) - number
+              (ActionCost) - number)
 
   ; A move names the place its target pose lies in, so visiting it is a plain effect (a
   ; conditional effect over all places would be grounded once per place and move).
@@ -24,7 +30,7 @@
                        (Motion ?q1 ?q2)
                        (PoseIn ?q2 ?p2)
                        (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
-    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (VisitedPlace ?p2)))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (VisitedPlace ?p2) (increase (total-cost) (MoveCost ?q1 ?q2))))
 
   ; Inspection poses lie in no known place until refinement samples them.
   (:action moveToInspect
@@ -33,15 +39,15 @@
                        (Motion ?q1 ?q2)
                        (InspectPose ?o2 ?q2)
                        (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
-    :effect (and (not (AtPose ?q1)) (AtPose ?q2)))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (increase (total-cost) (MoveCost ?q1 ?q2))))
 
   (:action inspect
     :parameters (?o - obj ?q - pose)
     :precondition (and (AtPose ?q) (Suspicious ?o) (InspectPose ?o ?q))
-    :effect (Safe ?o))
+    :effect (and (Safe ?o) (increase (total-cost) (ActionCost))))
 
   ; usable only at designated places (problem "home")
   (:action reportHome
     :parameters (?q - pose ?p - place)
     :precondition (and (AtPose ?q) (PoseIn ?q ?p) (HomeBase ?p))
-    :effect (Reported)))
+    :effect (and (Reported) (increase (total-cost) (ActionCost)))))

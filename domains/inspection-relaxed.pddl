@@ -4,7 +4,8 @@
 ; once ?o is inspected), and the next compile adds those facts.
 (define (domain inspection-relaxed)
   (:requirements :typing :negative-preconditions :disjunctive-preconditions
-                 :universal-preconditions :equality)
+                 :universal-preconditions :equality
+                 :action-costs)
   (:types place pose obj)
   (:predicates
     (AtPose ?q - pose)
@@ -17,6 +18,11 @@
     (HomeBase ?p - place)
     (Reported)
     (MotionFailed ?q1 - pose ?q2 - pose))
+  ; Costs (sgplan.compile.costs): a move's estimated drive in centimetres; any other action
+  ; ActionCost. The problem gives both, and minimises total-cost.
+  (:functions (total-cost) - number
+              (MoveCost ?q1 - pose ?q2 - pose) - number
+              (ActionCost) - number)
 
   ; A move names the place its target pose lies in, so visiting it is a plain effect (a
   ; conditional effect over all places would be grounded once per place and move).
@@ -27,7 +33,7 @@
                        (not (MotionFailed ?q1 ?q2))
                        (PoseIn ?q2 ?p2)
                        (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
-    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (VisitedPlace ?p2)))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (VisitedPlace ?p2) (increase (total-cost) (MoveCost ?q1 ?q2))))
 
   ; Inspection poses lie in no known place until refinement samples them.
   (:action moveRelaxedToInspect
@@ -37,15 +43,15 @@
                        (not (MotionFailed ?q1 ?q2))
                        (InspectPose ?o2 ?q2)
                        (forall (?o - obj) (or (not (Blocks ?o ?q1 ?q2)) (Safe ?o))))
-    :effect (and (not (AtPose ?q1)) (AtPose ?q2)))
+    :effect (and (not (AtPose ?q1)) (AtPose ?q2) (increase (total-cost) (MoveCost ?q1 ?q2))))
 
   (:action inspect
     :parameters (?o - obj ?q - pose)
     :precondition (and (AtPose ?q) (Suspicious ?o) (InspectPose ?o ?q))
-    :effect (Safe ?o))
+    :effect (and (Safe ?o) (increase (total-cost) (ActionCost))))
 
   ; usable only at designated places (problem "home")
   (:action reportHome
     :parameters (?q - pose ?p - place)
     :precondition (and (AtPose ?q) (PoseIn ?q ?p) (HomeBase ?p))
-    :effect (Reported)))
+    :effect (and (Reported) (increase (total-cost) (ActionCost)))))

@@ -72,16 +72,44 @@ class _StrictProblemParser(ProblemParser):
     transformer_cls = _StrictProblemTransformer
 
 
+def for_pddl_library(text: str) -> str:
+    """`text` with :numeric-fluents declared beside :action-costs. The action costs are IPC-2008
+    ones (static cost functions given in :init, which Fast Downward and unified_planning read as
+    :action-costs); pddl 0.5.1 accepts only total-cost under :action-costs, and Fast Downward
+    rejects :numeric-fluents, so only the copy given to the pddl library declares it."""
+    assert ":action-costs" in text
+    return text.replace(":action-costs", ":action-costs :numeric-fluents", 1)
+
+
+def with_all_costs(up_problem):  # type: ignore[no-untyped-def]
+    """The problem with MoveCost 0 where the PDDL leaves it undefined. A direct task gives a cost
+    only where a Motion fact lets a move happen (a cost for every pair of poses would be quadratic
+    in the places); unified_planning's validator refuses undefined numeric fluents outright, and
+    a plan's validity does not depend on its costs."""
+    cost = up_problem.fluent("movecost")  # unified_planning lower-cases PDDL names
+    poses = list(up_problem.objects(up_problem.user_type("pose")))
+    defined = up_problem.explicit_initial_values
+    for a in poses:
+        for b in poses:
+            if cost(a, b) not in defined:
+                up_problem.set_initial_value(cost(a, b), 0)
+    return up_problem
+
+
 def check_readers(task: CompiledTask, directory: Path, *, unified_planning: bool = True) -> None:
     """pddl (strict requirements), unified_planning and Fast Downward's translator accept it."""
     from unified_planning.io import PDDLReader
 
     task.write(directory)
     dom, prob = directory / "domain.pddl", directory / "problem.pddl"
-    pddl.parse_domain(str(dom))
-    _StrictProblemParser()(prob.read_text())
+    lib = directory / "pddl-library"
+    lib.mkdir(exist_ok=True)
+    (lib / "domain.pddl").write_text(for_pddl_library(dom.read_text()))
+    pddl.parse_domain(str(lib / "domain.pddl"))
+    _StrictProblemParser()(for_pddl_library(prob.read_text()))
     if unified_planning:
-        PDDLReader().parse_problem(str(dom), str(prob))
+        up_problem = PDDLReader().parse_problem(str(dom), str(prob))
+        assert up_problem.quality_metrics, "the problem minimises total-cost"
     r = subprocess.run([sys.executable, str(fd_driver()), "--translate", str(dom), str(prob)],
                        cwd=directory, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
@@ -363,7 +391,7 @@ def test_relaxed_plan_joins_into_a_valid_direct_plan(tmp_path_factory, case):
     reader = PDDLReader()
     up_problem = reader.parse_problem(str(d / "direct" / "domain.pddl"), str(d / "direct" / "problem.pddl"))
     plan = reader.parse_plan(up_problem, str(d / "direct" / "plan.txt"))
-    result = SequentialPlanValidator().validate(up_problem, plan)
+    result = SequentialPlanValidator().validate(with_all_costs(up_problem), plan)
     assert result.status.name == "VALID", (format_goal(goal), steps, joined, result.reason, result.inapplicable_action)
 
 

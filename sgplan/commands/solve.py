@@ -83,7 +83,9 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.option("--time-limit", type=FiniteFloat(0.0, MAX_TIME, low_open=True), default=60.0, show_default=True,
               help="Overall limit in seconds, (0, 86400].")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1.")
-@click.option("--search", default="lama-first", show_default=True, help="Fast Downward alias, or a --search string.")
+@click.option("--search", default="cost", show_default=True,
+              help="cost: shortest drive (optimal A* on relaxed tasks, capped, then weighted A*); fast: lama-first, "
+                   "ignores costs; or a Fast Downward alias or --search string.")
 @click.option("--max-skeletons", type=click.IntRange(1, 1000), default=5, show_default=True,
               help="Skeletons per task before new facts are required, 1-1000.")
 @click.option("--samples", type=click.IntRange(1, 100), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")

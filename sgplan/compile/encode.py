@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from shapely.geometry import Point
 from shapely.geometry.base import BaseGeometry
 
+from sgplan.compile.costs import RouteCosts, direct_costs, pose_anchors, relaxed_costs
 from sgplan.compile.names import START_POSE, SymbolMap, pddl_name
 from sgplan.compile.pddl import ENCODINGS, domain_requirements, domain_text, format_formula, problem_text
 from sgplan.compile.prune import PlaceSelection, direct_places, relaxed_places, with_places
@@ -128,8 +129,10 @@ def compile_problem(
     encoding: str = "relaxed",
     objects: str | Sequence[str] = "goal",
     feedback: Feedback = Feedback(),
+    route: RouteCosts | None = None,
 ) -> CompiledTask:
-    """Encode `problem` as PDDL with the `encoding` domain (direct | relaxed)."""
+    """Encode `problem` as PDDL with the `encoding` domain (direct | relaxed). `route`: the drive
+    estimates of the problem's scene, kept by a caller that compiles several tasks on it."""
     if encoding not in ENCODINGS:
         raise InputError(f"unknown encoding {encoding!r} (known: {', '.join(ENCODINGS)})")
     goal = read_goal(problem.goal, problem.scene, problem.suspicious)
@@ -153,7 +156,8 @@ def compile_problem(
     domain = domain_text(encoding, problem.domain)
     pname = "sgplan-" + re.sub(r"[^a-z0-9_-]+", "-", problem.name.lower())
     goal_text = format_formula(_rename(g, symbols))
-    text = problem_text(pname, encoding, objs, init, goal_text, domain_requirements(domain), problem.domain)
+    costs = _move_costs(problem, syms, init, encoding, route)
+    text = problem_text(pname, encoding, objs, init, goal_text, domain_requirements(domain), problem.domain, costs)
     return CompiledTask(
         encoding=encoding,
         domain_pddl=domain,
@@ -205,6 +209,16 @@ def _symbols_and_init(
     init += [("HomeBase", P(h)) for h in dict.fromkeys(problem.home)]
     init += _motion_facts(problem, syms, place_pose, special, encoding, feedback)
     return syms, init
+
+
+def _move_costs(problem: Problem, syms: _Symbols, init: Sequence[tuple[str, ...]], encoding: str,
+                route: RouteCosts | None) -> dict[tuple[str, str], int]:
+    """The cost of every move the task can ground: between any two poses (relaxed), along each
+    Motion fact (direct)."""
+    anchors = pose_anchors(problem, syms.poses)
+    if encoding == "relaxed":
+        return relaxed_costs(anchors, route if route is not None else RouteCosts(problem.scene))
+    return direct_costs([(f[1], f[2]) for f in init if f[0] == "Motion"], anchors)
 
 
 def _hand_facts(problem: Problem, hand: _Hand, syms: _Symbols, special: dict[str, _Near]) -> list[tuple[str, ...]]:

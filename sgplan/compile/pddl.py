@@ -6,6 +6,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 from sgplan.compile.actions import ACTIONS, domain_file
+from sgplan.compile.costs import ACTION_COST
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Formula, format_goal
 
@@ -87,9 +88,11 @@ def problem_text(
     goal: str,
     requirements: Sequence[str] = (),
     domain: str = "inspection",
+    move_costs: Mapping[tuple[str, str], int] | None = None,
 ) -> str:
     """A PDDL problem: `objects` maps type -> names; `init` holds (predicate, *args) facts.
-    `requirements` repeats the domain's: strict readers check the goal against the problem's own."""
+    `requirements` repeats the domain's: strict readers check the goal against the problem's own.
+    `move_costs`: (pose, pose) -> the move's cost; with them the problem minimises total-cost."""
     out = [f"(define (problem {name})", f"  (:domain {domain_name(encoding, domain)})"]
     if requirements:
         out.append(f"  (:requirements {' '.join(requirements)})")
@@ -100,7 +103,12 @@ def problem_text(
     out.append("  )")
     out.append("  (:init")
     out.extend(_wrap(["(" + " ".join(fact) + ")" for fact in init], "    "))
+    if move_costs is not None:
+        out.extend(_wrap(["(= (total-cost) 0)", f"(= (ActionCost) {ACTION_COST})",
+                          *(f"(= (MoveCost {a} {b}) {c})" for (a, b), c in move_costs.items())], "    "))
     out.append("  )")
     out.append(f"  (:goal {goal})")
+    if move_costs is not None:
+        out.append("  (:metric minimize (total-cost))")
     out.append(")")
     return "\n".join(out) + "\n"

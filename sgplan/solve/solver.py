@@ -14,19 +14,21 @@ from pathlib import Path
 from typing import Any
 
 from sgplan.compile import CompiledTask, Feedback, compile_problem
+from sgplan.compile.costs import RouteCosts
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Atom, Clauses, Formula, format_goal, read_goal
 from sgplan.motion import MotionPlanner, MotionResult, SceneContext
 from sgplan.motion.streams import PoseCover
-from sgplan.plan import Action, MotionStep, Plan
+from sgplan.plan import Action, MotionStep, Plan, path_length
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.explain import Reason, Timeout, clause_of, dnf, learnt_facts
 from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, no_pose_reasons
 from sgplan.solve.reachability import check_goal
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
-from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons
+from sgplan.task import GroundAction, PlannerConfig, PlannerResult, PlannerStatus, TaskPlanner, iter_skeletons
+from sgplan.task.search import search_plan
 from sgplan.verify import verify_plan
 
 XY = tuple[float, float]
@@ -40,7 +42,7 @@ class SolveOptions:
     objects: str | tuple[str, ...] = "incremental"  # a mode or an explicit id list
     time_limit: float = 60.0
     seed: int = 0
-    search: str = "lama-first"
+    search: str = "cost"  # cost | fast | a Fast Downward alias or --search string (sgplan.task.search)
     planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left of time_limit
     max_skeletons: int = 5  # per compiled task, before giving up on it
     distinct: str = "actions"  # how skeletons of one task differ (sgplan.task.DISTINCT)
@@ -127,6 +129,14 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
     return true, params
 
 
+def _quality(motion: Sequence[MotionStep], found: PlannerResult | None) -> dict[str, Any]:
+    """How far the plan drives (metres), its skeleton's cost under the task's action costs, and
+    whether the search proved that skeleton optimal for its task."""
+    cost = found.cost if found is not None else None
+    return {"path_length": round(path_length(motion), 3), "plan_cost": None if cost is None else int(cost),
+            "cost_optimal": bool(found is not None and found.optimal)}
+
+
 def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Action, ...]:
     # Fast Downward lower-cases names; the plan spells them as the domain file does.
     return tuple(Action(task.action(a.name).name, tuple(a.args)) for a in skeleton)
@@ -195,15 +205,16 @@ class _Run:
         self.stats.encoding = self.options.encoding
         self.classes = Classes(self.problem)
         self.max_skeletons, self.samples = self.options.max_skeletons, self.options.samples
+        self.route = RouteCosts(self.problem.scene, self.planner.index)  # drive estimates, shared by the solve's tasks
 
     def finish(self, status: str, message: str, skeleton: Sequence[GroundAction] = (), motion: Sequence[MotionStep] = (),
-               places: Sequence[str] = (), why: Sequence[Reason] = ()) -> SolveResult:
+               places: Sequence[str] = (), why: Sequence[Reason] = (), found: PlannerResult | None = None) -> SolveResult:
         task = self.task
         plan = Plan(
             status=status,
             actions=_actions(skeleton, task) if task is not None and skeleton else (),
             motion=tuple(motion),
-            stats=self.stats.as_dict(time.perf_counter() - self.t0, task),
+            stats={**self.stats.as_dict(time.perf_counter() - self.t0, task), **_quality(motion, found)},
             message=message,
             explanation=() if status == "solved" else tuple(dict.fromkeys([*why, *self.learnt_reasons(), *self.dropped])),
         )
@@ -243,7 +254,8 @@ class _Run:
             if time.perf_counter() >= self.deadline:
                 return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
             tc = time.perf_counter()
-            self.task = compile_problem(planned, self.options.encoding, objects=base_objects, feedback=self.feedback)  # type: ignore[arg-type]
+            self.task = compile_problem(planned, self.options.encoding, objects=base_objects, feedback=self.feedback,  # type: ignore[arg-type]
+                                     route=self.route)
             self.stats.time_compile += time.perf_counter() - tc
             self.stats.tasks_compiled += 1
             self.say(f"task {self.stats.tasks_compiled}: {len(self.task.places)} places, {len(self.task.objects)} objects ({self.options.encoding})")
@@ -259,7 +271,9 @@ class _Run:
 
     def one_task(self, task: CompiledTask) -> SolveResult | Learnt | _Exhausted:
         """Skeletons of one task in turn: a result, new facts for the next task, or how it ended."""
-        config = PlannerConfig(search=self.options.search, time_limit=self.options.planner_time_limit, driver=self.options.driver)
+        how = search_plan(self.options.search, self.options.encoding)
+        config = PlannerConfig(search=how.search, time_limit=self.options.planner_time_limit, driver=self.options.driver,
+                               optimal=how.optimal, cap=how.cap, fallback=how.fallback)
         skeletons = iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=self.max_skeletons,
                                    planner=self.task_planner, budget=lambda: self.deadline - time.perf_counter(),
                                    distinct=self.options.distinct)
@@ -278,7 +292,7 @@ class _Run:
                 return replace(ended, uncertain=True, gave_up=True)
             if res.status != PlannerStatus.SOLVED or res.plan is None:
                 raise PlannerError(res.message)
-            got = self.skeleton(tuple(res.plan), task)
+            got = self.skeleton(res, task)
             if isinstance(got, (SolveResult, Learnt)):
                 return got
             ended = replace(ended, tried=ended.tried + 1, uncertain=ended.uncertain or got)
@@ -286,9 +300,10 @@ class _Run:
                 return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
         return ended
 
-    def skeleton(self, skeleton: tuple[GroundAction, ...], task: CompiledTask) -> SolveResult | Learnt | bool:
+    def skeleton(self, found: PlannerResult, task: CompiledTask) -> SolveResult | Learnt | bool:
         """Refine one skeleton: the verified plan, new facts, or whether its failure was uncertain."""
         stats = self.stats
+        skeleton = tuple(found.plan or ())
         stats.skeletons_tried += 1
         self.say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")
         self.doing = f"refining skeleton {stats.skeletons_tried} of task {stats.tasks_compiled} ({len(skeleton)} actions)"
@@ -305,7 +320,8 @@ class _Run:
             verdict = verify_plan(candidate, self.problem, context=self.planner.context)  # its scene index kept across goals
             stats.time_verify += time.perf_counter() - tv
             if verdict.valid:
-                return self.finish("solved", "plan verified on the full scene", skeleton, outcome.motion, outcome.place_path)
+                return self.finish("solved", "plan verified on the full scene", skeleton, outcome.motion, outcome.place_path,
+                                   found=found)
             stats.failures.append(f"skeleton {stats.skeletons_tried} refined but failed verification: {verdict.violation}")
             return True
         stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")

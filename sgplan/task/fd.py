@@ -63,6 +63,9 @@ class PlannerConfig:
     wall_limit: float | None = None  # wall-clock seconds for the call; None: time_limit + BACKSTOP_GRACE_S
     memory_limit_mb: int = 2000
     driver: Path | None = None  # None: the driver of the installed up_fast_downward
+    optimal: bool = False  # ``search`` is optimal for the task's costs (sgplan.task.search)
+    cap: float | None = None  # CPU seconds for ``search`` when ``fallback`` follows it
+    fallback: str | None = None  # run when ``search`` runs out of ``cap``
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,7 @@ class PlannerResult:
     time_search: float = 0.0
     cpu_time: float = 0.0  # CPU seconds of the call (translator, search, the worker's own work)
     sas: str | None = field(default=None, repr=False, compare=False)  # the translated task, if asked for
+    optimal: bool = False  # solved by an optimal search: no plan of the task costs less
 
 
 # FD exit codes (driver/returncodes.py of FD 26.x).

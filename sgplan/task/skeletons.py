@@ -9,6 +9,7 @@ meaning of "different".
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
@@ -56,6 +57,23 @@ def _checked(task: PddlTask, result: PlannerResult) -> PlannerResult:
         if why is not None:
             return replace(result, status=PlannerStatus.ERROR, plan=None, message=f"Fast Downward returned a plan the task cannot have: {why}")
     return result
+
+
+def _staged(run: Callable[[PlannerConfig], PlannerResult], config: PlannerConfig) -> PlannerResult:
+    """``config.search``, then ``config.fallback`` if that ran out of its ``cap`` (CPU seconds);
+    a plan an optimal search found is marked optimal."""
+    if config.fallback is None or config.cap is None:
+        result = run(config)
+        return replace(result, optimal=config.optimal and result.status is PlannerStatus.SOLVED)
+    wall = min(config.wall_limit if config.wall_limit is not None else math.inf, 2 * config.cap + 1)
+    first = run(replace(config, time_limit=min(config.time_limit, config.cap), wall_limit=wall))
+    if first.status not in (PlannerStatus.TIMEOUT, PlannerStatus.OUT_OF_MEMORY):
+        return replace(first, optimal=config.optimal and first.status is PlannerStatus.SOLVED)
+    t1 = time.monotonic()
+    second = run(replace(config, search=config.fallback, optimal=False, cap=None, fallback=None))
+    return replace(second, wall_time=first.wall_time + time.monotonic() - t1, commands=first.commands + second.commands,
+                   cpu_time=first.cpu_time + second.cpu_time, time_search=first.time_search + second.time_search,
+                   time_translate=first.time_translate + second.time_translate)
 
 
 def _call(task: PddlTask, domain: str, problem: str, config: PlannerConfig, planner: TaskPlanner, budget: Budget | None,
@@ -162,13 +180,13 @@ class _Calls:
     def next(self, found: Sequence[tuple[GroundAction, ...]]) -> PlannerResult:
         if found and self.sas is not None:
             start = time.monotonic()  # parsing once and editing count as the call's time
-            self.base = self.base if self.base is not None else parse_sas(self.sas)
-            return _call_sas(self.checker, self.base, found, self.config, self.planner, self.budget, start)
+            self.base = base = self.base if self.base is not None else parse_sas(self.sas)
+            return _staged(lambda c: _call_sas(self.checker, base, found, c, self.planner, self.budget, start), self.config)
         if found and self.task is None:
             self.task = parse_task(self.domain, self.problem)
         domain, problem = forbid(self.task, found, self.distinct) if self.task is not None else (self.domain, self.problem)
         keep = self.on_sas and not found
-        result = _call(self.checker, domain, problem, self.config, self.planner, self.budget, keep_sas=keep)
+        result = _staged(lambda c: _call(self.checker, domain, problem, c, self.planner, self.budget, keep_sas=keep), self.config)
         if keep:
             self.sas = result.sas
         return replace(result, sas=None)

@@ -1,0 +1,190 @@
+"""Action costs: how far each move of a compiled task is estimated to drive.
+
+A relaxed move's estimate is the place-graph distance between the places its poses lie in, edges
+as long as the straight line between the places' centroids (refinement tries a place's centroid
+first), from the first pose's point to the second's. Walls and the place graph's detours count,
+objects do not. The search from each pose is bounded (``SETTLE`` places): past it a pose gets the
+lower bound "distance to a place on the search's frontier plus the straight line on", and never
+less than the straight line, so a far pair is underestimated, never overestimated. Against the
+taut free-space paths of ``scripts/bench_route.py`` the estimates run a few percent above
+(centroid chains zig-zag; see docs/performance.md). A pose known only up to a range (an
+inspection pose within ``inspect_range`` of its object, a grasp or put pose within ``reach``)
+is estimated at its object or place, minus that range. A direct move costs the length of its
+edge (centroid to centroid).
+
+Costs are integers for Fast Downward: centimetres, rounded down, at least 1 for a move; every
+other action costs ``ACTION_COST``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from shapely.geometry import Point
+
+from sgplan.compile.task import PoseSymbol
+from sgplan.problem import Problem
+from sgplan.scene.model import SceneGraph
+
+XY = tuple[float, float]
+
+UNITS_PER_M = 100  # cost units per metre of driving
+ACTION_COST = 10  # inspect, pick, put, report: a small constant (10 cm of driving)
+SETTLE = 600  # places one estimate's search settles before it bounds the rest
+
+
+class PlaceGraph(Protocol):
+    """The integer place graph an estimate searches (the motion level's PlaceIndex is one)."""
+
+    pos: dict[str, int]
+    xy: list[XY]
+    adj: list[list[tuple[int, float]]]  # traversable neighbours, with centroid distances
+
+
+@dataclass(frozen=True)
+class _Graph:
+    pos: dict[str, int]
+    xy: list[XY]
+    adj: list[list[tuple[int, float]]]
+
+
+def place_graph(scene: SceneGraph) -> PlaceGraph:
+    """The traversable place graph with centroid-distance edges, for a caller without one."""
+    pos = {p.id: i for i, p in enumerate(scene.places)}
+    xy = [p.centroid for p in scene.places]
+    adj: list[list[tuple[int, float]]] = [[] for _ in scene.places]
+    for a, b in scene.edges:
+        i, j = pos[a], pos[b]
+        if scene.places[i].traversable and scene.places[j].traversable:
+            w = math.dist(xy[i], xy[j])
+            adj[i].append((j, w))
+            adj[j].append((i, w))
+    return _Graph(pos, xy, adj)
+
+
+@dataclass(frozen=True)
+class Anchor:
+    """Where a pose is, for the estimate: a point, the places it lies in, and how far from the
+    point the pose may be (a range to subtract)."""
+
+    xy: XY
+    places: tuple[str, ...]
+    slack: float = 0.0
+
+
+def move_cost(metres: float) -> int:
+    """A drive's estimate in cost units: rounded down (a lower bound stays one), at least 1."""
+    return max(1, int(metres * UNITS_PER_M))
+
+
+class RouteCosts:
+    """Drive estimates over one scene's place graph."""
+
+    def __init__(self, scene: SceneGraph, graph: PlaceGraph | None = None) -> None:
+        self.scene = scene
+        self.graph = graph if graph is not None else place_graph(scene)
+        self._found: dict[tuple[XY, tuple[str, ...]], tuple[dict[int, float], list[tuple[float, int]]]] = {}
+
+    def _search(self, source: Anchor) -> tuple[dict[int, float], list[tuple[float, int]]]:
+        """Bounded Dijkstra from the source point: settled distances and the open frontier
+        (kept: a solve compiles several tasks over the same poses)."""
+        key = (source.xy, source.places)
+        if key not in self._found:
+            self._found[key] = _dijkstra(self.graph, source)
+        return self._found[key]
+
+    def _bound(self, found: tuple[dict[int, float], list[tuple[float, int]]], target: Anchor) -> float:
+        """Exact when a target place was settled, else the frontier's lower bound."""
+        dist, frontier = found
+        g = self.graph
+        ids = [g.pos[p] for p in target.places if p in g.pos]
+        exact = [dist[i] + math.dist(g.xy[i], target.xy) for i in ids if i in dist]
+        if exact:
+            return min(exact)
+        return min((d + math.dist(g.xy[u], target.xy) for d, u in frontier), default=math.inf)
+
+    def distances(self, anchors: Sequence[Anchor]) -> list[list[float]]:
+        """Estimated drive in metres between every two anchors (symmetric; each pair's best
+        bound from either end, never below the straight line)."""
+        found = [self._search(a) for a in anchors]
+        n = len(anchors)
+        out = [[0.0] * n for _ in range(n)]
+        for i, j in ((i, j) for i in range(n) for j in range(i + 1, n)):
+            a, b = anchors[i], anchors[j]
+            straight = math.dist(a.xy, b.xy)
+            est = straight if set(a.places) & set(b.places) else max(straight, self._pair(found[i], found[j], a, b))
+            out[i][j] = out[j][i] = max(0.0, est - a.slack - b.slack)
+        return out
+
+    def _pair(self, fa, fb, a: Anchor, b: Anchor) -> float:
+        """The pair's distance: exact if either search reached the other, else the larger bound."""
+        ab, ba = self._bound(fa, b), self._bound(fb, a)
+        ids_b = {self.graph.pos[p] for p in b.places if p in self.graph.pos}
+        ids_a = {self.graph.pos[p] for p in a.places if p in self.graph.pos}
+        if ids_b & fa[0].keys():
+            return ab
+        if ids_a & fb[0].keys():
+            return ba
+        return max(ab, ba) if max(ab, ba) < math.inf else math.dist(a.xy, b.xy)
+
+
+def _dijkstra(g: PlaceGraph, source: Anchor) -> tuple[dict[int, float], list[tuple[float, int]]]:
+    heap = [(math.dist(source.xy, g.xy[g.pos[p]]), g.pos[p]) for p in source.places if p in g.pos]
+    heapq.heapify(heap)
+    dist: dict[int, float] = {}
+    adj, pop, push = g.adj, heapq.heappop, heapq.heappush
+    while heap and len(dist) < SETTLE:
+        d, u = pop(heap)
+        if u in dist:
+            continue
+        dist[u] = d
+        for v, w in adj[u]:
+            if v not in dist:
+                push(heap, (d + w, v))
+    frontier: dict[int, float] = {}
+    for d, u in heap:
+        if u not in dist and d < frontier.get(u, math.inf):
+            frontier[u] = d
+    return dist, [(d, u) for u, d in frontier.items()]
+
+
+def pose_anchors(problem: Problem, poses: Mapping[str, PoseSymbol]) -> dict[str, Anchor]:
+    """Where each optimistic pose is estimated to be: the start, a place's centroid (the first
+    pose refinement tries there), or the object or place a pose serves, minus its range."""
+    scene, robot = problem.scene, problem.robot
+    out: dict[str, Anchor] = {}
+    for name, sym in poses.items():
+        if sym.kind == "start":
+            here = tuple(p.id for p in scene.places_at(*robot.start_xy) if p.traversable) or (problem.start_place.id,)
+            out[name] = Anchor(robot.start_xy, here)
+        elif sym.kind in ("place", "put"):
+            assert sym.place is not None
+            out[name] = Anchor(scene.place(sym.place).centroid, (sym.place,), robot.reach if sym.kind == "put" else 0.0)
+        else:
+            assert sym.object is not None
+            xy = scene.object(sym.object).xy
+            slack = robot.inspect_range if sym.kind == "inspect" else robot.reach
+            near = tuple(p.id for p in scene.places_near(Point(xy), slack) if p.traversable)
+            out[name] = Anchor(xy, near, slack)
+    return out
+
+
+def relaxed_costs(anchors: Mapping[str, Anchor], route: RouteCosts) -> dict[tuple[str, str], int]:
+    """A cost for every ordered pair of distinct poses (the estimate is symmetric)."""
+    names = list(anchors)
+    dist = route.distances([anchors[n] for n in names])
+    return {(a, b): move_cost(dist[i][j]) for i, a in enumerate(names) for j, b in enumerate(names) if i != j}
+
+
+def direct_costs(pairs: Sequence[tuple[str, str]], anchors: Mapping[str, Anchor]) -> dict[tuple[str, str], int]:
+    """The length of each direct move's edge: centroid to centroid between the poses of two
+    adjacent places; to or from a pose that serves an object, the straight line less its range."""
+    out: dict[tuple[str, str], int] = {}
+    for a, b in pairs:
+        x, y = anchors[a], anchors[b]
+        out[(a, b)] = move_cost(max(0.0, math.dist(x.xy, y.xy) - x.slack - y.slack))
+    return out

@@ -1,0 +1,179 @@
+"""Plans that drive the shortest way: action costs in the compiled PDDL, cost-aware searches, and
+the plan's path_length / plan_cost / cost_optimal. Real Fast Downward, real scenes (the shipped
+office map), plans verified on the full scene; orders are checked against place-graph distances
+computed here with networkx (an oracle independent of sgplan's cost estimates)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+from sgplan.compile import compile_problem
+from sgplan.compile.costs import ACTION_COST, UNITS_PER_M
+from sgplan.plan import FollowPath
+from sgplan.problem import Problem, load_problem
+from sgplan.solve import SolveOptions, solve
+from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, iter_skeletons
+from sgplan.verify import verify_plan, visited_places
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = Path(__file__).parent / "data" / "pddl"
+
+
+@pytest.fixture(scope="module")
+def office() -> Problem:
+    return load_problem(ROOT / "problems" / "office.problem.json")
+
+
+def _visit_problem(office: Problem, places: list[str], goal: str | None = None) -> Problem:
+    goal = goal or "(and " + " ".join(f"(VisitedPlace {p})" for p in places) + ")"
+    return replace(office, goal=goal, suspicious={}, name="office-visits")
+
+
+def _graph_distance(office: Problem):  # type: ignore[no-untyped-def]
+    """Shortest place-graph paths between centroids (networkx, traversable places only)."""
+    g = office.scene.graph.subgraph([p.id for p in office.scene.places if p.traversable])
+    start = office.start_place.id
+    memo: dict[str, dict[str, float]] = {}
+
+    def d(a: str, b: str) -> float:
+        if a not in memo:
+            memo[a] = nx.single_source_dijkstra_path_length(g, a, weight="weight")
+        return memo[a][b]
+
+    return start, d
+
+
+def _solved(problem: Problem, options: SolveOptions = SolveOptions(time_limit=120.0)):  # type: ignore[no-untyped-def]
+    result = solve(problem, options)
+    assert result.plan.status == "solved", result.plan.message
+    verdict = verify_plan(result.plan, problem)
+    assert verdict.valid and verdict.goal_satisfied, verdict.violation
+    return result
+
+
+def _path(plan) -> list[tuple[float, float]]:  # type: ignore[no-untyped-def]
+    pts: list[tuple[float, float]] = []
+    for step in plan.motion:
+        if isinstance(step, FollowPath):
+            pts.extend(step.path if not pts else step.path[1:])
+    return pts
+
+
+def test_a_disjunction_is_satisfied_by_its_cheaper_clause(office: Problem) -> None:
+    start, d = _graph_distance(office)
+    traversable = sorted((p.id for p in office.scene.places if p.traversable and p.id != start), key=lambda p: d(start, p))
+    near, far = traversable[20:22], traversable[-1:]
+    # The far clause has fewer places: a search that counts actions (lama-first) takes it.
+    goal = f"(or (VisitedPlace {far[0]}) (and (VisitedPlace {near[0]}) (VisitedPlace {near[1]})))"
+    problem = _visit_problem(office, [], goal)
+    plan = _solved(problem).plan
+    seen = set(visited_places(problem.scene, _path(plan)))
+    assert set(near) <= seen
+    assert not set(far) & seen
+    # Never as far as the far clause's place: it is at least this far in a straight line.
+    xy = problem.robot.start_xy
+    assert plan.stats["path_length"] < min(problem.scene.place(p).polygon.exterior.distance(_pt(xy)) for p in far)
+
+
+def _pt(xy):  # type: ignore[no-untyped-def]
+    from shapely.geometry import Point
+
+    return Point(xy)
+
+
+def _unique_best_order(office: Problem, d, start: str) -> tuple[list[str], tuple[str, ...]]:  # type: ignore[no-untyped-def]
+    """Four places whose best visiting order from the start (place-graph distances) beats every
+    other order by 10 %: a deterministic scan over the office's places."""
+    ids = [p.id for p in office.scene.places if p.traversable and p.id != start]
+    for k in range(0, len(ids) - 120, 37):
+        four = [ids[k], ids[k + 40], ids[k + 80], ids[k + 120]]
+        tours = sorted((sum(d(a, b) for a, b in zip((start, *o), o)), o) for o in itertools.permutations(four))
+        if tours[1][0] > 1.1 * tours[0][0] and tours[0][1] != tuple(four):
+            return four, tours[0][1]
+    raise AssertionError("no office case with a unique best order")
+
+
+def test_the_plan_takes_the_unique_best_of_the_visiting_orders(office: Problem) -> None:
+    start, d = _graph_distance(office)
+    four, best = _unique_best_order(office, d, start)
+    result = _solved(_visit_problem(office, four))
+    assert result.task is not None
+    order = [result.task.place_of(a.args[2]) for a in result.plan.actions if a.name == "moveRelaxed"]
+    assert order == list(best)
+    assert result.plan.stats["cost_optimal"] is True
+
+
+def test_the_fast_search_keeps_lama_first_and_claims_no_optimality(office: Problem) -> None:
+    plan = _solved(_visit_problem(office, ["P100", "P300", "P500"]), SolveOptions(search="fast", time_limit=120.0)).plan
+    assert plan.stats["cost_optimal"] is False
+    assert isinstance(plan.stats["plan_cost"], int)
+
+
+def test_stats_say_how_far_the_plan_drives(office: Problem) -> None:
+    plan = _solved(_visit_problem(office, ["P120", "P420"])).plan
+    pts = _path(plan)
+    assert plan.stats["path_length"] == pytest.approx(sum(math.dist(a, b) for a, b in zip(pts, pts[1:])), abs=1e-3)
+    moves = [a for a in plan.actions if a.name.startswith("move")]
+    # Only moves here: the cost is their estimated drive, in centimetres.
+    assert plan.stats["plan_cost"] >= len(moves)
+    assert plan.stats["plan_cost"] / UNITS_PER_M < 1.5 * plan.stats["path_length"]
+
+
+def _costs(problem_pddl: str) -> dict[tuple[str, str], int]:
+    return {(a, b): int(c) for a, b, c in re.findall(r"\(= \(MoveCost (\S+) (\S+)\) (\d+)\)", problem_pddl)}
+
+
+def _cost_of(plan: tuple[GroundAction, ...], costs: dict[tuple[str, str], int]) -> int:
+    return sum(costs[(a.args[0], a.args[1])] if a.name.startswith("move") else ACTION_COST for a in plan)
+
+
+def test_later_skeletons_cost_what_their_actions_cost(office: Problem) -> None:
+    # The SAS-level forbidding adds zero-cost helper steps: a later skeleton's cost is its own
+    # actions' costs, recomputed here from the PDDL, and no skeleton of an optimal search is
+    # cheaper than the one before it.
+    task = compile_problem(_visit_problem(office, ["P120", "P420", "P300"]), "relaxed")
+    config = PlannerConfig(search="astar(hmax())", optimal=True)
+    results = list(iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=3, distinct="actions"))
+    assert [r.status for r in results] == [PlannerStatus.SOLVED] * 3
+    costs = _costs(task.problem_pddl)
+    assert [r.cost for r in results] == [_cost_of(r.plan, costs) for r in results]
+    assert results[0].cost <= results[1].cost <= results[2].cost
+    assert all(r.optimal for r in results)
+
+
+def _switches(n: int) -> tuple[str, str]:
+    domain = """(define (domain switches) (:requirements :typing :negative-preconditions :action-costs)
+  (:types bit) (:predicates (on ?b - bit)) (:functions (total-cost) - number)
+  (:action set :parameters (?b - bit) :precondition (not (on ?b))
+    :effect (and (on ?b) (increase (total-cost) 1))))"""
+    bits = " ".join(f"b{i}" for i in range(n))
+    problem = (f"(define (problem s) (:domain switches) (:objects {bits} - bit) (:init (= (total-cost) 0))"
+               f" (:goal (and {' '.join(f'(on b{i})' for i in range(n))})) (:metric minimize (total-cost)))")
+    return domain, problem
+
+
+def test_the_satisficing_search_takes_over_when_the_optimal_one_runs_out_of_time() -> None:
+    # Blind A* must look at all 2^26 subsets cheaper than the plan; greedy search walks straight in.
+    domain, problem = _switches(26)
+    config = PlannerConfig(search="astar(blind())", optimal=True, cap=1.0, fallback="lazy_greedy([ff()])")
+    (result,) = list(iter_skeletons(domain, problem, config, max_skeletons=1))
+    assert result.status is PlannerStatus.SOLVED and len(result.plan) == 26
+    assert result.optimal is False
+    assert len(result.commands) == 2 and "astar(blind())" in result.commands[0] and "lazy_greedy" in result.commands[1]
+
+
+def test_an_optimal_search_marks_its_plan_optimal_and_proves_unsolvable() -> None:
+    domain, problem = _switches(3)
+    (ok,) = list(iter_skeletons(domain, problem, PlannerConfig(search="astar(blind())", optimal=True, cap=5.0,
+                                                               fallback="lazy_greedy([ff()])"), max_skeletons=1))
+    assert ok.status is PlannerStatus.SOLVED and ok.optimal and ok.cost == 3
+    (none,) = list(iter_skeletons((DATA / "inspect-domain.pddl").read_text(), (DATA / "inspect-unsolvable.pddl").read_text(),
+                                  PlannerConfig(search="astar(hmax())", optimal=True)))
+    assert none.status is PlannerStatus.UNSOLVABLE and none.returncode in (10, 11) and not none.optimal
