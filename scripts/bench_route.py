@@ -235,6 +235,8 @@ def run_case(problem: Problem, case: Case, grid: Grid, options: SolveOptions, pg
     row.update(order_ratio=route_length(order, d) / ref, driven_m=length(path), ref_m=ref,
                driven_ratio=length(path) / ref, best=" ".join(case.places[i - 1] for i in best),
                plan_order=" ".join(seen), cost_optimal=res.plan.stats.get("cost_optimal"))
+    if res.plan.stats.get("plan_cost") is not None:  # visits only: the cost is the estimated drive
+        row["estimate_ratio"] = res.plan.stats["plan_cost"] / 100 / length(path)
     if pg:
         start_place = prob.start_place.id
         dpg = place_graph_distances(prob, [start_place, *case.places])
@@ -306,6 +308,10 @@ def main() -> None:
         rows += got
         lines.append(summary(name, got))
     print("\n".join(lines))
+    est = sorted(r["estimate_ratio"] for r in rows if "estimate_ratio" in r)
+    if est:
+        print(f"skeleton cost (estimated drive) / driven length: median {statistics.median(est):.3f}, "
+              f"min {est[0]:.3f}, max {est[-1]:.3f}")
     if args.csv:
         keys = list(dict.fromkeys(k for r in rows for k in r))
         with open(args.csv, "w", newline="") as f:

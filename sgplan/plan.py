@@ -4,7 +4,9 @@ and for a plan that is not solved the explanation (`sgplan.explanation`)."""
 from __future__ import annotations
 
 import json
+import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Union
@@ -94,6 +96,11 @@ class Plan:
         # path has hundreds of points.
         text = json.dumps(self.to_dict(), indent=1)
         return _FLAT_LIST.sub(lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text)
+
+
+def path_length(motion: Sequence[MotionStep]) -> float:
+    """Metres the robot's centre drives: the sum of the FollowPath polylines."""
+    return sum(math.dist(a, b) for s in motion if isinstance(s, FollowPath) for a, b in zip(s.path[:-1], s.path[1:]))
 
 
 def _step_to_dict(s: MotionStep) -> dict[str, Any]:

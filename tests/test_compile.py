@@ -24,6 +24,7 @@ from sgplan.goals import format_goal, parse_goal, places_of
 from sgplan.bench.sampler import sample_goal
 from sgplan.problem import Problem, Robot, load_problem
 from sgplan.scene.native import scene_from_dict
+from test_task import with_all_costs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -79,21 +80,6 @@ def for_pddl_library(text: str) -> str:
     rejects :numeric-fluents, so only the copy given to the pddl library declares it."""
     assert ":action-costs" in text
     return text.replace(":action-costs", ":action-costs :numeric-fluents", 1)
-
-
-def with_all_costs(up_problem):  # type: ignore[no-untyped-def]
-    """The problem with MoveCost 0 where the PDDL leaves it undefined. A direct task gives a cost
-    only where a Motion fact lets a move happen (a cost for every pair of poses would be quadratic
-    in the places); unified_planning's validator refuses undefined numeric fluents outright, and
-    a plan's validity does not depend on its costs."""
-    cost = up_problem.fluent("movecost")  # unified_planning lower-cases PDDL names
-    poses = list(up_problem.objects(up_problem.user_type("pose")))
-    defined = up_problem.explicit_initial_values
-    for a in poses:
-        for b in poses:
-            if cost(a, b) not in defined:
-                up_problem.set_initial_value(cost(a, b), 0)
-    return up_problem
 
 
 def check_readers(task: CompiledTask, directory: Path, *, unified_planning: bool = True) -> None:

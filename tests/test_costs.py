@@ -177,3 +177,40 @@ def test_an_optimal_search_marks_its_plan_optimal_and_proves_unsolvable() -> Non
     (none,) = list(iter_skeletons((DATA / "inspect-domain.pddl").read_text(), (DATA / "inspect-unsolvable.pddl").read_text(),
                                   PlannerConfig(search="astar(hmax())", optimal=True)))
     assert none.status is PlannerStatus.UNSOLVABLE and none.returncode in (10, 11) and not none.optimal
+
+
+def test_the_cli_reports_the_drive_and_takes_search_fast(tmp_path) -> None:
+    from click.testing import CliRunner
+
+    from sgplan.cli import cli
+    from sgplan.plan import load_plan, path_length
+
+    problem = str(ROOT / "problems" / "alley.problem.json")
+    for search, optimal in (("cost", True), ("fast", False)):
+        out = tmp_path / f"{search}.json"
+        r = CliRunner().invoke(cli, ["solve", problem, "-o", str(out), "--search", search])
+        assert r.exit_code == 0, r.output
+        plan = load_plan(out)
+        assert plan.stats["cost_optimal"] is optimal
+        assert plan.stats["path_length"] == pytest.approx(path_length(plan.motion), abs=1e-3) and plan.stats["path_length"] > 0
+        assert "m driven" in r.output
+
+
+def test_the_bench_database_gains_path_m(tmp_path) -> None:
+    import sqlite3
+
+    from sgplan.bench.db import COLUMNS, ResultsDB, iter_csv_rows
+
+    old = tmp_path / "old.sqlite"
+    with sqlite3.connect(old) as con:  # a file written before the column existed
+        con.execute("CREATE TABLE trials (key TEXT PRIMARY KEY, suite TEXT NOT NULL, map TEXT NOT NULL, encoding TEXT NOT NULL,"
+                    " setting TEXT NOT NULL, seed INTEGER NOT NULL, goal TEXT NOT NULL, status TEXT NOT NULL)")
+        con.execute("INSERT INTO trials VALUES ('k0', 's', 'm', 'relaxed', 'x', 0, '(VisitedPlace P1)', 'solved')")
+    db = ResultsDB(old)
+    row = {"key": "k1", "suite": "s", "map": "m", "encoding": "relaxed", "setting": "x", "seed": 1,
+           "goal": "(VisitedPlace P2)", "status": "solved", "path_m": 12.5}
+    assert db.insert(row)
+    rows = {r["key"]: r for r in db.rows()}
+    assert rows["k1"]["path_m"] == 12.5 and rows["k0"]["path_m"] is None
+    header = next(iter_csv_rows([]))
+    assert "path_m" in header and "path_m" in COLUMNS

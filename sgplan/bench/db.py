@@ -51,6 +51,7 @@ COLUMNS: dict[str, str] = {
     "objects_added": "INTEGER",
     "inspections": "INTEGER",
     "kept_places": "INTEGER",
+    "path_m": "REAL",  # metres the plan drives (its stats.path_length)
     "peak_mb": "REAL",
     "message": "TEXT",
     "sgplan_version": "TEXT",
@@ -94,6 +95,9 @@ class ResultsDB:
             con.execute("PRAGMA journal_mode=WAL")
             cols = ", ".join(f"{c} {t}" for c, t in COLUMNS.items())
             con.execute(f"CREATE TABLE IF NOT EXISTS trials ({cols})")
+            have = {r[1] for r in con.execute("PRAGMA table_info(trials)")}
+            for c in (c for c in COLUMNS if c not in have):  # a file written before the column existed
+                con.execute(f"ALTER TABLE trials ADD COLUMN {c} {COLUMNS[c]}")
 
     @contextmanager
     def _connect(self) -> Iterator[sqlite3.Connection]:

@@ -102,7 +102,7 @@ def to_row(trial: Trial, m: Measured) -> dict[str, Any]:
         "time_mid": st.get("time_mid"), "time_low": st.get("time_low"), "time_verify": st.get("time_verify"),
         "wall_s": m.wall_s, "planner_calls": st.get("planner_calls"), "skeletons": st.get("skeletons_tried"),
         "objects_added": len(added) if added is not None else None, "inspections": out.get("inspections"),
-        "kept_places": st.get("kept_places"), "peak_mb": m.peak_mb if m.peak_mb == m.peak_mb else None,
+        "kept_places": st.get("kept_places"), "path_m": st.get("path_length"), "peak_mb": m.peak_mb if m.peak_mb == m.peak_mb else None,
         "message": out.get("message", ""), "params": trial.identity(),
         "metrics": {k: v for k, v in (("objects_added", added), ("places", out.get("places"))) if v} or None,
         "plan": out.get("plan"),

@@ -17,7 +17,7 @@ def command(file: str, output: str, plan_file: str | None, title: str | None, dp
     """Draw FILE (a scene or a problem): places by terrain, the place graph, objects, hazards,
     the robot start and, with --plan, the trajectory, inspected objects and visited places."""
     from sgplan.load import load_any
-    from sgplan.plan import load_plan
+    from sgplan.plan import load_plan, path_length
     from sgplan.render import render
 
     from sgplan.io import check_outputs
@@ -26,6 +26,6 @@ def command(file: str, output: str, plan_file: str | None, title: str | None, dp
     scene, problem = load_any(file)
     plan = load_plan(plan_file) if plan_file is not None else None  # read everything before writing anything
     if plan is not None and not title:
-        title = f"{problem.name if problem else scene.name}: plan {plan.status}"
+        title = f"{problem.name if problem else scene.name}: plan {plan.status}, {path_length(plan.motion):.1f} m driven"
     render(scene, output, problem=problem, plan=plan, title=title, dpi=dpi)
     click.echo(f"wrote {output}", err=True)

@@ -161,7 +161,7 @@ def _write(output: str | None, png: str | None, problem: Problem, result: SolveR
 
         outputs[png], _drawn = render_png(problem.scene, problem=problem, plan=result.plan,
                                           highlight_places=result.task.places if result.task else (), place_path=result.place_path,
-                                          title=f"{problem.name}: {result.plan.status}")
+                                          title=f"{problem.name}: {result.plan.status}, {result.plan.stats.get('path_length', 0.0):.1f} m driven")
     write_outputs(outputs)
 
 
@@ -201,7 +201,8 @@ def _summary(console, plan, output) -> None:  # type: ignore[no-untyped-def]
     from rich.table import Table
 
     st = plan.stats
-    t = Table(title=f"plan: {plan.status}", show_header=True)
+    drive = f", {st['path_length']:.1f} m driven" if plan.status == "solved" and "path_length" in st else ""
+    t = Table(title=f"plan: {plan.status}{drive}", show_header=True)
     t.add_column("#", justify="right")
     t.add_column("action")
     for i, a in enumerate(plan.actions, 1):

@@ -87,14 +87,15 @@ class RouteCosts:
     def __init__(self, scene: SceneGraph, graph: PlaceGraph | None = None) -> None:
         self.scene = scene
         self.graph = graph if graph is not None else place_graph(scene)
-        self._found: dict[tuple[XY, tuple[str, ...]], tuple[dict[int, float], list[tuple[float, int]]]] = {}
+        self._found: dict[tuple[Anchor, tuple[Anchor, ...]], tuple[dict[int, float], list[tuple[float, int]]]] = {}
 
-    def _search(self, source: Anchor) -> tuple[dict[int, float], list[tuple[float, int]]]:
-        """Bounded Dijkstra from the source point: settled distances and the open frontier
-        (kept: a solve compiles several tasks over the same poses)."""
-        key = (source.xy, source.places)
+    def _search(self, source: Anchor, targets: Sequence[Anchor]) -> tuple[dict[int, float], list[tuple[float, int]]]:
+        """A bounded search from the source point towards the targets' places: settled distances
+        and the open frontier (kept: a solve compiles several tasks over the same poses)."""
+        key = (source, tuple(targets))
         if key not in self._found:
-            self._found[key] = _dijkstra(self.graph, source)
+            g = self.graph
+            self._found[key] = _dijkstra(g, source, {g.pos[p] for t in targets for p in t.places if p in g.pos})
         return self._found[key]
 
     def _bound(self, found: tuple[dict[int, float], list[tuple[float, int]]], target: Anchor) -> float:
@@ -110,7 +111,8 @@ class RouteCosts:
     def distances(self, anchors: Sequence[Anchor]) -> list[list[float]]:
         """Estimated drive in metres between every two anchors (symmetric; each pair's best
         bound from either end, never below the straight line)."""
-        found = [self._search(a) for a in anchors]
+        # From each anchor towards the later ones: every pair is searched from one end.
+        found = [self._search(a, anchors[i + 1:]) for i, a in enumerate(anchors)]
         n = len(anchors)
         out = [[0.0] * n for _ in range(n)]
         for i, j in ((i, j) for i in range(n) for j in range(i + 1, n)):
@@ -132,16 +134,21 @@ class RouteCosts:
         return max(ab, ba) if max(ab, ba) < math.inf else math.dist(a.xy, b.xy)
 
 
-def _dijkstra(g: PlaceGraph, source: Anchor) -> tuple[dict[int, float], list[tuple[float, int]]]:
+def _dijkstra(g: PlaceGraph, source: Anchor, goal: set[int]) -> tuple[dict[int, float], list[tuple[float, int]]]:
+    """Dijkstra from the source point until every goal place is settled or SETTLE places are
+    (a heuristic towards several goals cost more per place than it saved). Settled distances
+    are exact; (open distance, place) pairs bound the rest from below."""
     heap = [(math.dist(source.xy, g.xy[g.pos[p]]), g.pos[p]) for p in source.places if p in g.pos]
     heapq.heapify(heap)
     dist: dict[int, float] = {}
+    todo = set(goal)
     adj, pop, push = g.adj, heapq.heappop, heapq.heappush
-    while heap and len(dist) < SETTLE:
+    while heap and todo and len(dist) < SETTLE:
         d, u = pop(heap)
         if u in dist:
             continue
         dist[u] = d
+        todo.discard(u)
         for v, w in adj[u]:
             if v not in dist:
                 push(heap, (d + w, v))
