@@ -214,3 +214,56 @@ def test_the_bench_database_gains_path_m(tmp_path) -> None:
     assert rows["k1"]["path_m"] == 12.5 and rows["k0"]["path_m"] is None
     header = next(iter_csv_rows([]))
     assert "path_m" in header and "path_m" in COLUMNS
+
+
+# --- refinement keeps a taut path over the whole move -------------------------------------------
+def test_string_pulling_is_repeated_until_no_kink_is_left() -> None:
+    from shapely.geometry import box
+
+    from sgplan.motion.trajectory import WINDOW, shortcut, taut
+
+    free = box(0, -1, 100, 1)
+    zigzag = [(x, 0.5 if i % 2 else -0.5) for i, x in enumerate(range(0, 101, 1))]
+    once, _bad = shortcut(free, zigzag)
+    assert len(zigzag) > 3 * WINDOW and len(once) > 2  # one pass keeps a vertex every WINDOW
+    assert taut(free, zigzag) == [zigzag[0], zigzag[-1]]
+
+
+def test_where_two_windows_meet_no_kink_is_left() -> None:
+    from shapely.geometry import box
+
+    from sgplan.motion.trajectory import taut_join
+
+    a, b = box(0, 0, 10, 2), box(10, 0, 20, 2)  # two windows' free spaces, side by side
+    pts = [(1.0, 1.0), (9.0, 1.5), (10.0, 0.2), (11.0, 1.5), (19.0, 1.0)]
+    assert taut_join(pts, 2, a, b) == 3
+    assert pts == [(1.0, 1.0), (19.0, 1.0)]
+    wall = [(1.0, 1.0), (10.0, 5.0), (19.0, 1.0)]  # the straight way leaves neither window
+    assert taut_join(wall, 1, box(0, 0, 10, 6).difference(box(4, 0, 16, 4)), box(10, 0, 20, 6).difference(box(4, 0, 16, 4))) == 0
+
+
+def test_office_routes_have_no_kink_a_free_straight_segment_removes(office: Problem) -> None:
+    # Free space rebuilt here from the scene (places minus grown object disks), not the planner's.
+    import random
+
+    import shapely
+    from shapely.geometry import LineString, Point
+
+    from sgplan.motion import MotionPlanner
+
+    scene, robot = office.scene, office.robot
+    ground = shapely.union_all([p.polygon for p in scene.places if p.traversable])
+    free = ground.difference(shapely.union_all([o.shape_at().buffer(o.clearance(robot.radius), 16) for o in scene.objects]))
+    planner = MotionPlanner(scene, robot)
+    rng = random.Random(5)
+    spots = [p.centroid for p in scene.places if p.traversable and free.contains(Point(p.centroid))]
+    routes = 0
+    for _ in range(12):
+        a, b = rng.sample(spots, 2)
+        res = planner.plan(a, b)
+        if not res.ok:
+            continue
+        routes += 1
+        for u, w in zip(res.path[:-2], res.path[2:]):
+            assert not free.buffer(-1e-6).covers(LineString([u, w])), (a, b, res.path)
+    assert routes >= 8

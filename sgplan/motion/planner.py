@@ -34,6 +34,8 @@ from sgplan.motion.trajectory import (
     crop_for_repair,
     segments_covered,
     shortcut,
+    taut,
+    taut_join,
 )
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
@@ -81,6 +83,7 @@ class _Low:
     reason: str = ""
     used_ompl: bool = False
     bad: Node | None = None
+    free: BaseGeometry | None = None  # the free space the path was checked in
 
 
 def _places(chain: Sequence[Node]) -> list[int]:
@@ -269,13 +272,21 @@ class MotionPlanner:
         its length (one corridor of all 4,600 places of a kitti 100x100 route took 14 s)."""
         pts: list[XY] = [q.start]
         used = False
+        joins: list[tuple[int, BaseGeometry, BaseGeometry]] = []  # where windows meet, and their free spaces
+        before: BaseGeometry | None = None
         for lo in range(0, len(chain), WINDOW):
             nxt = chain[lo + WINDOW] if lo + WINDOW < len(chain) else None
             low = self._window(q, pts[-1], chain[lo:lo + WINDOW], nxt, len(chain) > 1)
             used |= low.used_ompl
             if not low.ok:
                 return replace(low, used_ompl=used)
+            if before is not None and low.free is not None:
+                joins.append((len(pts) - 1, before, low.free))
+            before = low.free
             pts.extend(low.path[1:])
+        if self.state_space == "rv2":  # no kink where two windows meet (from the last join back)
+            for at, a, b in reversed(joins):
+                taut_join(pts, at, a, b)
         return _Low(True, path=tuple(pts), used_ompl=used)
 
     def _window(self, q: _Query, start: XY, part: list[Node], nxt: Node | None, several: bool) -> _Low:
@@ -309,10 +320,12 @@ class MotionPlanner:
                 pts, bad = shortcut(comp, pts)
                 if bad:
                     return _Low(False, reason="low-level planner failed", used_ompl=True)
+        if self.state_space == "rv2":
+            pts = taut(comp, pts)
         # Final exact check on the window's full corridor free space (comp is a part of it).
         if pts[0] != raw[0] or pts[-1] != raw[-1] or not bool(segments_covered(free, pts).all()):
             return _Low(False, reason="path failed the final collision check", used_ompl=used)
-        return _Low(True, path=tuple(pts), used_ompl=used)
+        return _Low(True, path=tuple(pts), used_ompl=used, free=free)
 
     def _repair(self, comp: BaseGeometry, a: XY, b: XY) -> tuple[XY, ...] | None:
         margin = max(5.0, 1.5 * math.dist(a, b))

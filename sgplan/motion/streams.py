@@ -87,12 +87,13 @@ def inspection_poses(
     n: int = 8,
     forbidden: frozenset[str] = frozenset(),
     samples_per_sector: int = 6,
+    toward: XY | None = None,
 ) -> list[XY]:
     """Free poses within inspect_range of the object and outside its hazard disk.
 
     Candidates lie on rings between hazard_radius + margin and inspect_range - margin, one per
     angular sector (so they cover different sides of the object); each sector keeps its free
-    candidate nearest to `from_xy`, and the result is ordered by straight distance from it.
+    candidate with the shortest way through it (`route_detour`), and the result is in that order.
     """
     obj = scene.object(object_id)
     ox, oy = obj.xy
@@ -113,13 +114,19 @@ def inspection_poses(
             cand = (ox + r * math.cos(a), oy + r * math.sin(a))
             if not point_free(scene, robot, cand, hazards=hazards, forbidden=forbidden):
                 continue
-            d = math.dist(cand, from_xy)
+            d = route_detour(cand, from_xy, toward)
             if d < found_d:
                 found, found_d = cand, d
         if found is not None:
             best.append(found)
-    best.sort(key=lambda p: math.dist(p, from_xy))
+    best.sort(key=lambda p: route_detour(p, from_xy, toward))
     return best[:n]
+
+
+def route_detour(p: XY, from_xy: XY, toward: XY | None) -> float:
+    """How long the way from `from_xy` through `p` is, on to `toward` (where the route goes next,
+    when known) in straight lines: poses near the route come first."""
+    return math.dist(from_xy, p) + (math.dist(p, toward) if toward is not None else 0.0)
 
 
 def _pt(xy: XY):
@@ -176,8 +183,10 @@ def grasp_poses(
     n: int,
     forbidden: frozenset[str] = frozenset(),
     attempts: int = 60,
+    toward: XY | None = None,
 ) -> list[XY]:
-    """Free robot positions within `reach` of the object's centre, nearest to `from_xy` first.
+    """Free robot positions within `reach` of the object's centre, the shortest way through
+    them (`route_detour`) first.
 
     Drawn where the ring around the object is free (the ring minus the obstacles' clearance
     regions), so a small free part is found and a ring without one gives none at once."""
@@ -194,7 +203,7 @@ def grasp_poses(
     x0, y0, x1, y1 = free.bounds
     cands = [_xy(free.representative_point())] + [(rng.uniform(x0, x1), rng.uniform(y0, y1)) for _ in range(attempts)]
     out = [c for c in cands if free.covers(_pt(c)) and _robot_free(scene, robot, c, hazards, held, placed, forbidden)]
-    out.sort(key=lambda p: math.dist(p, from_xy))
+    out.sort(key=lambda p: route_detour(p, from_xy, toward))
     return out[:n]
 
 

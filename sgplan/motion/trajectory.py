@@ -125,6 +125,38 @@ def shortcut(free: BaseGeometry, pts: Sequence[XY], window: int = WINDOW) -> tup
     return out, bad
 
 
+def taut(free: BaseGeometry, pts: Sequence[XY]) -> list[XY]:
+    """String pulling repeated until no vertex goes: a pass looks WINDOW vertices ahead, so one
+    pass over a long straight run keeps a kink every WINDOW crossings; the next pass sees past it."""
+    pts = list(pts)
+    while len(pts) > 2:
+        nxt, bad = shortcut(free, pts)
+        if bad or len(nxt) >= len(pts):
+            break
+        pts = nxt
+    return pts
+
+
+def taut_join(pts: list[XY], at: int, before: BaseGeometry, after: BaseGeometry) -> int:
+    """Where two pieces of a path meet (vertex `at`, the last of the part in `before` and the first
+    of the part in `after`), drop vertices while the straight segment between their neighbours
+    lies in the two free spaces together; edits `pts`, returns how many vertices went."""
+    dropped = 0
+    while True:
+        if 0 < at < len(pts) - 1 and _in_either(LineString([pts[at - 1], pts[at + 1]]), before, after):
+            del pts[at]
+        elif 1 < at < len(pts) and _in_either(LineString([pts[at - 2], pts[at]]), before, after):
+            del pts[at - 1]
+            at -= 1
+        else:
+            return dropped
+        dropped += 1
+
+
+def _in_either(seg: LineString, a: BaseGeometry, b: BaseGeometry) -> bool:
+    return bool(shapely.length(shapely.difference(shapely.difference(seg, a), b)) <= SLACK)
+
+
 def crop_for_repair(free: BaseGeometry, a: XY, b: XY, margin: float) -> BaseGeometry:
     """The piece of `free` near segment a-b where a and b are connected, or all of `free`."""
     from sgplan.motion.blocking import component_at

@@ -19,6 +19,7 @@ from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.compile import CompiledTask, PoseSymbol
+from sgplan.compile.costs import pose_anchors
 from sgplan.motion import (
     MotionPlanner,
     MotionResult,
@@ -249,7 +250,7 @@ class _Refiner:
         act = self.skeleton[i]
         target = self.task.poses[_arg(act, self.task.action(act.name).target)]
         hazards = {o: r for o, r in self.problem.suspicious.items() if o not in world.safe}
-        cands = self._candidates(target, here, hazards, world)
+        cands = self._candidates(target, here, hazards, world, self._toward(i))
         return _Move(i, here, world, steps, places, act, target, hazards, cands)
 
     def _act(self, act: GroundAction, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
@@ -268,12 +269,22 @@ class _Refiner:
         spot = self.spots[(obj, here)]
         return replace(world, held=None, placed=world.placed + ((obj, spot),)), (PlaceObject(obj, spot, here),)
 
-    def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float], w: _World) -> list[XY]:
+    def _toward(self, i: int) -> XY | None:
+        """Where the skeleton drives after the move at step i: the next move's target as the
+        task's costs estimate it (an inspection or grasp pose at its object)."""
+        for act in self.skeleton[i + 1:]:
+            spec = self.task.action(act.name)
+            if spec.is_move:
+                name = _arg(act, spec.target)
+                return pose_anchors(self.problem, {name: self.task.poses[name]})[name].xy
+        return None
+
+    def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float], w: _World, toward: XY | None) -> list[XY]:
         p = self.problem
         common = dict(hazards=hazards, rng=self.rng, n=self.samples, forbidden=self.forbidden)
         if sym.kind == "grasp":
             assert sym.object is not None
-            return grasp_poses(p.scene, p.robot, sym.object, held=w.held_set, placed=w.placed_at, from_xy=here, **common)  # type: ignore[arg-type]
+            return grasp_poses(p.scene, p.robot, sym.object, held=w.held_set, placed=w.placed_at, from_xy=here, toward=toward, **common)  # type: ignore[arg-type]
         if sym.kind == "put":
             assert sym.object is not None and sym.place is not None
             pairs = placements(p.scene, p.robot, sym.object, sym.place, held=w.held_set, placed=w.placed_at, **common)  # type: ignore[arg-type]
@@ -286,7 +297,8 @@ class _Refiner:
             cands = sample_poses_in_place(p.scene, p.robot, sym.place, **common)  # type: ignore[arg-type]
         else:
             assert sym.object is not None
-            cands = inspection_poses(p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0), from_xy=here, **common)  # type: ignore[arg-type]
+            cands = inspection_poses(p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0), from_xy=here,
+                                     toward=toward, **common)  # type: ignore[arg-type]
         return [c for c in cands if clear_of_placed(p.scene, p.robot, c, w.placed_at)]
 
     def _conclude(self, move: _Move) -> bool:

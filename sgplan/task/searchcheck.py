@@ -1,7 +1,7 @@
 """`--search` checked before any planning starts, so that a bad value is bad input (exit 2) and
 not a planner failure (exit 3) after the first task has been compiled and translated.
 
-A value without "(" is an alias: it must be in the driver's own table (its `driver/aliases.py`:
+`cost` and `fast` are sgplan's own (sgplan.task.search). Another value without "(" is an alias: it must be in the driver's own table (its `driver/aliases.py`:
 the configurations and the portfolios). A value with "(" is a search string: Fast Downward's own
 argument check runs on it, the `downward` binary given a task of one variable and one operator
 (a few milliseconds), so whatever the binary accepts is accepted and its message is the error's.
@@ -20,6 +20,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from sgplan.errors import InputError, PlannerError
+from sgplan.task.search import NAMED
 
 CHECK_SECONDS = 10.0  # wall clock for the binary's check (it answers in milliseconds)
 SEARCH_INPUT_ERROR = 33  # the binary's exit code for options it cannot parse (driver/returncodes.py)
@@ -62,7 +63,9 @@ def check_search(search: str, driver: Path | None = None) -> None:
     """InputError (one line naming --search) unless Fast Downward accepts `search`; `driver`:
     the `fast-downward.py` to ask (None: the installed one)."""
     if not search.strip():
-        raise InputError("--search: empty; give a Fast Downward alias (lama-first) or a search string (astar(blind()))")
+        raise InputError("--search: empty; give cost, fast, a Fast Downward alias (lama-first) or a search string (astar(blind()))")
+    if search in NAMED:  # sgplan's own (sgplan.task.search), not the driver's
+        return
     home = _downward_dir(driver)
     if home is None:
         return
