@@ -267,3 +267,16 @@ def test_office_routes_have_no_kink_a_free_straight_segment_removes(office: Prob
         for u, w in zip(res.path[:-2], res.path[2:]):
             assert not free.buffer(-1e-6).covers(LineString([u, w])), (a, b, res.path)
     assert routes >= 8
+
+
+def test_moves_between_places_of_different_goal_terms_cost_the_way_back_through_the_start(office: Problem) -> None:
+    # A plan satisfies one term of the goal's DNF: between places of two terms the estimate is not
+    # searched; such a move costs start -> one + start -> other, so it is never a shortcut.
+    goal = "(or (and (VisitedPlace P100) (VisitedPlace P300)) (and (VisitedPlace P200) (VisitedPlace P400)))"
+    task = compile_problem(_visit_problem(office, [], goal), "relaxed")
+    c = _costs(task.problem_pddl)
+    q = {p: task.pose_of_place(p) for p in ("P100", "P200", "P300", "P400")}
+    via_start = c[("q0", q["P100"])] + c[("q0", q["P200"])]
+    assert abs(c[(q["P100"], q["P200"])] - via_start) <= 1
+    assert c[(q["P100"], q["P300"])] < c[("q0", q["P100"])] + c[("q0", q["P300"])]
+    assert c[(q["P100"], q["P300"])] == c[(q["P300"], q["P100"])]

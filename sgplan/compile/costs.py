@@ -20,13 +20,15 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 from shapely.geometry import Point
 
 from sgplan.compile.task import PoseSymbol
+from sgplan.errors import NormalFormTooLarge
+from sgplan.goals import Formula, places_of, to_dnf
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
 
@@ -35,6 +37,7 @@ XY = tuple[float, float]
 UNITS_PER_M = 100  # cost units per metre of driving
 ACTION_COST = 10  # inspect, pick, put, report: a small constant (10 cm of driving)
 SETTLE = 600  # places one estimate's search settles before it bounds the rest
+DNF_TERMS = 2_000  # beyond this many DNF terms every pair of poses counts as related
 
 
 class PlaceGraph(Protocol):
@@ -81,24 +84,43 @@ def move_cost(metres: float) -> int:
     return max(1, int(metres * UNITS_PER_M))
 
 
+Found = tuple[dict[int, float], list[tuple[float, int]]]  # settled distances, open frontier
+
+
+def _complete(found: Found) -> bool:
+    """A search that ran out of places or of its SETTLE budget: more goals would not change it."""
+    return not found[1] or len(found[0]) >= SETTLE
+
+
 class RouteCosts:
     """Drive estimates over one scene's place graph."""
 
     def __init__(self, scene: SceneGraph, graph: PlaceGraph | None = None) -> None:
         self.scene = scene
         self.graph = graph if graph is not None else place_graph(scene)
-        self._found: dict[tuple[Anchor, tuple[Anchor, ...]], tuple[dict[int, float], list[tuple[float, int]]]] = {}
+        self._found: dict[Anchor, tuple[frozenset[int], Found]] = {}  # a source's last search, and its goal
 
-    def _search(self, source: Anchor, targets: Sequence[Anchor]) -> tuple[dict[int, float], list[tuple[float, int]]]:
+    def _search(self, source: Anchor, targets: Sequence[Anchor]) -> Found:
         """A bounded search from the source point towards the targets' places: settled distances
-        and the open frontier (kept: a solve compiles several tasks over the same poses)."""
-        key = (source, tuple(targets))
-        if key not in self._found:
-            g = self.graph
-            self._found[key] = _dijkstra(g, source, {g.pos[p] for t in targets for p in t.places if p in g.pos})
-        return self._found[key]
+        and the open frontier. Kept, and shared by the anchors of one place (the start and its
+        place's pose): a search from the place's centroid, shifted by the way to it."""
+        g = self.graph
+        goal = frozenset(g.pos[p] for t in targets for p in t.places if p in g.pos)
+        base, offset = source, 0.0
+        if len(source.places) == 1 and source.places[0] in g.pos:
+            centre = g.xy[g.pos[source.places[0]]]
+            base, offset = Anchor(centre, source.places), math.dist(source.xy, centre)
+        known = self._found.get(base)
+        if known is None or not (goal <= known[0] or _complete(known[1])):
+            goal = goal | known[0] if known is not None else goal
+            known = (goal, _dijkstra(g, base, set(goal)))
+            self._found[base] = known
+        dist, frontier = known[1]
+        if not offset:
+            return dist, frontier
+        return {u: d + offset for u, d in dist.items()}, [(d + offset, u) for d, u in frontier]
 
-    def _bound(self, found: tuple[dict[int, float], list[tuple[float, int]]], target: Anchor) -> float:
+    def _bound(self, found: Found, target: Anchor) -> float:
         """Exact when a target place was settled, else the frontier's lower bound."""
         dist, frontier = found
         g = self.graph
@@ -108,19 +130,30 @@ class RouteCosts:
             return min(exact)
         return min((d + math.dist(g.xy[u], target.xy) for d, u in frontier), default=math.inf)
 
-    def distances(self, anchors: Sequence[Anchor]) -> list[list[float]]:
-        """Estimated drive in metres between every two anchors (symmetric; each pair's best
-        bound from either end, never below the straight line)."""
-        # From each anchor towards the later ones: every pair is searched from one end.
-        found = [self._search(a, anchors[i + 1:]) for i, a in enumerate(anchors)]
+    def distances(self, anchors: Sequence[Anchor], related: Callable[[int, int], bool] = lambda i, j: True) -> list[list[float]]:
+        """Estimated drive in metres between every two `related` anchors (symmetric; each pair's
+        best bound from either end, never below the straight line); inf for the others."""
         n = len(anchors)
-        out = [[0.0] * n for _ in range(n)]
-        for i, j in ((i, j) for i in range(n) for j in range(i + 1, n)):
+        found: list = [None] * n
+        for r, k in enumerate(rank := self._order(anchors, related)):
+            found[k] = self._search(anchors[k], [anchors[m] for m in rank[r + 1:] if related(k, m)])
+        out = [[0.0 if i == j else math.inf for j in range(n)] for i in range(n)]
+        for i, j in ((i, j) for i in range(n) for j in range(i + 1, n) if related(i, j)):
             a, b = anchors[i], anchors[j]
             straight = math.dist(a.xy, b.xy)
             est = straight if set(a.places) & set(b.places) else max(straight, self._pair(found[i], found[j], a, b))
             out[i][j] = out[j][i] = max(0.0, est - a.slack - b.slack)
         return out
+
+    @staticmethod
+    def _order(anchors: Sequence[Anchor], related: Callable[[int, int], bool]) -> list[int]:
+        """Which end searches each pair: the earlier in this order. Anchors related to most come
+        first (the start's one search reaches every place); then the one farther from the anchors'
+        centre, whose search reaches over to the centre, not across all the anchors."""
+        n = len(anchors)
+        cx, cy = (sum(a.xy[0] for a in anchors) / max(1, n), sum(a.xy[1] for a in anchors) / max(1, n))
+        degree = [sum(related(k, m) for m in range(n) if m != k) for k in range(n)]
+        return sorted(range(n), key=lambda k: (-degree[k], -math.dist(anchors[k].xy, (cx, cy))))
 
     def _pair(self, fa, fb, a: Anchor, b: Anchor) -> float:
         """The pair's distance: exact if either search reached the other, else the larger bound."""
@@ -134,7 +167,7 @@ class RouteCosts:
         return max(ab, ba) if max(ab, ba) < math.inf else math.dist(a.xy, b.xy)
 
 
-def _dijkstra(g: PlaceGraph, source: Anchor, goal: set[int]) -> tuple[dict[int, float], list[tuple[float, int]]]:
+def _dijkstra(g: PlaceGraph, source: Anchor, goal: set[int]) -> Found:
     """Dijkstra from the source point until every goal place is settled or SETTLE places are
     (a heuristic towards several goals cost more per place than it saved). Settled distances
     are exact; (open distance, place) pairs bound the rest from below."""
@@ -180,11 +213,48 @@ def pose_anchors(problem: Problem, poses: Mapping[str, PoseSymbol]) -> dict[str,
     return out
 
 
-def relaxed_costs(anchors: Mapping[str, Anchor], route: RouteCosts) -> dict[tuple[str, str], int]:
-    """A cost for every ordered pair of distinct poses (the estimate is symmetric)."""
+def relaxed_costs(anchors: Mapping[str, Anchor], route: RouteCosts, poses: Mapping[str, PoseSymbol],
+                  goal: Formula | bool = True) -> dict[tuple[str, str], int]:
+    """A cost for every ordered pair of distinct poses (the estimate is symmetric). Only pairs a
+    plan may drive between directly are estimated (see `_related`); a move between two others
+    costs what driving back through the start would, so no plan takes it for a shortcut."""
     names = list(anchors)
-    dist = route.distances([anchors[n] for n in names])
-    return {(a, b): move_cost(dist[i][j]) for i, a in enumerate(names) for j, b in enumerate(names) if i != j}
+    related = _related(names, poses, goal)
+    dist = route.distances([anchors[n] for n in names], related)
+    s = next(i for i, n in enumerate(names) if poses[n].kind == "start")
+    return {(a, b): move_cost(dist[i][j] if related(i, j) else dist[i][s] + dist[s][j])
+            for i, a in enumerate(names) for j, b in enumerate(names) if i != j}
+
+
+def _related(names: Sequence[str], poses: Mapping[str, PoseSymbol], goal: Formula | bool) -> Callable[[int, int], bool]:
+    """Whether a plan may drive straight between two poses: always for a pose that is not a
+    place's (the start, inspection, grasp, put) and for a place the goal does not name (a home
+    base); between the poses of two goal places only when one term of the goal's DNF asks to
+    visit both (a plan satisfies one term: visiting places of another is never needed)."""
+    groups = _visit_groups(goal)
+    if groups is None:
+        return lambda i, j: True
+    named = set() if isinstance(goal, bool) else set(places_of(goal))
+    place = [poses[n].place if poses[n].kind == "place" else None for n in names]
+
+    def related(i: int, j: int) -> bool:
+        a, b = place[i], place[j]
+        if a is None or b is None or a not in named or b not in named:
+            return True
+        return any(a in g and b in g for g in groups)
+
+    return related
+
+
+def _visit_groups(goal: Formula | bool) -> list[frozenset[str]] | None:
+    """The places each DNF term of the goal names positively; None when the DNF is too large."""
+    if isinstance(goal, bool):
+        return []
+    try:
+        terms = to_dnf(goal, limit=DNF_TERMS)
+    except NormalFormTooLarge:
+        return None
+    return [frozenset(p for lit in t if lit.positive for p in places_of(lit.atom)) for t in terms]
 
 
 def direct_costs(pairs: Sequence[tuple[str, str]], anchors: Mapping[str, Anchor]) -> dict[tuple[str, str], int]:

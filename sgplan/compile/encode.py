@@ -156,7 +156,7 @@ def compile_problem(
     domain = domain_text(encoding, problem.domain)
     pname = "sgplan-" + re.sub(r"[^a-z0-9_-]+", "-", problem.name.lower())
     goal_text = format_formula(_rename(g, symbols))
-    costs = _move_costs(problem, syms, init, encoding, route)
+    costs = _move_costs(problem, syms, init, encoding, route, sel.goal)
     text = problem_text(pname, encoding, objs, init, goal_text, domain_requirements(domain), problem.domain, costs)
     return CompiledTask(
         encoding=encoding,
@@ -212,12 +212,12 @@ def _symbols_and_init(
 
 
 def _move_costs(problem: Problem, syms: _Symbols, init: Sequence[tuple[str, ...]], encoding: str,
-                route: RouteCosts | None) -> dict[tuple[str, str], int]:
+                route: RouteCosts | None, goal: Formula | bool) -> dict[tuple[str, str], int]:
     """The cost of every move the task can ground: between any two poses (relaxed), along each
     Motion fact (direct)."""
     anchors = pose_anchors(problem, syms.poses)
     if encoding == "relaxed":
-        return relaxed_costs(anchors, route if route is not None else RouteCosts(problem.scene))
+        return relaxed_costs(anchors, route if route is not None else RouteCosts(problem.scene), syms.poses, goal)
     return direct_costs([(f[1], f[2]) for f in init if f[0] == "Motion"], anchors)
 
 
