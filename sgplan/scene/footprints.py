@@ -99,8 +99,8 @@ def place_polygons(
         radius = [max(p.distance or 0.0, MIN_PLACE_RADIUS) for p in nodes]
         half_width = [r / 2 for r in radius]  # corridor width ~ the smaller free-space radius
         missing = list(range(n))
-        for i in missing:
-            base[i] = Point(nodes[i].xy).buffer(radius[i], quad_segs=QUAD_SEGS)
+        # One vectorised buffer: the same disks as Point(xy).buffer(r) one at a time.
+        base = list(shapely.buffer(shapely.points(xy), np.array(radius), quad_segs=QUAD_SEGS)) if n else []
         kinds["disk"] = n
 
     # Derived regions own half of each of their edges' corridors (built in one vectorised call).
