@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from sgplan.compile import compile_problem
-from sgplan.goals import format_goal
+from sgplan.goals import format_goal, visited
 from sgplan.bench.sampler import sample_goal
 from sgplan.problem import Problem, Robot, load_problem
 
@@ -37,7 +37,7 @@ def city_problem() -> Problem:
         scene = grid_scene(134, 134)
     start = next(p for p in scene.places if p.traversable)
     x, y = start.centroid
-    return Problem(scene=scene, robot=Robot(start=(x, y, 0.0)), goal="(VisitedPlace %s)" % start.id, name="city")
+    return Problem(scene=scene, robot=Robot(start=(x, y, 0.0)), goal=format_goal(visited(start.id)), name="city")
 
 
 def main() -> None:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from shapely.geometry import Point
 
+from sgplan.goals import And, Not, format_goal, object_at, visited
 from sgplan.io import atomic_write_text
 from sgplan.problem import Problem, load_problem, problem_to_dict
 from sgplan.solve import SolveOptions, solve
@@ -72,7 +73,7 @@ def sample_goal(problem: Problem, seed: int, radius: float) -> str:
     target = rng.choice(clear)
     visit = rng.choice([p for p in near if p not in (target, home)])
     avoid = rng.choice([p for p in near if p not in (target, home, visit)])
-    return f"(and (ObjectAtPlace {obj} {target}) (VisitedPlace {visit}) (not (VisitedPlace {avoid})))"
+    return format_goal(And((object_at(obj, target), visited(visit), Not(visited(avoid)))))
 
 
 def run(problem: Problem, encoding: str, time_limit: float, planner: TaskPlanner, seed: int = 0) -> tuple[str, float]:

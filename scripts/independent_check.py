@@ -108,14 +108,14 @@ class _World:
         return None
 
     def atoms(self) -> set[Any]:
-        from sgplan.goals import Atom
+        from sgplan.goals import object_at, reported, safe, visited
 
-        out = {Atom("VisitedPlace", (p,)) for p in self.visited} | {Atom("Safe", (o,)) for o in self.safe}
+        out = {visited(p) for p in self.visited} | {safe(o) for o in self.safe}
         for o, xy in self.pos.items():
             if o != self.held:
                 for i in self.tree.query(Point(xy), predicate="intersects").tolist():
-                    out.add(Atom("ObjectAtPlace", (o, self.scene.places[i].id)))
-        return out | ({Atom("Reported", ())} if self.reported else set())
+                    out.add(object_at(o, self.scene.places[i].id))
+        return out | ({reported()} if self.reported else set())
 
 
 def check(plan: Any, problem: Any) -> str | None:

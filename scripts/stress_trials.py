@@ -94,14 +94,14 @@ def oracle(prob: Any, start: tuple[float, float], goal: Any) -> str:
     free grid point, make the answer unknown unless another term is satisfiable."""
     import networkx as nx
 
-    from sgplan.goals import to_dnf
+    from sgplan.goals import VISITED_PLACE, to_dnf
 
     scene = prob.scene
     starts = {p.id for p in scene.places_at(*start) if p.traversable}
     trav = [p.id for p in scene.places if p.traversable]
     unknown = False
     for term in to_dnf(goal):
-        if any(lit.atom.pred != "VisitedPlace" for lit in term):
+        if any(lit.atom.pred != VISITED_PLACE for lit in term):
             unknown = True
             continue
         avoid = {lit.atom.args[0] for lit in term if not lit.positive}
@@ -120,16 +120,17 @@ def oracle(prob: Any, start: tuple[float, float], goal: Any) -> str:
 
 
 def _retrieval_goal(prob: Any, rng: random.Random, places: list[str]) -> tuple[str, tuple[str, ...]] | None:
+    from sgplan.goals import And, format_goal, object_at, visited
 
     reach = set(prob.scene.reachable(prob.start_place.id))
     objs = [o.id for o in prob.scene.objects if o.place in reach and o.id not in prob.suspicious]
     if not objs or not places:
         return None
     movable = tuple(sorted(rng.sample(objs, min(len(objs), rng.choice((1, 2))))))
-    lits = [f"(ObjectAtPlace {movable[0]} {rng.choice(places)})"]
+    lits = [object_at(movable[0], rng.choice(places))]
     if rng.random() < 0.5:
-        lits.append(f"(VisitedPlace {rng.choice(places)})")
-    return f"(and {' '.join(lits)})", movable
+        lits.append(visited(rng.choice(places)))
+    return format_goal(And(tuple(lits))), movable
 
 
 def sample_spec(prob: Any, map_name: str, i: int, rng: random.Random, args: argparse.Namespace, out: Path) -> Spec | None:
@@ -190,12 +191,17 @@ def _oracle(problem: Any, xy: tuple[float, float], goal: str) -> str:
 def _region_goal(prob: Any, rng: random.Random, places: list[str]) -> str:
     """A region atom (visited, or avoided: the start's region never) with a place literal, as a
     conjunction or a disjunction."""
+    from sgplan.goals import VISITED_REGION, And, Atom, Formula, Not, Or, format_goal, visited
+
     start_region = prob.start_place.region
     regions = [r.id for r in prob.scene.regions if any(p.region == r.id for p in prob.scene.places)]
     r = rng.choice(regions)
-    region = f"(VisitedRegion {r})" if r == start_region or rng.random() < 0.6 else f"(not (VisitedRegion {r}))"
-    lit = f"(VisitedPlace {rng.choice(places)})"
-    return f"({rng.choice(('and', 'or'))} {region} {lit})"
+    region: Formula = Atom(VISITED_REGION, (r,))
+    if not (r == start_region or rng.random() < 0.6):
+        region = Not(region)
+    lit = visited(rng.choice(places))
+    op = rng.choice(("and", "or"))
+    return format_goal(And((region, lit)) if op == "and" else Or((region, lit)))
 
 
 def prepare_map(name: str, out: Path) -> Path:

@@ -462,28 +462,28 @@ def _overlap(a: SceneObject, pa: XY, b: SceneObject, pb: XY, tol: float) -> bool
 
 
 def _true_atoms(rep: _Replay) -> set[Any]:
-    from sgplan.goals import Atom
+    from sgplan.goals import object_at, reported, safe, visited
 
     st = rep.state
     scene = rep.scene
-    atoms: set[Any] = {Atom("VisitedPlace", (scene.places[i].id,)) for i in st.visited}
-    atoms |= {Atom("Safe", (o,)) for o in st.safe}
+    atoms: set[Any] = {visited(scene.places[i].id) for i in st.visited}
+    atoms |= {safe(o) for o in st.safe}
     final = rep.final_positions()
     if final:
         ids = list(final)
         pts = shapely.points(np.array([final[o] for o in ids], dtype=float))
         oi, pi = rep.geo.tree.query(pts, predicate="intersects")
         for o, p in zip(oi.tolist(), pi.tolist()):
-            atoms.add(Atom("ObjectAtPlace", (ids[o], scene.places[p].id)))
+            atoms.add(object_at(ids[o], scene.places[p].id))
     if rep.reported:
-        atoms.add(Atom("Reported", ()))
+        atoms.add(reported())
     return atoms
 
 
 def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, context: SceneContext | None = None) -> Verdict:
     """Replay `plan` on the full scene of `problem`; the Verdict names the first violation.
     `context`: the scene's `SceneContext`, which keeps the verifier's `SceneIndex` across calls."""
-    from sgplan.goals import evaluate, read_goal
+    from sgplan.goals import REPORTED, evaluate, read_goal
 
     if not (isinstance(tolerance, (int, float)) and 0 <= tolerance <= MAX_TOLERANCE):  # NaN fails too
         raise InputError(f"tolerance must be a finite number in [0, {MAX_TOLERANCE:g}] m, got {tolerance!r}")
@@ -533,7 +533,7 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, contex
         return verdict(v.message, v.step, False)
 
     if rep.reported:
-        notes.append("Reported is true: the robot reported from a home place")
+        notes.append(f"{REPORTED} is true: the robot reported from a home place")
     ok = bool(evaluate(formula, _true_atoms(rep)))
     if not ok:
         goal = " ".join(problem.goal.split())

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from sgplan.errors import InputError
+from sgplan.goals import And, Not, Or, format_goal, safe, visited
 from sgplan.io import atomic_write_text
 from sgplan.scene.model import Place, SceneGraph
 
@@ -81,16 +82,16 @@ def city(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
     sidewalks = clear_places(scene, "sidewalk")
     start = sidewalks[int(rng.integers(len(sidewalks)))]
     picks = rng.choice(len(sidewalks), size=9, replace=False).tolist()
-    lits = [f"(VisitedPlace {sidewalks[i].id})" for i in picks]
-    clauses = [f"(or {' '.join(lits[3 * k:3 * k + 3])})" for k in range(3)]
-    return _problem("city", scene_file, start.centroid, f"(and {' '.join(clauses)})", suspicious)
+    lits = [visited(sidewalks[i].id) for i in picks]
+    goal = And(tuple(Or(tuple(lits[3 * k:3 * k + 3])) for k in range(3)))
+    return _problem("city", scene_file, start.centroid, format_goal(goal), suspicious)
 
 
 def alley(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
     meta = dict(scene.metadata)
     west = tuple(float(v) for v in meta["west_point"].split(","))
     # the barrel is suspicious but not in the goal: it must be discovered by the motion level
-    return _problem("alley", scene_file, west, f"(VisitedPlace {meta['east_place']})", {meta["blocker"]: float(meta["hazard_radius"])})  # type: ignore[arg-type]
+    return _problem("alley", scene_file, west, format_goal(visited(meta["east_place"])), {meta["blocker"]: float(meta["hazard_radius"])})  # type: ignore[arg-type]
 
 
 def grid10(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
@@ -99,7 +100,7 @@ def grid10(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
     # a middle cell: never a cut vertex of a 4-connected grid, and the start is cell 0
     avoid = f"P{(n // 2) * n + n // 2}"
     start = scene.place("P0").centroid
-    return _problem("grid10", scene_file, start, f"(and (VisitedPlace {far}) (not (VisitedPlace {avoid})))", {})
+    return _problem("grid10", scene_file, start, format_goal(And((visited(far), Not(visited(avoid))))), {})
 
 
 def office(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
@@ -120,8 +121,8 @@ def office(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
     start = clear_places(scene)[0]  # the spine corridor's first cell, clear of objects
     rooms = [p for p in scene.places if p.terrain == "floor" and (scene.region_index[p.region].label.startswith("room"))]  # type: ignore[index]
     far = max(rooms, key=lambda p: (Point(p.centroid).distance(Point(start.centroid)), p.id))
-    goal = f"(and (VisitedPlace {far.id}) {' '.join(f'(Safe {o})' for o in goal_objs)})"
-    return _problem("office", scene_file, start.centroid, goal, suspicious)
+    goal = And((visited(far.id), *(safe(o) for o in goal_objs)))
+    return _problem("office", scene_file, start.centroid, format_goal(goal), suspicious)
 
 
 def kitti(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
@@ -131,7 +132,7 @@ def kitti(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
     x, y = (float(v) for v in meta["start_point"].split(","))
     start = scene.place_at(x, y)
     assert start is not None  # the generator puts the start point on a junction
-    return _problem("kitti", scene_file, (x, y), f"(VisitedPlace {start.id})", {o: hz for o in meta["suspicious"].split()})
+    return _problem("kitti", scene_file, (x, y), format_goal(visited(start.id)), {o: hz for o in meta["suspicious"].split()})
 
 
 def real(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
@@ -139,7 +140,7 @@ def real(scene: SceneGraph, scene_file: str) -> dict[str, Any]:
     clear of every object by half a metre that owns its own centroid."""
     start = next(p for p in scene.places if p.traversable and scene.place_at(*p.centroid) is p
                  and all(math.dist(o.xy, p.centroid) > o.radius + ROBOT["radius"] + 0.5 for o in scene.objects))
-    return _problem(Path(scene_file).stem, scene_file, start.centroid, f"(VisitedPlace {start.id})", {})
+    return _problem(Path(scene_file).stem, scene_file, start.centroid, format_goal(visited(start.id)), {})
 
 
 MAKERS: dict[str, Callable[[SceneGraph, str], dict[str, Any]]] = {

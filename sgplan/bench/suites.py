@@ -22,7 +22,7 @@ import numpy as np
 from sgplan.bench.maps import prepare, start_points
 from sgplan.bench.trial import Trial
 from sgplan.errors import InputError
-from sgplan.goals import Formula, format_goal, visited
+from sgplan.goals import SAFE, Formula, format_goal, visited
 from sgplan.bench.sampler import KINDS, sample_goal
 from sgplan.problem import Problem, load_problem
 
@@ -95,7 +95,7 @@ def obstruction(ctx: Context) -> list[Trial]:
     for seed, goal in enumerate(obstruction_goals(prob, 3 if ctx.quick else 20)):
         for setting, (objects, suspicious) in OBSTRUCTION_SETTINGS.items():
             g = goal
-            if not suspicious and goal.pred == "Safe":  # type: ignore[union-attr]
+            if not suspicious and goal.pred == SAFE:  # type: ignore[union-attr]
                 # nothing is suspicious, so nothing can be inspected: go to the barrel instead
                 g = visited(prob.scene.object_index[goal.args[0]].place)  # type: ignore[union-attr, arg-type]
             trials.append(Trial("obstruction", map_name, "relaxed", setting, seed, format_goal(g), str(path), None,

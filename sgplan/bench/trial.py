@@ -46,6 +46,7 @@ class Trial:
 def run_trial(trial: Trial) -> dict[str, Any]:
     """The child side: solve and summarise (runs inside the fresh process)."""
     from sgplan.errors import SgplanError
+    from sgplan.plan import InspectObject
     from sgplan.problem import load_problem
     from sgplan.solve import SolveOptions, solve
     from sgplan.task import TaskPlanner
@@ -65,7 +66,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     plan = res.plan
     return {
         "status": plan.status, "exit_code": EXIT.get(plan.status, 1), "message": plan.message, "stats": dict(plan.stats),
-        "plan": plan.to_json(), "inspections": sum(a.name.lower() == "inspect" for a in plan.actions),
+        "plan": plan.to_json(), "inspections": sum(isinstance(m, InspectObject) for m in plan.motion),
         "places": len(prob.scene.places),
     }
 

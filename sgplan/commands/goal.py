@@ -6,6 +6,7 @@ import click
 
 from sgplan.commands._options import PATH, SEED, example
 from sgplan.errors import InputError
+from sgplan.goals import SAFE, VISITED_PLACE
 
 
 @click.command(epilog=example("sgplan goal problems/office.problem.json -n 3 -k 3 --seed 1"))
@@ -13,7 +14,7 @@ from sgplan.errors import InputError
 @click.option("--clauses", "-n", type=click.IntRange(1, 1000), default=3, show_default=True, help="Clauses (Ands) in the DNF, 1-1000.")
 @click.option("--literals", "-k", type=click.IntRange(1, 100), default=3, show_default=True, help="Distinct literals per clause, 1-100.")
 @click.option("--seed", "-s", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1 (same seed, same goal).")
-@click.option("--visit-avoid-only", is_flag=True, help="Only VisitedPlace literals (no Safe).")
+@click.option("--visit-avoid-only", is_flag=True, help=f"Only {VISITED_PLACE} literals (no {SAFE}).")
 @click.option("--problem", "problem_file", type=PATH, default=None,
               help="Take the start place and suspicious objects from this problem (default: SCENE if it is a problem).")
 @click.option("--start", "start_place", default=None, help="Start place id when no problem is given (default: first traversable place).")

@@ -17,6 +17,7 @@ import click
 from sgplan.commands import batch
 from sgplan.commands._options import PATH, SEED, FiniteFloat, example
 from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
+from sgplan.goals import VISITED_PLACE
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -73,7 +74,7 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json --png plan.png",
-                              "sgplan solve problems/scenes/alley.scene.json --start 1,1.5 --goal '(VisitedPlace P6)' -o -"))
+                              f"sgplan solve problems/scenes/alley.scene.json --start 1,1.5 --goal '({VISITED_PLACE} P6)' -o -"))
 @click.argument("file", type=PATH)
 @click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
 @click.option("--png", default=None, type=PATH, help="Also draw the plan on the scene.")

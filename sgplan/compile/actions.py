@@ -1,19 +1,24 @@
 """What every action of every domain and encoding means to sgplan, in one table.
 
-Compilation, refinement, the solver's symbolic final state and the verifier read these
-descriptions; no other module names an action or an argument position. A test parses the real
-domain files and fails when a file and this table disagree (a missing action, another arity).
+Compilation, refinement (which motion step an action yields) and the solver's symbolic final
+state (which goal atoms an action makes true) read these descriptions; no other module names an
+action or an argument position. The verifier does not: it checks the plan's motion steps against
+the scene, whatever actions produced them. A test parses the real domain files and fails when a
+file and this table disagree (a missing action, another arity).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 from sgplan.errors import InputError
+from sgplan.goals import OBJECT_AT_PLACE, Atom, object_at, reported, safe, visited
+from sgplan.plan import FollowPath, InspectObject, Pick, PlaceObject, Report
 
 Effect = Literal["move", "inspect", "pick", "place", "report"]
-Primitive = Literal["FollowPath", "InspectObject", "Pick", "Place", "Report"]
+Primitive = type[FollowPath] | type[InspectObject] | type[Pick] | type[PlaceObject] | type[Report]
 
 
 @dataclass(frozen=True)
@@ -26,7 +31,7 @@ class ActionSpec:
     forbidden to the motion level); `object`: the object acted on, which must lie within `needs`
     of the robot; `object_place`: the place the object leaves (pick) or is put into (place);
     `carries`: "take" when the hand starts holding the object, "release" when it lets go;
-    `yields`: the motion primitive refinement emits.
+    `yields`: the class of the motion step refinement emits for it.
     """
 
     name: str  # spelling in the domain file; Fast Downward lower-cases it
@@ -51,15 +56,38 @@ class ActionSpec:
     def is_move(self) -> bool:
         return self.effect == "move"
 
+    def goal_effect(self, arg: Callable[[int], str]) -> tuple[frozenset[Atom], str | None]:
+        """The goal atoms the action makes true, and the object it lifts (no ObjectAtPlace of it
+        holds afterwards); `arg(i)` is the scene id of the ground action's i-th argument."""
+        adds: set[Atom] = set()
+        if self.visits is not None:
+            adds.add(visited(arg(self.visits)))
+        if self.effect == "inspect" and self.object is not None:
+            adds.add(safe(arg(self.object)))
+        if self.effect == "report":
+            adds.add(reported())
+        if self.carries == "release" and self.object is not None and self.object_place is not None:
+            adds.add(object_at(arg(self.object), arg(self.object_place)))
+        lifted = arg(self.object) if self.carries == "take" and self.object is not None else None
+        return frozenset(adds), lifted
+
+
+def apply_goal_effect(true: set[Atom], spec: ActionSpec, arg: Callable[[int], str]) -> set[Atom]:
+    """`true` after the action: the object it lifts is nowhere, then its atoms hold."""
+    adds, lifted = spec.goal_effect(arg)
+    if lifted is not None:
+        true = {a for a in true if not (a.pred == OBJECT_AT_PLACE and a.args[0] == lifted)}
+    return true | adds
+
 
 def _move(name: str, last: str, visits: bool, *more: str) -> ActionSpec:
     """A move (q1 q2 X ...): X is the target's place (marked visited) or the object it serves."""
     params = ("pose", "pose", last, *more)
-    return ActionSpec(name, params, "move", source=0, target=1, visits=2 if visits else None, yields="FollowPath")
+    return ActionSpec(name, params, "move", source=0, target=1, visits=2 if visits else None, yields=FollowPath)
 
 
-_INSPECT = ActionSpec("inspect", ("obj", "pose"), "inspect", at=1, object=0, needs="inspect_range", yields="InspectObject")
-_REPORT = ActionSpec("reportHome", ("pose", "place"), "report", at=0, place=1, yields="Report")
+_INSPECT = ActionSpec("inspect", ("obj", "pose"), "inspect", at=1, object=0, needs="inspect_range", yields=InspectObject)
+_REPORT = ActionSpec("reportHome", ("pose", "place"), "report", at=0, place=1, yields=Report)
 
 _INSPECTION = {
     "relaxed": (
@@ -77,10 +105,10 @@ _INSPECTION = {
 }
 
 _PICK = ActionSpec(
-    "pick", ("obj", "pose", "place"), "pick", at=1, object=0, object_place=2, needs="reach", carries="take", yields="Pick"
+    "pick", ("obj", "pose", "place"), "pick", at=1, object=0, object_place=2, needs="reach", carries="take", yields=Pick
 )
 _PLACE = ActionSpec(
-    "putDown", ("obj", "pose", "place"), "place", at=1, object=0, object_place=2, needs="reach", carries="release", yields="Place"
+    "putDown", ("obj", "pose", "place"), "place", at=1, object=0, object_place=2, needs="reach", carries="release", yields=PlaceObject
 )
 _RETRIEVAL = {
     "relaxed": (

@@ -15,7 +15,7 @@ from sgplan.compile.pddl import ENCODINGS, domain_requirements, domain_text, for
 from sgplan.compile.prune import PlaceSelection, direct_places, relaxed_places, with_places
 from sgplan.compile.task import CompiledTask, Feedback, PoseSymbol
 from sgplan.errors import InputError
-from sgplan.goals import PREDICATES, Atom, Formula, Imply, Not, atoms_of, objects_of, read_goal, visited
+from sgplan.goals import OBJECT_AT_PLACE, PREDICATES, VISITED_PLACE, Atom, Formula, Imply, Not, atoms_of, objects_of, read_goal, visited
 from sgplan.problem import Problem
 from sgplan.scene.model import Place
 
@@ -53,7 +53,7 @@ def _kept_objects(problem: Problem, goal: Formula, objects: str | Sequence[str],
     return tuple(out)
 
 
-_HAND_REASONS = ("static:PlacePose", "static:ObjectAtPlace")
+_HAND_REASONS = ("static:PlacePose", f"static:{OBJECT_AT_PLACE}")
 _Near = tuple[BaseGeometry, float]  # a pose's geometry and the distance within which places reach it
 
 
@@ -80,7 +80,7 @@ def _hand(problem: Problem, goal: Formula, objs: Sequence[str], dropped: Mapping
     targets: dict[str, tuple[str, ...]] = {}
     if problem.domain != "retrieval":
         return _Hand(start, targets)
-    wanted = [a.args for a in atoms_of(goal) if a.pred == "ObjectAtPlace"]
+    wanted = [a.args for a in atoms_of(goal) if a.pred == OBJECT_AT_PLACE]
     for o in objs:
         if o not in problem.movable:
             continue
@@ -194,7 +194,7 @@ def _symbols_and_init(
             place_pose[p] = syms.pose("pose", p, "place", p, None)
     P = lambda p: syms.add("place", p)  # noqa: E731
     O = lambda o: syms.add("object", o)  # noqa: E731
-    init: list[tuple[str, ...]] = [("AtPose", START_POSE), ("PoseIn", START_POSE, P(start)), ("VisitedPlace", P(start))]
+    init: list[tuple[str, ...]] = [("AtPose", START_POSE), ("PoseIn", START_POSE, P(start)), (VISITED_PLACE, P(start))]
     init += [("PoseIn", q, P(p)) for p, q in place_pose.items()]
     special: dict[str, _Near] = {}  # pose -> where a direct move may come from (places near it)
     for o in kept_objs:
@@ -231,7 +231,7 @@ def _hand_facts(problem: Problem, hand: _Hand, syms: _Symbols, special: dict[str
         ob = syms.add("object", o)
         qg = syms.pose("grasp-pose", o, "grasp", None, o)
         special[qg] = (Point(problem.scene.object_index[o].xy), reach)
-        facts += [("Movable", ob), ("GraspPose", ob, qg), ("ObjectAtPlace", ob, syms.add("place", home))]
+        facts += [("Movable", ob), ("GraspPose", ob, qg), (OBJECT_AT_PLACE, ob, syms.add("place", home))]
         for p in hand.targets[o]:
             qp = syms.pose("put-pose", f"{o}@{p}", "put", p, o)
             special[qp] = (problem.scene.place_index[p].polygon, reach)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from shapely.geometry import Point
 
 from sgplan.goals import (
+    OBJECT_AT_PLACE,
     PREDICATES,
     Atom,
     Formula,
@@ -24,6 +25,7 @@ from sgplan.goals import (
     places_of,
     substitute,
     to_cnf,
+    visit_places,
     visited,
 )
 from sgplan.problem import Problem
@@ -54,7 +56,7 @@ def static_goal_values(goal: Formula, problem: Problem, *, initially: bool = Fal
     scene = problem.scene
     out: dict[Atom, bool] = {}
     for a in atoms_of(goal):
-        if a.pred == "ObjectAtPlace" and (a.args[0] in problem.movable) == initially:
+        if a.pred == OBJECT_AT_PLACE and (a.args[0] in problem.movable) == initially:
             o, p = a.args
             out[a] = bool(scene.place_index[p].polygon.contains(Point(scene.object_index[o].xy)))
     return out
@@ -71,17 +73,13 @@ def negated_unit_places(goal: Formula, protect: set[str]) -> dict[str, str]:
         cnf = to_cnf(goal, limit=CNF_LIMIT)
     except NormalFormTooLarge:
         # f entails ¬p  ⇒  f ≡ ¬p ∧ f[p:=false]: dropping stays exact, only less is found
-        return {
-            lit.atom.args[0]: "entailed negated literal"
-            for lit in entailed_literals(goal)
-            if lit.atom.pred == "VisitedPlace" and not lit.positive and lit.atom.args[0] not in protect
-        }
+        return {p: "entailed negated literal" for p in visit_places(entailed_literals(goal), False) - protect}
     units: set[str] = set()
     elsewhere: set[str] = set()
     for clause in cnf:
         if len(clause) == 1:
             (lit,) = clause
-            if lit.atom.pred == "VisitedPlace" and not lit.positive:
+            if visit_places(clause, positive=False):
                 units.add(lit.atom.args[0])
                 continue
         for lit in clause:

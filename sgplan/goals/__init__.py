@@ -12,6 +12,7 @@ from sgplan.goals.logic import (
     to_cnf,
     to_dnf,
     to_nnf,
+    visit_places,
 )
 from sgplan.goals.scene import (
     MAX_EXPANSION,
@@ -24,8 +25,14 @@ from sgplan.goals.scene import (
 from sgplan.goals.syntax import (
     KINDS,
     MAX_DEPTH,
+    OBJECT_AT_PLACE,
+    OBJECT_IN_REGION,
     PREDICATES,
     REGION_ATOMS,
+    REPORTED,
+    SAFE,
+    VISITED_PLACE,
+    VISITED_REGION,
     And,
     Atom,
     Exists,
@@ -43,14 +50,17 @@ from sgplan.goals.syntax import (
     objects_of,
     parse_goal,
     places_of,
+    reported,
     safe,
     visited,
 )
 
 __all__ = [
-    "KINDS", "MAX_DEPTH", "MAX_EXPANSION", "PREDICATES", "REGION_ATOMS", "WORK_LIMIT", "And", "Atom",
+    "KINDS", "MAX_DEPTH", "MAX_EXPANSION", "OBJECT_AT_PLACE", "OBJECT_IN_REGION", "PREDICATES", "REGION_ATOMS",
+    "REPORTED", "SAFE", "VISITED_PLACE", "VISITED_REGION", "WORK_LIMIT", "And", "Atom",
     "Clauses", "Exists", "Forall", "Formula", "GoalError", "Imply", "Lit", "Not", "NormalFormTooLarge",
     "Or", "Term", "Var", "atoms_of", "check_goal", "entailed_literals", "evaluate", "expand_quantifiers",
-    "expand_regions", "format_goal", "ground_goal", "objects_of", "parse_goal",
-    "object_at", "places_of", "read_goal", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visited",
+    "expand_regions", "format_goal", "ground_goal", "object_at", "objects_of", "parse_goal",
+    "places_of", "read_goal", "reported", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visit_places",
+    "visited",
 ]

@@ -6,7 +6,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from sgplan.errors import NormalFormTooLarge
-from sgplan.goals.syntax import And, Atom, Formula, Imply, Not, Or
+from sgplan.goals.syntax import VISITED_PLACE, And, Atom, Formula, Imply, Not, Or
 
 
 @dataclass(frozen=True)
@@ -16,6 +16,11 @@ class Lit:
 
     def negate(self) -> Lit:
         return Lit(self.atom, not self.positive)
+
+
+def visit_places(lits: Iterable[Lit], positive: bool) -> set[str]:
+    """The places of the VisitedPlace literals among `lits` of this sign (to visit, to avoid)."""
+    return {lit.atom.args[0] for lit in lits if lit.positive == positive and lit.atom.pred == VISITED_PLACE}
 
 
 

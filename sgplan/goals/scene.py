@@ -19,6 +19,7 @@ from sgplan.goals.syntax import (
     KINDS,
     PREDICATES,
     REGION_ATOMS,
+    SAFE,
     And,
     Atom,
     Exists,
@@ -144,7 +145,7 @@ def check_goal(f: Formula, scene: SceneGraph, suspicious: Iterable[str] | Mappin
                 raise GoalError(f"unknown object id {v!r} in {format_goal(a)}")
             if kind == "region" and v not in scene.region_index:
                 raise GoalError(f"unknown region id {v!r} in {format_goal(a)}")
-        if a.pred == "Safe" and a.args[0] not in susp:
+        if a.pred == SAFE and a.args[0] not in susp:
             raise GoalError(f"Safe({a.args[0]}): {a.args[0]} is not suspicious")
 
 

@@ -21,17 +21,25 @@ from typing import Union
 
 from sgplan.errors import GoalError
 
+# The goal predicates' canonical spellings: the one place they are written (with the domain files
+# and sgplan.compile.actions); every other module names them through these constants.
+VISITED_PLACE = "VisitedPlace"
+SAFE = "Safe"
+OBJECT_AT_PLACE = "ObjectAtPlace"
+REPORTED = "Reported"
+VISITED_REGION = "VisitedRegion"
+OBJECT_IN_REGION = "ObjectInRegion"
 # canonical spelling and arity; the first argument kind per position
 PREDICATES: dict[str, tuple[str, ...]] = {
-    "VisitedPlace": ("place",),
-    "Safe": ("object",),
-    "ObjectAtPlace": ("object", "place"),
-    "Reported": (),
-    "VisitedRegion": ("region",),
-    "ObjectInRegion": ("object", "region"),
+    VISITED_PLACE: ("place",),
+    SAFE: ("object",),
+    OBJECT_AT_PLACE: ("object", "place"),
+    REPORTED: (),
+    VISITED_REGION: ("region",),
+    OBJECT_IN_REGION: ("object", "region"),
 }
 # region atom -> the place atom it stands for, one per place of the region (argument order kept)
-REGION_ATOMS = {"VisitedRegion": "VisitedPlace", "ObjectInRegion": "ObjectAtPlace"}
+REGION_ATOMS = {VISITED_REGION: VISITED_PLACE, OBJECT_IN_REGION: OBJECT_AT_PLACE}
 KINDS = ("place", "object", "region")  # the quantifier types that mean every node of a layer
 _CANON = {k.lower(): k for k in PREDICATES}
 
@@ -93,15 +101,19 @@ Quantifier = (Exists, Forall)
 
 
 def visited(place: str) -> Atom:
-    return Atom("VisitedPlace", (place,))
+    return Atom(VISITED_PLACE, (place,))
 
 
 def safe(obj: str) -> Atom:
-    return Atom("Safe", (obj,))
+    return Atom(SAFE, (obj,))
 
 
 def object_at(obj: str, place: str) -> Atom:
-    return Atom("ObjectAtPlace", (obj, place))
+    return Atom(OBJECT_AT_PLACE, (obj, place))
+
+
+def reported() -> Atom:
+    return Atom(REPORTED, ())
 
 
 # --- parsing -------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Set
 
-from sgplan.goals import Atom, Formula, Lit, NormalFormTooLarge, evaluate, to_dnf, to_nnf
+from sgplan.goals import Atom, Formula, Lit, NormalFormTooLarge, evaluate, to_dnf, to_nnf, visit_places
 
 DNF_LIMIT = 10_000  # terms; past this, forbid every negated place instead (sound, stricter)
 
@@ -29,14 +29,11 @@ def forbidden_places(goal: Formula, symbolic_true: Set[Atom], parameters: Iterab
     except NormalFormTooLarge:
         if not evaluate(goal, symbolic_true):
             return None
-        negated = {lit.atom.args[0] for lit in _literals(to_nnf(goal)) if not lit.positive and lit.atom.pred == "VisitedPlace"}
-        return frozenset(negated - params)
+        return frozenset(visit_places(_literals(to_nnf(goal)), positive=False) - params)
     for clause in terms:
         if not all((lit.atom in symbolic_true) == lit.positive for lit in clause):
             continue
-        avoid = frozenset(
-            lit.atom.args[0] for lit in clause if not lit.positive and lit.atom.pred == "VisitedPlace"
-        ) - params
+        avoid = frozenset(visit_places(clause, positive=False) - params)
         if best is None or len(avoid) < len(best):
             best = avoid
     if best is None and evaluate(goal, symbolic_true):

@@ -254,19 +254,26 @@ class _Refiner:
         return _Move(i, here, world, steps, places, act, target, hazards, cands)
 
     def _act(self, act: GroundAction, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
-        """A non-move action's primitive and the world after it."""
+        """A non-move action's motion step (the kind the action table says it yields) and the
+        world after it."""
         spec = self.task.action(act.name)
         if spec.yields is None:
             return world, ()
-        if spec.yields == "Report":  # the robot is at a home pose: report from there
-            return world, (Report(),)
-        obj = self.task.symbols.scene_id(_arg(act, spec.object))
-        if spec.yields == "InspectObject":
-            return replace(world, safe=world.safe | {obj}), (InspectObject(obj),)
-        if spec.yields == "Pick":
-            return replace(world, held=obj), (Pick(obj, here),)
-        # Place: the robot stands at a placement pose, whose stream chose the spot with it
-        spot = self.spots[(obj, here)]
+        obj = "" if spec.object is None else self.task.symbols.scene_id(_arg(act, spec.object))
+        make = {Report: self._report, InspectObject: self._inspect, Pick: self._pick, PlaceObject: self._put}
+        return make[spec.yields](obj, here, world)
+
+    def _report(self, obj: str, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
+        return world, (Report(),)  # the robot is at a home pose: report from there
+
+    def _inspect(self, obj: str, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
+        return replace(world, safe=world.safe | {obj}), (InspectObject(obj),)
+
+    def _pick(self, obj: str, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
+        return replace(world, held=obj), (Pick(obj, here),)
+
+    def _put(self, obj: str, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
+        spot = self.spots[(obj, here)]  # the robot stands at a placement pose, whose stream chose the spot
         return replace(world, held=None, placed=world.placed + ((obj, spot),)), (PlaceObject(obj, spot, here),)
 
     def _toward(self, i: int) -> XY | None:

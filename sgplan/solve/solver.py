@@ -14,10 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from sgplan.compile import CompiledTask, Feedback, compile_problem
+from sgplan.compile.actions import apply_goal_effect
 from sgplan.compile.costs import RouteCosts
 from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
-from sgplan.goals import Atom, Clauses, Formula, format_goal, read_goal
+from sgplan.goals import Atom, Clauses, Formula, format_goal, read_goal, visited
 from sgplan.motion import MotionPlanner, MotionResult, SceneContext
 from sgplan.motion.streams import PoseCover
 from sgplan.plan import Action, MotionStep, Plan, path_length
@@ -105,7 +106,7 @@ class _Stats:
 
 def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, problem: Problem) -> tuple[set[Atom], set[str]]:
     """Atoms (over scene ids) the skeleton makes true, and the places it names as parameters."""
-    true: set[Atom] = {Atom("VisitedPlace", (problem.start_place.id,))}
+    true: set[Atom] = {visited(problem.start_place.id)}
     # ObjectAtPlace of a fixed object keeps its scene value; a movable one's changes with pick/place
     true |= {a for a, v in static_goal_values(task.goal, problem).items() if v}
     true |= {a for a, v in static_goal_values(task.goal, problem, initially=True).items() if v}
@@ -113,19 +114,8 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
     for act in skeleton:
         spec = task.action(act.name)
         arg = lambda pos: task.symbols.scene_id(act.args[pos])  # noqa: E731
-        if spec.visits is not None:
-            true.add(Atom("VisitedPlace", (arg(spec.visits),)))
-            params.add(arg(spec.visits))
-        if spec.effect == "inspect" and spec.object is not None:
-            true.add(Atom("Safe", (arg(spec.object),)))
-        if spec.effect == "report":
-            true.add(Atom("Reported", ()))
-        if spec.place is not None:
-            params.add(arg(spec.place))
-        if spec.carries == "take" and spec.object is not None:
-            true = {a for a in true if not (a.pred == "ObjectAtPlace" and a.args[0] == arg(spec.object))}
-        if spec.carries == "release" and spec.object is not None and spec.object_place is not None:
-            true.add(Atom("ObjectAtPlace", (arg(spec.object), arg(spec.object_place))))
+        true = apply_goal_effect(true, spec, arg)
+        params |= {arg(pos) for pos in (spec.visits, spec.place) if pos is not None}
     return true, params
 
 
