@@ -11,7 +11,8 @@ import io
 import statistics
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Union
 
 from sgplan.bench.db import iter_csv_rows
 
@@ -125,6 +126,18 @@ def obstruction_table(rows: Sequence[Row]) -> list[dict[str, Any]]:
     return out
 
 
+FORMATS = ("table", "markdown", "csv")
+
+
+@dataclass(frozen=True)
+class Table:
+    title: str
+    rows: tuple[Mapping[str, Any], ...]
+
+
+Item = Union[str, Table]  # a line of text, or a table
+
+
 def _fmt(v: Any) -> str:
     if v is None:
         return "-"
@@ -133,35 +146,72 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _table(console: Any, title: str, data: Sequence[Mapping[str, Any]]) -> None:
-    from rich.table import Table
+def summary(rows: Sequence[Row]) -> list[Item]:
+    """The lines and tables of every suite present in `rows`, in the order they are printed."""
+    by_suite = _group(rows, lambda r: r["suite"])
+    out: list[Item] = [f"{len(rs)} rows measured on {m[0]} with sgplan {m[1]}"
+                       for m, rs in sorted(_group(rows, lambda r: (r["machine"], r["sgplan_version"])).items())]
+    for suite in ("scale", "real"):
+        if suite in by_suite:
+            out.append(Table(f"{suite}: relaxed vs direct", tuple(encoding_table(by_suite[suite]))))
+    if "complexity" in by_suite:
+        out.append(Table("complexity: median time per (N clauses, K literals); failures at the time limit",
+                         tuple(complexity_table(by_suite["complexity"]))))
+        out.append(f"crossover (relaxed slower than direct from): {_fmt(crossover(by_suite['complexity']))} unique goal symbols")
+    if "obstruction" in by_suite:
+        out.append(Table("obstruction: 13 barrels that close roads", tuple(obstruction_table(by_suite["obstruction"]))))
+    if "components" in by_suite:
+        out.append(f"components: {len(by_suite['components'])} measurements (in the CSV)")
+    return [i for i in out if not isinstance(i, Table) or i.rows]
 
-    if not data:
-        return
-    t = Table(title=title)
-    for col in data[0]:
-        t.add_column(col, justify="right")
-    for d in data:
-        t.add_row(*(_fmt(v) for v in d.values()))
-    console.print(t)
+
+def _rich_table(t: Table) -> Any:
+    """Columns as wide as their widest cell and folded rather than cut: rich shortens a cell
+    with an ellipsis when the console is narrow, which would cut a number."""
+    from rich.table import Table as RichTable
+
+    out = RichTable(title=t.title)
+    for col in t.rows[0]:
+        width = max(len(col), *(len(_fmt(d[col])) for d in t.rows))
+        out.add_column(col, justify="right", overflow="fold", min_width=width)
+    for d in t.rows:
+        out.add_row(*(_fmt(v) for v in d.values()))
+    return out
 
 
 def print_summary(console: Any, rows: Sequence[Row]) -> None:
     """The rich tables of every suite present in `rows`."""
-    by_suite = _group(rows, lambda r: r["suite"])
-    for m, rs in sorted(_group(rows, lambda r: (r["machine"], r["sgplan_version"])).items()):
-        console.print(f"{len(rs)} rows measured on {m[0]} with sgplan {m[1]}")
-    for suite in ("scale", "real"):
-        if suite in by_suite:
-            _table(console, f"{suite}: relaxed vs direct", encoding_table(by_suite[suite]))
-    if "complexity" in by_suite:
-        _table(console, "complexity: median time per (N clauses, K literals); failures at the time limit",
-               complexity_table(by_suite["complexity"]))
-        console.print(f"crossover (relaxed slower than direct from): {_fmt(crossover(by_suite['complexity']))} unique goal symbols")
-    if "obstruction" in by_suite:
-        _table(console, "obstruction: 13 barrels that close roads", obstruction_table(by_suite["obstruction"]))
-    if "components" in by_suite:
-        console.print(f"components: {len(by_suite['components'])} measurements (in the CSV)")
+    for item in summary(rows):
+        console.print(_rich_table(item) if isinstance(item, Table) else item, crop=False)
+
+
+def to_markdown(items: Sequence[Item]) -> str:
+    """Text lines as paragraphs, each table under its title as a Markdown table."""
+    out: list[str] = []
+    for item in items:
+        if isinstance(item, str):
+            out += [item, ""]
+            continue
+        cols = list(item.rows[0])
+        out += [f"### {item.title}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+        out += ["| " + " | ".join(_fmt(d[c]) for c in cols) + " |" for d in item.rows] + [""]
+    return "\n".join(out)
+
+
+def to_csv(items: Sequence[Item]) -> str:
+    """One block per table (a `table` column with its title, then its columns, values unrounded),
+    a blank line between blocks; each text line a one-cell `note` row."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    notes = [i for i in items if isinstance(i, str)]
+    if notes:
+        w.writerows([["note"], *([n] for n in notes)])
+    for t in (i for i in items if isinstance(i, Table)):
+        if buf.tell():
+            buf.write("\n")
+        w.writerow(["table", *t.rows[0]])
+        w.writerows([t.title, *("" if v is None else v for v in d.values())] for d in t.rows)
+    return buf.getvalue()
 
 
 def csv_bytes(rows: Sequence[Row]) -> bytes:

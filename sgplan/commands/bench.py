@@ -83,12 +83,16 @@ def _progress(console, total: int):  # type: ignore[no-untyped-def]
 @click.option("--db", default="bench.sqlite", show_default=True, type=PATH, help="Results database.")
 @click.option("--csv", "csv_path", default=None, type=PATH, help="Write one row per trial as CSV.")
 @click.option("--plots", default=None, type=PATH, help="Write the paper's figures (PNG) here.")
-def report(db: str, csv_path: str | None, plots: str | None) -> None:
+@click.option("--format", "fmt", type=click.Choice(["table", "markdown", "csv"]), default=None,
+              help="How stdout shows the tables (default: table on a terminal, else markdown); no number is cut.")
+def report(db: str, csv_path: str | None, plots: str | None, fmt: str | None) -> None:
     """Summary tables of every suite in the database; optionally the CSV and the figures."""
+    import sys
+
     from rich.console import Console
 
     from sgplan.bench.db import ResultsDB
-    from sgplan.bench.report import csv_bytes, print_summary
+    from sgplan.bench.report import csv_bytes, print_summary, summary, to_csv, to_markdown
     from sgplan.io import check_outputs, write_outputs
 
     if not Path(db).is_file():
@@ -101,7 +105,11 @@ def report(db: str, csv_path: str | None, plots: str | None) -> None:
 
         outputs.update({Path(plots) / name: png for name, png in figures(rows).items()})
     write_outputs(outputs)  # the CSV and the figures: all or none
-    print_summary(Console(), rows)  # the tables are the report: stdout
+    fmt = fmt or ("table" if sys.stdout.isatty() else "markdown")
+    if fmt == "table":
+        print_summary(Console(), rows)  # the tables are the report: stdout
+    else:
+        click.echo((to_markdown if fmt == "markdown" else to_csv)(summary(rows)), nl=False)
     console = Console(stderr=True)
     for path in outputs:
         console.print(f"wrote {path}" + (f": {len(rows)} rows" if path == csv_path else ""))
