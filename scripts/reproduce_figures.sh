@@ -1,5 +1,5 @@
 #!/bin/sh
-# Regenerate every benchmark table and figure of the README from scratch (or resume: finished
+# Regenerate every benchmark table and figure of docs/benchmarks.md from scratch (or resume: finished
 # trials are skipped), from the repository root:
 #
 #     sh scripts/reproduce_figures.sh [DB]        # default DB: bench.sqlite

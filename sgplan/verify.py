@@ -1,5 +1,5 @@
 """The plan verifier: replays a plan's motion sequence on the FULL scene graph and checks the
-execution semantics (README, "Execution semantics"), independently of the motion planner.
+execution semantics (docs/semantics.md), independently of the motion planner.
 
 State: robot position, held object, object positions, safe set, visited places. Free space is
 the union of traversable place polygons, minus each (not held) object's footprint or disk grown

@@ -1,4 +1,4 @@
-"""The floor under Hydra places and objects, found per place kind (see the README's Hydra format)."""
+"""The floor under Hydra places and objects, found per place kind (see docs/formats.md, Hydra)."""
 
 from __future__ import annotations
 

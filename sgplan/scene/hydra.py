@@ -12,7 +12,7 @@ Place footprints, by what the file holds:
   position, plus half of a corridor along each place-place edge.
 A corridor is split at its midpoint and each half is folded into the polygon of its end place
 (the halves overlap around the midpoint), so the free space (the union of traversable place
-polygons, see the README) contains every corridor and two places sharing an edge overlap.
+polygons, see docs/formats.md) contains every corridor and two places sharing an edge overlap.
 
 z is dropped: a multi-floor graph becomes overlapping 2D polygons (kept simple on purpose).
 """

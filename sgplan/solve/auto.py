@@ -5,7 +5,7 @@ between any two kept places (the start, the goal's places, static-fact places an
 pose per kept object), so it grounds about k^2 moves for k kept symbols; the direct encoding
 moves along the place graph, about 2|E| moves over every traversable place. The choice is the
 smaller of the two, with the factor RELAXED_WEIGHT measured by `sgplan bench run complexity`
-(the README's goal-complexity table): on the 10x10 grid (460 direct moves) the relaxed task was
+(the goal-complexity table of docs/benchmarks.md): on the 10x10 grid (460 direct moves) the relaxed task was
 never slower up to 42 goal symbols (about 1,800 relaxed moves), so a relaxed move weighs a
 fifth of a direct one and the choice switches to direct from about 48 kept symbols there.
 """
