@@ -248,3 +248,21 @@ def test_solve_many_yields_verified_plans_in_input_order() -> None:
         assert item.plan is not None and item.problem is not None
         assert item.problem.goal == line["goal"]
         assert verify_plan(item.plan, item.problem).valid
+
+
+def test_the_shipped_goals_file_solves_and_each_plan_validates(tmp_path: Path) -> None:
+    out = tmp_path / "plans.jsonl"
+    r = _sgplan("solve", str(ALLEY), "--goals", "problems/alley.goals.jsonl", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    plans = _read_out(out)
+    assert [p["status"] for p in plans] == ["solved"] * 4
+    shipped = [json.loads(s) for s in (ROOT / "problems" / "alley.goals.jsonl").read_text().splitlines()]
+    assert [p["id"] for p in plans] == [s["id"] for s in shipped]
+    inspect = next(p for p in plans if p["id"] == "inspect")
+    assert any(m["type"] == "InspectObject" for m in inspect["motion"])
+    doc = {**json.loads(ALLEY.read_text()), "goal": shipped[1]["goal"]}  # `sgplan validate`, as a user would
+    doc["scene"] = str((ALLEY.parent / doc["scene"]).resolve())
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    (tmp_path / "plan.json").write_text(json.dumps({k: v for k, v in plans[1].items() if k != "id"}))
+    v = _sgplan("validate", str(tmp_path / "plan.json"), str(tmp_path / "p.json"))
+    assert v.returncode == 0, v.stdout + v.stderr

@@ -154,7 +154,9 @@ class Tally:
     def summary(self, output: str) -> str:
         n, seconds = self.counts.total(), time.perf_counter() - self.t0
         where = f"; wrote {output}" if output != STDIO else ""
-        return f"{n} goals: {self} in {seconds:.2f} s ({seconds / max(n, 1):.3f} s per goal, the loading included){where}"
+        if not n:
+            return f"no goal lines: nothing solved in {seconds:.2f} s{where}"
+        return f"{n} goals: {self} in {seconds:.2f} s ({seconds / n:.3f} s per goal, the loading included){where}"
 
 
 def run_batch(file: str, goals: str, output: str | None, workers: int, scene_inputs: SceneInputs,

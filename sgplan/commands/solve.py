@@ -74,7 +74,8 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json --png plan.png",
-                              f"sgplan solve problems/scenes/alley.scene.json --start 1,1.5 --goal '({VISITED_PLACE} P6)' -o -"))
+                              f"sgplan solve problems/scenes/alley.scene.json --start 1,1.5 --goal '({VISITED_PLACE} P6)' -o -",
+                              "sgplan solve problems/alley.problem.json --goals problems/alley.goals.jsonl -o plans.jsonl"))
 @click.argument("file", type=PATH)
 @click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
 @click.option("--png", default=None, type=PATH, help="Also draw the plan on the scene.")
