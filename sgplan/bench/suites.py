@@ -115,10 +115,10 @@ XL_SETTINGS = ("cold", "warm")  # warm: the scene's SceneContext is built before
 
 def scale_xl(ctx: Context) -> list[Trial]:
     """Beyond the paper: kitti maps of 10 to 160 junctions a side (712 to 179,512 places) and the
-    real graphs, (2,2) visit/avoid goals from clear starts, barrels plain obstacles; each goal
+    real graphs, (2,2) visit/avoid goals from two clear starts, barrels plain obstacles; each goal
     solved cold (a fresh process, as `sgplan solve`) and warm (the scene's structures built)."""
     maps = ("kitti10", "kitti25", "apartment") if ctx.quick else SCALE_XL_MAPS
-    seeds = 1 if ctx.quick else 3
+    seeds = 1 if ctx.quick else 2
     return [replace(t, suspicious=False) for m in maps for setting in XL_SETTINGS
             for t in _sampled(ctx, "scale-xl", m, setting, ("relaxed",), seeds, 2, 2)]
 
