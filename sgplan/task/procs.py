@@ -17,7 +17,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-_PR_SET_PDEATHSIG = 1
 _PR_SET_CHILD_SUBREAPER = 36
 
 
@@ -34,12 +33,6 @@ def become_subreaper() -> None:
     _prctl(_PR_SET_CHILD_SUBREAPER, 1)
 
 
-def die_with_parent() -> None:
-    """In a freshly forked child: SIGKILL when the parent dies (the worker is single-threaded,
-    so "the thread that forked us" is the worker itself)."""
-    _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-
-
 def _limits(time_limit: float, memory_limit_mb: int) -> dict[int, tuple[int, int]]:
     """CPU seconds (soft: SIGXCPU, hard one second later: SIGKILL) and address space, as FD's
     driver sets them on its components."""
@@ -48,28 +41,25 @@ def _limits(time_limit: float, memory_limit_mb: int) -> dict[int, tuple[int, int
     return {resource.RLIMIT_CPU: (cpu, cpu + 1), resource.RLIMIT_AS: (mem, mem)}
 
 
-def set_limits(time_limit: float, memory_limit_mb: int) -> None:
-    for which, value in _limits(time_limit, memory_limit_mb).items():
-        resource.setrlimit(which, value)
-
-
-def spawn(argv: list[str], cwd: Path, stdin: Path, name: str, time_limit: float, memory_limit_mb: int) -> int:
-    """Start ``argv`` in ``cwd`` with stdin from ``stdin`` and stdout/stderr in ``name``.out/.err.
+def spawn(argv: list[str], cwd: Path, stdin: Path | None, name: str, time_limit: float, memory_limit_mb: int) -> int:
+    """Start ``argv`` in ``cwd`` with stdin from ``stdin`` (None: /dev/null) and stdout/stderr in
+    ``name``.out/.err: the one way the worker starts a planner process.
 
     posix_spawn does not copy this process as fork does (a few milliseconds per call for a
-    Python process). The child is wrapped in util-linux ``setpriv --pdeathsig KILL`` where that
-    exists, so that it dies with us, and gets its limits right after it starts (prlimit).
+    Python process). The child leads its own process group, so killing the group kills what it
+    started too; it is wrapped in util-linux ``setpriv --pdeathsig KILL`` where that exists, so
+    that it dies with us, and gets its limits right after it starts (prlimit).
     """
     wrapper = shutil.which("setpriv")
     full = [wrapper, "--pdeathsig", "KILL", "--", *argv] if wrapper else argv
     create = os.O_WRONLY | os.O_CREAT | os.O_TRUNC
-    actions = [(os.POSIX_SPAWN_OPEN, 0, str(stdin), os.O_RDONLY, 0),
+    actions = [(os.POSIX_SPAWN_OPEN, 0, str(stdin) if stdin is not None else os.devnull, os.O_RDONLY, 0),
                (os.POSIX_SPAWN_OPEN, 1, str(cwd / f"{name}.out"), create, 0o644),
                (os.POSIX_SPAWN_OPEN, 2, str(cwd / f"{name}.err"), create, 0o644)]
     here = os.getcwd()
     os.chdir(cwd)  # the worker is single-threaded here: the child inherits this directory
     try:
-        pid = os.posix_spawn(full[0], full, os.environ, file_actions=actions,
+        pid = os.posix_spawn(full[0], full, os.environ, file_actions=actions, setpgroup=0,
                              setsigdef=(signal.SIGINT, signal.SIGXCPU, signal.SIGALRM))
     finally:
         os.chdir(here)

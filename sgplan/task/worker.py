@@ -76,43 +76,6 @@ def _aliases(downward_dir: Path) -> dict[str, list[str]]:
     return dict(aliases.ALIASES)
 
 
-def _redirect(work: Path, name: str, stdin: Path | None = None) -> None:
-    """In a child: stdin from ``stdin`` (else /dev/null), stdout/stderr to ``name``.out/.err."""
-    fd_in = os.open(stdin if stdin is not None else os.devnull, os.O_RDONLY)
-    os.dup2(fd_in, 0)
-    for fd, suffix in ((1, "out"), (2, "err")):
-        f = os.open(work / f"{name}.{suffix}", os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        os.dup2(f, fd)
-        os.close(f)
-    os.close(fd_in)
-
-
-def _child_setup(work: Path, name: str, time_limit: float, memory_mb: int, stdin: Path | None = None) -> None:
-    procs.die_with_parent()
-    os.setpgid(0, 0)  # its own group: killing the call kills what it started
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    os.chdir(work)
-    _redirect(work, name, stdin)
-    procs.set_limits(time_limit, memory_mb)
-
-
-def _fork(body: Any, *args: Any) -> int:
-    pid = os.fork()
-    if pid == 0:
-        body(*args)
-        os._exit(127)  # not reached
-    return pid
-
-
-def _exec_child(work: Path, name: str, argv: list[str], time_limit: float, memory_mb: int, stdin: Path | None) -> None:
-    try:
-        _child_setup(work, name, time_limit, memory_mb, stdin)
-        os.execv(argv[0], argv)
-    except BaseException as exc:
-        os.write(2, f"cannot run {argv[0]}: {exc}\n".encode())
-    os._exit(127)
-
-
 def _cpu() -> float:
     """CPU seconds used by this process and its finished children."""
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -216,7 +179,7 @@ class Worker:
     def driver(self, req: dict[str, Any], work: Path, commands: list[list[str]]) -> dict[str, Any]:
         limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
         # The driver sets its own limits on its components; ours (looser) bound the driver itself.
-        done = self._run(_fork(_exec_child, work, "driver", commands[0], limit + 5, mem + 512, None), float(req["wall_limit"]))
+        done = self._run(procs.spawn(commands[0], work, None, "driver", limit + 5, mem + 512), float(req["wall_limit"]))
         if done is None:
             return {"cancelled": True}
         plan, plan_error = _plan_text(work / "plan")
