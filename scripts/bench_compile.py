@@ -12,12 +12,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import statistics
-import time
 from pathlib import Path
 
 from sgplan.compile import compile_problem
 from sgplan.goals import format_goal, visited
 from sgplan.bench.sampler import sample_goal
+from sgplan.bench.timing import Timing, in_process
 from sgplan.problem import Problem, Robot, load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,20 +50,14 @@ def main() -> None:
     print(f"scene {scene.name}: {len(scene.places):,} places, {len(scene.edges):,} edges, {len(scene.objects):,} objects")
     start = prob.start_place.id
     compile_problem(prob, "relaxed")  # warm the scene's lazy indexes once
-    times, kept = [], []
-    for k in range(args.goals):
-        g = sample_goal(scene, prob.suspicious, start, 3, 3, args.seed + k)
-        p = dataclasses.replace(prob, goal=format_goal(g))
-        t0 = time.perf_counter()
-        task = compile_problem(p, "relaxed")
-        times.append(time.perf_counter() - t0)
-        kept.append(len(task.places))
-    print(f"relaxed (3,3): median {statistics.median(times) * 1e3:.2f} ms, max {max(times) * 1e3:.2f} ms "
-          f"over {len(times)} goals; median {statistics.median(kept):.0f} places kept")
-    t0 = time.perf_counter()
-    task = compile_problem(dataclasses.replace(prob, goal=format_goal(sample_goal(scene, prob.suspicious, start, 3, 3, args.seed))), "direct")
-    dt = time.perf_counter() - t0
-    print(f"direct: {dt:.2f} s, {len(task.places):,} places, {task.problem_pddl.count('(Motion '):,} Motion facts, "
+    problems = [dataclasses.replace(prob, goal=format_goal(sample_goal(scene, prob.suspicious, start, 3, 3, args.seed + k)))
+                for k in range(args.goals)]
+    timings, tasks = zip(*(in_process(lambda p=p: compile_problem(p, "relaxed")) for p in problems))
+    relaxed = Timing(tuple(t.seconds[0] for t in timings))
+    print(relaxed.line(f"relaxed (3,3), one run per goal over {len(problems)} goals", "ms")
+          + f"; median {statistics.median(len(t[0].places) for t in tasks):.0f} places kept")
+    timing, (task,) = in_process(lambda: compile_problem(problems[0], "direct"))
+    print(timing.line("direct") + f": {len(task.places):,} places, {task.problem_pddl.count('(Motion '):,} Motion facts, "
           f"{len(task.problem_pddl) / 1e6:.1f} MB problem.pddl")
 
 

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 from pathlib import Path
 
 from sgplan.bench.realcases import retrieval_cases, retrieval_problem
+from sgplan.bench.timing import IN_PROCESS, Timing
 from sgplan.load import load_any
 from sgplan.motion import SceneContext
 from sgplan.problem import Problem
@@ -49,7 +49,7 @@ def run_case(problem: Problem, time_limit: float, direct_limit: float, planner: 
 def summary(name: str, rows: list[dict]) -> dict:
     def med(status: str) -> float | None:
         ts = [r["time_s"] for r in rows if r["status"] == status]
-        return round(statistics.median(ts), 2) if ts else None
+        return round(Timing(tuple(ts)).median, 2) if ts else None
 
     inf = [r for r in rows if r["status"] == "infeasible"]
     return {
@@ -57,6 +57,7 @@ def summary(name: str, rows: list[dict]) -> dict:
         "solved": sum(r["status"] == "solved" for r in rows), "infeasible": len(inf),
         "decided_pct": round(100 * sum(r["status"] in ("solved", "infeasible") for r in rows) / max(1, len(rows)), 1),
         "median_solved_s": med("solved"), "median_infeasible_s": med("infeasible"),
+        "measured": f"{IN_PROCESS} (the solver's time_total)",
         "invalid": sum(r.get("valid") is False for r in rows),
         "infeasible_unexplained": sum(not r["reasons"] for r in inf),
         "infeasible_solved_direct": sum(r.get("direct") == "solved" for r in inf),

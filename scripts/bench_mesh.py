@@ -17,10 +17,10 @@ import argparse
 import json
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
-from sgplan.bench import Limits, record_component, run_fresh
+from sgplan.bench import Limits, record_component
+from sgplan.bench.timing import fresh
 
 TIME_LIMIT_S = 2.0
 MEMORY_LIMIT_MIB = 1024.0
@@ -28,34 +28,33 @@ ROBOT_RADIUS, ROBOT_HEIGHT = 0.3, 1.0
 
 
 def one_run(scene_path: str, mesh_path: str) -> dict[str, float]:
-    t_import = time.perf_counter()
-    import shapely
-    import trimesh  # noqa: F401  (imported before the clock starts; its import is reported apart)
-    import trimesh.exchange.ply  # noqa: F401
+    from sgplan.bench.timing import Laps
 
-    from sgplan.motion.freespace import _grown
-    from sgplan.scene.load import load_scene
-    from sgplan.scene.mesh import load_mesh, project, slab_triangles, tiles
+    laps = Laps()
+    with laps("import_s"):  # imported before the stages' clocks start; reported apart
+        import shapely
+        import trimesh  # noqa: F401
+        import trimesh.exchange.ply  # noqa: F401
 
-    import_s = time.perf_counter() - t_import
+        from sgplan.motion.freespace import _grown
+        from sgplan.scene.load import load_scene
+        from sgplan.scene.mesh import load_mesh, project, slab_triangles, tiles
+
     scene = load_scene(scene_path)
     free_before = scene.traversable_union  # the places' union is not part of the mesh's cost
-    t0 = time.perf_counter()
-    mesh = load_mesh(mesh_path)
-    t1 = time.perf_counter()
-    tri = slab_triangles(mesh, 0.0, ROBOT_HEIGHT)
-    pieces = tiles(project(tri))
-    t2 = time.perf_counter()
-    # Free space for a robot of this radius: the pieces' union grown as the obstacles are.
-    grown = shapely.buffer(shapely.union_all(pieces), _grown(ROBOT_RADIUS), quad_segs=8)
-    free = free_before.difference(grown)
-    t3 = time.perf_counter()
+    with laps("read_s"):
+        mesh = load_mesh(mesh_path)
+    with laps("slice_s"):
+        tri = slab_triangles(mesh, 0.0, ROBOT_HEIGHT)
+        pieces = tiles(project(tri))
+    with laps("subtract_s"):
+        # Free space for a robot of this radius: the pieces' union grown as the obstacles are.
+        grown = shapely.buffer(shapely.union_all(pieces), _grown(ROBOT_RADIUS), quad_segs=8)
+        free = free_before.difference(grown)
+    s = laps.seconds
     return {
-        "import_s": import_s,
-        "read_s": t1 - t0,
-        "slice_s": t2 - t1,
-        "subtract_s": t3 - t2,
-        "total_s": t3 - t0,
+        **s,
+        "total_s": s["read_s"] + s["slice_s"] + s["subtract_s"],
         "triangles": float(len(mesh.faces)),
         "slab_triangles": float(len(tri)),
         "obstacle_pieces": float(len(pieces)),
@@ -76,12 +75,13 @@ def run(seed: int, runs: int) -> dict[str, float]:
         write_scene(scene, scene_path)
         atomic_write_bytes(mesh_path, mesh_bytes(generate_mesh("city", scene), ".ply"))
         mesh_mib = mesh_path.stat().st_size / 2**20
-        results = []
-        for _ in range(runs):  # a clean interpreter per run: fair memory peaks
-            m = run_fresh(one_run, {"scene_path": str(scene_path), "mesh_path": str(mesh_path)}, Limits(time_s=300, memory_mb=None))
+        # a clean interpreter per run: fair memory peaks; the stages are timed inside it
+        _whole, measured = fresh(one_run, {"scene_path": str(scene_path), "mesh_path": str(mesh_path)},
+                                 Limits(time_s=300, memory_mb=None), runs)
+        for m in measured:
             if m.status != "ok":
                 raise SystemExit(f"benchmark run failed: {m.status} {m.error}")
-            results.append({**m.value, "peak_rss_mib": m.peak_mb})
+        results = [{**m.value, "peak_rss_mib": m.peak_mb} for m in measured]
     med = {k: statistics.median(r[k] for r in results) for k in results[0]}
     return {**med, "mesh_file_mib": mesh_mib}
 

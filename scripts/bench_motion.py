@@ -12,12 +12,11 @@ import argparse
 import json
 import math
 import random
-import statistics
-import time
 
 from rich.console import Console
 from rich.table import Table
 
+from sgplan.bench.timing import IN_PROCESS, Laps, Timing
 from sgplan.motion import MotionPlanner, sample_poses_in_place
 from sgplan.problem import Robot
 from sgplan.scene.generators import generate
@@ -32,15 +31,8 @@ def _points(scene, robot, rng: random.Random, k: int) -> list[tuple[float, float
 
 
 def _stats(xs: list[float]) -> dict[str, float]:
-    if not xs:
-        return {"n": 0}
-    s = sorted(xs)
-    return {
-        "n": len(xs),
-        "median": statistics.median(s),
-        "p90": s[min(len(s) - 1, int(0.9 * len(s)))],
-        "max": s[-1],
-    }
+    """The planner's own times of each query's levels, measured inside this process."""
+    return Timing(tuple(xs), IN_PROCESS).stats()
 
 
 def main() -> None:
@@ -52,14 +44,13 @@ def main() -> None:
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = ap.parse_args()
 
-    t = time.perf_counter()
-    scene = generate("city", args.seed)
-    t_gen = time.perf_counter() - t
+    laps = Laps()
+    with laps("generate_s"):
+        scene = generate("city", args.seed)
     robot = Robot(start=(0.0, 0.0, 0.0), radius=0.3, inspect_range=3.0, reach=1.0)
     mp = MotionPlanner(scene, robot, seed=args.seed, state_space=args.state_space)
-    t = time.perf_counter()
-    mp.index, mp.pieces  # one-off per-scene preparation, reported separately
-    t_prep = time.perf_counter() - t
+    with laps("prepare_s"):
+        mp.index, mp.pieces  # one-off per-scene preparation, reported separately
 
     rng = random.Random(args.seed)
     pts = _points(scene, robot, rng, max(2 * args.pairs, 400))
@@ -90,7 +81,7 @@ def main() -> None:
             lengths.append(sum(math.dist(p, q) for p, q in zip(r.path, r.path[1:])) / math.dist(a, b))
 
     out = {
-        "scene": {"kind": "city", "seed": args.seed, **scene.counts(), "generate_s": t_gen, "prepare_s": t_prep},
+        "scene": {"kind": "city", "seed": args.seed, **scene.counts(), **laps.seconds},
         "mid_level_random_pairs": {**_stats(mid), "ok": ok_mid},
         "total_random_pairs": _stats(mid_total),
         "low_level_1km": {**_stats(low), "ok": ok_long, "used_ompl": ompl},
@@ -114,7 +105,7 @@ def main() -> None:
     for name, s, note in rows:
         table.add_row(name, str(s.get("n", 0)), *(f"{s[k]:.4f}" if k in s else "-" for k in ("median", "p90", "max")), note)
     Console().print(table)
-    Console().print(f"scene generation {t_gen:.2f} s, planner preparation {t_prep:.2f} s")
+    Console().print(f"scene generation {laps.seconds['generate_s']:.2f} s, planner preparation {laps.seconds['prepare_s']:.2f} s; every time measured in-process")
 
 
 if __name__ == "__main__":

@@ -16,13 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import time
 from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
 
 from sgplan.bench.realcases import case_problem, sample_cases
+from sgplan.bench.timing import IN_PROCESS, in_process
 from sgplan.load import load_any
 from sgplan.solve import SolveOptions, solve
 from sgplan.verify import verify_plan
@@ -44,9 +44,8 @@ def run_scene(name: str, goals: int, seed: int, time_limit: float, console: Cons
     for case in sample_cases(scene, goals, seed):
         problem = case_problem(scene, case, scene_path=path)
         for enc in encodings:
-            t0 = time.perf_counter()
-            plan = solve(problem, SolveOptions(encoding=enc, time_limit=time_limit, seed=seed)).plan
-            dt = time.perf_counter() - t0
+            timing, (res,) = in_process(lambda: solve(problem, SolveOptions(encoding=enc, time_limit=time_limit, seed=seed)))
+            plan, dt = res.plan, timing.median
             valid = plan.status != "solved" or verify_plan(plan, problem).valid
             rows.append({"scene": name, "case": case.index, "start": case.start, "goal": case.goal,
                          "encoding": enc, "status": plan.status, "time": dt, "valid": valid})
@@ -55,7 +54,7 @@ def run_scene(name: str, goals: int, seed: int, time_limit: float, console: Cons
 
 
 def table(rows: list[dict]) -> Table:
-    t = Table(title="real scenes: sampled (2,2) visit/avoid goals, robot radius 0.2 m")
+    t = Table(title=f"real scenes: sampled (2,2) visit/avoid goals, robot radius 0.2 m; solves timed {IN_PROCESS}")
     for col in ("scene", "encoding", "goals", "solved", "infeasible", "timeout", "median s (solved)", "invalid"):
         t.add_column(col, justify="left" if col in ("scene", "encoding") else "right")
     for name in SCENES:

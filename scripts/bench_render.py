@@ -6,12 +6,11 @@
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
 from sgplan.load import load_any
+from sgplan.bench.timing import in_process
 from sgplan.render import render
 
 
@@ -21,16 +20,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     scene, problem = load_any(args.file)
-    times = []
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "x.png"
-        for _ in range(args.repeat):
-            t = time.perf_counter()
-            render(scene, out, problem=problem)
-            times.append(time.perf_counter() - t)
+        timing, _ = in_process(lambda: render(scene, out, problem=problem), args.repeat)
         size = out.stat().st_size
-    print(f"render {args.file}: {len(scene.places):,} places, median {statistics.median(times):.2f} s "
-          f"(min {min(times):.2f}, max {max(times):.2f}) over {args.repeat} runs, PNG {size / 1024:.0f} KiB")
+    print(timing.line(f"render {args.file} ({len(scene.places):,} places)") + f"; PNG {size / 1024:.0f} KiB")
 
 
 if __name__ == "__main__":

@@ -20,13 +20,13 @@ import argparse
 import json
 import math
 import random
-import statistics
 import sys
 from dataclasses import replace
 from pathlib import Path
 
 from shapely.geometry import Point
 
+from sgplan.bench.timing import IN_PROCESS, Timing
 from sgplan.goals import And, Not, format_goal, object_at, visited
 from sgplan.io import atomic_write_text
 from sgplan.problem import Problem, load_problem, problem_to_dict
@@ -92,7 +92,8 @@ def report(name: str, encoding: str, results: list[tuple[str, float]]) -> dict:
         "encoding": encoding,
         "solved": sum(s == "solved" for s, _ in results),
         "runs": len(results),
-        "median_s": round(statistics.median(times), 3) if times else None,
+        "median_s": round(Timing(tuple(times)).median, 3) if times else None,
+        "measured": f"{IN_PROCESS} (the solver's time_total)",
         "statuses": [s for s, _ in results],
     }
     print(json.dumps(row), flush=True)

@@ -14,10 +14,10 @@ import argparse
 import json
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
-from sgplan.bench import Limits, record_component, run_fresh
+from sgplan.bench import Limits, record_component
+from sgplan.bench.timing import Laps, fresh
 
 TIME_LIMIT_S = 10.0
 MEMORY_LIMIT_MIB = 1024.0
@@ -28,24 +28,22 @@ def one_run(kind: str, seed: int) -> dict[str, float]:
     from sgplan.scene.load import load_scene
     from sgplan.scene.native import write_scene
 
+    laps = Laps()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"{kind}.scene.json"
-        t0 = time.perf_counter()
-        scene = generate(kind, seed=seed)
-        t1 = time.perf_counter()
-        write_scene(scene, path)
-        t2 = time.perf_counter()
-        loaded = load_scene(path)
-        _ = loaded.graph, loaded.place_index, loaded.object_index
-        loaded.place_at(*loaded.places[len(loaded.places) // 2].centroid)  # builds the place STRtree
-        if loaded.objects:
-            loaded.objects_intersecting(loaded.places[0].polygon)  # builds the object STRtree
-        t3 = time.perf_counter()
+        with laps("generate_s"):
+            scene = generate(kind, seed=seed)
+        with laps("write_s"):
+            write_scene(scene, path)
+        with laps("load_s"):
+            loaded = load_scene(path)
+            _ = loaded.graph, loaded.place_index, loaded.object_index
+            loaded.place_at(*loaded.places[len(loaded.places) // 2].centroid)  # builds the place STRtree
+            if loaded.objects:
+                loaded.objects_intersecting(loaded.places[0].polygon)  # builds the object STRtree
         size = path.stat().st_size
     return {
-        "generate_s": t1 - t0,
-        "write_s": t2 - t1,
-        "load_s": t3 - t2,
+        **laps.seconds,
         "file_mib": size / 2**20,
         "places": len(loaded.places),
         "edges": len(loaded.edges),
@@ -54,12 +52,12 @@ def one_run(kind: str, seed: int) -> dict[str, float]:
 
 
 def run(kind: str, seed: int, runs: int) -> dict[str, float]:
-    results = []
-    for _ in range(runs):  # a clean interpreter per run: fair memory peaks
-        m = run_fresh(one_run, {"kind": kind, "seed": seed}, Limits(time_s=600, memory_mb=None))
+    # a clean interpreter per run: fair memory peaks; the stages are timed inside it
+    _whole, measured = fresh(one_run, {"kind": kind, "seed": seed}, Limits(time_s=600, memory_mb=None), runs)
+    for m in measured:
         if m.status != "ok":
             raise SystemExit(f"benchmark run failed: {m.status} {m.error}")
-        results.append({**m.value, "peak_rss_mib": m.peak_mb})
+    results = [{**m.value, "peak_rss_mib": m.peak_mb} for m in measured]
     return {k: statistics.median(r[k] for r in results) for k in results[0]}
 
 
@@ -81,7 +79,7 @@ def main() -> None:
         from rich.console import Console
         from rich.table import Table
 
-        t = Table(title=f"{args.kind} seed={args.seed}: median of {args.runs} runs")
+        t = Table(title=f"{args.kind} seed={args.seed}: median of {args.runs} runs, each stage timed in-process in a fresh process")
         t.add_column("measure")
         t.add_column("median", justify="right")
         t.add_column("target", justify="right")

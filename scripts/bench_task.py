@@ -24,7 +24,6 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from dataclasses import replace
@@ -32,6 +31,7 @@ from dataclasses import replace
 from sgplan.compile import compile_problem
 from sgplan.goals import format_goal
 from sgplan.bench.sampler import sample_goal
+from sgplan.bench.timing import IN_PROCESS, Timing, in_process
 from sgplan.motion import SceneContext
 from sgplan.problem import load_problem
 from sgplan.solve import SolveOptions, solve
@@ -70,22 +70,25 @@ def driver_call(domain: str, problem: str) -> tuple[float, float]:
         work = Path(tmp)
         (work / "domain.pddl").write_text(domain)
         (work / "problem.pddl").write_text(problem)
-        start, cpu = time.perf_counter(), _children_cpu()
-        subprocess.run([sys.executable, str(locate_driver()), "--alias", "lama-first", "domain.pddl", "problem.pddl"],
-                       cwd=work, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        return time.perf_counter() - start, _children_cpu() - cpu
+        cpu = _children_cpu()
+        timing, _ = in_process(lambda: subprocess.run(
+            [sys.executable, str(locate_driver()), "--alias", "lama-first", "domain.pddl", "problem.pddl"],
+            cwd=work, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        return timing.median, _children_cpu() - cpu
 
 
 def worker_call(planner: TaskPlanner, domain: str, problem: str) -> tuple[float, float, float, float]:
     """(wall, translate, search, CPU) seconds of one call through the worker, as a solve makes it."""
-    start = time.perf_counter()
-    r = run_fast_downward(domain, problem, planner=planner, keep_sas=True)  # a solve's first call keeps the SAS task
+    timing, (r,) = in_process(lambda: run_fast_downward(domain, problem, planner=planner, keep_sas=True))  # keeps the SAS task, as a solve's first call
     assert r.status is PlannerStatus.SOLVED, r.message
-    return time.perf_counter() - start, r.time_translate, r.time_search, r.cpu_time
+    return timing.median, r.time_translate, r.time_search, r.cpu_time
 
 
 def shipped(planner: TaskPlanner, repeat: int) -> None:
-    """Wall and CPU medians per call; the ratio is the driver's over the worker's (wall)."""
+    """Wall and CPU medians per call; the ratio is the driver's over the worker's (wall). Both
+    timed from this process: a worker call through the pool, a driver call as the whole driver
+    process it starts."""
+    print(f"medians of {repeat} calls each, timed {IN_PROCESS}; the driver's are whole driver processes")
     print(f"{'problem':>12} {'worker s':>9} {'translate':>9} {'search':>7} {'cpu s':>7} "
           f"{'driver s':>9} {'cpu s':>7} {'ratio':>6}")
     all_worker: list[tuple[float, ...]] = []
@@ -104,8 +107,7 @@ def shipped(planner: TaskPlanner, repeat: int) -> None:
         all_driver += drv
         _row(path.name.split(".")[0], rows, drv)
     _row("all", all_worker, all_driver)
-    print(f"further skeletons (2nd and 3rd, a search on the SAS task translated once): median {statistics.median(further):.4f} s"
-          f" over {len(further)} calls")
+    print(Timing(tuple(further)).line("further skeletons (2nd and 3rd, a search on the SAS task translated once)"))
 
 
 def _row(name: str, rows: list[tuple[float, ...]], drv: list[tuple[float, float]]) -> None:
@@ -154,8 +156,8 @@ def solves(planner: TaskPlanner, name: str, goals: int) -> None:
             plan = solve(task, opts, task_planner=planner, context=context).plan
             assert plan.status == "solved", plan.message
             times.append(plan.stats["time_total"])
-    w, d = statistics.median(worker), statistics.median(driver)
-    print(f"{name}: relaxed (3,3) solve, median of {goals}: worker {w:.3f} s, driver per call {d:.3f} s ({d / w:.1f}x);"
+    w, d = Timing(tuple(worker)).median, Timing(tuple(driver)).median
+    print(f"{name}: relaxed (3,3) solve (the solver's time_total, {IN_PROCESS}), median of {goals}: worker {w:.3f} s, driver per call {d:.3f} s ({d / w:.1f}x);"
           f" first goal (context built) {worker[0]:.3f} s, {driver[0]:.3f} s")
 
 

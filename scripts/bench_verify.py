@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
-import time
 
 import networkx as nx
 from shapely.geometry import LineString, Point
 
+from sgplan.bench.timing import Laps, in_process
 from sgplan.plan import FollowPath, Plan
 from sgplan.problem import load_problem
 from sgplan.verify import verify_plan
@@ -50,16 +49,17 @@ def main() -> None:
     ap.add_argument("problem", nargs="?", default="problems/city.problem.json")
     ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args()
-    t = time.perf_counter()
-    problem = load_problem(args.problem)
-    print(f"load: {time.perf_counter() - t:.2f} s, {len(problem.scene.places):,} places")
-    t = time.perf_counter()
-    g = free_graph(problem)
-    start = problem.start_place
-    lengths = nx.single_source_dijkstra_path_length(g, start.id)
-    far = max(lengths, key=lengths.get)
-    route = nx.shortest_path(g, start.id, far, weight="weight")
-    print(f"route: {len(route)} places, {lengths[far]:.0f} m ({time.perf_counter() - t:.1f} s to build)")
+    laps = Laps()
+    with laps("load"):
+        problem = load_problem(args.problem)
+    print(f"load: {laps.seconds['load']:.2f} s, {len(problem.scene.places):,} places")
+    with laps("route"):
+        g = free_graph(problem)
+        start = problem.start_place
+        lengths = nx.single_source_dijkstra_path_length(g, start.id)
+        far = max(lengths, key=lengths.get)
+        route = nx.shortest_path(g, start.id, far, weight="weight")
+    print(f"route: {len(route)} places, {lengths[far]:.0f} m ({laps.seconds['route']:.1f} s to build)")
     sx, sy = problem.robot.start_xy
     first = problem.scene.place(route[0]).centroid
     path = [(sx, sy)]
@@ -67,16 +67,10 @@ def main() -> None:
         path.append(first)
     path += [problem.scene.place(p).centroid for p in route[1:]]
     plan = Plan(status="solved", motion=(FollowPath(tuple(path)),))
-    times = []
-    v = None
-    for _ in range(args.repeat):
-        t = time.perf_counter()
-        v = verify_plan(plan, problem)
-        times.append(time.perf_counter() - t)
-    assert v is not None
+    timing, verdicts = in_process(lambda: verify_plan(plan, problem), args.repeat)
+    v = verdicts[-1]
     print(f"verdict: valid={v.valid} violation={v.violation!r} visited={len(v.visited)} places")
-    print(f"verify_plan: {len(path) - 1} segments, median {statistics.median(times) * 1000:.0f} ms "
-          f"(min {min(times) * 1000:.0f}, max {max(times) * 1000:.0f}) over {args.repeat} runs")
+    print(timing.line(f"verify_plan, {len(path) - 1} segments", "ms"))
 
 
 if __name__ == "__main__":
