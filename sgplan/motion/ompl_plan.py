@@ -1,6 +1,6 @@
 """OMPL adapter: RRTConnect inside a free-space polygon, returning plain tuples.
 
-Everything OMPL allocates stays local to `ompl_path` so nanobind sees no leaked instances at
+Everything OMPL allocates stays local to `ompl_path` and its helpers, so nanobind sees no leaked instances at
 exit. Every call seeds OMPL's random numbers with the caller's seed (see `_ompl`).
 """
 
@@ -57,6 +57,29 @@ def ompl_path(
     shapely.prepare(free)
     x0, y0, x1, y1 = free.bounds
     extent = max(x1 - x0, y1 - y0, 1e-9)
+    se2 = state_space != "rv2"
+    space = _space(ob, free.bounds, state_space, turning_radius)
+    ss = _setup(og, space, free, se2, resolution, extent)
+    heading = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    ss.setStartAndGoalStates(_state(space, start, se2, heading), _state(space, goal, se2, heading))
+    planner = og.RRTConnect(ss.getSpaceInformation())
+    planner.setRange(max(extent / 8.0, resolution * 4))
+    ss.setPlanner(planner)
+    solved = ss.solve(float(time_limit))
+    if not solved or not ss.haveExactSolutionPath():
+        return None
+    ss.simplifySolution(min(0.5, float(time_limit)))
+    path = ss.getSolutionPath()
+    pts = _polyline(path, se2, resolution)
+    del path, ss, planner, space
+    if not pts:
+        return None
+    return (tuple(start), *pts[1:-1], tuple(goal))  # exact end points
+
+
+def _space(ob, bounds: tuple[float, float, float, float], state_space: str, turning_radius: float):  # type: ignore[no-untyped-def]
+    """The state space, bounded by the free space's box."""
+    x0, y0, x1, y1 = bounds
     b = ob.RealVectorBounds(2)
     b.setLow(0, x0)
     b.setHigh(0, x1)
@@ -69,10 +92,13 @@ def ompl_path(
     else:
         space = ob.ReedsSheppStateSpace(turning_radius)
     space.setBounds(b)
+    return space
 
-    se2 = state_space != "rv2"
 
-    def valid(state) -> bool:
+def _setup(og, space, free: BaseGeometry, se2: bool, resolution: float, extent: float):  # type: ignore[no-untyped-def]
+    """A SimpleSetup whose states are valid inside `free`, checked every `resolution` metres."""
+
+    def valid(state) -> bool:  # type: ignore[no-untyped-def]
         if se2:
             return bool(shapely.intersects_xy(free, state.getX(), state.getY()))
         return bool(shapely.intersects_xy(free, state[0], state[1]))
@@ -83,34 +109,23 @@ def ompl_path(
     # The resolution is a fraction of the space's maximum extent.
     span = space.getMaximumExtent() if hasattr(space, "getMaximumExtent") else extent
     si.setStateValidityCheckingResolution(min(0.01, max(resolution / max(span, 1e-9), 1e-5)))
-    heading = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    return ss
 
-    def make(xy: XY):
-        s = space.allocState()
-        if se2:
-            s.setXY(float(xy[0]), float(xy[1]))
-            s.setYaw(heading)
-        else:
-            s[0], s[1] = float(xy[0]), float(xy[1])
-        return s
 
-    ss.setStartAndGoalStates(make(start), make(goal))
-    planner = og.RRTConnect(si)
-    planner.setRange(max(extent / 8.0, resolution * 4))
-    ss.setPlanner(planner)
-    solved = ss.solve(float(time_limit))
-    if not solved or not ss.haveExactSolutionPath():
-        return None
-    ss.simplifySolution(min(0.5, float(time_limit)))
-    path = ss.getSolutionPath()
+def _state(space, xy: XY, se2: bool, heading: float):  # type: ignore[no-untyped-def]
+    s = space.allocState()
+    if se2:
+        s.setXY(float(xy[0]), float(xy[1]))
+        s.setYaw(heading)
+    else:
+        s[0], s[1] = float(xy[0]), float(xy[1])
+    return s
+
+
+def _polyline(path, se2: bool, resolution: float) -> tuple[XY, ...]:  # type: ignore[no-untyped-def]
     if se2:
         # Curves become polylines dense enough that the chord error stays at the resolution.
         length = path.length()
         path.interpolate(max(2, int(math.ceil(length / max(resolution * 4, 1e-3))) + 1))
-        pts = tuple((float(s.getX()), float(s.getY())) for s in path.getStates())
-    else:
-        pts = tuple((float(s[0]), float(s[1])) for s in path.getStates())
-    del path, ss, planner, si, space
-    if not pts:
-        return None
-    return (tuple(start), *pts[1:-1], tuple(goal))  # exact end points
+        return tuple((float(s.getX()), float(s.getY())) for s in path.getStates())
+    return tuple((float(s[0]), float(s[1])) for s in path.getStates())

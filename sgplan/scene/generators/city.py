@@ -54,24 +54,45 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
     rng = np.random.default_rng(seed)
     ckind, cstreet, cblock, cspans = _axis(rng)  # columns (x)
     rkind, rstreet, rblock, rspans = _axis(rng)  # rows (y)
-    nx, ny = len(ckind), len(rkind)
     nh = nv = N_BLOCKS + 1
-
-    regions: list[Region] = []
-    for i in range(nh):
-        regions.append(Region(f"R{len(regions)}", f"street H{i}"))
-    for j in range(nv):
-        regions.append(Region(f"R{len(regions)}", f"street V{j}"))
-    inter0 = len(regions)
-    for i in range(nh):
-        for j in range(nv):
-            regions.append(Region(f"R{len(regions)}", f"intersection H{i}/V{j}"))
-
-    CK, RK = np.meshgrid(ckind, rkind)  # shape (ny, nx)
+    regions, inter0 = _street_regions(nh, nv)
     CS, RS = np.meshgrid(cstreet, rstreet)
+    terrain, region, both = _streets(np.meshgrid(ckind, rkind), (CS, RS), inter0, nh, nv)
+    lanes = _lanes(rng, regions, terrain, region, cspans, rspans)
+    labels, specs = _labels(terrain, region, {lane[0] for lane in lanes})
+    tiling = tile(labels, specs)
+    objects, lane_meta = _lane_barrels(rng, lanes)
+    objects.extend(_roadside(rng, tiling.owner, terrain, region, CS, RS, both, nh, nv))
+    target = int(rng.integers(1290, 1371))
+    objects = objects[:target]
+    return build_scene(
+        "city",
+        tiling,
+        specs,
+        UNIT,
+        regions,
+        objects,
+        metadata={"generator": f"city seed={seed}", "narrow_lanes": " ".join(lane_meta), "lane_hazard_radius": str(LANE_HAZARD)},
+    )
+
+
+def _street_regions(nh: int, nv: int) -> tuple[list[Region], int]:
+    """One region per street (horizontal, then vertical) and per intersection; the index of the
+    first intersection's."""
+    regions = [Region(f"R{i}", f"street H{i}") for i in range(nh)]
+    regions += [Region(f"R{nh + j}", f"street V{j}") for j in range(nv)]
+    inter0 = len(regions)
+    regions += [Region(f"R{inter0 + i * nv + j}", f"intersection H{i}/V{j}") for i in range(nh) for j in range(nv)]
+    return regions, inter0
+
+
+def _streets(kinds, streets, inter0: int, nh: int, nv: int):  # type: ignore[no-untyped-def]
+    """Terrain and region per cell of the street grid (blocks: region -1), and the mask of the
+    intersections' cells."""
+    (CK, RK), (CS, RS) = kinds, streets  # each of shape (ny, nx)
     in_c, in_r = CS >= 0, RS >= 0
-    terrain = np.zeros((ny, nx), dtype=np.int64)
-    region = np.full((ny, nx), -1, dtype=np.int64)
+    terrain = np.zeros(CS.shape, dtype=np.int64)
+    region = np.full(CS.shape, -1, dtype=np.int64)
     both = in_c & in_r
     terrain[both] = np.where((CK[both] == ROAD) | (RK[both] == ROAD), ROAD, SIDEWALK)
     region[both] = inter0 + RS[both] * nv + CS[both]
@@ -81,9 +102,14 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
     honly = in_r & ~in_c
     terrain[honly] = RK[honly]
     region[honly] = RS[honly]
+    return terrain, region, both
 
-    # Narrow lanes: one cell wide, straight through a block between the two streets around it.
-    lanes: list[tuple[int, bool, int, int, int]] = []  # (region, vertical, fixed coord, start, end)
+
+def _lanes(rng, regions: list[Region], terrain, region, cspans, rspans) -> list[tuple[int, bool, int, int, int]]:  # type: ignore[no-untyped-def]
+    """Narrow lanes: one cell wide, straight through a block between the two streets around it,
+    cut into `terrain` and `region` (a region each, appended to `regions`); (region, vertical,
+    fixed coordinate, start, end) per lane."""
+    lanes: list[tuple[int, bool, int, int, int]] = []
     chosen = rng.choice(N_BLOCKS * N_BLOCKS, size=N_LANES, replace=False)
     for b in sorted(chosen.tolist()):
         bi, bj = divmod(b, N_BLOCKS)
@@ -101,22 +127,26 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
             terrain[at, x0:x1] = ROAD
             region[at, x0:x1] = rid
             lanes.append((rid, False, at, x0, x1))
+    return lanes
 
+
+def _labels(terrain, region, lane_regions: set[int]):  # type: ignore[no-untyped-def]
+    """The lattice's label per cell (-1: no place) and the label specs: one per (region, terrain)."""
     key = np.where(region >= 0, region * 3 + terrain, -1)
     uniq, inv = np.unique(key, return_inverse=True)
-    labels = inv.reshape(ny, nx) - (1 if uniq[0] == -1 else 0)
-    lane_regions = {l[0] for l in lanes}
+    labels = inv.reshape(region.shape) - (1 if uniq[0] == -1 else 0)
     specs = []
     for k in uniq:
         if k < 0:
             continue
         reg, ter = divmod(int(k), 3)
-        if reg in lane_regions:
-            specs.append(Label("road", f"R{reg}", max_w=2, max_h=2))
-        else:
-            specs.append(Label("road" if ter == ROAD else "sidewalk", f"R{reg}", max_w=2, max_h=2))
-    tiling = tile(labels, specs)
+        kind = "road" if reg in lane_regions or ter == ROAD else "sidewalk"
+        specs.append(Label(kind, f"R{reg}", max_w=2, max_h=2))
+    return labels, specs
 
+
+def _lane_barrels(rng, lanes: list[tuple[int, bool, int, int, int]]) -> tuple[list[ObjectSpec], list[str]]:  # type: ignore[no-untyped-def]
+    """One barrel per lane, beside its middle; and the `O:R` pairs of the scene's metadata."""
     objects: list[ObjectSpec] = []
     lane_meta = []
     for rid, vertical, at, s0, s1 in lanes:
@@ -127,29 +157,47 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
         x, y = (at * UNIT + off, along) if vertical else (along, at * UNIT + off)
         lane_meta.append(f"O{len(objects)}:R{rid}")
         objects.append(ObjectSpec("barrel", float(x), float(y), LANE_BARREL_RADIUS))
-
-    objects.extend(_roadside(rng, tiling.owner, terrain, region, CS, RS, both, nh, nv))
-    target = int(rng.integers(1290, 1371))
-    objects = objects[:target]
-    return build_scene(
-        "city",
-        tiling,
-        specs,
-        UNIT,
-        regions,
-        objects,
-        metadata={"generator": f"city seed={seed}", "narrow_lanes": " ".join(lane_meta), "lane_hazard_radius": str(LANE_HAZARD)},
-    )
+    return objects, lane_meta
 
 
 def _roadside(rng, owner, terrain, region, CS, RS, both, nh, nv) -> list[ObjectSpec]:  # type: ignore[no-untyped-def]
     """Cars on the outer road cells, bins and poles on sidewalks by the block edge; one per place."""
-    ny, nx = terrain.shape
-    street = (region >= 0) & (region < nh + nv) & ~both
-    empty = region < 0
+    cand = _roadside_cells(terrain, region, CS, both, nh, nv)
     out: list[ObjectSpec] = []
     used: set[int] = set()
     near: dict[tuple[int, int], list[ObjectSpec]] = {}
+    for idx in rng.permutation(len(cand)).tolist():
+        y, x, vertical, kind, toward = cand[idx]
+        o = int(owner[y, x])
+        if o in used:
+            continue
+        used.add(o)
+        spec = _roadside_object(rng, y, x, vertical, kind, toward)
+        # keep footprints apart so two of them never pinch off a sliver of free space
+        gx, gy = int(spec.x // SPACING), int(spec.y // SPACING)
+        if any(
+            math.dist((spec.x, spec.y), (q.x, q.y)) < SPACING
+            for i in (-1, 0, 1)
+            for j in (-1, 0, 1)
+            for q in near.get((gx + i, gy + j), ())
+        ):
+            continue
+        near.setdefault((gx, gy), []).append(spec)
+        out.append(spec)
+    return out
+
+
+def _roadside_cells(terrain, region, CS, both, nh: int, nv: int) -> list[tuple[int, int, bool, str, int]]:  # type: ignore[no-untyped-def]
+    """(y, x, vertical street, "sidewalk" | "road", side of the neighbour it stands toward) of the
+    street cells an object may stand in: a sidewalk beside a building (never in front of a lane
+    mouth), a road beside a sidewalk."""
+    ny, nx = terrain.shape
+    street = (region >= 0) & (region < nh + nv) & ~both
+    empty = region < 0
+
+    def tt(c: tuple[int, int]) -> int:
+        return -1 if not _inside(c, ny, nx) or empty[c] else int(terrain[c])
+
     cand = []
     for y, x in zip(*np.nonzero(street)):
         y, x = int(y), int(x)
@@ -157,55 +205,31 @@ def _roadside(rng, owner, terrain, region, CS, RS, both, nh, nv) -> list[ObjectS
         # the two neighbours across the street axis
         n_lo = (y, x - 1) if vertical else (y - 1, x)
         n_hi = (y, x + 1) if vertical else (y + 1, x)
-        def tt(c):  # type: ignore[no-untyped-def]
-            yy, xx = c
-            if not (0 <= yy < ny and 0 <= xx < nx):
-                return -1
-            return -1 if empty[yy, xx] else int(terrain[yy, xx])
         if terrain[y, x] == SIDEWALK:
-            # only beside a building (an empty cell), never in front of a lane mouth
             if _inside(n_lo, ny, nx) and empty[n_lo]:
                 cand.append((y, x, vertical, "sidewalk", -1))
             elif _inside(n_hi, ny, nx) and empty[n_hi]:
                 cand.append((y, x, vertical, "sidewalk", +1))
-        else:
-            if tt(n_lo) == SIDEWALK:
-                cand.append((y, x, vertical, "road", -1))
-            elif tt(n_hi) == SIDEWALK:
-                cand.append((y, x, vertical, "road", +1))
-    order = rng.permutation(len(cand))
-    for idx in order.tolist():
-        y, x, vertical, kind, toward = cand[idx]
-        o = int(owner[y, x])
-        if o in used:
-            continue
-        used.add(o)
-        # offset across the street from the cell's low edge, and a position along it
-        if kind == "sidewalk":
-            label = "trash_bin" if rng.random() < 0.5 else "pole"
-            radius = 0.3 if label == "trash_bin" else 0.15
-            across = 0.4 if toward < 0 else UNIT - 0.4
-        else:
-            label, radius = "car", 1.1
-            across = 1.3 if toward < 0 else UNIT - 1.3
-        along = 0.3 + 1.4 * rng.random()
-        if vertical:
-            px, py = x * UNIT + across, y * UNIT + along
-        else:
-            px, py = x * UNIT + along, y * UNIT + across
-        # keep footprints apart so two of them never pinch off a sliver of free space
-        gx, gy = int(px // SPACING), int(py // SPACING)
-        if any(
-            math.dist((px, py), (q.x, q.y)) < SPACING
-            for i in (-1, 0, 1)
-            for j in (-1, 0, 1)
-            for q in near.get((gx + i, gy + j), ())
-        ):
-            continue
-        spec = ObjectSpec(label, float(px), float(py), radius)
-        near.setdefault((gx, gy), []).append(spec)
-        out.append(spec)
-    return out
+        elif tt(n_lo) == SIDEWALK:
+            cand.append((y, x, vertical, "road", -1))
+        elif tt(n_hi) == SIDEWALK:
+            cand.append((y, x, vertical, "road", +1))
+    return cand
+
+
+def _roadside_object(rng, y: int, x: int, vertical: bool, kind: str, toward: int) -> ObjectSpec:  # type: ignore[no-untyped-def]
+    """The object of one candidate cell: offset across the street from the cell's low edge, and
+    a position along it."""
+    if kind == "sidewalk":
+        label = "trash_bin" if rng.random() < 0.5 else "pole"
+        radius = 0.3 if label == "trash_bin" else 0.15
+        across = 0.4 if toward < 0 else UNIT - 0.4
+    else:
+        label, radius = "car", 1.1
+        across = 1.3 if toward < 0 else UNIT - 1.3
+    along = 0.3 + 1.4 * rng.random()
+    px, py = (x * UNIT + across, y * UNIT + along) if vertical else (x * UNIT + along, y * UNIT + across)
+    return ObjectSpec(label, float(px), float(py), radius)
 
 
 def _inside(c: tuple[int, int], ny: int, nx: int) -> bool:

@@ -23,8 +23,20 @@ N_OBJECTS = 28
 OBJECT_KINDS = (("chair", 0.3), ("table", 0.45), ("plant", 0.25), ("box", 0.3), ("cabinet", 0.4), ("printer", 0.35))
 
 
+Room = tuple[int, int, int, int, tuple[int, int]]  # x0, y0, w, h (cells), door cell
+
+
 def generate(seed: int, size: int | None = None) -> SceneGraph:
     rng = np.random.default_rng(seed)
+    labels, specs, regions, rooms = _floor_plan(rng)
+    tiling = tile(labels, specs)
+    objects = _furniture(rng, rooms)
+    return build_scene("office", tiling, specs, UNIT, regions, objects, metadata={"generator": f"office seed={seed}"})
+
+
+def _floor_plan(rng):  # type: ignore[no-untyped-def]
+    """The lattice's labels (-1: wall), their specs, the regions and the rooms: a spine corridor,
+    and per wing a corridor with a row of rooms on each side, each with its door."""
     spine = CORRIDOR
     wing_h = 2 * ROOM_H + CORRIDOR + 2 * WALL
     nx = spine + WALL + LENGTH
@@ -32,7 +44,7 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
     labels = np.full((ny, nx), -1, dtype=np.int64)
     specs: list[Label] = []
     regions: list[Region] = []
-    rooms: list[tuple[int, int, int, int, tuple[int, int]]] = []  # x0, y0, w, h, door cell
+    rooms: list[Room] = []
 
     def new_label(terrain: str, region: str, mw: int, mh: int) -> int:
         specs.append(Label(terrain, region, max_w=mw, max_h=mh))
@@ -41,7 +53,6 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
     spine_region = "R0"
     regions.append(Region(spine_region, "corridor spine"))
     labels[:, :spine] = new_label("floor", spine_region, 4, 4)
-    x_start = spine + WALL
     for w in range(N_WINGS):
         y0 = w * (wing_h + WALL)
         cy = y0 + ROOM_H + WALL  # corridor rows [cy, cy + CORRIDOR)
@@ -51,7 +62,7 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
         labels[cy:cy + CORRIDOR, spine:nx] = new_label("floor", rid, 4, 4)
         for upper in (False, True):
             ry = cy + CORRIDOR + WALL if upper else y0
-            x = x_start
+            x = spine + WALL
             while True:
                 rw = int(rng.choice(ROOM_WIDTHS))
                 if x + rw > nx:
@@ -66,8 +77,11 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
                 labels[dy:dy + WALL, dx:dx + DOOR] = new_label("door", rid, DOOR, WALL)
                 rooms.append((x, ry, rw, ROOM_H, (dx, dy)))
                 x += rw + WALL
-    tiling = tile(labels, specs)
+    return labels, specs, regions, rooms
 
+
+def _furniture(rng, rooms: list[Room]) -> list[ObjectSpec]:  # type: ignore[no-untyped-def]
+    """N_OBJECTS objects in random rooms, clear of the walls, the doors and each other."""
     objects: list[ObjectSpec] = []
     tries = 0
     while len(objects) < N_OBJECTS:
@@ -85,7 +99,7 @@ def generate(seed: int, size: int | None = None) -> SceneGraph:
         if any(math.dist((px, py), (o.x, o.y)) < 2.2 for o in objects):
             continue
         objects.append(ObjectSpec(label, float(px), float(py), radius))
-    return build_scene("office", tiling, specs, UNIT, regions, objects, metadata={"generator": f"office seed={seed}"})
+    return objects
 
 
 WALL_HEIGHT = 2.5  # m
