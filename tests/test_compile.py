@@ -15,16 +15,16 @@ from click.testing import CliRunner
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from pddl.parser.problem import ProblemParser, ProblemTransformer
+from task_helpers import with_all_costs
 
-from sgplan.task import locate_driver
+from sgplan.bench.sampler import sample_goal
 from sgplan.compile import CompiledTask, Feedback, compile_problem, decode, pddl_name
 from sgplan.compile.names import NAME_RE, SymbolMap
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import format_goal, parse_goal, places_of
-from sgplan.bench.sampler import sample_goal
 from sgplan.problem import Problem, Robot, load_problem
 from sgplan.scene.native import scene_from_dict
-from test_task import with_all_costs
+from sgplan.task import locate_driver
 
 ROOT = Path(__file__).resolve().parents[1]
 

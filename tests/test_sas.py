@@ -17,15 +17,30 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
+from task_helpers import mv, pddl, validate, work_dir
 
 from sgplan.compile import compile_problem
 from sgplan.errors import PlannerError
 from sgplan.problem import load_problem
-from sgplan.task import GroundAction, PlannerConfig, PlannerStatus, TaskPlanner, iter_skeletons, parse_plan, run_fast_downward
+from sgplan.task import (
+    GroundAction,
+    PlannerConfig,
+    PlannerStatus,
+    TaskPlanner,
+    iter_skeletons,
+    parse_plan,
+    run_fast_downward,
+)
 from sgplan.task.fd import run_search
-from sgplan.task.sas import leave_out, leave_out_argv, main, parse_sas, parse_steps, write_sas
+from sgplan.task.sas import (
+    leave_out,
+    leave_out_argv,
+    main,
+    parse_sas,
+    parse_steps,
+    write_sas,
+)
 from sgplan.task.skeletons import forbid_plans
-from test_task import mv, pddl, validate, work_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
