@@ -185,15 +185,11 @@ def test_goal_command(tmp_path):
     assert bad.exit_code == 2 and "unknown place id 'NOPE'" in bad.output
 
 
-def test_normal_forms_of_a_disjunction_as_wide_as_the_expansion_limit_are_fast():
-    # each union once re-tested every literal: n² (50 s for 2,000 atoms, hours at the limit)
-    import time
-
+def test_normal_forms_of_a_disjunction_as_wide_as_the_expansion_limit():
+    # How long this takes (it was n²: 50 s for 2,000 atoms) is measured by scripts/bench_normal_forms.py.
     from sgplan.goals import MAX_EXPANSION
 
     atoms = [Atom("VisitedPlace", (f"P{i}",)) for i in range(MAX_EXPANSION)]
-    t = time.perf_counter()
     (clause,) = to_cnf(Or(tuple(atoms)))
     assert {l.atom for l in clause} == set(atoms) and all(l.positive for l in clause)
     assert to_cnf(Or((*atoms, Not(atoms[0])))) == ()  # a tautology is still found
-    assert time.perf_counter() - t < 30  # about a second when loaded; minutes before

@@ -18,7 +18,7 @@ from click.testing import CliRunner
 
 from sgplan.cli import COMMANDS, cli
 from sgplan.errors import EXIT_CODES, EXIT_INTERNAL, InputError
-from sgplan.goals import And, Not, Or, format_goal, to_cnf, visited
+from sgplan.goals import And, Not, NormalFormTooLarge, Or, format_goal, to_cnf, visited
 from sgplan.io import write_file_set
 from sgplan.plan import FollowPath, Plan
 from sgplan.problem import load_problem
@@ -143,15 +143,15 @@ def test_names_in_pictures_are_plain_text(tmp_path: Path) -> None:
 
 
 # --- bounded work -------------------------------------------------------------------------
-def test_a_34_term_dnf_compiles_in_well_under_a_second() -> None:
+def test_a_34_term_dnf_hits_the_work_limit_and_still_compiles() -> None:
+    """The CNF of 34 three-literal terms is too large: the bounded conversion says so, and the
+    compiler falls back to entailed literals (how long that takes: scripts/bench_normal_forms.py)."""
     places = [f"P{i}" for i in range(1, 37)]
     terms = [And(tuple(visited(places[(3 * i + j) % 36]) if (i + j) % 2 else Not(visited(places[(5 * i + j) % 36]))
                        for j in range(3))) for i in range(34)]
     goal = Or(tuple(terms))
-    t = time.perf_counter()
-    with pytest.raises(Exception, match="normal form"):
+    with pytest.raises(NormalFormTooLarge, match="normal form"):
         to_cnf(goal, limit=20_000)
-    assert time.perf_counter() - t < 1.0
     r = CliRunner().invoke(cli, ["compile", str(ALLEY), "--goal", format_goal(goal), "-o", "-"])
     assert r.exit_code == 0, r.output
 
