@@ -125,14 +125,7 @@ def scene_from_dsg(graph: Any, name: str = "hydra", traversable: Collection[str]
     }
     if ids.renamed:
         meta["renamed_ids"] = ", ".join(f"{a}->{b}" for a, b in ids.renamed)
-    return SceneGraph(
-        name=name,
-        places=tuple(places),
-        edges=edge_ids,
-        objects=tuple(objects),
-        regions=tuple(regions),
-        metadata=tuple(sorted(meta.items())),
-    )
+    return SceneGraph.assemble(name, places, edge_ids, objects, regions, meta)
 
 
 class _IdMaker:

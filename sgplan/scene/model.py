@@ -7,7 +7,7 @@ first use and cached, so loading stays cheap and nothing runs at import time.
 from __future__ import annotations
 
 import math
-from collections.abc import Collection, Iterable
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -118,6 +118,14 @@ class SceneGraph:
         _validate(self)
 
     # --- lookups -------------------------------------------------------------------------
+    @classmethod
+    def assemble(cls, name: str, places: Iterable[Place], edges: tuple[tuple[str, str], ...], objects: Iterable[SceneObject],
+                 regions: Iterable[Region], metadata: Mapping[str, str]) -> SceneGraph:
+        """A scene from what a loader or a generator built: sequences, and the metadata as a
+        mapping (stored sorted, so the same scene always writes the same file)."""
+        return cls(name=name, places=tuple(places), edges=edges, objects=tuple(objects), regions=tuple(regions),
+                   metadata=tuple(sorted(metadata.items())))
+
     @cached_property
     def place_index(self) -> dict[str, Place]:
         return {p.id: p for p in self.places}

@@ -121,14 +121,7 @@ def build_scene(
             # A generator bug, not user input; still reported through the hierarchy.
             raise SceneError(f"generator {name!r}: object {o.label} at ({o.x:g}, {o.y:g}) is outside every traversable place")
         objs.append(SceneObject(id=f"O{k}", label=o.label, position=(o.x, o.y, o.z), radius=o.radius, place=f"P{owner}"))
-    return SceneGraph(
-        name=name,
-        places=tuple(places),
-        edges=edges,
-        objects=tuple(objs),
-        regions=tuple(regions),
-        metadata=tuple(sorted((metadata or {}).items())),
-    )
+    return SceneGraph.assemble(name, places, edges, objs, regions, metadata or {})
 
 
 def place_of_cell(tiling: Tiling, cx: int, cy: int) -> str:
