@@ -176,3 +176,18 @@ def test_a_goal_place_that_objects_cover_is_never_planned_for(encoding: str) -> 
     plan = solve(done, SolveOptions(encoding=encoding, time_limit=30)).plan
     assert plan.status == "solved" and plan.motion == () and plan.stats["planner_calls"] == 0
     assert verify_plan(plan, done).valid
+
+
+def test_a_put_pose_the_sampler_gave_up_on_is_no_proof_of_infeasibility() -> None:
+    """QA defect: O195 fits into p7768 only at few spots (a spot region of 0.09 m^2 in a 1.9 m^2
+    box, 1 draw in 20 of 80 tries finds one), so the put pose was declared dead after the largest
+    sample count, and Fast Downward's proof on the task with that pose dead was reported as
+    `infeasible`, although the session's base code solved it (a plan this verifier accepts). A
+    task proved unsolvable only with such a pose dead is not infeasible: here, solved or timeout."""
+    scene = load_scene(REAL / "mp3d_x8F5xyUWy9e_places3d.json")
+    robot = Robot(start=(2.818626761146882, -3.104200089881063, 0.0), radius=0.3, reach=1.0)
+    problem = Problem(scene=scene, robot=robot, goal="(ObjectAtPlace O195 p7768)", domain="retrieval",
+                      movable=("O195", "O216"), name="mp3d-put")
+    plan = solve(problem, SolveOptions(encoding="relaxed", time_limit=40, seed=209555340)).plan
+    assert plan.status != "infeasible", plan.message
+    assert plan.status == "timeout" or verify_plan(plan, problem).valid

@@ -356,6 +356,12 @@ class _Run:
         """A task whose skeletons taught nothing new. Proved unsolvable (its first call, or every
         skeleton failing on geometry): infeasible. Otherwise no object joins that the motion level
         did not name: the next task tries more skeletons, with more samples per pose."""
+        guessed = frozenset(q for q, c in self.covers.items() if c.sampled) & self.feedback.dead_poses
+        if ended.unsolvable and guessed:
+            # A pose the sampler gave up on may still have a spot, so this proof is no proof:
+            # the next task plans with those poses again (and samples them anew when it uses them).
+            self.feedback = replace(self.feedback, dead_poses=self.feedback.dead_poses - guessed)
+            ended = replace(ended, uncertain=True)
         if ended.unsolvable and not ended.uncertain:
             why = self.stats.failures[-1] if self.stats.failures and ended.tried else "the task planner proved the task unsolvable"
             return self.finish("infeasible", f"no plan: {why}", why=[learnt_facts(self.feedback, task, f"no plan: {why}", self.proofs)])
