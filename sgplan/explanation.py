@@ -32,27 +32,28 @@ class Cut:
 
 
 @dataclass(frozen=True)
-class Covered:
-    """Goal place `place` has no free spot for the robot's centre: fixed `objects` (and the mesh,
-    when `mesh`) cover it."""
+class _Occupied:
+    """`place` has no free spot: `objects` (and the mesh, when `mesh`) occupy it."""
 
     place: str
     objects: tuple[str, ...] = ()
     mesh: bool = False
     message: str = ""
+
+
+class Covered(_Occupied):
+    """Goal place `place` has no free spot for the robot's centre: fixed `objects` (and the mesh,
+    when `mesh`) cover it."""
+
     kind: ClassVar[str] = "covered"
 
 
 @dataclass(frozen=True)
-class NoPose:
+class NoPose(_Occupied):
     """No free spot in `place` for the robot (`object` None) or for `object` put down there;
     `objects` (and the mesh, when `mesh`) occupy it."""
 
-    place: str
     object: str | None = None
-    objects: tuple[str, ...] = ()
-    mesh: bool = False
-    message: str = ""
     kind: ClassVar[str] = "no_pose"
 
 

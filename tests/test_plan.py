@@ -50,7 +50,7 @@ ids = st.lists(ident, max_size=3).map(tuple)
 reasons = st.one_of(
     st.builds(Cut, st.one_of(st.none(), st.integers(0, 9)), st.one_of(st.none(), ident), ids, ident),
     st.builds(Covered, ident, ids, st.booleans(), ident),
-    st.builds(NoPose, ident, st.one_of(st.none(), ident), ids, st.booleans(), ident),
+    st.builds(NoPose, ident, ids, st.booleans(), ident, object=st.one_of(st.none(), ident)),
     st.builds(Blocked, ident, ident, ids, st.lists(xy, max_size=3).map(tuple), ident),
     st.builds(UnsolvableTask, ids, ids, ids, ident),
     st.builds(Timeout, ident, st.one_of(st.none(), st.integers(0, 9)), ids, ids, ident),

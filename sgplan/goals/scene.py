@@ -16,27 +16,8 @@ from typing import TYPE_CHECKING
 
 from sgplan.errors import GoalError
 from sgplan.goals.syntax import (
-    KINDS,
-    PREDICATES,
-    REGION_ATOMS,
-    SAFE,
-    And,
-    Atom,
-    Exists,
-    Forall,
-    Formula,
-    Imply,
-    Not,
-    Or,
-    Param,
-    Quantifier,
-    Var,
-    atoms_of,
-    children,
-    format_goal,
-    format_params,
-    parse_goal,
-    var_kinds,
+    KINDS, PREDICATES, REGION_ATOMS, SAFE, And, Atom, Exists, Forall, Formula, Imply, Not, Or, Param,
+    Quantifier, Var, atoms_of, children, format_goal, format_params, parse_goal, var_kinds,
 )
 from sgplan.scene.listing import label_hint, label_ids, layer_labels
 

@@ -85,15 +85,19 @@ Param = tuple[Var, str]  # a variable and its type as written (a label or a kind
 
 
 @dataclass(frozen=True)
-class Exists:
+class _Quantified:
+    """A typed quantifier: `params` bound over the scene's nodes of their types in `body`."""
+
     params: tuple[Param, ...]
     body: Formula
 
 
-@dataclass(frozen=True)
-class Forall:
-    params: tuple[Param, ...]
-    body: Formula
+class Exists(_Quantified):
+    """Some binding of `params` makes `body` true (a disjunction once expanded)."""
+
+
+class Forall(_Quantified):
+    """Every binding of `params` makes `body` true (a conjunction once expanded)."""
 
 
 Formula = Union[Atom, Not, And, Or, Imply, Exists, Forall]

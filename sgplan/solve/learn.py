@@ -178,8 +178,8 @@ def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, P
         if cover.sampled:
             what = "none found at the largest sample count"
         others = tuple(o for o in cover.objects if o != sym.object)
-        out.append(NoPose(pose_place(problem, sym), sym.object if sym.kind == "put" else None, others, cover.mesh,
-                          f"no free spot for {who} ({sym.kind} pose): {what}"))
+        out.append(NoPose(pose_place(problem, sym), others, cover.mesh, f"no free spot for {who} ({sym.kind} pose): {what}",
+                          object=sym.object if sym.kind == "put" else None))
     return out
 
 

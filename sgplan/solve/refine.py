@@ -21,14 +21,8 @@ from shapely.geometry.base import BaseGeometry
 from sgplan.compile import CompiledTask, PoseSymbol
 from sgplan.compile.costs import pose_anchors
 from sgplan.motion import (
-    MotionPlanner,
-    MotionResult,
-    clear_of_placed,
-    grasp_poses,
-    inspection_poses,
-    placed_obstacles,
-    placements,
-    sample_poses_in_place,
+    MotionPlanner, MotionResult, clear_of_placed, grasp_poses, inspection_poses, placed_obstacles,
+    placements, sample_poses_in_place,
 )
 from sgplan.motion.freespace import Obstacle, object_obstacle
 from sgplan.motion.streams import PoseCover, free_part, ground_for, pose_cover, pose_region, spot_region
