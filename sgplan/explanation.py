@@ -71,28 +71,31 @@ class Blocked:
     kind: ClassVar[str] = "blocked"
 
 
+@dataclass(frozen=True, kw_only=True)
+class _About:
+    """The scene ids a reason of the solver's search names, and its one-line `message`."""
+
+    objects: tuple[str, ...] = ()
+    places: tuple[str, ...] = ()
+    message: str = ""
+
+
 @dataclass(frozen=True)
-class UnsolvableTask:
+class UnsolvableTask(_About):
     """The task planner proved the task has no plan; `facts` are the learnt facts (PDDL text over
     scene ids) that made it so, naming `objects` and `places`."""
 
     facts: tuple[str, ...] = ()
-    objects: tuple[str, ...] = ()
-    places: tuple[str, ...] = ()
-    message: str = ""
     kind: ClassVar[str] = "unsolvable_task"
 
 
 @dataclass(frozen=True)
-class Timeout:
+class Timeout(_About):
     """The time limit ran out while the solver was `doing` this, on goal clause `clause` (index
     into the goal's DNF; None when not known), about `places` and `objects`."""
 
     doing: str
     clause: int | None = None
-    places: tuple[str, ...] = ()
-    objects: tuple[str, ...] = ()
-    message: str = ""
     kind: ClassVar[str] = "timeout"
 
 

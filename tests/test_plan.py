@@ -52,8 +52,8 @@ reasons = st.one_of(
     st.builds(Covered, ident, ids, st.booleans(), ident),
     st.builds(NoPose, ident, ids, st.booleans(), ident, object=st.one_of(st.none(), ident)),
     st.builds(Blocked, ident, ident, ids, st.lists(xy, max_size=3).map(tuple), ident),
-    st.builds(UnsolvableTask, ids, ids, ids, ident),
-    st.builds(Timeout, ident, st.one_of(st.none(), st.integers(0, 9)), ids, ids, ident),
+    st.builds(UnsolvableTask, ids, objects=ids, places=ids, message=ident),
+    st.builds(Timeout, ident, st.one_of(st.none(), st.integers(0, 9)), places=ids, objects=ids, message=ident),
 )
 
 

@@ -173,4 +173,4 @@ def learnt_facts(feedback: Feedback, task: CompiledTask, message: str, proofs: C
     poses = {q for _o, a, b in feedback.blocks for q in (a, b)} | {q for m in (*shown, *feedback.failed_motions) for q in m}
     poses |= set(feedback.dead_poses) | {q for _o, q in feedback.pose_blockers}
     places = sorted({p.place for q in poses if (p := task.poses.get(q.lower())) is not None and p.place is not None})
-    return UnsolvableTask(tuple(facts), tuple(objects), tuple(places), message)
+    return UnsolvableTask(tuple(facts), objects=tuple(objects), places=tuple(places), message=message)

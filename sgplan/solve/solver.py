@@ -217,8 +217,8 @@ class _Run:
         return [*no_pose_reasons(self.problem, self.task, self.covers), *blocked_reasons(self.classes, self.task, self.proofs, self.ends)]
 
     def timeout(self, message: str) -> SolveResult:
-        return self.finish("timeout", message, why=[Timeout(self.doing, self.clause, self.places,
-                                                           self.task.objects if self.task else (), message)])
+        objects = self.task.objects if self.task else ()
+        return self.finish("timeout", message, why=[Timeout(self.doing, self.clause, places=self.places, objects=objects, message=message)])
 
     def before_planning(self) -> SolveResult | None:
         """Simplify the goal with what holds before any planner call; a result when that decides it."""
