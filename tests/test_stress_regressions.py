@@ -191,3 +191,20 @@ def test_a_put_pose_the_sampler_gave_up_on_is_no_proof_of_infeasibility() -> Non
     plan = solve(problem, SolveOptions(encoding="relaxed", time_limit=40, seed=209555340)).plan
     assert plan.status != "infeasible", plan.message
     assert plan.status == "timeout" or verify_plan(plan, problem).valid
+
+
+@pytest.mark.slow
+def test_a_failed_move_nobody_is_blamed_for_is_no_proof_of_infeasibility() -> None:
+    """QA defect: on a kitti map with 13 barrels the direct encoding learnt `step 17 move q-p60
+    q-p59: blocked` (no single barrel to blame) as a failed motion, Fast Downward then proved the
+    task unsolvable and the answer was `infeasible`, although the plan shipped beside the problem
+    (found by the session's base code) is valid. Such a move proves nothing: a plan or a timeout."""
+    from sgplan.plan import load_plan
+    from sgplan.problem import load_problem
+
+    here = Path(__file__).parent / "data" / "regressions"
+    problem = load_problem(here / "kitti-small-0001.problem.json")
+    assert verify_plan(load_plan(here / "kitti-small-0001.valid.plan.json"), problem).valid  # a plan exists
+    plan = solve(problem, SolveOptions(encoding="direct", time_limit=30, seed=23416802)).plan
+    assert plan.status != "infeasible", plan.message
+    assert plan.status == "timeout" or verify_plan(plan, problem).valid

@@ -20,6 +20,7 @@ from sgplan.compile.prune import static_goal_values
 from sgplan.errors import InputError, PlannerError
 from sgplan.goals import Atom, Clauses, Formula, format_goal, read_goal, visited
 from sgplan.motion import MotionPlanner, MotionResult, SceneContext
+from sgplan.motion.blocking import separated
 from sgplan.motion.streams import PoseCover
 from sgplan.plan import Action, MotionStep, Plan, path_length
 from sgplan.problem import Problem
@@ -352,10 +353,28 @@ class _Run:
         self.proofs |= learnt.proofs
         self.feedback = self.feedback.merge(learnt.feedback)
 
+    def guessed_moves(self, task: CompiledTask) -> frozenset[tuple[str, str]]:
+        """The failed moves learnt without a proof: their poses are not cut apart by the fixed
+        obstacles. With the objects fixed by the mode (goal, a list), a move that objects outside the
+        task block is unavailable by that mode's rule, so none is a guess there."""
+        failed = self.feedback.failed_motions
+        if not failed or self.mode not in ("incremental", "all"):
+            return frozenset()
+        proved = set(self.proofs)
+        if self.classes is not None and self.classes.usable:
+            proved |= separated(self.classes.labels(task, None))
+        return failed - proved
+
     def stuck(self, task: CompiledTask, ended: _Exhausted) -> SolveResult | None:
         """A task whose skeletons taught nothing new. Proved unsolvable (its first call, or every
         skeleton failing on geometry): infeasible. Otherwise no object joins that the motion level
         did not name: the next task tries more skeletons, with more samples per pose."""
+        moves = self.guessed_moves(task) if ended.unsolvable else frozenset()
+        if moves:
+            # A failed move with nothing to blame and no fixed-only cut between its poses proves
+            # nothing (several hazards together, or sampling): the next task may use it again.
+            self.feedback = replace(self.feedback, failed_motions=self.feedback.failed_motions - moves)
+            ended = replace(ended, uncertain=True)
         guessed = frozenset(q for q, c in self.covers.items() if c.sampled) & self.feedback.dead_poses
         if ended.unsolvable and guessed:
             # A pose the sampler gave up on may still have a spot, so this proof is no proof:
