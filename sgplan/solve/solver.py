@@ -358,6 +358,8 @@ class _Run:
         obstacles. With the objects fixed by the mode (goal, a list), a move that objects outside the
         task block is unavailable by that mode's rule, so none is a guess there."""
         failed = self.feedback.failed_motions
+        if not (self.problem.suspicious or self.problem.movable):
+            return frozenset()  # only fixed obstacles: nothing could join the task and open the way
         if not failed or self.mode not in ("incremental", "all"):
             return frozenset()
         proved = set(self.proofs)
