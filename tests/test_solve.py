@@ -223,6 +223,22 @@ def test_solve_cli_time_limit_gives_timeout_status_and_exit_4(tmp_path: Path) ->
     assert "Traceback" not in r.stderr
 
 
+def test_goal_start_and_suspicious_on_the_command_line_replace_a_problem_files_own(tmp_path: Path) -> None:
+    # The same plan as the scene solved with those values given in full; the file's own goal
+    # (P36, behind the barrel O0) is not what is planned.
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    given = ("--goal", "(VisitedPlace P5)", "--start", "P20", "--suspicious", "")
+    r = _sgplan("solve", "problems/alley.problem.json", *given, "-o", str(a))
+    assert r.returncode == 0, r.stderr
+    r = _sgplan("solve", "problems/scenes/alley.scene.json", *given, "-o", str(b))
+    assert r.returncode == 0, r.stderr
+    pa, pb = load_plan(a), load_plan(b)
+    assert pa.status == "solved" and pa.actions == pb.actions and pa.motion == pb.motion
+    bad = _sgplan("solve", "problems/alley.problem.json", "--goal", "(VisitedPlace Nowhere)", "-o", str(tmp_path / "c.json"))
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert "Nowhere" in bad.stderr.strip().splitlines()[-1] and not (tmp_path / "c.json").exists()
+
+
 @pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "problems").glob("*.problem.json")))
 def test_shipped_problems_solve_and_validate(tmp_path: Path, name: str) -> None:
     out = tmp_path / "plan.json"

@@ -117,8 +117,9 @@ def scene_defaults(file: str, scene_inputs: SceneInputs, options: SolveOptions) 
 
     scene, problem = load_any(file)
     if problem is not None:
-        if scene_inputs.start or scene_inputs.suspicious:
-            raise InputError(f"{file}: is a problem file; --start/--suspicious apply to scene files only")
+        from sgplan.commands.solve import override
+
+        problem = override(problem, file, scene_inputs.start, None, scene_inputs.suspicious, scene_inputs.hazard_radius)
         return BatchDefaults.of_problem(problem, options)
     ids = [s.strip() for s in (scene_inputs.suspicious or "").split(",") if s.strip()]
     suspicious = {s: scene_inputs.hazard_radius for s in ids}

@@ -52,6 +52,30 @@ def _start(text: str, scene: SceneGraph, robot: Robot, hazards: dict[str, float]
     return _parse_xy(text)
 
 
+def _hazards(suspicious: str, hazard_radius: float) -> dict[str, float]:
+    return {s.strip(): hazard_radius for s in (suspicious or "").split(",") if s.strip()}
+
+
+def override(problem: Problem, file: str, start: str | None, goal: str | None, suspicious: str | None,
+             hazard_radius: float) -> Problem:
+    """A problem file with what the command line gives in place of its start, goal or suspicious
+    objects (checked against its scene as the file's own fields are)."""
+    changes: dict[str, object] = {}
+    if goal is not None:
+        changes["goal"] = goal
+    if suspicious is not None:
+        changes["suspicious"] = _hazards(suspicious, hazard_radius)
+    hazards = changes.get("suspicious", problem.suspicious)
+    if start is not None:
+        changes["robot"] = dataclasses.replace(problem.robot, start=_start(start.strip(), problem.scene, problem.robot, hazards))  # type: ignore[arg-type]
+    if not changes:
+        return problem
+    try:
+        return dataclasses.replace(problem, **changes)  # type: ignore[arg-type]
+    except ProblemError as e:
+        raise ProblemError(f"{file}: {e}") from None
+
+
 def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float,
                    radius: float, inspect_range: float) -> Problem:
     from sgplan.load import load_any
@@ -59,12 +83,10 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 
     scene, problem = load_any(file)
     if problem is not None:
-        if start or goal or suspicious:
-            raise InputError(f"{file}: is a problem file; --start/--goal/--suspicious apply to scene files only")
-        return problem
+        return override(problem, file, start, goal, suspicious, hazard_radius)
     if start is None or goal is None:
         raise InputError(f"{file}: a scene file needs --start X,Y and --goal '(...)'")
-    susp = {s.strip(): hazard_radius for s in (suspicious or "").split(",") if s.strip()}
+    susp = _hazards(suspicious, hazard_radius)
     robot = Robot(start=(0.0, 0.0, 0.0), radius=radius, inspect_range=inspect_range)
     robot = dataclasses.replace(robot, start=_start(start.strip(), scene, robot, susp))
     try:
@@ -93,9 +115,9 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.option("--samples", type=click.IntRange(1, 100), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")
 @click.option("--state-space", type=click.Choice(["rv2", "dubins", "reedsshepp"]), default="rv2", show_default=True, help="OMPL state space for repairs.")
 @click.option("--planner", "driver", default=None, type=PATH, help="Fast Downward driver (fast-downward.py); default: the one up-fast-downward installs.")
-@click.option("--start", default=None, help="Scene input: robot start X,Y, or a place or object id (a clear point in the place, or beside the object).")
-@click.option("--goal", default=None, help="Scene input: goal formula in PDDL syntax over scene ids and labels.")
-@click.option("--suspicious", default=None, help="Scene input: comma-separated suspicious object ids.")
+@click.option("--start", default=None, help="Robot start X,Y, or a place or object id (a clear point in the place, or beside the object); for a problem file, in place of its start.")
+@click.option("--goal", default=None, help="Goal formula in PDDL syntax over scene ids and labels; for a problem file, in place of its goal.")
+@click.option("--suspicious", default=None, help="Comma-separated suspicious object ids ('' for none); for a problem file, in place of its own.")
 @click.option("--hazard-radius", type=FiniteFloat(0.0, 1000.0), default=1.0, show_default=True,
               help="Scene input: hazard radius of suspicious objects, 0-1000 m (below --inspect-range).")
 @click.option("--radius", type=FiniteFloat(0.0, 100.0), default=0.3, show_default=True, help="Scene input: robot footprint radius, 0-100 m.")

@@ -84,5 +84,5 @@ def check_goal(problem: Problem, goal: Formula) -> GoalCheck:
         return GoalCheck(None, reasons=reasons, message="every goal clause avoids a place whose interior holds "
                                                        "the start or asks to visit a place that fixed objects cover")
     if reachable is None:
-        return GoalCheck(None, reasons=reasons, message="every goal clause asks to reach a place that only avoided places lead to")
+        return GoalCheck(None, reasons=reasons, message="every goal clause asks to visit a place that no place-graph path from the start reaches without entering an avoided place")
     return GoalCheck(reachable, reasons=reasons)

@@ -254,7 +254,7 @@ BATCH_USAGE: list[tuple[str, tuple[str, ...]]] = [
     ("with-png", ("--goals", "{bad}", "-o", "{out}", "--png", "x.png")),
     ("with-goal", ("--goals", "{bad}", "-o", "{out}", "--goal", "(VisitedPlace P36)")),
     ("workers-alone", ("--workers", "2", "-o", "{out}")),
-    ("scene-options-on-a-problem", ("--goals", "{bad}", "-o", "{out}", "--start", "1,1")),
+    ("start-outside-the-map-on-a-problem", ("--goals", "{bad}", "-o", "{out}", "--start", "500,500")),
 ]
 
 # Command lines with one input slot `{x}`: every non-regular path goes there.
