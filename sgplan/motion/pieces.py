@@ -122,6 +122,11 @@ class FreePieces:
                 fb[i] = fb.get(i, ()) + (j,)
         return Cuts(hazards, forbidden, carried, True, hz, fb)
 
+    def static(self, obstacles: Iterable[Obstacle]) -> list[Obstacle]:
+        """Each obstacle, as the scene's own copy when it is one of its static obstacles: that
+        copy's grown polygon is built once per scene, not once per corridor."""
+        return [s if (s := self._obstacle.get(o.id)) == o else o for o in obstacles]
+
     def _cut(self, i: int, cuts: Cuts) -> bool:
         return (cuts.objects and self._has_objects[i]) or i in cuts.hazard_hits or i in cuts.forbidden_hits
 

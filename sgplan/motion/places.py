@@ -68,6 +68,18 @@ class PlaceIndex:
             self._borders[k] = g
         return g
 
+    def borders(self, pairs: Sequence[tuple[int, int]]) -> list[BaseGeometry]:
+        """`border` of each pair, the missing ones in one vectorised GEOS call (a long route
+        crosses tens of thousands of borders: one call each cost more than the overlays)."""
+        keys = [edge_key(i, j) for i, j in pairs]
+        missing = [k for k in dict.fromkeys(keys) if k not in self._borders]
+        if missing:
+            places = self.scene.places
+            a = np.array([places[i].polygon for i, _j in missing], dtype=object)
+            b = np.array([places[j].polygon for _i, j in missing], dtype=object)
+            self._borders.update(zip(missing, shapely.intersection(a, b).tolist()))
+        return [self._borders[k] for k in keys]
+
     def astar(
         self,
         sources: Mapping[int, float],

@@ -29,7 +29,7 @@ from sgplan.motion.pieces import Cuts, FreePieces, Node
 from sgplan.motion.places import PlaceIndex
 from sgplan.motion.streams import placed_obstacles
 from sgplan.motion.trajectory import (
-    border_point,
+    border_points,
     corridor_geometry,
     crop_for_repair,
     segments_covered,
@@ -248,20 +248,21 @@ class MotionPlanner:
         """The corridor of a place sequence (its places and their neighbours) minus objects."""
         ring = (j for i in seq for j, _w in self.pieces.neighbours(i) if j not in banned)
         corridor = corridor_geometry(self.scene, dict.fromkeys([*seq, *ring]), forbidden)
-        objs = obstacles_near(self.scene, self.robot, corridor, carried)
+        objs = self.pieces.static(obstacles_near(self.scene, self.robot, corridor, carried))
         return corridor.difference(union_of(objs)) if objs else corridor
 
     def _waypoints(self, q: _Query, start: XY, part: list[Node], nxt: Node | None, comp: BaseGeometry) -> list[XY]:
         """`start`, one free point on each crossing of the window's pieces (and on the crossing
         to the next window's first piece `nxt`), then the goal if this is the last window."""
-        pts: list[XY] = [start]
-        for u, v in zip(part, [*part[1:], nxt] if nxt is not None else part[1:]):
-            p = self.pieces.via(u, v, q.cuts)
-            if p is None:
-                uncut = self.pieces.uncut(u[0], v[0], q.cuts)  # no covers test on the corridor then
-                p = border_point(self.index.border(u[0], v[0]), None if uncut else comp)
-            if p is not None:
-                pts.append(p)
+        pairs = list(zip(part, [*part[1:], nxt] if nxt is not None else part[1:]))
+        crossings = [self.pieces.via(u, v, q.cuts) for u, v in pairs]
+        need = [k for k, p in enumerate(crossings) if p is None]
+        borders = self.index.borders([(pairs[k][0][0], pairs[k][1][0]) for k in need])
+        # No covers test on the corridor where nothing cuts the two places.
+        frees = [None if self.pieces.uncut(pairs[k][0][0], pairs[k][1][0], q.cuts) else comp for k in need]
+        for k, p in zip(need, border_points(borders, frees)):
+            crossings[k] = p
+        pts: list[XY] = [start, *(p for p in crossings if p is not None)]
         if nxt is None:
             pts.append(q.goal)
         return pts
