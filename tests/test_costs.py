@@ -15,7 +15,7 @@ import networkx as nx
 import pytest
 
 from sgplan.compile import compile_problem
-from sgplan.compile.costs import ACTION_COST, UNITS_PER_M
+from sgplan.compile.costs import ACTION_COST, MOVE_STOP, UNITS_PER_M
 from sgplan.plan import FollowPath
 from sgplan.problem import Problem, load_problem
 from sgplan.solve import SolveOptions, solve
@@ -277,6 +277,7 @@ def test_moves_between_places_of_different_goal_terms_cost_the_way_back_through_
     c = _costs(task.problem_pddl)
     q = {p: task.pose_of_place(p) for p in ("P100", "P200", "P300", "P400")}
     via_start = c[("q0", q["P100"])] + c[("q0", q["P200"])]
-    assert abs(c[(q["P100"], q["P200"])] - via_start) <= 1
+    # one move's stop charge instead of two (move_cost), give or take the rounding of a sum
+    assert via_start - MOVE_STOP - 1 <= c[(q["P100"], q["P200"])] <= via_start
     assert c[(q["P100"], q["P300"])] < c[("q0", q["P100"])] + c[("q0", q["P300"])]
     assert c[(q["P100"], q["P300"])] == c[(q["P300"], q["P100"])]

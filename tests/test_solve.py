@@ -239,6 +239,28 @@ def test_goal_start_and_suspicious_on_the_command_line_replace_a_problem_files_o
     assert "Nowhere" in bad.stderr.strip().splitlines()[-1] and not (tmp_path / "c.json").exists()
 
 
+def test_moving_an_object_the_problem_does_not_let_move_is_refused_at_once_and_says_why(tmp_path: Path) -> None:
+    # b45: O27 stands in P6567. Without --movable nothing may move it: infeasible before any
+    # planner call, the reason naming it; with --movable O27 the same goal is planned and checked.
+    scene, out = "problems/scenes/b45_mesh_places.json", tmp_path / "plan.json"
+    goal = ("--start", "P3095", "--goal", "(ObjectAtPlace O27 P1424)")
+    r = _sgplan("solve", scene, *goal, "-o", str(out))
+    assert r.returncode == 5, r.stderr
+    plan = load_plan(out)
+    assert plan.stats["planner_calls"] == 0
+    (why,) = plan.explanation
+    assert why.kind == "unsolvable_task" and why.objects == ("O27",) and why.places == ("P1424",)
+    assert "O27 cannot be moved" in r.stderr and "P6567" in r.stderr
+    r = _sgplan("solve", scene, *goal, "--movable", "O27", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert any(a.name == "putDown" for a in load_plan(out).actions)
+    lines = tmp_path / "goals.jsonl"
+    lines.write_text(json.dumps({"goal": "(ObjectAtPlace O27 P1424)", "movable": ["O27"]}) + "\n")
+    b = _sgplan("solve", scene, "--start", "P3095", "--goals", str(lines), "-o", "-")
+    assert b.returncode == 0, b.stderr
+    assert json.loads(b.stdout)["status"] == "solved"
+
+
 @pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "problems").glob("*.problem.json")))
 def test_shipped_problems_solve_and_validate(tmp_path: Path, name: str) -> None:
     out = tmp_path / "plan.json"

@@ -42,6 +42,7 @@ class SceneInputs:
     hazard_radius: float
     radius: float
     inspect_range: float
+    movable: str | None = None
 
 
 class FdLines:
@@ -119,7 +120,8 @@ def scene_defaults(file: str, scene_inputs: SceneInputs, options: SolveOptions) 
     if problem is not None:
         from sgplan.commands.solve import override
 
-        problem = override(problem, file, scene_inputs.start, None, scene_inputs.suspicious, scene_inputs.hazard_radius)
+        problem = override(problem, file, scene_inputs.start, None, scene_inputs.suspicious, scene_inputs.hazard_radius,
+                           scene_inputs.movable)
         return BatchDefaults.of_problem(problem, options)
     ids = [s.strip() for s in (scene_inputs.suspicious or "").split(",") if s.strip()]
     suspicious = {s: scene_inputs.hazard_radius for s in ids}
@@ -129,8 +131,10 @@ def scene_defaults(file: str, scene_inputs: SceneInputs, options: SolveOptions) 
         from sgplan.problem import Robot
 
         robot["start"] = _start(scene_inputs.start.strip(), scene, Robot(start=(0.0, 0.0, 0.0), **robot), suspicious)
-    fields = {"scene": scene, "suspicious": suspicious,
-              "scene_path": Path(file).resolve(), "name": Path(file).stem}
+    from sgplan.commands.solve import movable_fields
+
+    fields = {"scene": scene, "suspicious": suspicious, "scene_path": Path(file).resolve(), "name": Path(file).stem,
+              **movable_fields(scene_inputs.movable)}
     return BatchDefaults(fields, robot, options, hazard_radius=scene_inputs.hazard_radius)
 
 

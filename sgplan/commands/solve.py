@@ -52,15 +52,22 @@ def _start(text: str, scene: SceneGraph, robot: Robot, hazards: dict[str, float]
     return _parse_xy(text)
 
 
-def _hazards(suspicious: str, hazard_radius: float) -> dict[str, float]:
+def _hazards(suspicious: str | None, hazard_radius: float) -> dict[str, float]:
     return {s.strip(): hazard_radius for s in (suspicious or "").split(",") if s.strip()}
 
 
+def movable_fields(movable: str | None) -> dict[str, object]:
+    """`--movable O1,O2`: those objects, and the retrieval domain that moves them (a problem
+    without movable objects keeps its own domain)."""
+    ids = tuple(dict.fromkeys(s.strip() for s in (movable or "").split(",") if s.strip()))
+    return {"movable": ids, "domain": "retrieval"} if ids else {} if movable is None else {"movable": ()}
+
+
 def override(problem: Problem, file: str, start: str | None, goal: str | None, suspicious: str | None,
-             hazard_radius: float) -> Problem:
-    """A problem file with what the command line gives in place of its start, goal or suspicious
-    objects (checked against its scene as the file's own fields are)."""
-    changes: dict[str, object] = {}
+             hazard_radius: float, movable: str | None = None) -> Problem:
+    """A problem file with what the command line gives in place of its start, goal, suspicious
+    or movable objects (checked against its scene as the file's own fields are)."""
+    changes: dict[str, object] = movable_fields(movable)
     if goal is not None:
         changes["goal"] = goal
     if suspicious is not None:
@@ -77,20 +84,21 @@ def override(problem: Problem, file: str, start: str | None, goal: str | None, s
 
 
 def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float,
-                   radius: float, inspect_range: float) -> Problem:
+                   radius: float, inspect_range: float, movable: str | None) -> Problem:
     from sgplan.load import load_any
     from sgplan.problem import Problem, Robot
 
     scene, problem = load_any(file)
     if problem is not None:
-        return override(problem, file, start, goal, suspicious, hazard_radius)
+        return override(problem, file, start, goal, suspicious, hazard_radius, movable)
     if start is None or goal is None:
         raise InputError(f"{file}: a scene file needs --start X,Y and --goal '(...)'")
     susp = _hazards(suspicious, hazard_radius)
     robot = Robot(start=(0.0, 0.0, 0.0), radius=radius, inspect_range=inspect_range)
     robot = dataclasses.replace(robot, start=_start(start.strip(), scene, robot, susp))
     try:
-        return Problem(scene=scene, robot=robot, goal=goal, suspicious=susp, scene_path=Path(file).resolve(), name=Path(file).stem)
+        return Problem(scene=scene, robot=robot, goal=goal, suspicious=susp, scene_path=Path(file).resolve(), name=Path(file).stem,
+                       **movable_fields(movable))  # type: ignore[arg-type]
     except ProblemError as e:
         raise ProblemError(f"{file}: {e}") from None
 
@@ -118,6 +126,8 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.option("--start", default=None, help="Robot start X,Y, or a place or object id (a clear point in the place, or beside the object); for a problem file, in place of its start.")
 @click.option("--goal", default=None, help="Goal formula in PDDL syntax over scene ids and labels; for a problem file, in place of its goal.")
 @click.option("--suspicious", default=None, help="Comma-separated suspicious object ids ('' for none); for a problem file, in place of its own.")
+@click.option("--movable", default=None,
+              help="Comma-separated ids of objects the robot may pick and put down (the retrieval domain); for a problem file, in place of its own.")
 @click.option("--hazard-radius", type=FiniteFloat(0.0, 1000.0), default=1.0, show_default=True,
               help="Scene input: hazard radius of suspicious objects, 0-1000 m (below --inspect-range).")
 @click.option("--radius", type=FiniteFloat(0.0, 100.0), default=0.3, show_default=True, help="Scene input: robot footprint radius, 0-100 m.")
@@ -127,7 +137,7 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 @click.option("--workers", type=click.IntRange(1, 64), default=1, show_default=True, help="Batch: processes solving the lines, 1-64.")
 def command(file: str, output: str | None, png: str | None, encoding: str, objects: str, time_limit: float, seed: int, search: str,
             max_skeletons: int, samples: int, state_space: str, driver: str | None, start: str | None, goal: str | None, suspicious: str | None,
-            hazard_radius: float, radius: float, inspect_range: float, goals: str | None, workers: int) -> None:
+            movable: str | None, hazard_radius: float, radius: float, inspect_range: float, goals: str | None, workers: int) -> None:
     """Solve FILE (a problem, or a scene with --start and --goal) and write the plan.
 
     Exit 0 when solved, 5 when infeasible, 4 on time-out; the plan JSON is written in every case.
@@ -141,7 +151,7 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     check_search(search, Path(driver) if driver is not None else None)  # before any planning, batch or not
     if goals is not None or workers != 1:
         _batch(file, goals, output, png, goal, workers, options,
-               batch.SceneInputs(start, suspicious, hazard_radius, radius, inspect_range))
+               batch.SceneInputs(start, suspicious, hazard_radius, radius, inspect_range, movable))
         return
     from sgplan.task.runner import TaskPlanner
 
@@ -156,7 +166,7 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     from sgplan.solve import solve
 
     check_outputs((output, png), inputs=(file,))  # a bad name is reported before the work, not after
-    problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range)
+    problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range, movable)
     opts = options()
     if isinstance(opts.objects, tuple):
         missing = [o for o in opts.objects if o not in problem.suspicious]

@@ -12,7 +12,7 @@ inspection pose within ``inspect_range`` of its object, a grasp or put pose with
 is estimated at its object or place, minus that range. A direct move costs the length of its
 edge (centroid to centroid).
 
-Costs are integers for Fast Downward: centimetres, rounded down, at least 1 for a move; every
+Costs are integers for Fast Downward: centimetres, rounded down, plus ``MOVE_STOP`` for a move; every
 other action costs ``ACTION_COST``.
 """
 
@@ -36,6 +36,7 @@ XY = tuple[float, float]
 
 UNITS_PER_M = 100  # cost units per metre of driving
 ACTION_COST = 10  # inspect, pick, put, report: a small constant (10 cm of driving)
+MOVE_STOP = 2  # added to every move: the least that makes a needless stop on the way cost more (move_cost)
 SETTLE = 600  # places one estimate's search settles before it bounds the rest
 DNF_TERMS = 2_000  # beyond this many DNF terms every pair of poses counts as related
 
@@ -80,8 +81,11 @@ class Anchor:
 
 
 def move_cost(metres: float) -> int:
-    """A drive's estimate in cost units: rounded down (a lower bound stays one), at least 1."""
-    return max(1, int(metres * UNITS_PER_M))
+    """A drive's estimate in cost units: rounded down, plus `MOVE_STOP`. Rounding down alone let
+    two moves through a place on the way cost less than the one move past it (b45: 952 + 1684 <
+    2637), so optimal plans stopped there for nothing; with the stop each extra move costs more
+    than the rounding can save whenever the estimates obey the triangle inequality."""
+    return int(metres * UNITS_PER_M) + MOVE_STOP
 
 
 Found = tuple[dict[int, float], list[tuple[float, int]]]  # settled distances, open frontier

@@ -177,6 +177,8 @@ def line_problem(line: GoalLine, defaults: BatchDefaults) -> Problem:
         changes["home"] = read_ids(f["home"], "home", "place")
     if "movable" in f:
         changes["movable"] = tuple(dict.fromkeys(read_ids(f["movable"], "movable", "object")))
+        if changes["movable"]:
+            changes["domain"] = "retrieval"  # the domain whose actions move them
     changes["robot"] = _robot(f.get("start"), defaults, changes.get("suspicious", base.get("suspicious", {})))
     return Problem(**{**base, **changes})
 

@@ -14,12 +14,14 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from sgplan.goals import And, Formula, Lit, Not, Or, substitute, visited
+from sgplan.compile.prune import static_goal_values
+from sgplan.goals import And, Atom, Clauses, Formula, Lit, Not, Or, format_goal, substitute, visited
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
 from sgplan.solve.explain import (
     Cut,
     Reason,
+    UnsolvableTask,
     clause_places,
     covered_places,
     dnf,
@@ -65,24 +67,46 @@ def reachable_goal(goal: Formula, scene: SceneGraph, start_place: str) -> Formul
     return _term(keep[0]) if len(keep) == 1 else Or(tuple(_term(t) for t in keep))
 
 
+def fixed_object_reasons(terms: Clauses, problem: Problem, fixed: dict[Atom, bool]) -> tuple[Reason, ...]:
+    """Why clauses that ask a fixed object to be somewhere else (or not where it stands) cannot
+    hold: nothing moves it (the inspection domain moves nothing; retrieval only `movable`)."""
+    scene, out = problem.scene, {}
+    for term in terms:
+        for lit in term:
+            if fixed.get(lit.atom, lit.positive) == lit.positive:
+                continue
+            obj, place = lit.atom.args
+            where = scene.place_at(*scene.object_index[obj].xy)
+            stands = f"it stands in {where.id}" if where is not None else "it stands outside every place"
+            text = format_goal(lit.atom if lit.positive else Not(lit.atom))
+            out[UnsolvableTask(objects=(obj,), places=(place,), facts=(text,),
+                               message=f"{obj} cannot be moved ({stands}; it is not a movable object of the problem), so {text} never holds")] = None
+    return tuple(out)
+
+
 def check_goal(problem: Problem, goal: Formula) -> GoalCheck:
     """Simplify `goal` with what holds before planning: the places visited at time 0 (those the
     verifier counts, overlapping places and a start on a shared boundary included), the covered
     goal places, and place-graph reachability."""
     covered = covered_places(problem, goal)
     starts = start_visits(problem.scene, problem.robot.start_xy)
-    at_start = substitute(goal, {**{visited(p): False for p in covered}, **{visited(p): True for p in starts}})
+    fixed = static_goal_values(goal, problem)  # objects nothing moves stay where they stand
+    at_start = substitute(goal, {**{visited(p): False for p in covered}, **fixed, **{visited(p): True for p in starts}})
     if at_start is True:
         return GoalCheck(reachable_goal(goal, problem.scene, problem.start_place.id) or goal, at_start=True)
     reachable = None if at_start is False else reachable_goal(at_start, problem.scene, problem.start_place.id)
-    if reachable is at_start and not covered:
+    if reachable is at_start and not covered and not fixed:
         return GoalCheck(at_start)  # nothing dropped
     terms = dnf(goal)
-    reasons = unreachable_reasons(terms, problem, covered, starts) if terms is not None else (
+    reasons = (*unreachable_reasons(terms, problem, covered, starts), *fixed_object_reasons(terms, problem, fixed)) if terms is not None else (
         (*covered.values(),) or (Cut(None, None, tuple(starts), "the goal avoids a place where the robot starts"),))
     if at_start is False:
-        return GoalCheck(None, reasons=reasons, message="every goal clause avoids a place whose interior holds "
-                                                       "the start or asks to visit a place that fixed objects cover")
+        if reasons and all(isinstance(r, UnsolvableTask) for r in reasons):
+            return GoalCheck(None, reasons=reasons, message=f"every goal clause needs an object moved that cannot move: {reasons[0].message}")
+        return GoalCheck(None, reasons=reasons, message="every goal clause avoids a place whose interior holds the start, "
+                                                       "asks to visit a place that fixed objects cover, or needs a fixed object moved")
     if reachable is None:
-        return GoalCheck(None, reasons=reasons, message="every goal clause asks to visit a place that no place-graph path from the start reaches without entering an avoided place")
+        unreached = "asks to visit a place that no place-graph path from the start reaches without entering an avoided place"
+        either = " or needs a fixed object moved" if any(isinstance(r, UnsolvableTask) for r in reasons) else ""
+        return GoalCheck(None, reasons=reasons, message=f"every goal clause {unreached}{either}")
     return GoalCheck(reachable, reasons=reasons)
