@@ -22,6 +22,7 @@ from sgplan.problem import Problem, Robot
 from sgplan.solve import SolveOptions, solve
 from sgplan.task import TaskPlanner
 from sgplan.verify import verify_plan
+from shapely.geometry import Point
 
 REAL = Path(__file__).resolve().parent / "data" / "real"
 SCENES = {"b45": "b45_mesh_places.json", "mp3d": "mp3d_x8F5xyUWy9e_places3d.json", "apartment": "uhumans_apartment_places3d.json"}
@@ -123,3 +124,47 @@ def test_a_pose_without_candidates_for_a_reason_the_geometry_does_not_show_is_re
     out = refine(skeleton, task, p, MotionPlanner(scene, p.robot), frozenset({"C1_0"}), RefineOptions())
     assert out.motion is None and out.uncertain and "no free pose" in out.reason
     assert not out.no_pose and not out.dead_poses
+
+
+def _nook(objects: list) -> object:
+    """West, a 6 m room, with a 1 m dead-end Nook off its east wall."""
+    from sgplan.scene.native import scene_from_dict
+
+    places = [{"id": "West", "polygon": scenes.rect(0, 0, 6, 6)}, {"id": "Nook", "polygon": scenes.rect(6, 2.5, 7, 3.5)}]
+    return scene_from_dict({"format": "sgplan-scene/1", "name": "nook", "places": places, "edges": [["West", "Nook"]],
+                            "objects": objects})
+
+
+def test_a_plank_longer_than_the_nook_has_no_spot_there_and_that_is_a_proof() -> None:
+    # The plank's inscribed disk (0.2 m) fits the nook, but its 2.6 m length sticks out of it
+    # wherever its centre is: the region of its boundary points is empty, so the put pose is dead
+    # at the first failure (the disk alone left a 'maybe' the sampler spent every retry on, then
+    # a guess that proved nothing: a timeout).
+    plank = {"id": "Plank", "position": [2.0, 3.0, 0.0], "radius": 0.2, "footprint": scenes.rect(1.8, 1.7, 2.2, 4.3)}
+    p = Problem(scene=_nook([plank]), robot=Robot(start=(4.0, 4.0, 0.0), radius=0.2), goal="(ObjectAtPlace Plank Nook)",
+                domain="retrieval", movable=("Plank",))
+    plan = solve(p, SolveOptions(time_limit=30)).plan
+    assert plan.status == "infeasible" and plan.stats["skeletons_tried"] == 1
+    (why,) = [r for r in plan.explanation if r.kind == "no_pose"]
+    assert (why.place, why.object) == ("Nook", "Plank") and "fixed obstacles" in why.message
+    # a square of the plank's width fits, so the region test is what decides
+    from sgplan.motion.streams import spot_region
+
+    square = {"id": "Plank", "position": [2.0, 3.0, 0.0], "radius": 0.2, "footprint": scenes.rect(1.8, 2.8, 2.2, 3.2)}
+    assert not spot_region(_nook([square]), "Plank", "Nook", frozenset({"Plank"})).is_empty  # type: ignore[arg-type]
+    assert spot_region(p.scene, "Plank", "Nook", frozenset({"Plank"})).is_empty
+
+
+def test_pose_streams_leave_out_objects_no_longer_where_the_scene_has_them() -> None:
+    # A box fills the nook: no place pose there, and no inspection pose beside a barrel inside it,
+    # until the robot holds the box, and none again where the box is put back.
+    from sgplan.motion import inspection_poses, sample_poses_in_place
+
+    box = {"id": "Box", "position": [6.5, 3.0, 0.0], "radius": 0.5, "footprint": scenes.rect(6, 2.5, 7, 3.5)}
+    scene, robot = _nook([box, {"id": "Barrel", "position": [6.9, 3.0, 0.0], "radius": 0.05}]), Robot(start=(4.0, 4.0, 0.0), radius=0.2)
+    got = lambda **kw: sample_poses_in_place(scene, robot, "Nook", hazards={}, rng=random.Random(0), n=3, **kw)  # noqa: E731
+    assert got() == [] and got(placed={"Box": (6.5, 3.0)}) == []
+    assert got(held=frozenset({"Box"})) and all(scene.place("Nook").polygon.covers(Point(xy)) for xy in got(held=frozenset({"Box"})))
+    inspect = lambda **kw: inspection_poses(scene, robot, "Barrel", 0.1, hazards={}, from_xy=(4.0, 4.0), rng=random.Random(0), **kw)  # noqa: E731
+    near = [xy for xy in inspect(held=frozenset({"Box"})) if xy[0] > 6.0]
+    assert near and not [xy for xy in inspect() if xy[0] > 6.0]

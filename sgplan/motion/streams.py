@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import shapely
+from shapely import affinity
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -20,6 +21,7 @@ from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
 
 XY = tuple[float, float]
+Placed = Mapping[str, XY]  # objects moved so far -> where they stand now (held ones are absent)
 
 
 def sample_poses_in_place(
@@ -32,8 +34,11 @@ def sample_poses_in_place(
     n: int,
     forbidden: frozenset[str] = frozenset(),
     attempts_per_pose: int = 40,
+    held: frozenset[str] = frozenset(),
+    placed: Placed = {},
 ) -> list[XY]:
-    """Up to n distinct free points in the place: its representative point first, then samples.
+    """Up to n distinct free points in the place: its representative point first, then samples;
+    `held` and `placed` (objects put down, where they stand now) are not where the scene has them.
 
     Candidates outside the place's free part (the polygon minus the obstacles' clearance regions)
     are dropped before the exact test, and a place with no free part gives none at once: a place
@@ -42,7 +47,7 @@ def sample_poses_in_place(
     if not place.traversable or place_id in forbidden or n <= 0:
         return []
     poly = place.polygon
-    free = free_part(scene, robot, poly, hazards=hazards)
+    free = free_part(scene, robot, poly, hazards=hazards, carried=held | frozenset(placed))
     if free.is_empty:
         return []
     shapely.prepare(free)
@@ -50,7 +55,7 @@ def sample_poses_in_place(
 
     def ok(xy: XY) -> bool:
         pt = _pt(xy)
-        return free.covers(pt) and poly.covers(pt) and point_free(scene, robot, xy, hazards=hazards, forbidden=forbidden)
+        return free.covers(pt) and poly.covers(pt) and _robot_free(scene, robot, xy, hazards, held, placed, forbidden)
 
     for cand in (place.centroid, _xy(free.representative_point())):
         if ok(cand) and cand not in out:
@@ -88,8 +93,11 @@ def inspection_poses(
     forbidden: frozenset[str] = frozenset(),
     samples_per_sector: int = 6,
     toward: XY | None = None,
+    held: frozenset[str] = frozenset(),
+    placed: Placed = {},
 ) -> list[XY]:
-    """Free poses within inspect_range of the object and outside its hazard disk.
+    """Free poses within inspect_range of the object and outside its hazard disk (`held`,
+    `placed`: as for `sample_poses_in_place`).
 
     Candidates lie on rings between hazard_radius + margin and inspect_range - margin, one per
     angular sector (so they cover different sides of the object); each sector keeps its free
@@ -112,7 +120,7 @@ def inspection_poses(
             a = offset + (s + rng.random()) * 2 * math.pi / sectors
             r = rng.uniform(r_in, r_out)
             cand = (ox + r * math.cos(a), oy + r * math.sin(a))
-            if not point_free(scene, robot, cand, hazards=hazards, forbidden=forbidden):
+            if not _robot_free(scene, robot, cand, hazards, held, placed, forbidden):
                 continue
             d = route_detour(cand, from_xy, toward)
             if d < found_d:
@@ -140,7 +148,6 @@ def _xy(p) -> XY:
 
 
 # --- manipulation ------------------------------------------------------------------------------
-Placed = Mapping[str, XY]  # objects moved so far -> where they stand now (held ones are absent)
 
 
 def placed_obstacles(scene: SceneGraph, robot: Robot, placed: Placed) -> list[Obstacle]:
@@ -220,6 +227,7 @@ def placements(
     n: int,
     forbidden: frozenset[str] = frozenset(),
     attempts: int = 80,
+    leave: BaseGeometry | None = None,
 ) -> list[tuple[XY, XY]]:
     """(robot position, object position) pairs for putting the held object into the place.
 
@@ -227,6 +235,8 @@ def placements(
     every other object where it stands now; the robot position is free, within `reach` and clear
     of the object put down. Spots far from the place's borders with its neighbours come first:
     paths cross a place through those borders, so a spot away from them keeps the way open.
+    Before that, spots whose outline covers less of `leave` (where objects put here later may
+    stand) come first: a box set aside in the goal place took the only room the goal object had.
     """
     place = scene.place(place_id)
     if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - 1e-3:
@@ -240,14 +250,15 @@ def placements(
         return []
     shapely.prepare(region)
     x0, y0, x1, y1 = region.bounds
-    scored: list[tuple[float, XY, XY]] = []
+    scored: list[tuple[tuple[float, float], XY, XY]] = []
     for _ in range(attempts):
         spot = (rng.uniform(x0, x1), rng.uniform(y0, y1))
         if not region.covers(_pt(spot)) or not _spot_free(scene, object_id, place.polygon, ground, spot, placed):
             continue
         stand = _stand_for(scene, robot, object_id, spot, hazards, held, {**placed, object_id: spot}, forbidden, rng)
         if stand is not None:
-            scored.append((-borders.distance(_pt(spot)) if not borders.is_empty else 0.0, stand, spot))
+            taken = 0.0 if leave is None else float(scene.object(object_id).outline_at(spot).intersection(leave).area)
+            scored.append(((taken, -borders.distance(_pt(spot)) if not borders.is_empty else 0.0), stand, spot))
     scored.sort(key=lambda t: t[0])
     return [(stand, spot) for _s, stand, spot in scored[:n]]
 
@@ -336,18 +347,38 @@ def _on_ground(scene: SceneGraph, area: BaseGeometry) -> BaseGeometry:
 
 def spot_region(scene: SceneGraph, object_id: str, place_id: str, removed: frozenset[str], ground: BaseGeometry | None = None) -> BaseGeometry:
     """Centres in the place where `object_id` might be put with the objects other than `removed`
-    where they stand. The disk of the object's inscribed radius around its centre lies inside its
-    outline, so a spot nearer another object or the edge of traversable space (`ground`) than that
-    radius surely fails: an empty region proves that no spot is free."""
+    where they stand. Two parts of the object's outline must lie in traversable space (`ground`)
+    and off every other object wherever it is put: the disk of its inscribed radius around its
+    centre, and points along its boundary (`_outline_points`), so a spot where either part fails
+    surely fails: an empty region proves that no spot is free. (The disk alone left slivers of
+    "maybe" for long objects whose ends stick out: the sampler then spent its retries on them.)"""
     obj = scene.object(object_id)
     poly = scene.place(place_id).polygon
     ground = ground_for(scene, object_id, poly) if ground is None else ground
     outline = obj.outline_at()
     inscribed = max(0.0, outline.exterior.distance(_pt(obj.xy))) if outline.contains(_pt(obj.xy)) else 0.0
     inside = poly.intersection(ground.buffer(-inscribed)) if inscribed > 0 else poly
-    others = [o for o in scene.objects_intersecting(poly, margin=inscribed) if o.id != object_id and o.id not in removed]
-    grown = [o.outline_at().buffer(inscribed) for o in others]
-    return inside.difference(shapely.union_all(grown)) if grown else inside
+    offsets = _outline_points(outline, obj.xy) if obj.footprint is not None else []  # a disk is its inscribed disk
+    for dx, dy in offsets:
+        inside = inside.intersection(affinity.translate(ground, -dx, -dy))
+    extent = max([inscribed, *(math.hypot(dx, dy) for dx, dy in offsets)])
+    others = [o.outline_at() for o in scene.objects_intersecting(poly, margin=extent) if o.id != object_id and o.id not in removed]
+    if not others or inside.is_empty:
+        return inside
+    near = shapely.union_all(others)
+    grown = [near.buffer(inscribed), *(affinity.translate(near, -dx, -dy) for dx, dy in offsets)]
+    return inside.difference(shapely.union_all(grown))
+
+
+def _outline_points(outline: BaseGeometry, centre: XY, most: int = 32) -> list[XY]:
+    """Offsets from the centre of points on the outline's boundary: its vertices and points
+    between them, at most `most` (a subset of the outline is all a necessary test needs)."""
+    ring = getattr(outline, "exterior", None)
+    if ring is None or ring.length <= 0:
+        return []
+    pts = list(shapely.segmentize(ring, ring.length / most).coords)[:-1]
+    step = max(1, math.ceil(len(pts) / most))
+    return [(x - centre[0], y - centre[1]) for x, y in pts[::step]]
 
 
 def pose_cover(scene: SceneGraph, robot: Robot, free_of: Callable[[frozenset[str], Mapping[str, float]], bool],

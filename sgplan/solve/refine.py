@@ -15,6 +15,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
+import shapely
 from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 
@@ -56,6 +57,7 @@ class RefineOutcome:
     no_pose: tuple[tuple[str, PoseCover], ...]  # (pose, what covers it) for the two above
     failed_ends: tuple[tuple[tuple[str, str], tuple[XY, XY]], ...]  # a failed motion's last query's end points
     uncertain: bool  # a failure came from sampling or the motion planner's time, not geometry
+    crowded: bool  # some pose had no candidate where objects the skeleton put down stand
     reason: str
     motion_calls: int
     ompl_calls: int
@@ -133,6 +135,7 @@ class _Refiner:
     time_low: float = 0.0
     reason: str = ""
     uncertain: bool = False
+    crowded: bool = False  # a pose had no candidate where objects put down earlier stand
 
     def run(self) -> tuple[tuple[MotionStep, ...], tuple[str, ...]] | None:
         # Depth-first over candidate poses with an explicit stack: direct-encoding skeletons
@@ -150,7 +153,7 @@ class _Refiner:
                     # Moving an object is a task-level decision: no other earlier pose makes
                     # the way through it free, so hand the Blocks fact to the solver now.
                     return None
-                stack.pop()
+                del stack[self._back_to(stack):]
                 continue
             cand = move.candidates[move.tried]
             move.tried += 1
@@ -244,7 +247,7 @@ class _Refiner:
         act = self.skeleton[i]
         target = self.task.poses[_arg(act, self.task.action(act.name).target)]
         hazards = {o: r for o, r in self.problem.suspicious.items() if o not in world.safe}
-        cands = self._candidates(target, here, hazards, world, self._toward(i))
+        cands = self._candidates(target, here, hazards, world, self._toward(i), i)
         return _Move(i, here, world, steps, places, act, target, hazards, cands)
 
     def _act(self, act: GroundAction, here: XY, world: _World) -> tuple[_World, tuple[MotionStep, ...]]:
@@ -280,7 +283,18 @@ class _Refiner:
                 return pose_anchors(self.problem, {name: self.task.poses[name]})[name].xy
         return None
 
-    def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float], w: _World, toward: XY | None) -> list[XY]:
+    def _later_spots(self, i: int, sym: PoseSymbol, w: _World) -> BaseGeometry | None:
+        """Where the objects the skeleton puts into the same place after step i may stand
+        (their spot regions): a spot chosen now should leave them room."""
+        p, later = self.problem, []
+        for act in self.skeleton[i + 1:]:
+            spec = self.task.action(act.name)
+            t = self.task.poses[_arg(act, spec.target)] if spec.is_move else None
+            if t is not None and t.kind == "put" and t.place == sym.place and t.object not in (None, sym.object):
+                later.append(spot_region(p.scene, t.object, sym.place, w.carried | {t.object, sym.object}))  # type: ignore[arg-type]
+        return shapely.union_all(later) if later else None
+
+    def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float], w: _World, toward: XY | None, i: int) -> list[XY]:
         p = self.problem
         common = dict(hazards=hazards, rng=self.rng, n=self.samples, forbidden=self.forbidden)
         if sym.kind == "grasp":
@@ -288,18 +302,19 @@ class _Refiner:
             return grasp_poses(p.scene, p.robot, sym.object, held=w.held_set, placed=w.placed_at, from_xy=here, toward=toward, **common)  # type: ignore[arg-type]
         if sym.kind == "put":
             assert sym.object is not None and sym.place is not None
-            pairs = placements(p.scene, p.robot, sym.object, sym.place, held=w.held_set, placed=w.placed_at, **common)  # type: ignore[arg-type]
+            pairs = placements(p.scene, p.robot, sym.object, sym.place, held=w.held_set, placed=w.placed_at,
+                               leave=self._later_spots(i, sym, w), **common)  # type: ignore[arg-type]
             self.spots.update({(sym.object, stand): spot for stand, spot in pairs})
             return [stand for stand, _spot in pairs]
         if sym.kind == "start":
             cands = [p.robot.start_xy]
         elif sym.kind == "place":
             assert sym.place is not None
-            cands = sample_poses_in_place(p.scene, p.robot, sym.place, **common)  # type: ignore[arg-type]
+            cands = sample_poses_in_place(p.scene, p.robot, sym.place, held=w.held_set, placed=w.placed_at, **common)  # type: ignore[arg-type]
         else:
             assert sym.object is not None
             cands = inspection_poses(p.scene, p.robot, sym.object, p.suspicious.get(sym.object, 0.0), from_xy=here,
-                                     toward=toward, **common)  # type: ignore[arg-type]
+                                     toward=toward, held=w.held_set, placed=w.placed_at, **common)  # type: ignore[arg-type]
         return [c for c in cands if clear_of_placed(p.scene, p.robot, c, w.placed_at)]
 
     def _conclude(self, move: _Move) -> bool:
@@ -315,8 +330,9 @@ class _Refiner:
         if not move.candidates:
             self.reason = f"step {move.index + 1} {move.action}: no free pose for {q2}"
             cover = self._cover(move)
-            if cover is not None and not (cover.dead or cover.blockers) and self.last:
-                # The adaptive retries are spent: the pose is gone for every move into it.
+            if cover is not None and not (cover.dead or cover.blockers) and self.last and not self._near_placed(move):
+                # The adaptive retries are spent: the pose is gone for every move into it. (Not
+                # when an object put down earlier stands there: where it went was a choice.)
                 cover = replace(cover, dead=True, sampled=True)
             if cover is not None and (cover.dead or cover.blockers):
                 self.no_pose[q2] = cover
@@ -334,6 +350,29 @@ class _Refiner:
             if move.candidates:
                 self.ends[(q1, q2)] = (move.here, move.candidates[-1])
         return False
+
+    def _back_to(self, stack: list[_Move]) -> int:
+        """Where to resume after the last move's candidates are spent: the move before it, or,
+        when it never had a candidate and objects put down earlier meet its pose's region, the
+        latest move that chose where one of them stands (the moves between cannot change that
+        the region is taken: only the stand poses and spots of other objects are theirs)."""
+        move = stack[-1]
+        near = self._near_placed(move) if not move.candidates else frozenset()
+        self.crowded |= bool(near)
+        for i in range(len(stack) - 2, -1, -1):
+            if not near or (stack[i].target.kind == "put" and stack[i].target.object in near):
+                return i + 1
+        return len(stack) - 1
+
+    def _near_placed(self, move: _Move) -> frozenset[str]:
+        """The objects put down earlier in the skeleton that meet the target pose's region."""
+        p, sym = self.problem, move.target
+        placed = placed_obstacles(p.scene, p.robot, move.world.placed_at)
+        if not placed:
+            return frozenset()
+        radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
+        region = pose_region(p.scene, p.robot, sym.kind, sym.place, sym.object, radius)
+        return frozenset(ob.id for ob in placed if region is None or ob.polygon.intersects(region))
 
     def _cover(self, move: _Move) -> PoseCover | None:
         """What leaves the target pose of a move without a free spot (None: not known)."""
@@ -395,6 +434,7 @@ def refine(
         no_pose=tuple(sorted(r.no_pose.items())),
         failed_ends=tuple(sorted(r.ends.items())),
         uncertain=r.uncertain,
+        crowded=r.crowded,
         reason="" if steps is not None else (r.reason or "refinement budget spent"),
         motion_calls=r.calls,
         ompl_calls=r.ompl_calls,

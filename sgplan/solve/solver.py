@@ -341,7 +341,10 @@ class _Run:
             stats.time_mid += outcome.time_mid
             stats.time_low += outcome.time_low
             stats.time_refine += outcome.time_total
-            done = outcome.motion is not None or outcome.new_objects or outcome.blocks or outcome.no_pose or not outcome.uncertain
+            # A skeleton whose own put-down objects took a pose's room gets no more samples: the
+            # next skeleton puts them elsewhere sooner (the retries cost a goal's 30 s on the apartment).
+            done = (outcome.motion is not None or outcome.new_objects or outcome.blocks or outcome.no_pose
+                    or not outcome.uncertain or outcome.crowded)
             if done or samples * 2 > options.max_samples or time.perf_counter() >= self.deadline:
                 return outcome
             samples *= 2
