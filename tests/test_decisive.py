@@ -168,3 +168,38 @@ def test_pose_streams_leave_out_objects_no_longer_where_the_scene_has_them() -> 
     inspect = lambda **kw: inspection_poses(scene, robot, "Barrel", 0.1, hazards={}, from_xy=(4.0, 4.0), rng=random.Random(0), **kw)  # noqa: E731
     near = [xy for xy in inspect(held=frozenset({"Box"})) if xy[0] > 6.0]
     assert near and not [xy for xy in inspect() if xy[0] > 6.0]
+
+
+def _alley_closed_twice(movable: bool) -> Problem:
+    """West - a 1.2 m alley - East. A box fills the alley at x = 8, the hazard disk of a barrel at
+    x = 10.5 fills it again: each closes the way alone, so neither is what opens it alone."""
+    from sgplan.scene.native import scene_from_dict
+
+    places = [{"id": "West", "polygon": scenes.rect(0, 0, 6, 6)}, {"id": "Alley", "polygon": scenes.rect(6, 2.4, 12, 3.6)},
+              {"id": "East", "polygon": scenes.rect(12, 0, 18, 6)}]
+    objects = [{"id": "Box", "position": [8.0, 3.0, 0.0], "radius": 0.3, "footprint": scenes.rect(7.7, 2.4, 8.3, 3.6)},
+               {"id": "Barrel", "position": [10.5, 3.0, 0.0], "radius": 0.1}]
+    scene = scene_from_dict({"format": "sgplan-scene/1", "name": "alley2", "places": places,
+                             "edges": [["West", "Alley"], ["Alley", "East"]], "objects": objects})
+    return Problem(scene=scene, robot=Robot(start=(3.0, 3.0, 0.0), radius=0.2), goal="(VisitedPlace East)", domain="retrieval",
+                   movable=("Box",) if movable else (), suspicious={"Barrel": 1.0} if movable else {})
+
+
+def test_a_way_that_a_box_and_a_barrel_close_together_brings_both_into_the_task() -> None:
+    # Neither object alone opens the way, so neither was blamed: the move failed with nothing to
+    # blame, proved nothing, and the solver timed out. Planned with every movable object moved and
+    # every suspicious one inspected, the trajectory passes both: both join, with Blocks facts.
+    p = _alley_closed_twice(movable=True)
+    plan = solve(p, SolveOptions(time_limit=30)).plan
+    assert plan.status == "solved" and verify_plan(plan, p).valid
+    assert sorted(plan.stats["objects_added"]) == ["Barrel", "Box"] and plan.stats["facts_learnt"]["blocks"] > 0
+    steps = {type(m).__name__ for m in plan.motion}
+    assert {"Pick", "InspectObject"} <= steps  # the box is picked up (carried on, or put aside), the barrel inspected
+
+
+def test_the_same_way_closed_by_objects_that_cannot_be_moved_or_inspected_is_infeasible_and_says_where() -> None:
+    p = _alley_closed_twice(movable=False)
+    plan = solve(p, SolveOptions(time_limit=30)).plan
+    assert plan.status == "infeasible" and plan.stats["objects_added"] == []
+    kinds = {r.kind: r for r in plan.explanation}
+    assert "unsolvable_task" in kinds and (kinds["blocked"].source, kinds["blocked"].target) == ("West", "East")

@@ -25,7 +25,7 @@ from sgplan.motion import (
     MotionPlanner, MotionResult, clear_of_placed, grasp_poses, inspection_poses, placed_obstacles,
     placements, sample_poses_in_place,
 )
-from sgplan.motion.freespace import Obstacle, object_obstacle
+from sgplan.motion.freespace import Obstacle, hazard_obstacles, object_obstacle
 from sgplan.motion.streams import PoseCover, free_part, ground_for, pose_cover, pose_region, spot_region
 from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem
@@ -217,22 +217,30 @@ class _Refiner:
         return res
 
     def _movable_blockers(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, failed: MotionResult) -> MotionResult:
-        """A motion the fixed scene blocks: would it pass with the movable objects out of the way?
-        Then a small set of movable objects on that path are its blockers, which the solver learns
-        (greedy, as for hazards: put each one back and keep it when the way stays open)."""
+        """A motion the fixed scene blocks: would it pass with the movable objects out of the way
+        and the suspicious ones inspected? Then a small set of the objects on that path are its
+        blockers, which the solver learns, all of them together (a box and a barrel that each close
+        the way; greedy, as for hazards: put each one back and keep it when the way stays open).
+        Only objects the trajectory passes through are named."""
         p = self.problem
         unmoved = frozenset(p.movable) - w.carried
-        if not unmoved:
+        if not unmoved and not hazards:
             return failed
-        res = self._plan(a, b, hazards, w, w.carried | unmoved)
+        res = self._plan(a, b, {}, w, w.carried | unmoved)
         if not res.ok:
             return failed
         obs = [ob for ob in (object_obstacle(p.scene.object(o), p.robot) for o in sorted(unmoved)) if ob is not None]
+        obs += hazard_obstacles(p.scene, hazards)
         removed = {ob.id for ob in obs if _touches([ob], res.path)}
         for o in sorted(removed):
-            if len(removed) > 1 and self._plan(a, b, hazards, w, w.carried | (removed - {o})).ok:
+            if len(removed) > 1 and self._clears(a, b, hazards, w, unmoved, removed - {o}):
                 removed.discard(o)
         return replace(failed, blockers=frozenset(removed)) if removed else failed
+
+    def _clears(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, unmoved: frozenset[str], removed: set[str]) -> bool:
+        """Whether the motion passes with only the `removed` objects moved or inspected."""
+        left = {o: r for o, r in hazards.items() if o not in removed}
+        return self._plan(a, b, left, w, w.carried | (unmoved & removed)).ok
 
     def _enter(
         self, i: int, here: XY, world: _World, steps: tuple[MotionStep, ...], places: tuple[str, ...]
