@@ -250,7 +250,8 @@ def test_moving_an_object_the_problem_does_not_let_move_is_refused_at_once_and_s
     assert plan.stats["planner_calls"] == 0
     (why,) = plan.explanation
     assert why.kind == "unsolvable_task" and why.objects == ("O27",) and why.places == ("P1424",)
-    assert "O27 cannot be moved" in r.stderr and "P6567" in r.stderr
+    last = r.stderr.strip().splitlines()[-1]  # the one-line error is the reason itself
+    assert last.startswith("sgplan: error: no plan: O27 cannot be moved") and "P6567" in last
     r = _sgplan("solve", scene, *goal, "--movable", "O27", "-o", str(out))
     assert r.returncode == 0, r.stderr
     assert any(a.name == "putDown" for a in load_plan(out).actions)

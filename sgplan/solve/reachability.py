@@ -84,6 +84,16 @@ def fixed_object_reasons(terms: Clauses, problem: Problem, fixed: dict[Atom, boo
     return tuple(out)
 
 
+def refusal(reasons: tuple[Reason, ...]) -> str:
+    """The one-line summary of a goal none of whose clauses can hold: its reason when it has one,
+    else the first reason and how many more the explanation lists."""
+    texts = list(dict.fromkeys(r.message for r in reasons if r.message))
+    if len(texts) <= 1:
+        return texts[0] if texts else "no goal clause can hold"
+    more = len(texts) - 1
+    return f"no goal clause can hold: {texts[0]}; {more} more reason{'s' if more > 1 else ''} in the explanation"
+
+
 def check_goal(problem: Problem, goal: Formula) -> GoalCheck:
     """Simplify `goal` with what holds before planning: the places visited at time 0 (those the
     verifier counts, overlapping places and a start on a shared boundary included), the covered
@@ -100,13 +110,6 @@ def check_goal(problem: Problem, goal: Formula) -> GoalCheck:
     terms = dnf(goal)
     reasons = (*unreachable_reasons(terms, problem, covered, starts), *fixed_object_reasons(terms, problem, fixed)) if terms is not None else (
         (*covered.values(),) or (Cut(None, None, tuple(starts), "the goal avoids a place where the robot starts"),))
-    if at_start is False:
-        if reasons and all(isinstance(r, UnsolvableTask) for r in reasons):
-            return GoalCheck(None, reasons=reasons, message=f"every goal clause needs an object moved that cannot move: {reasons[0].message}")
-        return GoalCheck(None, reasons=reasons, message="every goal clause avoids a place whose interior holds the start, "
-                                                       "asks to visit a place that fixed objects cover, or needs a fixed object moved")
-    if reachable is None:
-        unreached = "asks to visit a place that no place-graph path from the start reaches without entering an avoided place"
-        either = " or needs a fixed object moved" if any(isinstance(r, UnsolvableTask) for r in reasons) else ""
-        return GoalCheck(None, reasons=reasons, message=f"every goal clause {unreached}{either}")
+    if at_start is False or reachable is None:
+        return GoalCheck(None, reasons=reasons, message=refusal(reasons))
     return GoalCheck(reachable, reasons=reasons)
