@@ -93,7 +93,7 @@ def _table(title: str, columns: list[str], body: list[list[str]]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    t = Table(title=title)
+    t = Table(title=title, min_width=len(title) + 4)  # a title wrapped mid-word to a narrow table reads badly
     for i, c in enumerate(columns):
         t.add_column(c, justify="right" if i and c in ("value", "places", "distance") else "left")
     for row in body:
