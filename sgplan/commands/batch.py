@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sgplan.errors import BatchUnsolved, InputError
-from sgplan.io import STDIO, check_input_file, check_outputs, output_target
+from sgplan.io import STDIO, check_input_file, check_outputs, long_lived, output_target
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -183,7 +183,7 @@ def run_batch(file: str, goals: str, output: str | None, workers: int, scene_inp
             # its start-up overlaps the loading of the scene, as in a single solve
             task_planner = stack.enter_context(TaskPlanner())
             task_planner.prestart()
-        defaults = scene_defaults(file, scene_inputs, options())
+        defaults = stack.enter_context(long_lived(lambda: scene_defaults(file, scene_inputs, options())))
         outcomes = _outcomes(stack, defaults, source, workers, task_planner)
         writer = LineWriter(output)
         stack.callback(writer.close)

@@ -162,11 +162,12 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
 
     from rich.console import Console
 
-    from sgplan.io import check_outputs
+    from sgplan.io import check_outputs, long_lived
     from sgplan.solve import solve
 
     check_outputs((output, png), inputs=(file,))  # a bad name is reported before the work, not after
-    problem = _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range, movable)
+    problem = click.get_current_context().with_resource(
+        long_lived(lambda: _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range, movable)))
     opts = options()
     if isinstance(opts.objects, tuple):
         missing = [o for o in opts.objects if o not in problem.suspicious]

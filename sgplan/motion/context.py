@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import TypeVar
 
 from sgplan.errors import InputError
+from sgplan.io import collector_paused
 from sgplan.motion.pieces import FreePieces
 from sgplan.motion.places import PlaceIndex
 from sgplan.problem import Robot
@@ -38,13 +39,15 @@ class SceneContext:
     @property
     def index(self) -> PlaceIndex:
         if self._index is None:
-            self._index = PlaceIndex(self.scene)
+            with collector_paused():  # lists and tuples for every place, no cycles among them
+                self._index = PlaceIndex(self.scene)
         return self._index
 
     @property
     def pieces(self) -> FreePieces:
         if self._pieces is None:
-            self._pieces = FreePieces(self.index, self.robot)
+            with collector_paused():
+                self._pieces = FreePieces(self.index, self.robot)
         return self._pieces
 
     def kept(self, key: str, build: Callable[[], T]) -> T:

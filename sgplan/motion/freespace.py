@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
+import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
@@ -145,6 +146,20 @@ def scene_obstacles(scene: SceneGraph, robot: Robot) -> list[Obstacle]:
     """Every static obstacle of the scene for this robot: objects at their positions, mesh."""
     objs = [object_obstacle(o, robot) for o in scene.objects]
     return [ob for ob in objs if ob is not None] + mesh_obstacles(scene, robot)
+
+
+def grow_all(obstacles: list[Obstacle]) -> np.ndarray:
+    """Every obstacle's `polygon`, made in vectorised buffers and kept as its cached value: the
+    same GEOS buffers as one at a time, which cost a second on kitti 160's 8,559 barrels."""
+    for kind in (False, True):
+        group = [ob for ob in obstacles if (ob.footprint is not None) is kind]
+        if not group:
+            continue
+        shapes = np.array([ob.footprint for ob in group] if kind else shapely.points([ob.xy for ob in group]), dtype=object)
+        grown = shapely.buffer(shapes, np.array([_grown(ob.radius) for ob in group]), quad_segs=QUAD_SEGS)
+        for ob, g in zip(group, grown.tolist()):
+            ob.__dict__["polygon"] = g  # where functools.cached_property keeps its value
+    return np.array([ob.polygon for ob in obstacles], dtype=object)
 
 
 def hazard_obstacles(scene: SceneGraph, hazards: Mapping[str, float], moved: Mapping[str, XY] = {}) -> list[Obstacle]:

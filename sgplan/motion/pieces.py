@@ -25,7 +25,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, scene_obstacles
+from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, grow_all, scene_obstacles
 from sgplan.motion.places import PlaceIndex, lower_bounds, search
 from sgplan.problem import Robot
 
@@ -96,8 +96,7 @@ class FreePieces:
         self.index = index
         self.scene = index.scene
         self.robot = robot
-        polys = np.array([p.polygon for p in self.scene.places], dtype=object)
-        tree = shapely.STRtree(polys)
+        polys, tree = self.scene.polygons, self.scene.place_tree
         self._nbrs = _crossable(index, polys, tree)
         self._overlapping: dict[int, tuple[int, ...]] = {}
         obstacles = scene_obstacles(self.scene, robot)
@@ -280,7 +279,7 @@ def _obstacles_per_place(obstacles: list[Obstacle], tree: shapely.STRtree, n: in
     out: list[tuple[str, ...]] = [() for _ in range(n)]
     if not obstacles:
         return out
-    k, i = tree.query(np.array([o.polygon for o in obstacles], dtype=object), predicate="intersects")
+    k, i = tree.query(grow_all(obstacles), predicate="intersects")
     for ob, place in sorted(zip(k.tolist(), i.tolist())):
         out[place] += (obstacles[ob].id,)
     return out

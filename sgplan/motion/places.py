@@ -34,14 +34,13 @@ class PlaceIndex:
     def __init__(self, scene: SceneGraph) -> None:
         self.scene = scene
         self.ids: list[str] = [p.id for p in scene.places]
-        self.pos: dict[str, int] = {pid: i for i, pid in enumerate(self.ids)}
+        self.pos: dict[str, int] = scene.place_position
         # Place.centroid one polygon at a time costs 46 ms on the city; the same GEOS call on all.
-        cs = shapely.get_coordinates(shapely.centroid(np.array([p.polygon for p in scene.places], dtype=object)))
-        self.xy: list[XY] = [(float(x), float(y)) for x, y in cs.tolist()] if len(scene.places) else []
+        cs = shapely.get_coordinates(shapely.centroid(scene.polygons))
+        self.xy: list[XY] = list(map(tuple, cs.tolist()))
         self.traversable: list[bool] = [p.traversable for p in scene.places]
         self.adj: list[list[tuple[int, float]]] = [[] for _ in self.ids]
-        pos = self.pos
-        ends = np.array([(pos[a], pos[b]) for a, b in scene.edges], dtype=np.int64).reshape(-1, 2)
+        ends = scene.edge_ends
         trav = np.asarray(self.traversable, dtype=bool)
         # The traversable edges as index pairs, lower index first (one row per scene edge).
         self.edges: np.ndarray = np.sort(ends[trav[ends].all(axis=1)], axis=1)

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from sgplan.errors import SceneError
-from sgplan.io import check_input_file, is_stdio, read_json
+from sgplan.io import check_input_file, collector_paused, is_stdio, read_json
 from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import FORMAT, scene_from_dict
 
@@ -28,7 +28,11 @@ def load_scene(path: str | Path, traversable: Collection[str] | None = None, dat
     `traversable` names the terrain classes the robot may drive on (Hydra files only; the
     native format stores the flag per place).
     """
-    path = Path(path)
+    with collector_paused():  # see collector_paused: no cycles to find in a scene being built
+        return _load_scene(Path(path), traversable, data)
+
+
+def _load_scene(path: Path, traversable: Collection[str] | None, data: Any) -> SceneGraph:
     if path.suffix == ".sparkdsg":
         check_input_file(path, SceneError)
         return _prefixed(path, lambda: _hydra_from_file(path, traversable))

@@ -10,6 +10,7 @@ import math
 from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from itertools import chain, repeat
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -24,6 +25,7 @@ if TYPE_CHECKING:
     import networkx as nx
 
 XY = tuple[float, float]
+OUTLINE_QUAD_SEGS = 16  # an object disk's outline: a 64-gon
 
 
 @dataclass(frozen=True)
@@ -84,8 +86,7 @@ class SceneObject:
         poly = self.footprint_at(xy)
         if poly is not None:
             return poly
-        r = self.radius / math.cos(math.pi / 64) + 1e-9  # circumscribes the disk (16 quad segs)
-        return Point(self.xy if xy is None else xy).buffer(r, 16)
+        return Point(self.xy if xy is None else xy).buffer(_outer_radius(self.radius), OUTLINE_QUAD_SEGS)
 
     def blocks_below(self, height: float) -> bool:
         """Whether the object reaches into the height band [0, height) above its floor."""
@@ -128,7 +129,22 @@ class SceneGraph:
 
     @cached_property
     def place_index(self) -> dict[str, Place]:
-        return {p.id: p for p in self.places}
+        return dict(zip(self.place_position, self.places))
+
+    @cached_property
+    def place_position(self) -> dict[str, int]:
+        """Each place id's position in `places` (made by the validation, kept for the indexes)."""
+        return {p.id: i for i, p in enumerate(self.places)}
+
+    @cached_property
+    def edge_ends(self) -> np.ndarray:
+        """The edges as rows of their ends' positions in `places` (read-only)."""
+        return _read_only(_edge_ends(self.edges, self.place_position))
+
+    @cached_property
+    def polygons(self) -> np.ndarray:
+        """The places' polygons as one object array (read-only), for vectorised shapely calls."""
+        return _read_only(np.array([p.polygon for p in self.places], dtype=object))
 
     @cached_property
     def object_index(self) -> dict[str, SceneObject]:
@@ -227,12 +243,13 @@ class SceneGraph:
 
     # --- geometry ------------------------------------------------------------------------
     @cached_property
-    def _tree(self) -> STRtree:
-        return STRtree([p.polygon for p in self.places])
+    def place_tree(self) -> STRtree:
+        """The STRtree of `polygons` (query results are positions in `places`)."""
+        return STRtree(self.polygons)
 
     @cached_property
     def _object_tree(self) -> STRtree:
-        return STRtree([o.outline_at() for o in self.objects])
+        return STRtree(_outlines(self.objects))
 
     @cached_property
     def max_disk_radius(self) -> float:
@@ -253,16 +270,16 @@ class SceneGraph:
 
     def places_intersecting(self, geom: BaseGeometry) -> list[Place]:
         """Places whose polygon intersects `geom` (boundary contact included)."""
-        idx = self._tree.query(geom, predicate="intersects")
+        idx = self.place_tree.query(geom, predicate="intersects")
         return [self.places[i] for i in sorted(idx)]
 
     def places_near(self, geom: BaseGeometry, distance: float) -> list[Place]:
-        idx = self._tree.query(geom, predicate="dwithin", distance=distance)
+        idx = self.place_tree.query(geom, predicate="dwithin", distance=distance)
         return [self.places[i] for i in sorted(idx)]
 
     def places_at(self, x: float, y: float) -> list[Place]:
         """Places whose closed polygon covers the point."""
-        idx = self._tree.query(Point(x, y), predicate="intersects")
+        idx = self.place_tree.query(Point(x, y), predicate="intersects")
         return [self.places[i] for i in sorted(idx)]
 
     def place_at(self, x: float, y: float) -> Place | None:
@@ -285,7 +302,7 @@ class SceneGraph:
     def bounds(self) -> tuple[float, float, float, float]:
         if not self.places:
             return (0.0, 0.0, 0.0, 0.0)
-        b = shapely.total_bounds(np.array([p.polygon for p in self.places]))
+        b = shapely.total_bounds(self.polygons)
         return (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
 
     @cached_property
@@ -310,6 +327,28 @@ class SceneGraph:
         return replace(self, mesh_obstacles=tuple(polygons))
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False  # shared by every index of the scene
+    return a
+
+
+def _outer_radius(radius: float) -> float:
+    return radius / math.cos(math.pi / (4 * OUTLINE_QUAD_SEGS)) + 1e-9  # the polygon circumscribes the disk
+
+
+def _outlines(objects: tuple[SceneObject, ...]) -> list[BaseGeometry]:
+    """`outline_at()` of every object, the disks in one vectorised buffer (the same GEOS calls
+    as one at a time, which cost half a second on kitti 160's 8,559 barrels)."""
+    out: list[BaseGeometry | None] = [o.footprint_at() for o in objects]
+    disks = [k for k, g in enumerate(out) if g is None]
+    if disks:
+        centres = shapely.points([objects[k].xy for k in disks])
+        radii = np.array([_outer_radius(objects[k].radius) for k in disks])
+        for k, g in zip(disks, shapely.buffer(centres, radii, quad_segs=OUTLINE_QUAD_SEGS).tolist()):
+            out[k] = g
+    return out  # type: ignore[return-value]
+
+
 def _duplicates(ids: Iterable[str]) -> list[str]:
     seen: set[str] = set()
     dup: list[str] = []
@@ -321,14 +360,13 @@ def _duplicates(ids: Iterable[str]) -> list[str]:
 
 
 def _validate(scene: SceneGraph) -> None:
-    all_ids = [p.id for p in scene.places] + [o.id for o in scene.objects] + [r.id for r in scene.regions]
-    dup = _duplicates(all_ids)
-    if dup:
-        raise SceneError(f"duplicate id {dup[0]!r}")
-    place_ids = {p.id for p in scene.places}
+    place_ids = scene.place_position
+    others = [o.id for o in scene.objects] + [r.id for r in scene.regions]
+    if len(place_ids) < len(scene.places) or len(set(others)) < len(others) or not place_ids.keys().isdisjoint(others):
+        raise SceneError(f"duplicate id {_duplicates([p.id for p in scene.places] + others)[0]!r}")
     region_ids = {r.id for r in scene.regions}
-    _validate_places(scene.places, region_ids)
-    _validate_edges(scene.edges, place_ids)
+    _validate_places(scene, region_ids)
+    _validate_edges(scene)
     for o in scene.objects:
         if not (o.radius >= 0 and math.isfinite(o.radius)):
             raise SceneError(f"object {o.id!r} has an invalid radius {o.radius!r}")
@@ -339,10 +377,10 @@ def _validate(scene: SceneGraph) -> None:
         _validate_extent(o)
 
 
-def _validate_places(places: tuple[Place, ...], region_ids: set[str]) -> None:
+def _validate_places(scene: SceneGraph, region_ids: set[str]) -> None:
     """The checks of `_check_place` on every place: GEOS's validity test on all polygons in one
     call (one by one it cost 0.6 s on 70,000 places), then the named error of the first bad one."""
-    polys = np.array([p.polygon for p in places], dtype=object)
+    places, polys = scene.places, scene.polygons
     ok = np.array([isinstance(g, Polygon) for g in polys.tolist()], dtype=bool)
     idx = np.flatnonzero(ok)
     ok[idx] = shapely.is_valid(polys[idx]) & ~shapely.is_empty(polys[idx])
@@ -361,7 +399,26 @@ def _check_place(p: Place, region_ids: set[str]) -> None:
         raise SceneError(f"place {p.id!r} names missing region {p.region!r}")
 
 
-def _validate_edges(edges: tuple[tuple[str, str], ...], place_ids: set[str]) -> None:
+def _validate_edges(scene: SceneGraph) -> None:
+    """The checks of `_check_edges` on all edges at once by their ends' positions (edge by edge
+    they cost 0.4 s on kitti 160's 179,564), then its named error when one of them fails."""
+    edges, place_ids = scene.edges, scene.place_position
+    if not all(type(e) is tuple and len(e) == 2 for e in edges):
+        _check_edges(edges, place_ids)
+        return
+    ends = scene.edge_ends
+    keys = np.sort(ends.min(axis=1) * (len(place_ids) + 1) + ends.max(axis=1))
+    if (ends < 0).any() or (ends[:, 0] == ends[:, 1]).any() or (keys[1:] == keys[:-1]).any():
+        _check_edges(edges, place_ids)
+
+
+def _edge_ends(edges: tuple[tuple[str, str], ...], place_ids: Mapping[str, int]) -> np.ndarray:
+    """Each edge's two ends as positions in `places` (-1: no such place), one row per edge."""
+    flat = map(place_ids.get, chain.from_iterable(edges), repeat(-1))
+    return np.fromiter(flat, dtype=np.int64, count=2 * len(edges)).reshape(-1, 2)
+
+
+def _check_edges(edges: tuple[tuple[str, str], ...], place_ids: Mapping[str, int]) -> None:
     seen_edges: set[tuple[str, str]] = set()
     for a, b in edges:
         for end in (a, b):

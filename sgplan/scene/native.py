@@ -96,7 +96,22 @@ def _places(items: Any) -> list[Place]:
     polygons = _plain_polygons(items)
     if polygons is None:  # something unusual: the vertex-by-vertex reading names it
         return [_place(p) for p in items]
-    return [_place(p, g) for p, g in zip(items, polygons)]
+    places = _plain_places(items, polygons)
+    if places is None:  # a missing id or a bad flag: the place-by-place reading names it
+        return [_place(p, g) for p, g in zip(items, polygons)]
+    return places
+
+
+def _plain_places(items: list[dict[str, Any]], polygons: list[Polygon]) -> list[Place] | None:
+    """The places field by field over all items (a call of `_place` per place cost a second on
+    kitti 160's 179,512); None when an id is missing or a flag is not a boolean."""
+    trav = [p.get("traversable", True) for p in items]
+    if not all("id" in p for p in items) or not all(type(t) is bool for t in trav):
+        return None
+    ids = [str(p["id"]) for p in items]
+    terrain = [str(p.get("terrain", "floor")) for p in items]
+    region = [None if (r := p.get("region")) is None else str(r) for p in items]
+    return list(map(Place, ids, polygons, terrain, trav, region))
 
 
 def _plain_polygons(items: Any) -> list[Polygon] | None:
@@ -164,16 +179,34 @@ def _object_dict(o: SceneObject) -> dict[str, Any]:
     return out
 
 
+def _rounded(a: np.ndarray) -> np.ndarray:
+    """`_r` of every element, bit for bit: scaled, `rint` and scaled back, the nearest float to
+    the same multiple of 1e-6 that `round` picks, unless the scaled value lies within a few ulps
+    of a half (where the scaling's own rounding could tip it): those go through `_r` itself.
+    One by one, `_r` cost 0.5 s of uhumans2's conversion."""
+    scaled = a * 1e6
+    out = np.rint(scaled) / 1e6 + 0.0  # + 0.0 turns -0.0 into 0.0, as `_r` does
+    near_half = np.abs(scaled - np.floor(scaled) - 0.5) <= 4 * np.spacing(np.abs(scaled))
+    for k in np.flatnonzero(near_half).tolist():
+        out.flat[k] = _r(a.flat[k])
+    return out
+
+
+def _exteriors(polygons: np.ndarray) -> list[list[list[float]]]:
+    """Each polygon's exterior ring without its closing vertex, every coordinate `_r`-rounded."""
+    rings = shapely.get_exterior_ring(polygons)
+    xy = _rounded(shapely.get_coordinates(rings)).tolist()
+    out, k = [], 0
+    for n in shapely.get_num_coordinates(rings).tolist():
+        out.append(xy[k:k + n - 1])
+        k += n
+    return out
+
+
 def scene_to_dict(scene: SceneGraph) -> dict[str, Any]:
     places = []
-    for p in scene.places:
-        entry: dict[str, Any] = {
-            "id": p.id,
-            "polygon": [[_r(x), _r(y)] for x, y in list(p.polygon.exterior.coords)[:-1]],
-            "terrain": p.terrain,
-            "traversable": p.traversable,
-            "region": p.region,
-        }
+    for p, ring in zip(scene.places, _exteriors(scene.polygons)):
+        entry: dict[str, Any] = {"id": p.id, "polygon": ring, "terrain": p.terrain, "traversable": p.traversable, "region": p.region}
         if p.polygon.interiors:
             entry["holes"] = [[[_r(x), _r(y)] for x, y in list(h.coords)[:-1]] for h in p.polygon.interiors]
         places.append(entry)
