@@ -1,0 +1,114 @@
+"""Loading in bulk: the batched checks and conversions of the native reader, the scene model and
+the writer give what the one-by-one code gives (the same values, the same first error named),
+and the collector is left as it was found."""
+
+from __future__ import annotations
+
+import gc
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sgplan.errors import SceneError
+from sgplan.io import collector_paused, long_lived
+from sgplan.scene.load import load_scene
+from sgplan.scene.model import Place, SceneGraph, _check_edges
+from sgplan.scene.native import _place, _r, _rounded, scene_from_dict
+
+
+def _places(n: int) -> tuple[Place, ...]:
+    return tuple(Place(f"P{i}", shapely.box(i, 0, i + 1, 1)) for i in range(n))
+
+
+def _error(fn) -> str | None:  # type: ignore[no-untyped-def]
+    try:
+        fn()
+    except SceneError as e:
+        return str(e)
+    return None
+
+
+@settings(max_examples=300, deadline=None)
+@given(n=st.integers(1, 6), data=st.data())
+def test_edges_checked_at_once_report_the_first_bad_edge_as_one_by_one(n: int, data: st.DataObject) -> None:
+    """End n is a missing place (rare, so that the other errors come first too); self loops and
+    repeated pairs (either way round) occur."""
+    end = st.integers(0, n - 1) | st.just(n) if n > 1 else st.integers(0, 1)
+    edges = data.draw(st.lists(st.tuples(end, end), max_size=10))
+    named = tuple((f"P{a}", f"P{b}") for a, b in edges)
+    places = _places(n)
+    expected = _error(lambda: _check_edges(named, {p.id: i for i, p in enumerate(places)}))
+    assert _error(lambda: SceneGraph("e", places=places, edges=named)) == expected
+
+
+def test_duplicate_ids_name_the_first_repeated_id_in_file_order() -> None:
+    doc = {"format": "sgplan-scene/1", "places": [{"id": f"P{i}", "polygon": [[i, 0], [i + 1, 0], [i + 1, 1], [i, 1]]} for i in range(4)],
+           "edges": [], "objects": [{"id": "R1", "label": "x", "position": [0.5, 0.5], "radius": 0.1}],
+           "regions": [{"id": "R1"}, {"id": "P2"}]}
+    # ids in the order places, objects, regions: the region R1 repeats an earlier id before P2 does
+    with pytest.raises(SceneError, match="duplicate id 'R1'"):
+        scene_from_dict(doc)
+
+
+@settings(max_examples=60, deadline=None)
+@given(flags=st.lists(st.sampled_from([True, False, None, "yes", 1]), min_size=1, max_size=8),
+       drop_id=st.integers(0, 9), terrain=st.sampled_from([None, "road", 7]), region=st.sampled_from([None, "R0", 3]))
+def test_places_read_in_bulk_equal_places_read_one_by_one(flags: list, drop_id: int, terrain, region) -> None:  # type: ignore[no-untyped-def]
+    """A missing id or a flag that is not a boolean falls back to the place-by-place reading,
+    so the error names the first bad place; otherwise the places are the same."""
+    items = []
+    for i, t in enumerate(flags):
+        p: dict = {"id": f"P{i}", "polygon": [[i, 0], [i + 1, 0], [i + 1, 1], [i, 1]], "region": region}
+        if t is not None:
+            p["traversable"] = t
+        if terrain is not None:
+            p["terrain"] = terrain
+        if i == drop_id:
+            del p["id"]
+        items.append(p)
+    doc = {"format": "sgplan-scene/1", "places": items, "edges": [], "regions": [{"id": "R0"}, {"id": "3"}]}
+
+    def one_by_one() -> list[Place]:
+        try:
+            return [_place(p) for p in items]
+        except KeyError as e:
+            raise SceneError(f"missing field {e.args[0]!r}") from None
+
+    expected = _error(one_by_one)
+    got = _error(lambda: scene_from_dict(doc))
+    assert got == expected
+    if expected is None:
+        assert scene_from_dict(doc).places == tuple(one_by_one())
+
+
+_FLOATS = st.floats(min_value=-1e7, max_value=1e7, allow_nan=False)
+# multiples of 1e-6 plus a half step: where rounding by scaling could go the other way
+_HALVES = st.integers(-10**13, 10**13).map(lambda k: (k + 0.5) / 1e6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(values=st.lists(st.one_of(_FLOATS, _HALVES, st.sampled_from([0.0, -0.0, -1e-9, 5e-7, -5e-7, 2.5e-6])), max_size=40))
+def test_rounding_all_coordinates_at_once_is_round_bit_for_bit(values: list[float]) -> None:
+    got = _rounded(np.array(values, dtype=float).reshape(-1, 1)).ravel().tolist()
+    assert [v.hex() for v in got] == [_r(v).hex() for v in values]  # hex tells -0.0 from 0.0
+
+
+def test_loading_leaves_the_collector_as_it_was(tmp_path: Path) -> None:
+    path = tmp_path / "s.json"
+    places = [{"id": f"P{i}", "polygon": [[i, 0], [i + 1, 0], [i + 1, 1], [i, 1]]} for i in range(3)]
+    path.write_text(json.dumps({"format": "sgplan-scene/1", "places": places, "edges": [["P0", "P1"]]}))
+    assert gc.isenabled()
+    assert len(load_scene(path).places) == 3 and gc.isenabled()
+    with collector_paused():
+        load_scene(path)
+        assert not gc.isenabled()  # a pause inside a pause does not switch it back on
+    assert gc.isenabled()
+    with long_lived(lambda: load_scene(path)) as scene:
+        assert gc.get_freeze_count() > 0 and gc.isenabled() and math.isclose(scene.traversable_area(), 3.0)
+    assert gc.get_freeze_count() == 0  # unfrozen: what the command leaves behind is collected
