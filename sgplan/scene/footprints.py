@@ -103,32 +103,50 @@ def place_polygons(
         base = list(shapely.buffer(shapely.points(xy), np.array(radius), quad_segs=QUAD_SEGS)) if n else []
         kinds["disk"] = n
 
-    # Derived regions own half of each of their edges' corridors (built in one vectorised call).
-    derived = set(missing)
+    derived = np.zeros(n, dtype=bool)
+    derived[missing] = True
     pieces: list[list[BaseGeometry]] = [[g] if g is not None else [] for g in base]
-    owners, segs, widths = [], [], []
-    for a, b in edges:
-        w = max(min(half_width[a], half_width[b]), MIN_CORRIDOR_HALF_WIDTH)
-        for i, j in ((a, b), (b, a)):
-            if i in derived and math.dist(nodes[i].xy, nodes[j].xy) > 1e-9:
-                mid = ((xy[i] + xy[j]) / 2).tolist()
-                owners.append(i)
-                segs.append([nodes[i].xy, mid])
-                widths.append(w)
-    if segs:
-        halves = shapely.buffer(shapely.linestrings(np.array(segs, dtype=float)), np.array(widths), quad_segs=QUAD_SEGS)
-        for i, h in zip(owners, halves):
-            pieces[i].append(h)
+    for i, h in _corridor_halves(nodes, xy, edges, derived, half_width):
+        pieces[i].append(h)
+    polys = _merged(nodes, pieces)
+    # Two derived ends already overlap around the midpoint; only boundary polygons can leave gaps.
+    _connect_edges(polys, [(a, b) for a, b in edges if not (derived[a] and derived[b])], half_width)
+    return polys, kinds
+
+
+def _corridor_halves(nodes: list[PlaceNode], xy: np.ndarray, edges: list[tuple[int, int]], derived: np.ndarray,
+                     half_width: list[float]) -> list[tuple[int, BaseGeometry]]:
+    """(owner, half corridor) for each end of each edge that is a derived region, edge by edge,
+    the edge's first end first: each half runs from its owner to the edge's middle. Built in one
+    vectorised buffer (arrays of the same values the edge-by-edge loop computed)."""
+    if not edges:
+        return []
+    ends = np.array(edges, dtype=np.int64)
+    owner, other = ends.reshape(-1), ends[:, ::-1].reshape(-1)  # (a, b), then (b, a), per edge
+    hw = np.array(half_width, dtype=float)
+    width = np.repeat(np.maximum(np.minimum(hw[ends[:, 0]], hw[ends[:, 1]]), MIN_CORRIDOR_HALF_WIDTH), 2)
+    apart = np.fromiter(map(math.dist, (nodes[i].xy for i in owner.tolist()), (nodes[j].xy for j in other.tolist())),
+                        dtype=float, count=len(owner)) > 1e-9
+    keep = np.flatnonzero(derived[owner] & apart)
+    own, oth = owner[keep], other[keep]
+    segs = np.stack([xy[own], (xy[own] + xy[oth]) / 2], axis=1)
+    halves = shapely.buffer(shapely.linestrings(segs), width[keep], quad_segs=QUAD_SEGS)
+    return list(zip(own.tolist(), halves.tolist()))
+
+
+def _merged(nodes: list[PlaceNode], pieces: list[list[BaseGeometry]]) -> list[Polygon]:
+    """Each place's pieces as one polygon (`_as_polygon` of their union; a union that is a plain
+    valid polygon is that polygon, checked for all at once), else the minimum disk."""
+    merged = [parts[0] if len(parts) == 1 else shapely.union_all(parts) for parts in pieces]
+    arr = np.array(merged, dtype=object)
+    plain = (shapely.get_type_id(arr) == 3) & shapely.is_valid(arr) & (shapely.area(arr) > 1e-9)
     polys: list[Polygon] = []
-    for i, parts in enumerate(pieces):
-        g = parts[0] if len(parts) == 1 else shapely.union_all(parts)
-        p = _as_polygon(g)
+    for i, (g, ok) in enumerate(zip(merged, plain.tolist())):
+        p = g if ok else _as_polygon(g)
         if p is None:  # degenerate: fall back to the minimum disk around the position
             p = Point(nodes[i].xy).buffer(MIN_PLACE_RADIUS, quad_segs=QUAD_SEGS)
         polys.append(p)
-    # Two derived ends already overlap around the midpoint; only boundary polygons can leave gaps.
-    _connect_edges(polys, [(a, b) for a, b in edges if a not in derived or b not in derived], half_width)
-    return polys, kinds
+    return polys
 
 
 def _mesh_radii(xy: np.ndarray, nbrs: list[list[int]]) -> list[float]:
