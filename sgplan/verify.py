@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from collections.abc import Set
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -35,7 +36,7 @@ from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import InputError
-from sgplan.motion.freespace import MESH_PREFIX, Obstacle, object_obstacle, scene_obstacles, too_close
+from sgplan.motion.freespace import MESH_PREFIX, Obstacle, object_obstacle, scene_obstacles, too_close, union_of_places
 from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
 from sgplan.problem import Problem, Robot
 from sgplan.scene.model import SceneGraph, SceneObject
@@ -96,6 +97,11 @@ class SceneIndex:
         self.polys = np.array([p.polygon for p in scene.places], dtype=object)
         self.trav = np.array([p.traversable for p in scene.places], dtype=bool)
         self.tree = STRtree(self.polys)
+
+    @cached_property
+    def pos(self) -> dict[str, int]:
+        """Place id -> index."""
+        return {p.id: i for i, p in enumerate(self.scene.places)}
 
     @cached_property
     def obstacles(self) -> _Static:
@@ -160,6 +166,21 @@ class _Geometry:
             if rest.is_empty:
                 return 0.0
         return float(rest.length)
+
+    def in_unions(self, segs: np.ndarray, todo: list[tuple[int, list[int]]]) -> set[int]:
+        """Of the segments `todo` (index, candidate places), those (not points) that the union of
+        their traversable candidates covers, all decided in one union and one covers call; the
+        others are measured by `outside_length`. A long segment crosses tens of places: cutting
+        them out one by one took most of a kitti 160 verification."""
+        rows = [(s, c) for s, cand in todo if segs[s].geom_type == "LineString" and len(c := [i for i in cand if self.trav[i]]) > 1]
+        if not rows:
+            return set()
+        grid = np.full((len(rows), max(len(c) for _s, c in rows)), None, dtype=object)
+        for r, (_s, c) in enumerate(rows):
+            grid[r, :len(c)] = self.polys[c]
+        idx = np.array([s for s, _c in rows])
+        ok = shapely.covers(union_of_places(grid, axis=1), segs[idx])
+        return set(idx[ok].tolist())
 
     def covered(self, geom: BaseGeometry) -> bool:
         """Is the point/area `geom` inside traversable space, up to the tolerance?"""
@@ -269,6 +290,7 @@ class _Replay:
         self.scene = problem.scene
         self.tol = tolerance
         self.R = problem.robot.radius
+        self.index = index
         self.geo = _Geometry(self.scene, tolerance, index)
         objs = self.scene.objects
         self.robot = problem.robot
@@ -333,6 +355,7 @@ class _Replay:
         inside = self.geo.trav[place_i]
         inside[inside] = shapely.covers(self.geo.polys[place_i[inside]], arr[seg_i[inside]])
         whole = set(seg_i[inside].tolist())
+        whole |= self.geo.in_unions(arr, [(s, cand.get(s, [])) for s in range(len(segs)) if s not in whole])
         for s, g in enumerate(segs):
             if s in whole:
                 continue
@@ -461,20 +484,23 @@ def _overlap(a: SceneObject, pa: XY, b: SceneObject, pb: XY, tol: float) -> bool
     return bool(ga.intersects(gb))  # an empty ga (shrunk away by the tolerance) meets nothing
 
 
-def _true_atoms(rep: _Replay) -> set[Any]:
-    from sgplan.goals import object_at, reported, safe, visited
+def _true_atoms(rep: _Replay, wanted: Set[Any]) -> set[Any]:
+    """The atoms of `wanted` (the goal's) that hold on the final state: a long route visits tens
+    of thousands of places, the goal names a few."""
+    from sgplan.goals import OBJECT_AT_PLACE, VISITED_PLACE, object_at, reported, safe
 
     st = rep.state
     scene = rep.scene
-    atoms: set[Any] = {visited(scene.places[i].id) for i in st.visited}
+    ids = {scene.places[i].id for i in st.visited}
+    atoms: set[Any] = {a for a in wanted if a.pred == VISITED_PLACE and a.args[0] in ids}
     atoms |= {safe(o) for o in st.safe}
     final = rep.final_positions()
-    if final:
-        ids = list(final)
-        pts = shapely.points(np.array([final[o] for o in ids], dtype=float))
+    if final and any(a.pred == OBJECT_AT_PLACE for a in wanted):
+        objs = list(final)
+        pts = shapely.points(np.array([final[o] for o in objs], dtype=float))
         oi, pi = rep.geo.tree.query(pts, predicate="intersects")
         for o, p in zip(oi.tolist(), pi.tolist()):
-            atoms.add(object_at(ids[o], scene.places[p].id))
+            atoms.add(object_at(objs[o], scene.places[p].id))
     if rep.reported:
         atoms.add(reported())
     return atoms
@@ -483,7 +509,7 @@ def _true_atoms(rep: _Replay) -> set[Any]:
 def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, context: SceneContext | None = None) -> Verdict:
     """Replay `plan` on the full scene of `problem`; the Verdict names the first violation.
     `context`: the scene's `SceneContext`, which keeps the verifier's `SceneIndex` across calls."""
-    from sgplan.goals import REPORTED, evaluate, read_goal
+    from sgplan.goals import REPORTED, atoms_of, evaluate, read_goal
 
     if not (isinstance(tolerance, (int, float)) and 0 <= tolerance <= MAX_TOLERANCE):  # NaN fails too
         raise InputError(f"tolerance must be a finite number in [0, {MAX_TOLERANCE:g}] m, got {tolerance!r}")
@@ -496,7 +522,7 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, contex
     # Time 0: the start place(s) whose interior holds the start; on a shared boundary, the
     # places covering it (the compiler treats the start place as visited in any case).
     at0 = set(start_visits(rep.scene, st.pos, tolerance=float(tolerance)))
-    for i in (i for i, p in enumerate(rep.scene.places) if p.id in at0):
+    for i in sorted(rep.index.pos[p] for p in at0):
         st.visited_set.add(i)
         st.visited.append(i)
 
@@ -534,7 +560,7 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, contex
 
     if rep.reported:
         notes.append(f"{REPORTED} is true: the robot reported from a home place")
-    ok = bool(evaluate(formula, _true_atoms(rep)))
+    ok = bool(evaluate(formula, _true_atoms(rep, set(atoms_of(formula)))))
     if not ok:
         goal = " ".join(problem.goal.split())
         goal = goal if len(goal) <= 120 else goal[:117] + "..."

@@ -12,7 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import box
 
-from sgplan.motion.trajectory import border_point, border_points, union_of_places
+from sgplan.motion.freespace import union_of_places
+from sgplan.motion.trajectory import border_point, border_points
 
 # A row of cells of random widths (a tiling), some split in two across (their long edge then
 # meets one neighbour's edge at a vertex that neighbour lacks: not a valid coverage), some

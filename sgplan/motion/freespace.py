@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 import shapely
+from shapely.errors import GEOSException
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -200,6 +201,25 @@ def obstacles_near(
 def union_of(obstacles: Iterable[Obstacle]) -> BaseGeometry:
     polys = [o.polygon for o in obstacles]
     return shapely.union_all(polys) if polys else Polygon()
+
+
+def union_of_places(polys: np.ndarray, axis: int | None = None) -> Any:
+    """The union of place polygons (with `axis`, of each row of a 2D array padded with None).
+    Tiling places (a kitti road's cells) form a coverage, which GEOS dissolves by matching
+    edges, 7 times faster than an overlay union; overlapping places (3D-place disks) or places
+    whose shared edges do not match vertex for vertex are refused (an exception, or an invalid
+    result or one whose area is not the sum of the parts'): then the overlay union."""
+    try:
+        geom = shapely.coverage_union_all(polys, axis=axis)
+    except GEOSException:  # "incorrectly noded": a vertex of one place inside another's edge
+        return shapely.union_all(polys, axis=axis)
+    total = np.nansum(shapely.area(polys), axis=axis)  # padding has no area (NaN)
+    bad = ~(shapely.is_valid(geom) & (np.abs(shapely.area(geom) - total) <= 1e-9 * np.maximum(total, 1.0)))
+    if axis is None:
+        return shapely.union_all(polys) if bad else geom
+    if bad.any():
+        geom[bad] = shapely.union_all(polys[bad], axis=axis)
+    return geom
 
 
 def point_free(scene: SceneGraph, robot: Robot, xy: XY, **where: Any) -> bool:

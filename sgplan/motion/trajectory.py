@@ -12,11 +12,10 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 import shapely
-from shapely.errors import GEOSException
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import FORBIDDEN_PAD
+from sgplan.motion.freespace import FORBIDDEN_PAD, union_of_places
 from sgplan.scene.model import SceneGraph
 
 XY = tuple[float, float]
@@ -32,22 +31,6 @@ def corridor_geometry(scene: SceneGraph, places: Iterable[int], forbidden: froze
         if bad:
             geom = geom.difference(shapely.union_all(shapely.buffer(np.array(bad, dtype=object), FORBIDDEN_PAD)))
     return geom
-
-
-def union_of_places(polys: np.ndarray) -> BaseGeometry:
-    """The union of place polygons. Tiling places (a kitti road's cells) form a coverage, which
-    GEOS dissolves by matching edges, 7 times faster than an overlay union; overlapping places
-    (3D-place disks) or places whose shared edges do not match vertex for vertex are refused
-    (an exception, or an invalid result or one whose area is not the sum of the parts'): then
-    the overlay union."""
-    try:
-        geom = shapely.coverage_union_all(polys)
-    except GEOSException:  # "incorrectly noded": a vertex of one place inside another's edge
-        return shapely.union_all(polys)
-    total = float(shapely.area(polys).sum())
-    if geom.is_valid and abs(geom.area - total) <= 1e-9 * max(total, 1.0):
-        return geom
-    return shapely.union_all(polys)
 
 
 def border_point(border: BaseGeometry, free: BaseGeometry | None) -> XY | None:
