@@ -126,13 +126,18 @@ def test_a_pose_without_candidates_for_a_reason_the_geometry_does_not_show_is_re
     assert not out.no_pose and not out.dead_poses
 
 
-def _nook(objects: list) -> object:
-    """West, a 6 m room, with a 1 m dead-end Nook off its east wall."""
+def _row(name: str, rooms: dict[str, tuple[float, float, float, float]], objects: list) -> object:
+    """Rectangular places (x0, y0, x1, y1), each joined to the next one."""
     from sgplan.scene.native import scene_from_dict
 
-    places = [{"id": "West", "polygon": scenes.rect(0, 0, 6, 6)}, {"id": "Nook", "polygon": scenes.rect(6, 2.5, 7, 3.5)}]
-    return scene_from_dict({"format": "sgplan-scene/1", "name": "nook", "places": places, "edges": [["West", "Nook"]],
-                            "objects": objects})
+    places = [{"id": pid, "polygon": scenes.rect(*box)} for pid, box in rooms.items()]
+    edges = [[a, b] for a, b in zip(list(rooms), list(rooms)[1:])]
+    return scene_from_dict({"format": "sgplan-scene/1", "name": name, "places": places, "edges": edges, "objects": objects})
+
+
+def _nook(objects: list) -> object:
+    """West, a 6 m room, with a 1 m dead-end Nook off its east wall."""
+    return _row("nook", {"West": (0, 0, 6, 6), "Nook": (6, 2.5, 7, 3.5)}, objects)
 
 
 def test_a_plank_longer_than_the_nook_has_no_spot_there_and_that_is_a_proof() -> None:
@@ -173,14 +178,9 @@ def test_pose_streams_leave_out_objects_no_longer_where_the_scene_has_them() -> 
 def _alley_closed_twice(movable: bool) -> Problem:
     """West - a 1.2 m alley - East. A box fills the alley at x = 8, the hazard disk of a barrel at
     x = 10.5 fills it again: each closes the way alone, so neither is what opens it alone."""
-    from sgplan.scene.native import scene_from_dict
-
-    places = [{"id": "West", "polygon": scenes.rect(0, 0, 6, 6)}, {"id": "Alley", "polygon": scenes.rect(6, 2.4, 12, 3.6)},
-              {"id": "East", "polygon": scenes.rect(12, 0, 18, 6)}]
     objects = [{"id": "Box", "position": [8.0, 3.0, 0.0], "radius": 0.3, "footprint": scenes.rect(7.7, 2.4, 8.3, 3.6)},
                {"id": "Barrel", "position": [10.5, 3.0, 0.0], "radius": 0.1}]
-    scene = scene_from_dict({"format": "sgplan-scene/1", "name": "alley2", "places": places,
-                             "edges": [["West", "Alley"], ["Alley", "East"]], "objects": objects})
+    scene = _row("alley2", {"West": (0, 0, 6, 6), "Alley": (6, 2.4, 12, 3.6), "East": (12, 0, 18, 6)}, objects)
     return Problem(scene=scene, robot=Robot(start=(3.0, 3.0, 0.0), radius=0.2), goal="(VisitedPlace East)", domain="retrieval",
                    movable=("Box",) if movable else (), suspicious={"Barrel": 1.0} if movable else {})
 
@@ -203,3 +203,37 @@ def test_the_same_way_closed_by_objects_that_cannot_be_moved_or_inspected_is_inf
     assert plan.status == "infeasible" and plan.stats["objects_added"] == []
     kinds = {r.kind: r for r in plan.explanation}
     assert "unsolvable_task" in kinds and (kinds["blocked"].source, kinds["blocked"].target) == ("West", "East")
+
+
+def test_a_box_set_aside_where_the_goal_object_must_go_is_learnt_as_a_guess_and_backjumped_over() -> None:
+    # West - a 0.3 m neck - a 1.2 m bay that only the 1 m crate fits, centred. The skeleton sets
+    # the box aside in the bay, then carries the crate there: no spot is left. Backtracking
+    # goes straight to where the box went (not over every grasp of the crate); the box's put pose
+    # in the bay is dead for the next tasks, as a guess (`sampled`: planned again with it should
+    # it prove the task unsolvable), and the reason says why.
+    from sgplan.compile import compile_problem
+    from sgplan.motion import MotionPlanner
+    from sgplan.solve.learn import no_pose_reasons
+    from sgplan.solve.refine import RefineOptions, refine
+    from sgplan.task import GroundAction
+
+    objects = [{"id": "Crate", "position": [10.0, 1.0, 0.0], "radius": 0.5, "footprint": scenes.rect(9.5, 0.5, 10.5, 1.5)},
+               {"id": "Box", "position": [13.1, 3.0, 0.0], "radius": 0.2}]
+    scene = _row("bay", {"West": (0, 0, 12, 6), "Neck": (12, 2.85, 12.5, 3.15), "Bay": (12.5, 2.4, 13.7, 3.6)}, objects)
+    p = Problem(scene=scene, robot=Robot(start=(10.0, 4.0, 0.0), radius=0.2), goal="(ObjectAtPlace Crate Bay)",
+                domain="retrieval", movable=("Crate", "Box"))
+    task = compile_problem(p, "relaxed", objects="all")
+    pose = lambda kind, obj, place=None: next(n for n, s in task.poses.items() if (s.kind, s.object, s.place) == (kind, obj, place))  # noqa: E731
+    box, crate, bay, west = (task.symbols.name(k, i) for k, i in (("object", "Box"), ("object", "Crate"), ("place", "Bay"), ("place", "West")))
+    gb, pb, gc, pc = pose("grasp", "Box"), pose("put", "Box", "Bay"), pose("grasp", "Crate"), pose("put", "Crate", "Bay")
+    skeleton = (GroundAction("moveRelaxedToGrasp", ("q0", gb, box)), GroundAction("pick", (box, gb, bay)),
+                GroundAction("moveRelaxedToPlace", (gb, pb, box, bay)), GroundAction("putDown", (box, pb, bay)),
+                GroundAction("moveRelaxedToGrasp", (pb, gc, crate)), GroundAction("pick", (crate, gc, west)),
+                GroundAction("moveRelaxedToPlace", (gc, pc, crate, bay)), GroundAction("putDown", (crate, pc, bay)))
+    out = refine(skeleton, task, p, MotionPlanner(scene, p.robot), frozenset(), RefineOptions())
+    assert out.motion is None and out.crowded and f"no free pose for {pc}" in out.reason
+    (name, cover), = out.no_pose
+    assert name == pb and cover.dead and cover.sampled and cover.objects == ("Box",)
+    assert out.motion_calls <= 3 + 3 * 3 * 2  # per grasp of the box, its 3 spots, each then one drive to the crate (39 before)
+    (why,) = no_pose_reasons(p, task, dict(out.no_pose))
+    assert (why.place, why.object) == ("Bay", "Box") and "Crate's put pose" in why.message

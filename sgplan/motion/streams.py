@@ -323,6 +323,7 @@ class PoseCover:
     objects: tuple[str, ...] = ()
     mesh: bool = False
     sampled: bool = False  # dead because every sample count failed, not by the geometry alone
+    crowded: str = ""  # dead (a guess, so `sampled`) because of where the skeleton put an object: how
 
 
 def pose_region(scene: SceneGraph, robot: Robot, kind: str, place: str | None, obj: str | None, hazard_radius: float = 0.0) -> BaseGeometry | None:
@@ -370,14 +371,16 @@ def spot_region(scene: SceneGraph, object_id: str, place_id: str, removed: froze
     return inside.difference(shapely.union_all(grown))
 
 
-def _outline_points(outline: BaseGeometry, centre: XY, most: int = 32) -> list[XY]:
+def _outline_points(outline: BaseGeometry, centre: XY, spacing: float = 0.1, most: int = 64) -> list[XY]:
     """Offsets from the centre of points on the outline's boundary: its vertices and points
-    between them, at most `most` (a subset of the outline is all a necessary test needs)."""
+    between them, `spacing` apart, at most `most` (a subset of the outline is all a necessary
+    test needs; 32 on a 6.6 m outline left an apartment sliver no spot of which was free)."""
     ring = getattr(outline, "exterior", None)
     if ring is None or ring.length <= 0:
         return []
-    pts = list(shapely.segmentize(ring, ring.length / most).coords)[:-1]
-    step = max(1, math.ceil(len(pts) / most))
+    n = min(most, max(16, math.ceil(ring.length / spacing)))
+    pts = list(shapely.segmentize(ring, ring.length / n).coords)[:-1]
+    step = max(1, math.ceil(len(pts) / n))
     return [(x - centre[0], y - centre[1]) for x, y in pts[::step]]
 
 

@@ -176,7 +176,7 @@ def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, P
         who = f"object {sym.object}" if sym.kind == "put" else "the robot"
         what = "fixed obstacles occupy it" if cover.dead else f"{', '.join(sorted(cover.blockers))} occupy it until moved or inspected"
         if cover.sampled:
-            what = "none found at the largest sample count"
+            what = cover.crowded or "none found at the largest sample count"
         others = tuple(o for o in cover.objects if o != sym.object)
         out.append(NoPose(pose_place(problem, sym), others, cover.mesh, f"no free spot for {who} ({sym.kind} pose): {what}",
                           object=sym.object if sym.kind == "put" else None))

@@ -21,6 +21,7 @@ from shapely.geometry.base import BaseGeometry
 
 from sgplan.compile import CompiledTask, PoseSymbol
 from sgplan.compile.costs import pose_anchors
+from sgplan.goals import OBJECT_AT_PLACE, atoms_of
 from sgplan.motion import (
     MotionPlanner, MotionResult, clear_of_placed, grasp_poses, inspection_poses, placed_obstacles,
     placements, sample_poses_in_place,
@@ -292,14 +293,16 @@ class _Refiner:
         return None
 
     def _later_spots(self, i: int, sym: PoseSymbol, w: _World) -> BaseGeometry | None:
-        """Where the objects the skeleton puts into the same place after step i may stand
-        (their spot regions): a spot chosen now should leave them room."""
+        """What the objects the skeleton puts down after step i may cover (their spot regions
+        grown by their outlines' reach): a spot chosen now should leave them room."""
         p, later = self.problem, []
         for act in self.skeleton[i + 1:]:
             spec = self.task.action(act.name)
             t = self.task.poses[_arg(act, spec.target)] if spec.is_move else None
-            if t is not None and t.kind == "put" and t.place == sym.place and t.object not in (None, sym.object):
-                later.append(spot_region(p.scene, t.object, sym.place, w.carried | {t.object, sym.object}))  # type: ignore[arg-type]
+            if t is not None and t.kind == "put" and t.object not in (None, sym.object):
+                obj = p.scene.object(t.object)  # type: ignore[arg-type]
+                spots = spot_region(p.scene, obj.id, t.place, w.carried | {obj.id, sym.object})  # type: ignore[arg-type]
+                later.append(spots.buffer(Point(obj.xy).hausdorff_distance(obj.outline_at())))
         return shapely.union_all(later) if later else None
 
     def _candidates(self, sym: PoseSymbol, here: XY, hazards: Mapping[str, float], w: _World, toward: XY | None, i: int) -> list[XY]:
@@ -369,8 +372,25 @@ class _Refiner:
         self.crowded |= bool(near)
         for i in range(len(stack) - 2, -1, -1):
             if not near or (stack[i].target.kind == "put" and stack[i].target.object in near):
+                if near:
+                    self._crowded_by(stack[i], move)
                 return i + 1
         return len(stack) - 1
+
+    def _crowded_by(self, put: _Move, later: _Move) -> None:
+        """A later pose found no room where the object of an earlier put stands now: that put
+        pose (or, when it is one the goal asks for, the later pose) is dead for the next tasks
+        unless a candidate still works. A guess (`sampled`), given up when it would prove the
+        task unsolvable. (The task level set a box aside in the very place the goal object had
+        to go, skeleton after skeleton; or drove back to its start over the object it had put.)"""
+        goal_puts = {a.args for a in atoms_of(self.task.goal) if a.pred == OBJECT_AT_PLACE}
+        obj, t = put.target.object, later.target
+        if (obj, put.target.place) in goal_puts:
+            q, why = _arg(later.action, self.task.action(later.action.name).target), f"{obj}, put down before, takes its room"
+        else:
+            who = f"object {t.object}'s {t.kind} pose" if t.object else f"the robot's {t.kind} pose in {t.place}"
+            q, why = _arg(put.action, self.task.action(put.action.name).target), f"it would take the room {who} needs"
+        self.no_pose.setdefault(q, PoseCover(True, objects=(obj,) if obj else (), sampled=True, crowded=why))
 
     def _near_placed(self, move: _Move) -> frozenset[str]:
         """The objects put down earlier in the skeleton that meet the target pose's region."""
@@ -387,9 +407,10 @@ class _Refiner:
         p, sym = self.problem, move.target
         own = frozenset([sym.object]) if sym.kind in ("grasp", "inspect") and sym.object else frozenset()
         if sym.kind == "put" and sym.object is not None and sym.place is not None:
-            obj, place = sym.object, sym.place
-            region: BaseGeometry | None = p.scene.place(place).polygon
-            ground = ground_for(p.scene, obj, region)
+            obj, place, held = sym.object, sym.place, p.scene.object(sym.object)
+            ground = ground_for(p.scene, obj, p.scene.place(place).polygon)
+            # What to blame: every object the outline may meet with its centre in the place.
+            region: BaseGeometry | None = p.scene.place(place).polygon.buffer(Point(held.xy).hausdorff_distance(held.outline_at()))
             free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed, ground).is_empty  # noqa: E731
         else:
             radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
