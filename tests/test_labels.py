@@ -166,6 +166,17 @@ def quantified_goals(draw):  # type: ignore[no-untyped-def]
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(quantified_goals(), st.sampled_from(["relaxed", "direct"]))
 def test_quantified_goal_and_its_expansion_by_hand_compile_to_the_same_pddl(case, encoding: str) -> None:  # type: ignore[no-untyped-def]
+    _same_pddl(case, encoding)  # the slow run draws 100 more
+
+
+@pytest.mark.slow
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(quantified_goals(), st.sampled_from(["relaxed", "direct"]))
+def test_quantified_goals_compile_as_their_expansion_many_examples(case, encoding: str) -> None:  # type: ignore[no-untyped-def]
+    _same_pddl(case, encoding)
+
+
+def _same_pddl(case, encoding: str) -> None:  # type: ignore[no-untyped-def]
     scene, text, hand, suspicious = case
     start = scene.places[0].centroid
     robot = Robot(start=(start[0], start[1], 0.0), radius=0.1)

@@ -239,15 +239,14 @@ def _related(names: Sequence[str], poses: Mapping[str, PoseSymbol], goal: Formul
     if groups is None:
         return lambda i, j: True
     named = set() if isinstance(goal, bool) else set(places_of(goal))
-    place = [poses[n].place if poses[n].kind == "place" else None for n in names]
-
-    def related(i: int, j: int) -> bool:
-        a, b = place[i], place[j]
-        if a is None or b is None or a not in named or b not in named:
-            return True
-        return any(a in g and b in g for g in groups)
-
-    return related
+    # Each goal place's terms as the bits of one int: a test per pair is one `&`, not a scan of
+    # the terms (an `exists` over the office's 560 places has 560 terms: 66 s of compile before).
+    terms: dict[str, int] = {}
+    for k, g in enumerate(groups):
+        for p in g:
+            terms[p] = terms.get(p, 0) | (1 << k)
+    mask = [terms.get(poses[n].place, 0) if poses[n].kind == "place" and poses[n].place in named else None for n in names]
+    return lambda i, j: mask[i] is None or mask[j] is None or bool(mask[i] & mask[j])  # type: ignore[operator]
 
 
 def _visit_groups(goal: Formula | bool) -> list[frozenset[str]] | None:
