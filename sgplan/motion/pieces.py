@@ -26,7 +26,7 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, grow_all, scene_obstacles
-from sgplan.motion.places import PlaceIndex, lower_bounds, search
+from sgplan.motion.places import PlaceIndex, lower_bounds, neighbour_lists, search
 from sgplan.problem import Robot
 
 XY = tuple[float, float]
@@ -289,7 +289,6 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     """Per place: the traversable places it can be crossed to, as (place, centroid distance):
     its scene edges, and other places it meets along a line or an area (not at a corner)."""
     n = len(polys)
-    nbrs = [list(index.adj[i]) for i in range(n)]
     # Boxes only: a GEOS predicate on every pair of 3D-place disks (83,000 on uhumans2) cost
     # seconds; cheap exact tests below settle most pairs first.
     a, b = (shapely.STRtree(polys) if tree is None else tree).query(polys)
@@ -304,14 +303,11 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     # skips np.unique, whose check for masked arrays imports numpy.ma (tens of milliseconds).
     new = ~np.isin(a.astype(np.int64) * n + b, known, assume_unique=True)
     a, b = a[new], b[new]
-    if len(a):
-        ok = _meeting(polys, a, b)
-        xy = index.xy
-        for i, j in zip(a[ok].tolist(), b[ok].tolist()):
-            w = math.dist(xy[i], xy[j])
-            nbrs[i].append((j, w))
-            nbrs[j].append((i, w))
-    return [tuple(v) for v in nbrs]
+    if not len(a):
+        return [tuple(v) for v in index.adj]
+    ok = _meeting(polys, a, b)
+    more = neighbour_lists(a[ok].tolist(), b[ok].tolist(), index.xy)  # after the scene edges'
+    return [tuple(e + m) for e, m in zip(index.adj, more)]
 
 
 def _meeting(polys: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.errors import SceneError
-from sgplan.scene.model import SceneGraph
+from sgplan.scene.model import SceneGraph, lists_by
 
 XY = tuple[float, float]
 Edge = tuple[int, int]  # (lower index, higher index)
@@ -26,6 +26,14 @@ Edge = tuple[int, int]  # (lower index, higher index)
 
 def edge_key(a: int, b: int) -> Edge:
     return (a, b) if a < b else (b, a)
+
+
+def neighbour_lists(a: list[int], b: list[int], xy: list[XY]) -> list[list[tuple[int, float]]]:
+    """Per place, (other end, centroid distance) of each pair (a[k], b[k]) it is in, in pair
+    order, a's entry first; `math.dist`, what the searches' straight-line bounds compute."""
+    d = list(map(math.dist, map(xy.__getitem__, a), map(xy.__getitem__, b)))
+    owner = np.array([a, b], dtype=np.int64).T.reshape(-1)  # a, b, per pair
+    return lists_by(owner, [x for pair in zip(zip(b, d), zip(a, d)) for x in pair], len(xy))
 
 
 class PlaceIndex:
@@ -39,16 +47,11 @@ class PlaceIndex:
         cs = shapely.get_coordinates(shapely.centroid(scene.polygons))
         self.xy: list[XY] = list(map(tuple, cs.tolist()))
         self.traversable: list[bool] = [p.traversable for p in scene.places]
-        self.adj: list[list[tuple[int, float]]] = [[] for _ in self.ids]
         ends = scene.edge_ends
         trav = np.asarray(self.traversable, dtype=bool)
         # The traversable edges as index pairs, lower index first (one row per scene edge).
         self.edges: np.ndarray = np.sort(ends[trav[ends].all(axis=1)], axis=1)
-        xy = self.xy
-        for a, b in self.edges.tolist():
-            d = math.dist(xy[a], xy[b])  # what the searches' straight-line bounds compute
-            self.adj[a].append((b, d))
-            self.adj[b].append((a, d))
+        self.adj: list[list[tuple[int, float]]] = neighbour_lists(self.edges[:, 0].tolist(), self.edges[:, 1].tolist(), self.xy)
         self._borders: dict[Edge, BaseGeometry] = {}
 
     def index(self, place_id: str) -> int:

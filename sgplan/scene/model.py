@@ -11,7 +11,7 @@ from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from itertools import chain, repeat
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 import shapely
@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     import networkx as nx
 
 XY = tuple[float, float]
+T = TypeVar("T")
 OUTLINE_QUAD_SEGS = 16  # an object disk's outline: a 64-gon
 
 
@@ -199,15 +200,11 @@ class SceneGraph:
         """Each place's position in `places`, and per position its traversable neighbours'
         positions: the steps `reachable` may take, as integers because a breadth-first search
         over a city of ~18,000 places is several times faster on lists than on id strings."""
-        pos = {p.id: i for i, p in enumerate(self.places)}
-        out: list[list[int]] = [[] for _ in self.places]
-        for a, b in self.edges:
-            i, j = pos[a], pos[b]
-            if self.places[j].traversable:
-                out[i].append(j)
-            if self.places[i].traversable:
-                out[j].append(i)
-        return pos, out
+        trav = np.array([p.traversable for p in self.places], dtype=bool)
+        ends = self.edge_ends
+        owner, other = ends.reshape(-1), ends[:, ::-1].reshape(-1)  # i -> j, then j -> i, per edge
+        keep = trav[other]
+        return self.place_position, lists_by(owner[keep], other[keep].tolist(), len(self.places))
 
     def reachable(self, start: str, *, avoid: Collection[str] = frozenset(), until: Collection[str] | None = None) -> list[str]:
         """Places the robot can reach from `start` through traversable places not in `avoid`,
@@ -325,6 +322,15 @@ class SceneGraph:
     def with_mesh_obstacles(self, polygons: Iterable[Polygon]) -> SceneGraph:
         """The same scene with these fixed obstacles (replacing any it had)."""
         return replace(self, mesh_obstacles=tuple(polygons))
+
+
+def lists_by(owner: np.ndarray, items: list[T], n: int) -> list[list[T]]:
+    """For each of n owners, the items it owns (owner[k] owns items[k]), in their order: the
+    adjacency lists of 180,000 places built edge by edge in Python cost half a second."""
+    order = np.argsort(owner, kind="stable")
+    ends = np.cumsum(np.bincount(owner, minlength=n)).tolist()
+    flat = [items[k] for k in order.tolist()]
+    return [flat[s:e] for s, e in zip([0, *ends[:-1]], ends)]
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-from itertools import chain
+import operator
+from itertools import chain, repeat
 from pathlib import Path
 from typing import Any
 
@@ -106,7 +107,7 @@ def _plain_places(items: list[dict[str, Any]], polygons: list[Polygon]) -> list[
     """The places field by field over all items (a call of `_place` per place cost a second on
     kitti 160's 179,512); None when an id is missing or a flag is not a boolean."""
     trav = [p.get("traversable", True) for p in items]
-    if not all("id" in p for p in items) or not all(type(t) is bool for t in trav):
+    if not all(map(operator.contains, items, repeat("id"))) or set(map(type, trav)) - {bool}:
         return None
     ids = [str(p["id"]) for p in items]
     terrain = [str(p.get("terrain", "floor")) for p in items]
@@ -118,10 +119,11 @@ def _plain_polygons(items: Any) -> list[Polygon] | None:
     """The polygons of places without holes whose vertices are all [x, y] pairs of numbers in
     range, built in one vectorised call (per-vertex checks in Python cost 1 s on uhumans2's
     199k vertices); None when any place is not like that."""
-    if type(items) is not list or not all(type(p) is dict and "holes" not in p for p in items):
+    # The checks map C functions over the items: generator expressions cost 0.3 s on kitti 160.
+    if type(items) is not list or set(map(type, items)) - {dict} or any(map(operator.contains, items, repeat("holes"))):
         return None
     rings = [p.get("polygon") for p in items]
-    if not all(type(r) is list and len(r) >= 3 for r in rings):
+    if set(map(type, rings)) - {list} or min(map(len, rings), default=3) < 3:
         return None
     verts = list(chain.from_iterable(rings))
     if set(map(type, verts)) != {list} or set(map(len, verts)) != {2}:
