@@ -94,9 +94,9 @@ class SceneIndex:
 
     def __init__(self, scene: SceneGraph, robot: Robot | None) -> None:
         self.scene, self.robot = scene, robot
-        self.polys = np.array([p.polygon for p in scene.places], dtype=object)
+        self.polys = scene.polygons  # the scene's own array and tree: built once per scene
         self.trav = np.array([p.traversable for p in scene.places], dtype=bool)
-        self.tree = STRtree(self.polys)
+        self.tree = scene.place_tree
 
     @cached_property
     def pos(self) -> dict[str, int]:

@@ -138,17 +138,26 @@ def _plain_polygons(items: Any) -> list[Polygon] | None:
     return shapely.polygons(shapely.linearrings(xy, indices=np.repeat(np.arange(len(rings)), counts))).tolist()
 
 
+def _edges(items: Any) -> list[tuple[str, str]]:
+    """The edges as pairs of id strings; a list of two-item lists (what files hold) is read
+    without a Python step per edge (0.2 s on kitti 160's 179,564), anything else edge by edge."""
+    if type(items) is list and not set(map(type, items)) - {list} and set(map(len, items)) <= {2}:
+        return list(zip(map(str, map(operator.itemgetter(0), items)), map(str, map(operator.itemgetter(1), items))))
+    edges = []
+    for e in items:
+        if not isinstance(e, (list, tuple)) or len(e) != 2:
+            raise SceneError(f"edge {e!r}: expected a pair of place ids")
+        edges.append((str(e[0]), str(e[1])))
+    return edges
+
+
 def scene_from_dict(data: dict[str, Any]) -> SceneGraph:
     """Build a SceneGraph from parsed `sgplan-scene/1` JSON; raises SceneError on bad content."""
     if data.get("format") != FORMAT:
         raise SceneError(f"not a {FORMAT} document (format={data.get('format')!r})")
     try:
         places = _places(data.get("places", []))
-        edges = []
-        for e in data.get("edges", []):
-            if not isinstance(e, (list, tuple)) or len(e) != 2:
-                raise SceneError(f"edge {e!r}: expected a pair of place ids")
-            edges.append((str(e[0]), str(e[1])))
+        edges = _edges(data.get("edges", []))
         objects = [_object(o) for o in data.get("objects", [])]
         regions = [Region(id=str(r["id"]), label=str(r.get("label", ""))) for r in data.get("regions", [])]
     except KeyError as e:
