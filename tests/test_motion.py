@@ -8,7 +8,7 @@ import random
 import networkx as nx
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
@@ -340,7 +340,8 @@ def test_unknown_state_space_is_an_input_error():
 @given(st.data())
 def test_place_search_lower_bounds_are_consistent_and_exact_between_the_ends(data) -> None:  # type: ignore[no-untyped-def]
     """The A* heuristic of the piece search: never above the true cost to the seeds, consistent
-    on every edge (so A* stays optimal), and exact at the sources it was asked for."""
+    on every edge (so A* stays optimal), and exact at the sources it was asked for, with a
+    shortest path from each of them."""
     from sgplan.motion.places import lower_bounds
 
     n = data.draw(st.integers(2, 14))
@@ -369,3 +370,40 @@ def test_place_search_lower_bounds_are_consistent_and_exact_between_the_ends(dat
             assert bound(u) <= w + bound(v) + 1e-9 and bound(v) <= w + bound(u) + 1e-9
     for s in sources:
         assert bound(s) == pytest.approx(true.get(s, math.inf))
+        # The settled shortest path (the piece search's shortcut on uncut routes) has that cost.
+        walk = bound.path(s)
+        if walk is not None:
+            assert walk[-1] in seeds and not set(walk) & banned
+            cost = seeds[walk[-1]] + sum(g.edges[a, b]["weight"] for a, b in zip(walk, walk[1:]))
+            assert cost == pytest.approx(true[s])
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.integers(0, 6).map(float).map(lambda x: 10 * x), st.floats(0, 40), st.floats(1, 6)), max_size=8),
+       st.tuples(st.floats(1, 59), st.floats(1, 39)), st.tuples(st.floats(1, 59), st.floats(1, 39)))
+@example([(10.0, 5.0, 6.0)], (3.0, 5.0), (17.0, 5.0))  # the direct crossing closed: a detour
+def test_the_settled_place_path_is_as_cheap_as_the_piece_search(objs, start, goal) -> None:  # type: ignore[no-untyped-def]
+    """The piece chain taken straight from the lower bounds' shortest place path (each place one
+    piece, linked to the next) costs what the full piece search finds. Objects sit on the
+    borders between columns, where they close crossings and cut places in two."""
+    scene = grid_scene(6, 4, objects={f"O{k}": o for k, o in enumerate(objs)})
+    fp = MotionPlanner(scene, ROBOT).pieces
+    cuts = fp.cuts((), frozenset(), frozenset())
+    pos = fp.index.pos
+    src = fp.ends(start, [pos[p.id] for p in scene.places_at(*start)], cuts)
+    dst = fp.ends(goal, [pos[p.id] for p in scene.places_at(*goal)], cuts)
+    xy = fp.index.xy
+
+    def cost(chain):  # type: ignore[no-untyped-def]
+        if chain is None:
+            return None
+        steps = sum(math.dist(xy[a[0]], xy[b[0]]) for a, b in zip(chain, chain[1:]))
+        return src[chain[0]] + steps + dst[chain[-1]]
+
+    fast = fp.chain(src, dst, goal, cuts, set())
+    # Excluding a piece nobody uses turns the shortcut off: the plain piece search.
+    slow = fp.chain(src, dst, goal, cuts, set(), frozenset({(-1, 0)}))
+    assert (fast is None) == (slow is None)
+    if fast is not None:
+        assert cost(fast) == pytest.approx(cost(slow))
+        assert all(b in {v for v, _w, _via in fp.links(a, cuts, set())} for a, b in zip(fast, fast[1:]))

@@ -26,7 +26,7 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, grow_all, scene_obstacles
-from sgplan.motion.places import PlaceIndex, lower_bounds, neighbour_lists, search
+from sgplan.motion.places import LowerBounds, PlaceIndex, lower_bounds, neighbour_lists, search
 from sgplan.problem import Robot
 
 XY = tuple[float, float]
@@ -242,21 +242,42 @@ class FreePieces:
                     yield v, w
 
         src = {n: c for n, c in sources.items() if n not in excluded}
-        return search(src, targets, self._estimate(src, targets, goal, banned), expand)
+        seeds: dict[int, float] = {}
+        for (i, _k), c in targets.items():
+            seeds[i] = min(c, seeds.get(i, math.inf))
+        bound = lower_bounds(seeds, self._nbrs, self.index.xy_array, banned, {i for i, _k in src})
+        if not excluded and (walk := self._settled_chain(src, targets, seeds, bound, cuts)) is not None:
+            return walk
+        return search(src, targets, self._estimate(bound, goal), expand)
 
-    def _estimate(self, sources: dict[Node, float], targets: dict[Node, float], goal: XY, banned: set[int]) -> Callable[[Node], float]:
+    def _estimate(self, bound: LowerBounds, goal: XY) -> Callable[[Node], float]:
         """A* heuristic: a lower bound on the cost to a target over the uncut places, exact on
         the places between the sources and the targets; cuts only remove links, so it never
         overestimates. It keeps the search on the best corridor, where the straight distance let
         it sweep every place of the box between a city's start and goal, cutting each."""
-        seeds: dict[int, float] = {}
-        for (i, _k), c in targets.items():
-            seeds[i] = min(c, seeds.get(i, math.inf))
         xy = self.index.xy
-        bound = lower_bounds(seeds, self._nbrs, xy, banned, {i for i, _k in sources})
         gx, gy = goal
         # The straight distance to the goal is a lower bound too; the larger of two is tighter.
         return lambda u: max(bound(u[0]), math.hypot(xy[u[0]][0] - gx, xy[u[0]][1] - gy))
+
+    def _settled_chain(self, sources: dict[Node, float], targets: dict[Node, float], seeds: dict[int, float],
+                       bound: LowerBounds, cuts: Cuts) -> list[Node] | None:
+        """The bounds' own shortest place path from the best source, when each of its places is
+        one piece linked to the next: no piece chain is cheaper (cuts only remove links), so the
+        piece search (a Python A* over the 24,000 places of a long kitti route) is not needed."""
+        if not sources:
+            return None
+        (i, k), _c = min(sources.items(), key=lambda nc: nc[1] + bound(nc[0][0]))
+        walk = bound.path(i) if k == 0 else None
+        if walk is None or targets.get((walk[-1], 0)) != seeds[walk[-1]]:
+            return None
+        if any(self._cut(p, cuts) and len(self.pieces(p, cuts)) != 1 for p in walk):
+            return None
+        for a, b in zip(walk, walk[1:]):
+            if self._cut(a, cuts) or self._cut(b, cuts):
+                if (0, 0) not in {(x, y) for x, y, _via in self._edge_links(min(a, b), max(a, b), cuts)}:
+                    return None
+        return [(p, 0) for p in walk]
 
     def uncut(self, i: int, j: int, cuts: Cuts) -> bool:
         """Whether nothing cuts places i and j: their whole border is free."""

@@ -46,6 +46,7 @@ class PlaceIndex:
         # Place.centroid one polygon at a time costs 46 ms on the city; the same GEOS call on all.
         cs = shapely.get_coordinates(shapely.centroid(scene.polygons))
         self.xy: list[XY] = list(map(tuple, cs.tolist()))
+        self.xy_array: np.ndarray = cs.reshape(-1, 2)  # the same centroids, for array operations
         self.traversable: list[bool] = [p.traversable for p in scene.places]
         ends = scene.edge_ends
         trav = np.asarray(self.traversable, dtype=bool)
@@ -155,13 +156,32 @@ def search(
     return None
 
 
+class LowerBounds:
+    """`lower_bounds`' answer: called with a node, its bound; `path` from a settled node."""
+
+    def __init__(self, dist: dict[int, float], parent: dict[int, int], bound: Callable[[int], float]) -> None:
+        self.dist, self.parent, self._bound = dist, parent, bound
+
+    def __call__(self, v: int) -> float:
+        return self._bound(v)
+
+    def path(self, v: int) -> list[int] | None:
+        """A shortest path from settled node v to a seed (None if v was not settled)."""
+        if v not in self.dist:
+            return None
+        out = [v]
+        while (up := self.parent.get(out[-1])) is not None:
+            out.append(up)
+        return out
+
+
 def lower_bounds(
     seeds: Mapping[int, float],
     nbrs: Sequence[Iterable[tuple[int, float]]],
-    xy: Sequence[XY],
+    xy: Sequence[XY] | np.ndarray,
     banned: AbstractSet[int],
     sources: Iterable[int],
-) -> Callable[[int], float]:
+) -> LowerBounds:
     """Lower bounds on each node's distance to the seeds (initial costs) in an undirected graph
     whose edges are at least as long as the straight line between their nodes' `xy`.
 
@@ -170,12 +190,14 @@ def lower_bounds(
     `F - e(v)`, where F is the smallest open estimate and e(v) the straight distance to the
     nearest source. Consistent, so an A* towards the seeds that uses it stays optimal."""
     todo = set(sources) - set(banned)
-    e = _nearest(xy, [xy[s] for s in todo])
+    e = _nearest(xy, [tuple(xy[s]) for s in todo])
     dist: dict[int, float] = {}
-    heap = [(c + e(s), c, s) for s, c in seeds.items() if s not in banned]
+    heap = [(c + e[s], c, s) for s, c in seeds.items() if s not in banned]
     heapq.heapify(heap)
     pop, push = heapq.heappop, heapq.heappush
-    best: dict[int, float] = {}  # pushed distances: overlapping places have ~50 neighbours each
+    # pushed distances (overlapping places have ~50 neighbours each), seeds at their own cost
+    best: dict[int, float] = {s: c for _f, c, s in heap}
+    parent: dict[int, int] = {}  # a seed has none unless another seed reaches it cheaper
     while heap and todo:
         _f, d, u = pop(heap)
         if u in dist:
@@ -185,32 +207,25 @@ def lower_bounds(
         for v, w in nbrs[u]:
             if v not in dist and v not in banned and d + w < best.get(v, math.inf):
                 best[v] = d + w
-                push(heap, (d + w + e(v), d + w, v))
+                parent[v] = u
+                push(heap, (d + w + e[v], d + w, v))
     if todo or not heap:  # the sources are cut off from the seeds: so is every unsettled node
-        return lambda v: dist.get(v, math.inf)
+        return LowerBounds(dist, parent, lambda v: dist.get(v, math.inf))
     open_f = heap[0][0]
-    return lambda v: dist[v] if v in dist else open_f - e(v)
+    return LowerBounds(dist, parent, lambda v: dist[v] if v in dist else open_f - e[v])
 
 
-def _nearest(xy: Sequence[XY], points: list[XY]) -> Callable[[int], float]:
-    """Straight distance from node v's `xy` to the nearest of `points` (0 without points)."""
-    if len(points) == 1:
-        (px, py), = points
-        return lambda v: math.hypot(xy[v][0] - px, xy[v][1] - py)
+def _nearest(xy: Sequence[XY] | np.ndarray, points: list[XY]) -> list[float]:
+    """Straight distance from each node's `xy` to the nearest of `points` (0 without points),
+    for all nodes in one array operation: a long kitti route's bounds push 136,000 nodes, and
+    a Python call per push cost more than the search's own work."""
+    arr = np.asarray(xy, dtype=float).reshape(-1, 2)
     if not points:
-        return lambda v: 0.0
-    # Each node is pushed once per neighbour (about 50 of them among uhumans2's overlapping
-    # disks): compute its minimum over the points once.
-    memo: dict[int, float] = {}
-
-    def nearest(v: int) -> float:
-        d = memo.get(v)
-        if d is None:
-            x, y = xy[v]
-            d = memo[v] = min(math.hypot(x - px, y - py) for px, py in points)
-        return d
-
-    return nearest
+        return [0.0] * len(arr)
+    d = np.full(len(arr), np.inf)
+    for px, py in points:
+        d = np.minimum(d, np.hypot(arr[:, 0] - px, arr[:, 1] - py))
+    return d.tolist()
 
 
 def _unwind(parent: Mapping[N, N | None], last: N) -> list[N]:
