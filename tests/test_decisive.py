@@ -156,8 +156,9 @@ def test_a_plank_longer_than_the_nook_has_no_spot_there_and_that_is_a_proof() ->
     from sgplan.motion.streams import spot_region
 
     square = {"id": "Plank", "position": [2.0, 3.0, 0.0], "radius": 0.2, "footprint": scenes.rect(1.8, 2.8, 2.2, 3.2)}
-    assert not spot_region(_nook([square]), "Plank", "Nook", frozenset({"Plank"})).is_empty  # type: ignore[arg-type]
-    assert spot_region(p.scene, "Plank", "Nook", frozenset({"Plank"})).is_empty
+    assert not spot_region(_nook([square]), "Plank", "Nook", frozenset({"Plank"}), boundary=True).is_empty  # type: ignore[arg-type]
+    assert spot_region(p.scene, "Plank", "Nook", frozenset({"Plank"}), boundary=True).is_empty
+    assert not spot_region(p.scene, "Plank", "Nook", frozenset({"Plank"})).is_empty  # the disk alone fits
 
 
 def test_pose_streams_leave_out_objects_no_longer_where_the_scene_has_them() -> None:

@@ -346,20 +346,23 @@ def _on_ground(scene: SceneGraph, area: BaseGeometry) -> BaseGeometry:
     return area.intersection(shapely.union_all(ground)) if ground else Polygon()
 
 
-def spot_region(scene: SceneGraph, object_id: str, place_id: str, removed: frozenset[str], ground: BaseGeometry | None = None) -> BaseGeometry:
+def spot_region(scene: SceneGraph, object_id: str, place_id: str, removed: frozenset[str], ground: BaseGeometry | None = None,
+                boundary: bool = False) -> BaseGeometry:
     """Centres in the place where `object_id` might be put with the objects other than `removed`
-    where they stand. Two parts of the object's outline must lie in traversable space (`ground`)
-    and off every other object wherever it is put: the disk of its inscribed radius around its
-    centre, and points along its boundary (`_outline_points`), so a spot where either part fails
-    surely fails: an empty region proves that no spot is free. (The disk alone left slivers of
-    "maybe" for long objects whose ends stick out: the sampler then spent its retries on them.)"""
+    where they stand. Parts of the object's outline must lie in traversable space (`ground`) and
+    off every other object wherever it is put: the disk of its inscribed radius around its centre
+    and, with `boundary`, points along its boundary (`_outline_points`), so a spot where a part
+    fails surely fails: an empty region proves that no spot is free. (The disk alone left slivers
+    of "maybe" for long objects whose ends stick out, on which the sampler spent its retries; the
+    boundary points cost three times the disk's 7 ms, so sampling, which tests each spot exactly
+    anyway, does without them.)"""
     obj = scene.object(object_id)
     poly = scene.place(place_id).polygon
     ground = ground_for(scene, object_id, poly) if ground is None else ground
     outline = obj.outline_at()
     inscribed = max(0.0, outline.exterior.distance(_pt(obj.xy))) if outline.contains(_pt(obj.xy)) else 0.0
     inside = poly.intersection(ground.buffer(-inscribed)) if inscribed > 0 else poly
-    offsets = _outline_points(outline, obj.xy) if obj.footprint is not None else []  # a disk is its inscribed disk
+    offsets = _outline_points(outline, obj.xy) if boundary and obj.footprint is not None else []  # a disk is its inscribed disk
     for dx, dy in offsets:
         inside = inside.intersection(affinity.translate(ground, -dx, -dy))
     extent = max([inscribed, *(math.hypot(dx, dy) for dx, dy in offsets)])

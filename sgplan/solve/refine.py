@@ -411,7 +411,7 @@ class _Refiner:
             ground = ground_for(p.scene, obj, p.scene.place(place).polygon)
             # What to blame: every object the outline may meet with its centre in the place.
             region: BaseGeometry | None = p.scene.place(place).polygon.buffer(Point(held.xy).hausdorff_distance(held.outline_at()))
-            free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed, ground).is_empty  # noqa: E731
+            free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed, ground, boundary=True).is_empty  # noqa: E731
         else:
             radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
             region = pose_region(p.scene, p.robot, sym.kind, sym.place, sym.object, radius)
