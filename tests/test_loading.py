@@ -112,3 +112,32 @@ def test_loading_leaves_the_collector_as_it_was(tmp_path: Path) -> None:
     with long_lived(lambda: load_scene(path)) as scene:
         assert gc.get_freeze_count() > 0 and gc.isenabled() and math.isclose(scene.traversable_area(), 3.0)
     assert gc.get_freeze_count() == 0  # unfrozen: what the command leaves behind is collected
+
+
+_DISKS = st.lists(st.tuples(st.integers(0, 12), st.integers(0, 12), st.integers(2, 9), st.integers(0, 3)), min_size=2, max_size=9)
+
+
+@settings(max_examples=150, deadline=None)
+@given(disks=_DISKS)
+def test_which_places_meet_is_the_overlay_definition(disks: list[tuple[int, int, int, int]]) -> None:
+    """The piece graph's cheap tests (inner disks, a vertex inside the other polygon) before the
+    GEOS predicates: crossable exactly when the common part is an area or a line (`_crossable`'s
+    definition), on disks with a corridor stub (as converted 3D places), squares and spikes."""
+    from sgplan.motion.pieces import MIN_LENGTH, _crossable
+    from sgplan.motion.places import PlaceIndex
+
+    polys = []
+    for x, y, r, stub in disks:
+        disk = shapely.Point(x, y).buffer(r / 4, quad_segs=8)
+        if stub == 3:  # a spike whose tip may touch a square's side: a point, no crossing
+            polys.append(shapely.Polygon([(x, y), (x + r / 4, y - 1), (x + r / 4, y + 1)]))
+        elif stub:
+            polys.append(disk.union(shapely.LineString([(x, y), (x + stub, y + 1)]).buffer(0.3)))
+        else:
+            polys.append(shapely.box(x, y, x + r / 4, y + r / 4))
+    scene = SceneGraph("m", places=tuple(Place(f"P{i}", g) for i, g in enumerate(polys)), edges=())
+    index = PlaceIndex(scene)
+    got = [{j for j, _w in nb} for nb in _crossable(index, scene.polygons)]
+    want = [{j for j in range(len(polys)) if j != i and ((g := polys[i].intersection(polys[j])).area > 0 or g.length > MIN_LENGTH)}
+            for i in range(len(polys))]
+    assert got == want

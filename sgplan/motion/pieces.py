@@ -32,6 +32,7 @@ from sgplan.problem import Robot
 XY = tuple[float, float]
 Node = tuple[int, int]  # (place index, piece number)
 TOUCH = 1e-7  # metres: a border point this close to a piece belongs to it (rounding of cuts)
+VERTEX_TRIES = 8  # vertices per polygon tried inside the other (_vertex_inside)
 MIN_LENGTH = 1e-9  # a free border piece shorter than this (and without area) is no crossing
 
 
@@ -352,6 +353,8 @@ def _meeting_slowly(polys: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.
     ok = shapely.contains_properly(polys[a], centre[b]) | shapely.contains_properly(polys[b], centre[a])
     rest = np.flatnonzero(~ok)
     rest = rest[shapely.intersects(polys[a[rest]], polys[b[rest]])]
+    ok[rest] = _vertex_inside(polys, a[rest], b[rest], centre)
+    rest = rest[~ok[rest]]
     ok[rest] = shapely.relate_pattern(polys[a[rest]], polys[b[rest]], "T********")
     # Interiors apart: only the pairs that merely touch need the (costly) overlay.
     touch = rest[~ok[rest]]
@@ -359,6 +362,26 @@ def _meeting_slowly(polys: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.
         ok[touch] = shapely.length(shapely.intersection(polys[a[touch]], polys[b[touch]])) > MIN_LENGTH
     shapely.destroy_prepared(used)
     return ok
+
+
+def _vertex_inside(polys: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """Whether a vertex of polygon a[k] lies strictly inside b[k] or one of b[k]'s inside a[k]:
+    then the interiors meet (around a boundary point lie interior points of its own polygon).
+    The vertex tried is, of 8 spread along the rings, the nearest to the other polygon's inner
+    point: it settles 9 in 10 of uhumans2's overlapping pairs, a prepared point test each where
+    relate_pattern took 30 microseconds a pair."""
+    used = np.union1d(a, b)
+    coords, owner = shapely.get_coordinates(polys[used], return_index=True)
+    counts = np.bincount(owner, minlength=len(used))
+    spread = coords[(np.cumsum(counts) - counts)[:, None] + np.arange(VERTEX_TRIES) * (counts[:, None] - 1) // VERTEX_TRIES]
+    inner = shapely.get_coordinates(centre)
+
+    def tried(own: np.ndarray, other: np.ndarray) -> np.ndarray:
+        v = spread[np.searchsorted(used, own)]
+        k = ((v - inner[other][:, None, :]) ** 2).sum(axis=2).argmin(axis=1)
+        return shapely.points(v[np.arange(len(own)), k])
+
+    return shapely.contains_properly(polys[b], tried(a, b)) | shapely.contains_properly(polys[a], tried(b, a))
 
 
 def _inner_disks(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
