@@ -213,7 +213,8 @@ class _Geometry:
         m = shapely.relate_pattern(deep, segs[seg_i], "T********")
         seg_i, place_i, deep = seg_i[m], place_i[m], deep[m]
         inter = shapely.intersection(segs[seg_i], deep)
-        starts = shapely.points(np.array([g.coords[0] for g in segs.tolist()], dtype=float).reshape(-1, 2))
+        coords, owner = shapely.get_coordinates(segs, return_index=True)
+        starts = shapely.points(coords[np.searchsorted(owner, np.arange(len(segs)))])  # first vertices
         d = np.where(shapely.is_empty(inter), 0.0, shapely.distance(starts[seg_i], inter))
         return seg_i, place_i, d
 
@@ -255,11 +256,14 @@ def visited_places(scene: SceneGraph, path: Sequence[XY], *, tolerance: float = 
     return [scene.places[i].id for i in _visit_order(geo, _segments(path), set())]
 
 
-def _visit_order(geo: _Geometry, segs: list[BaseGeometry], already: set[int]) -> list[int]:
+def _visit_order(geo: _Geometry, segs: list[BaseGeometry], already: set[int],
+                 near: tuple[np.ndarray, np.ndarray] | None = None) -> list[int]:
+    """The places the segments enter, in order of first entry; `near`: the (segment, place)
+    pairs of the places' tree query on these segments, if already made."""
     if not segs:
         return []
     arr = np.array(segs, dtype=object)
-    seg_i, place_i = geo.tree.query(arr, predicate="intersects")
+    seg_i, place_i = geo.tree.query(arr, predicate="intersects") if near is None else near
     fresh = ~np.isin(place_i, np.fromiter(already, dtype=np.int64, count=len(already)))
     seg_i, place_i, d = geo.entries(arr, seg_i[fresh], place_i[fresh])
     order: list[int] = []
@@ -343,8 +347,9 @@ class _Replay:
                     hits[s] = (oid, float(d[s]), hz)
         return hits
 
-    def _check_free(self, step: int, segs: list[BaseGeometry], what: str) -> None:
-        """Raise at the first segment (lowest index) that leaves free space."""
+    def _check_free(self, step: int, segs: list[BaseGeometry], what: str) -> tuple[np.ndarray, np.ndarray]:
+        """Raise at the first segment (lowest index) that leaves free space; else return the
+        (segment, place) pairs of the places' tree query (the visits need them too)."""
         arr = np.array(segs, dtype=object)
         seg_i, place_i = self.geo.tree.query(arr, predicate="intersects")
         cand: dict[int, list[int]] = {}
@@ -377,6 +382,7 @@ class _Replay:
                 (ax, ay), (bx, by) = g.coords
                 where = f"segment {s} {_fmt((ax, ay))}->{_fmt((bx, by))}"
             raise _Violation(step, f"step {step} ({what}): {where} {problems[s]}")
+        return seg_i, place_i
 
     # --- steps ---------------------------------------------------------------------------
     def follow(self, step: int, m: FollowPath) -> None:
@@ -388,8 +394,8 @@ class _Replay:
             if not all(math.isfinite(c) for c in v):
                 raise _Violation(step, f"step {step} (FollowPath): non-finite vertex {v!r}")
         segs = _segments(m.path)
-        self._check_free(step, segs, "FollowPath")
-        for p in _visit_order(self.geo, segs, st.visited_set):
+        near = self._check_free(step, segs, "FollowPath")
+        for p in _visit_order(self.geo, segs, st.visited_set, near):
             st.visited_set.add(p)
             st.visited.append(p)
         st.pos = m.path[-1]
