@@ -42,7 +42,8 @@ class GoalCheck:
     message: str = ""
 
 
-def _term(lits: Iterable[Lit]) -> Formula:
+def term_formula(lits: Iterable[Lit]) -> Formula:
+    """One DNF term as a formula: its literal, or the conjunction of its literals."""
     parts = [lit.atom if lit.positive else Not(lit.atom) for lit in sorted(lits, key=repr)]
     return parts[0] if len(parts) == 1 else And(tuple(parts))
 
@@ -64,7 +65,7 @@ def reachable_goal(goal: Formula, scene: SceneGraph, start_place: str) -> Formul
         return goal
     if not keep:
         return None
-    return _term(keep[0]) if len(keep) == 1 else Or(tuple(_term(t) for t in keep))
+    return term_formula(keep[0]) if len(keep) == 1 else Or(tuple(term_formula(t) for t in keep))
 
 
 def fixed_object_reasons(terms: Clauses, problem: Problem, fixed: dict[Atom, bool]) -> tuple[Reason, ...]:

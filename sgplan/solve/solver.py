@@ -26,6 +26,7 @@ from sgplan.plan import Action, MotionStep, Plan, path_length
 from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.explain import Reason, Timeout, clause_of, dnf, learnt_facts
+from sgplan.solve.narrow import Narrowed, narrow
 from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, no_pose_reasons
 from sgplan.solve.reachability import check_goal
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
@@ -47,6 +48,7 @@ class SolveOptions:
     search: str = "cost"  # cost | fast | a Fast Downward alias or --search string (sgplan.task.search)
     planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left of time_limit
     max_skeletons: int = 5  # per compiled task, before giving up on it
+    width: int = 32  # alternatives of a wide `or` the first task plans with, the nearest (sgplan.solve.narrow)
     distinct: str = "actions"  # how skeletons of one task differ (sgplan.task.DISTINCT)
     samples: int = 3  # per optimistic pose, first try
     max_samples: int = 12  # adaptive: doubled up to this before a skeleton's motions are given up
@@ -189,6 +191,7 @@ class _Run:
     dropped: tuple[Reason, ...] = ()  # why the goal clauses dropped before planning cannot hold
     terms: Clauses | None = None  # the goal's DNF, which numbers the clauses reasons name
     samples: int = 0
+    narrowed: Narrowed | None = None  # the goal clauses the task level plans for (set by search)
 
     def __post_init__(self) -> None:
         self.deadline = self.t0 + self.options.time_limit
@@ -235,10 +238,10 @@ class _Run:
 
     def search(self) -> SolveResult:
         """Compile, plan, refine, learn, until a plan verifies, the task is proved unsolvable or time runs out."""
-        # The task level plans for the reachable clauses; plans are still verified on the full goal.
-        planned = self.problem if self.goal is self.original else replace(self.problem, goal=format_goal(self.goal))
         base_objects = {"incremental": "goal", "goal": "goal", "all": "all"}.get(self.mode, self.options.objects)
+        self.narrowed = narrow(self.goal, self.problem, self.options.width)
         while True:
+            planned = self.planned()
             self.doing = f"compiling task {self.stats.tasks_compiled + 1}"
             # A task works on every clause at once: one to name only when the goal has one.
             self.clause, self.places = (0 if self.terms is not None and len(self.terms) == 1 else None), ()
@@ -259,6 +262,18 @@ class _Run:
             done = self.stuck(self.task, got)
             if done is not None:
                 return done
+
+    def planned(self) -> Problem:
+        """What the task level plans for: the reachable clauses, the nearest of them when there are
+        many (`sgplan.solve.narrow`). Plans are still verified on the full goal."""
+        goal = self.narrowed.goal if self.narrowed is not None else self.goal
+        return self.problem if goal is self.original else replace(self.problem, goal=format_goal(goal))
+
+    def widen(self) -> None:
+        """The narrowed goal's task has no plan: plan again with twice the clauses."""
+        assert self.narrowed is not None
+        self.narrowed = narrow(self.goal, self.problem, 2 * self.narrowed.width)
+        self.say(f"no plan with the nearest alternatives of the goal: planning with {self.narrowed.width} of each")
 
     def one_task(self, task: CompiledTask) -> SolveResult | Learnt | _Exhausted:
         """Skeletons of one task in turn: a result, new facts for the next task, or how it ended."""
@@ -373,7 +388,11 @@ class _Run:
     def stuck(self, task: CompiledTask, ended: _Exhausted) -> SolveResult | None:
         """A task whose skeletons taught nothing new. Proved unsolvable (its first call, or every
         skeleton failing on geometry): infeasible. Otherwise no object joins that the motion level
-        did not name: the next task tries more skeletons, with more samples per pose."""
+        did not name: the next task tries more skeletons, with more samples per pose. A task of
+        the nearest clauses only proves nothing about the others: the next one takes more."""
+        if (ended.unsolvable or ended.gave_up) and self.narrowed is not None and not self.narrowed.whole:
+            self.widen()
+            return None
         moves = self.guessed_moves(task) if ended.unsolvable else frozenset()
         if moves:
             # A failed move with nothing to blame and no fixed-only cut between its poses proves

@@ -1,0 +1,84 @@
+"""A goal of many alternatives planned a few at a time, the nearest first.
+
+A plan needs one alternative of a disjunction, but the relaxed task keeps a pose for every goal
+place and a move between every two: "visit any road place" on the city (an `or` of 7,885 visits)
+would be 62 million moves, which neither the compiler nor Fast Downward gets through. So in every
+`or` of more than `width` alternatives (outside a negation) the task level keeps the `width`
+nearest the start, by the place-graph distance to the farthest place an alternative asks to
+visit. The narrowed goal entails the goal, and the plan is verified on the whole goal. A narrowed
+task that is proved unsolvable proves nothing about the alternatives left out: the solver widens
+(doubles the width) and plans again; only the whole goal can be infeasible.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from sgplan.goals import And, Atom, Formula, Or, places_of
+from sgplan.problem import Problem
+
+@dataclass(frozen=True)
+class Narrowed:
+    """The goal the task level plans for (`goal`), `width` alternatives of each wide `or`;
+    `whole` when nothing was left out."""
+
+    goal: Formula
+    width: int
+    whole: bool
+
+
+def narrow(goal: Formula, problem: Problem, width: int) -> Narrowed:
+    """`goal` with each `or` outside a negation cut to its `width` nearest alternatives."""
+    if not _wide(goal, width):
+        return Narrowed(goal, width, True)
+    return Narrowed(_cut(goal, _distances(problem), width), width, False)
+
+
+def _wide(f: Formula, width: int) -> bool:
+    if isinstance(f, Or):
+        return len(f.args) > width or any(_wide(a, width) for a in f.args)
+    return isinstance(f, And) and any(_wide(a, width) for a in f.args)
+
+
+def _cut(f: Formula, dist: Mapping[str, float], width: int) -> Formula:
+    if isinstance(f, And):
+        return And(tuple(_cut(a, dist, width) for a in f.args))
+    if not isinstance(f, Or):
+        return f  # atoms, negations, implications: kept whole
+    args = [_cut(a, dist, width) for a in f.args]
+    if len(args) <= width:
+        return Or(tuple(args))
+    far = [max((dist.get(p, math.inf) for p in _visits(a)), default=0.0) for a in args]
+    keep = sorted(sorted(range(len(args)), key=lambda i: (far[i], i))[:width])  # the nearest, in the goal's order
+    return Or(tuple(args[i] for i in keep))
+
+
+def _visits(f: Formula) -> list[str]:
+    """The places an alternative names outside a negation: where it would make the robot go."""
+    if isinstance(f, Atom):
+        return list(places_of(f))
+    if isinstance(f, (And, Or)):
+        return [p for a in f.args for p in _visits(a)]
+    return []
+
+
+def _distances(problem: Problem) -> dict[str, float]:
+    """Place-graph distance (centroid to centroid over traversable places) from the start place."""
+    scene = problem.scene
+    start = problem.start_place.id
+    out: dict[str, float] = {}
+    heap = [(0.0, start)]
+    while heap:
+        d, p = heapq.heappop(heap)
+        if p in out:
+            continue
+        out[p] = d
+        here = scene.place_index[p].centroid
+        for q in scene.adjacency[p]:
+            place = scene.place_index[q]
+            if q not in out and place.traversable:
+                heapq.heappush(heap, (d + math.dist(here, place.centroid), q))
+    return out
