@@ -192,7 +192,7 @@ class _Refiner:
         if res is None:
             res = self._plan(move.here, cand, move.hazards, w, w.carried)
             if not res.ok and not res.blockers and res.reason == "blocked":
-                res = self._movable_blockers(move.here, cand, move.hazards, w, res)
+                res = self._joint_blockers(move.here, cand, move.hazards, w, res)
             self.cache[key] = res
         return res
 
@@ -217,7 +217,7 @@ class _Refiner:
         self.ompl_calls += int(res.used_ompl)
         return res
 
-    def _movable_blockers(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, failed: MotionResult) -> MotionResult:
+    def _joint_blockers(self, a: XY, b: XY, hazards: Mapping[str, float], w: _World, failed: MotionResult) -> MotionResult:
         """A motion the fixed scene blocks: would it pass with the movable objects out of the way
         and the suspicious ones inspected? Then a small set of the objects on that path are its
         blockers, which the solver learns, all of them together (a box and a barrel that each close
