@@ -88,8 +88,8 @@ def test_labels_with_spaces_are_quoted() -> None:
     ("(exists (?o - trash) (ObjectAtPlace ?o ?o))", "stands for an object and a place"),
     ("(exists (?o - region) (Safe ?o))", "has type region but stands for an object"),
     ("(exists (?o) (Safe ?o))", "goal: variable ?o at position 12 needs a type"),
-    ("(forall (?a - place ?b - place) (or (VisitedPlace ?a) (VisitedPlace ?b)))",
-     f"goal expands to 18,432 atoms over the scene (at most {MAX_EXPANSION:,})"),
+    ("(forall (?a - place ?b - place ?c - place) (or (VisitedPlace ?a) (VisitedPlace ?b) (VisitedPlace ?c)))",
+     f"goal expands to 2,654,208 atoms over the scene (at most {MAX_EXPANSION:,})"),
 ])
 def test_bad_quantified_goals_are_one_line_goal_errors(b45, goal: str, message: str) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(GoalError) as e:
@@ -100,7 +100,8 @@ def test_bad_quantified_goals_are_one_line_goal_errors(b45, goal: str, message: 
 @pytest.mark.parametrize("goal, fragment", [
     ("(exists (?r - lunge) (VisitedRegion ?r))", "unknown region label 'lunge'"),
     ("(VisitedRegion ?r)", "variable ?r at position 16 is not bound"),
-    ("(forall (?a - place) (forall (?b - place) (or (VisitedPlace ?a) (VisitedPlace ?b))))", "expands to 18,432 atoms"),
+    ("(forall (?a - place) (forall (?b - place) (forall (?c - place) (or (VisitedPlace ?a) (VisitedPlace ?b) (VisitedPlace ?c)))))",
+     "expands to 2,654,208 atoms"),
 ])
 def test_cli_bad_quantified_goal_is_exit_2_with_one_line(goal: str, fragment: str, tmp_path: Path) -> None:
     r = sgplan("solve", str(B45), "--start", "-12.32,-4.66", "--goal", goal, "-o", str(tmp_path / "plan.json"))

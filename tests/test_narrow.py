@@ -53,12 +53,14 @@ def test_visiting_any_road_place_of_the_city_is_planned_for_the_nearest_and_veri
     problem = load_problem("problems/city.problem.json")
     from dataclasses import replace
 
-    problem = replace(problem, goal="(exists (?p - road) (VisitedPlace ?p))")
-    t0 = time.perf_counter()
-    plan = solve(problem, SolveOptions(time_limit=60)).plan
-    assert plan.status == "solved", plan.message
-    assert verify_plan(plan, problem).valid
-    assert time.perf_counter() - t0 < 60
+    for goal in ("(exists (?p - road) (VisitedPlace ?p))",  # and two of them, 17,921 atoms:
+                 "(and (exists (?p - road) (VisitedPlace ?p)) (exists (?p - sidewalk) (VisitedPlace ?p)))"):
+        wide = replace(problem, goal=goal)
+        t0 = time.perf_counter()
+        plan = solve(wide, SolveOptions(time_limit=60)).plan
+        assert plan.status == "solved", plan.message
+        assert verify_plan(plan, wide).valid
+        assert time.perf_counter() - t0 < 60
 
 
 def test_a_wide_goal_no_alternative_of_which_can_be_reached_is_proved_infeasible_after_widening() -> None:

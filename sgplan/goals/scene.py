@@ -24,7 +24,7 @@ from sgplan.scene.listing import label_hint, label_ids, layer_labels
 if TYPE_CHECKING:
     from sgplan.scene.model import SceneGraph
 
-MAX_EXPANSION = 10_000  # atoms a goal may have once its quantifiers are expanded
+MAX_EXPANSION = 50_000  # atoms a goal may have once its quantifiers are expanded
 
 
 def _head(q: Exists | Forall) -> str:
