@@ -238,3 +238,17 @@ def test_a_box_set_aside_where_the_goal_object_must_go_is_learnt_as_a_guess_and_
     assert out.motion_calls <= 3 + 3 * 3 * 2  # per grasp of the box, its 3 spots, each then one drive to the crate (39 before)
     (why,) = no_pose_reasons(p, task, dict(out.no_pose))
     assert (why.place, why.object) == ("Bay", "Box") and "Crate's put pose" in why.message
+
+
+@pytest.mark.parametrize("index", [17, 21, 22])
+def test_apartment_retrieval_goals_that_timed_out_are_solved(index: int) -> None:
+    # 17: a visit to a place the held box had covered (the place-pose stream saw the box where it
+    # had stood); 22: a put region the inscribed disk fitted and the outline did not, its blockers
+    # beside the place (both timed out at 30 s at the session's start); 21: the goal object put
+    # down over the start, which the skeleton drives back to: what is guessed dead there is the
+    # move back, not the goal's put (guessing the put dead looped until the limit).
+    scene = _scene("apartment")
+    p = retrieval_problem(scene, retrieval_cases(scene, index + 1, 0)[index])
+    plan = solve(p, SolveOptions(time_limit=30)).plan
+    assert plan.status == "solved", (plan.message, plan.stats["failures"])
+    assert verify_plan(plan, p).valid
