@@ -132,6 +132,11 @@ def collector_paused() -> Iterator[None]:
     try:
         yield
     finally:
+        if was and gc.get_freeze_count():
+            # Inside a command's `long_lived` block what was built here (a scene's context)
+            # lives as long: frozen too, or the next collections would walk it. Objects made
+            # here hold no cycles, so those freed meanwhile are still freed by reference counts.
+            gc.freeze()
         if was:
             gc.enable()
 

@@ -111,6 +111,10 @@ def test_loading_leaves_the_collector_as_it_was(tmp_path: Path) -> None:
     assert gc.isenabled()
     with long_lived(lambda: load_scene(path)) as scene:
         assert gc.get_freeze_count() > 0 and gc.isenabled() and math.isclose(scene.traversable_area(), 3.0)
+        frozen = gc.get_freeze_count()
+        with collector_paused():  # what a command builds paused (its scene's context) is frozen too
+            kept = [[i] for i in range(1000)]
+        assert gc.get_freeze_count() >= frozen + len(kept) and gc.isenabled()
     assert gc.get_freeze_count() == 0  # unfrozen: what the command leaves behind is collected
 
 
