@@ -31,12 +31,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
+from shapely.errors import GEOSException
 from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import InputError
-from sgplan.motion.freespace import MESH_PREFIX, Obstacle, object_obstacle, scene_obstacles, too_close, union_of_places
+from sgplan.motion.freespace import MESH_PREFIX, Obstacle, dissolved, object_obstacle, scene_obstacles, too_close
 from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
 from sgplan.problem import Problem, Robot
 from sgplan.scene.model import SceneGraph, SceneObject
@@ -169,8 +170,8 @@ class _Geometry:
 
     def in_unions(self, segs: np.ndarray, todo: list[tuple[int, list[int]]]) -> set[int]:
         """Of the segments `todo` (index, candidate places), those (not points) that the union of
-        their traversable candidates covers, all decided in one union and one covers call; the
-        others are measured by `outside_length`. A long segment crosses tens of places: cutting
+        their traversable candidates covers when these tile, all decided in one coverage union
+        and one covers call; the others are measured by `outside_length`. A long segment crosses tens of places: cutting
         them out one by one took most of a kitti 160 verification."""
         rows = [(s, c) for s, cand in todo if segs[s].geom_type == "LineString" and len(c := [i for i in cand if self.trav[i]]) > 1]
         if not rows:
@@ -179,7 +180,12 @@ class _Geometry:
         for r, (_s, c) in enumerate(rows):
             grid[r, :len(c)] = self.polys[c]
         idx = np.array([s for s, _c in rows])
-        ok = shapely.covers(union_of_places(grid, axis=1), segs[idx])
+        try:  # overlapping places (3D-place disks) are left to `outside_length`: their overlay
+            unions = shapely.coverage_union_all(grid, axis=1)  # unions cost more than its cuts
+        except GEOSException:  # "incorrectly noded": a vertex of one place inside another's edge
+            return set()
+        ok = dissolved(grid, unions, 1)
+        ok[ok] = shapely.covers(unions[ok], segs[idx[ok]])
         return set(idx[ok].tolist())
 
     def covered(self, geom: BaseGeometry) -> bool:

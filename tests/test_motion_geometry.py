@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import box
 
 from sgplan.motion.freespace import union_of_places
-from sgplan.motion.trajectory import border_point, border_points
+from sgplan.motion.trajectory import PlaceUnions, border_point, border_points
 
 # A row of cells of random widths (a tiling), some split in two across (their long edge then
 # meets one neighbour's edge at a vertex that neighbour lacks: not a valid coverage), some
@@ -38,9 +38,11 @@ def _places(spec: list[tuple[int, str]]) -> list:
 @given(cells)
 def test_union_of_places_is_the_overlay_union(spec: list[tuple[int, str]]) -> None:
     polys = np.array(_places(spec), dtype=object)
-    got, want = union_of_places(polys), shapely.union_all(polys)
-    assert got.is_valid
-    assert got.symmetric_difference(want).area <= 1e-9 * want.area
+    want = shapely.union_all(polys)
+    unions = PlaceUnions()  # a planner's: after one refusal it goes straight to the overlay
+    for got in (union_of_places(polys), unions(polys), unions(polys[::-1])):
+        assert got.is_valid
+        assert got.symmetric_difference(want).area <= 1e-9 * want.area
 
 
 @settings(max_examples=100, deadline=None)

@@ -203,23 +203,30 @@ def union_of(obstacles: Iterable[Obstacle]) -> BaseGeometry:
     return shapely.union_all(polys) if polys else Polygon()
 
 
-def union_of_places(polys: np.ndarray, axis: int | None = None) -> Any:
-    """The union of place polygons (with `axis`, of each row of a 2D array padded with None).
-    Tiling places (a kitti road's cells) form a coverage, which GEOS dissolves by matching
-    edges, 7 times faster than an overlay union; overlapping places (3D-place disks) or places
-    whose shared edges do not match vertex for vertex are refused (an exception, or an invalid
-    result or one whose area is not the sum of the parts'): then the overlay union."""
+def union_of_places(polys: np.ndarray) -> BaseGeometry:
+    """The union of place polygons. Tiling places (a kitti road's cells) form a coverage, which
+    GEOS dissolves by matching edges, 7 times faster than an overlay union; overlapping places
+    (3D-place disks) or places whose shared edges do not match vertex for vertex are refused
+    (an exception, or an invalid result or one whose area is not the sum of the parts'): then
+    the overlay union."""
+    geom = coverage_union(polys)
+    return shapely.union_all(polys) if geom is None else geom
+
+
+def coverage_union(polys: np.ndarray) -> BaseGeometry | None:
+    """The coverage union of the polygons, or None where GEOS refuses it (`union_of_places`)."""
     try:
-        geom = shapely.coverage_union_all(polys, axis=axis)
+        geom = shapely.coverage_union_all(polys)
     except GEOSException:  # "incorrectly noded": a vertex of one place inside another's edge
-        return shapely.union_all(polys, axis=axis)
+        return None
+    return geom if dissolved(polys, geom) else None
+
+
+def dissolved(polys: np.ndarray, geom: Any, axis: int | None = None) -> Any:
+    """Whether a coverage union (with `axis`, each row's of a 2D array padded with None) is the
+    union: valid, with the area of its parts together."""
     total = np.nansum(shapely.area(polys), axis=axis)  # padding has no area (NaN)
-    bad = ~(shapely.is_valid(geom) & (np.abs(shapely.area(geom) - total) <= 1e-9 * np.maximum(total, 1.0)))
-    if axis is None:
-        return shapely.union_all(polys) if bad else geom
-    if bad.any():
-        geom[bad] = shapely.union_all(polys[bad], axis=axis)
-    return geom
+    return shapely.is_valid(geom) & (np.abs(shapely.area(geom) - total) <= 1e-9 * np.maximum(total, 1.0))
 
 
 def point_free(scene: SceneGraph, robot: Robot, xy: XY, **where: Any) -> bool:

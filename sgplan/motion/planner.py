@@ -29,6 +29,7 @@ from sgplan.motion.pieces import Cuts, FreePieces, Node
 from sgplan.motion.places import PlaceIndex
 from sgplan.motion.streams import placed_obstacles
 from sgplan.motion.trajectory import (
+    PlaceUnions,
     border_points,
     corridor_geometry,
     crop_for_repair,
@@ -119,6 +120,7 @@ class MotionPlanner:
         self.state_space = state_space
         self.turning_radius = turning_radius
         self.context = SceneContext(scene, robot) if context is None else context.check(scene, robot)
+        self._unions = PlaceUnions()  # this planner's corridor unions
 
     # --- cached scene structures ---------------------------------------------------------
     @property
@@ -247,7 +249,7 @@ class MotionPlanner:
     def _base(self, seq: list[int], banned: set[int], forbidden: frozenset[str], carried: frozenset[str]) -> BaseGeometry:
         """The corridor of a place sequence (its places and their neighbours) minus objects."""
         ring = (j for i in seq for j, _w in self.pieces.neighbours(i) if j not in banned)
-        corridor = corridor_geometry(self.scene, dict.fromkeys([*seq, *ring]), forbidden)
+        corridor = corridor_geometry(self.scene, dict.fromkeys([*seq, *ring]), forbidden, self._unions)
         objs = self.pieces.static(obstacles_near(self.scene, self.robot, corridor, carried))
         return corridor.difference(union_of(objs)) if objs else corridor
 

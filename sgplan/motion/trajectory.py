@@ -8,14 +8,14 @@ in a window that a straight segment reaches inside the corridor.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import FORBIDDEN_PAD, union_of_places
+from sgplan.motion.freespace import FORBIDDEN_PAD, coverage_union, union_of_places
 from sgplan.scene.model import SceneGraph
 
 XY = tuple[float, float]
@@ -23,9 +23,26 @@ XY = tuple[float, float]
 WINDOW = 24  # how many vertices ahead string pulling looks from each vertex
 
 
-def corridor_geometry(scene: SceneGraph, places: Iterable[int], forbidden: frozenset[str]) -> BaseGeometry:
+class PlaceUnions:
+    """`union_of_places` for one planner's corridors, which stops trying coverage unions after
+    the first refusal: a scene whose places overlap (uhumans2's disks) refuses every one, and
+    each refusal cost a third of an overlay union's time there."""
+
+    def __init__(self) -> None:
+        self.tiles = True
+
+    def __call__(self, polys: np.ndarray) -> BaseGeometry:
+        geom = coverage_union(polys) if self.tiles else None
+        if geom is None:
+            self.tiles = False
+            geom = shapely.union_all(polys)
+        return geom
+
+
+def corridor_geometry(scene: SceneGraph, places: Iterable[int], forbidden: frozenset[str],
+                      union: Callable[[np.ndarray], BaseGeometry] = union_of_places) -> BaseGeometry:
     """Union of the places minus the (slightly grown) interiors of every forbidden place."""
-    geom = union_of_places(np.array([scene.places[i].polygon for i in places], dtype=object))
+    geom = union(np.array([scene.places[i].polygon for i in places], dtype=object))
     if forbidden:
         bad = [p.polygon for p in scene.places_intersecting(geom) if p.id in forbidden]
         if bad:
