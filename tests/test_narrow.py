@@ -63,6 +63,18 @@ def test_visiting_any_road_place_of_the_city_is_planned_for_the_nearest_and_veri
         assert time.perf_counter() - t0 < 60
 
 
+def test_visiting_every_room_of_the_office_keeps_one_place_per_room_and_verifies() -> None:
+    # 43 rooms of 10-25 places: planned whole, 538 poses and 289,000 moves, which the translator
+    # did not get through in 90 s (1.9 GB).
+    from dataclasses import replace
+
+    problem = replace(load_problem("problems/office.problem.json"), goal="(forall (?r - region) (VisitedRegion ?r))")
+    plan = solve(problem, SolveOptions(time_limit=120)).plan
+    assert plan.status == "solved", plan.message
+    assert plan.stats["kept_places"] <= 2 * len(problem.scene.regions)
+    assert verify_plan(plan, problem).valid
+
+
 def test_a_wide_goal_no_alternative_of_which_can_be_reached_is_proved_infeasible_after_widening() -> None:
     # The alley closed by a plain barrel for a 1.25 m robot (tests/test_completeness.py): the
     # place graph reaches the 19 places beyond it, the free space does not. With 4 alternatives

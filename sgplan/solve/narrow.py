@@ -2,12 +2,13 @@
 
 A plan needs one alternative of a disjunction, but the relaxed task keeps a pose for every goal
 place and a move between every two: "visit any road place" on the city (an `or` of 7,885 visits)
-would be 62 million moves, which neither the compiler nor Fast Downward gets through. So in every
-`or` of more than `width` alternatives (outside a negation) the task level keeps the `width`
-nearest the start, by the place-graph distance to the farthest place an alternative asks to
-visit. The narrowed goal entails the goal, and the plan is verified on the whole goal. A narrowed
-task that is proved unsolvable proves nothing about the alternatives left out: the solver widens
-(doubles the width) and plans again; only the whole goal can be infeasible.
+would be 62 million moves, and "visit every room" of the office (43 `or`s of 10-25 places) 289,000,
+which Fast Downward's translator did not get through in 90 s. So when the goal's `or`s (outside a
+negation) have more than `width` alternatives in all, each keeps its `width // n` nearest the
+start (n: how many `or`s; at least one each), by the place-graph distance to the farthest place
+an alternative asks to visit. The narrowed goal entails the goal, and the plan is verified on the
+whole goal. A narrowed task that is proved unsolvable proves nothing about the alternatives left
+out: the solver widens (doubles `width`) and plans again; only the whole goal can be infeasible.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from sgplan.problem import Problem
 
 @dataclass(frozen=True)
 class Narrowed:
-    """The goal the task level plans for (`goal`), `width` alternatives of each wide `or`;
+    """The goal the task level plans for (`goal`), narrowed to `width` alternatives in all;
     `whole` when nothing was left out."""
 
     goal: Formula
@@ -31,16 +32,20 @@ class Narrowed:
 
 
 def narrow(goal: Formula, problem: Problem, width: int) -> Narrowed:
-    """`goal` with each `or` outside a negation cut to its `width` nearest alternatives."""
-    if not _wide(goal, width):
+    """`goal` with each `or` outside a negation cut to its nearest alternatives, `width` in all."""
+    ors = _ors(goal)
+    if sum(len(o.args) for o in ors) <= width:
         return Narrowed(goal, width, True)
-    return Narrowed(_cut(goal, _distances(problem), width), width, False)
+    each = max(1, width // len(ors))
+    whole = all(len(o.args) <= each for o in ors)
+    return Narrowed(goal if whole else _cut(goal, _distances(problem), each), width, whole)
 
 
-def _wide(f: Formula, width: int) -> bool:
+def _ors(f: Formula) -> list[Or]:
+    """The `or`s of more than one alternative that the goal asks for (not under a negation)."""
     if isinstance(f, Or):
-        return len(f.args) > width or any(_wide(a, width) for a in f.args)
-    return isinstance(f, And) and any(_wide(a, width) for a in f.args)
+        return ([f] if len(f.args) > 1 else []) + [o for a in f.args for o in _ors(a)]
+    return [o for a in f.args for o in _ors(a)] if isinstance(f, And) else []
 
 
 def _cut(f: Formula, dist: Mapping[str, float], width: int) -> Formula:

@@ -48,7 +48,7 @@ class SolveOptions:
     search: str = "cost"  # cost | fast | a Fast Downward alias or --search string (sgplan.task.search)
     planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left of time_limit
     max_skeletons: int = 5  # per compiled task, before giving up on it
-    width: int = 32  # alternatives of a wide `or` the first task plans with, the nearest (sgplan.solve.narrow)
+    width: int = 32  # alternatives of the goal's `or`s (in all) the first task plans with, the nearest (sgplan.solve.narrow)
     distinct: str = "actions"  # how skeletons of one task differ (sgplan.task.DISTINCT)
     samples: int = 3  # per optimistic pose, first try
     max_samples: int = 12  # adaptive: doubled up to this before a skeleton's motions are given up
@@ -272,8 +272,10 @@ class _Run:
     def widen(self) -> None:
         """The narrowed goal's task has no plan: plan again with twice the clauses."""
         assert self.narrowed is not None
-        self.narrowed = narrow(self.goal, self.problem, 2 * self.narrowed.width)
-        self.say(f"no plan with the nearest alternatives of the goal: planning with {self.narrowed.width} of each")
+        old = self.narrowed
+        while self.narrowed.goal == old.goal and not self.narrowed.whole:  # each `or` keeps one more at least
+            self.narrowed = narrow(self.goal, self.problem, 2 * self.narrowed.width)
+        self.say(f"no plan with the nearest alternatives of the goal: planning with {self.narrowed.width}")
 
     def one_task(self, task: CompiledTask) -> SolveResult | Learnt | _Exhausted:
         """Skeletons of one task in turn: a result, new facts for the next task, or how it ended."""
