@@ -329,7 +329,7 @@ def lists_by(owner: np.ndarray, items: list[T], n: int) -> list[list[T]]:
     adjacency lists of 180,000 places built edge by edge in Python cost half a second."""
     order = np.argsort(owner, kind="stable")
     ends = np.cumsum(np.bincount(owner, minlength=n)).tolist()
-    flat = [items[k] for k in order.tolist()]
+    flat = list(map(items.__getitem__, order.tolist()))
     return [flat[s:e] for s, e in zip([0, *ends[:-1]], ends)]
 
 
@@ -409,7 +409,7 @@ def _validate_edges(scene: SceneGraph) -> None:
     """The checks of `_check_edges` on all edges at once by their ends' positions (edge by edge
     they cost 0.4 s on kitti 160's 179,564), then its named error when one of them fails."""
     edges, place_ids = scene.edges, scene.place_position
-    if not all(type(e) is tuple and len(e) == 2 for e in edges):
+    if set(map(type, edges)) - {tuple} or set(map(len, edges)) - {2}:  # C maps: 180,000 edges
         _check_edges(edges, place_ids)
         return
     ends = scene.edge_ends
