@@ -92,3 +92,17 @@ def test_a_wide_goal_no_alternative_of_which_can_be_reached_is_proved_infeasible
     reachable = Problem(scene=scene, robot=robot, goal=format_goal(Or(tuple(visited(p) for p in far + near[-1:]))))
     plan = solve(reachable, SolveOptions(time_limit=60, width=4)).plan
     assert plan.status == "solved" and verify_plan(plan, reachable).valid
+
+
+def test_a_task_too_large_to_compile_in_time_ends_in_a_timeout_that_says_so() -> None:
+    # Every road place (an `and` of 7,885 visits: nothing to narrow) is 62 million moves; the
+    # drive estimates give up at the time limit instead of running for many minutes past it.
+    from dataclasses import replace
+
+    problem = replace(load_problem("problems/city.problem.json"), goal="(forall (?p - road) (VisitedPlace ?p))")
+    t0 = time.perf_counter()
+    plan = solve(problem, SolveOptions(time_limit=5)).plan
+    assert plan.status == "timeout"
+    assert "estimating the drives between 7,887 poses" in plan.message
+    assert plan.explanation[0].kind == "timeout" and "compiling" in plan.explanation[0].doing
+    assert time.perf_counter() - t0 < 60  # it ran past 300 s before

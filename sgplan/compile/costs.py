@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -27,7 +28,7 @@ from typing import Protocol
 from shapely.geometry import Point
 
 from sgplan.compile.task import PoseSymbol
-from sgplan.errors import NormalFormTooLarge
+from sgplan.errors import NormalFormTooLarge, PlannerTimeout
 from sgplan.goals import Formula, places_of, to_dnf
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
@@ -99,9 +100,10 @@ def _complete(found: Found) -> bool:
 class RouteCosts:
     """Drive estimates over one scene's place graph."""
 
-    def __init__(self, scene: SceneGraph, graph: PlaceGraph | None = None) -> None:
+    def __init__(self, scene: SceneGraph, graph: PlaceGraph | None = None, deadline: float | None = None) -> None:
         self.scene = scene
         self.graph = graph if graph is not None else place_graph(scene)
+        self.deadline = deadline  # perf_counter time past which an estimate gives up (PlannerTimeout)
         self._found: dict[Anchor, tuple[frozenset[int], Found]] = {}  # a source's last search, and its goal
 
     def _search(self, source: Anchor, targets: Sequence[Anchor]) -> Found:
@@ -140,23 +142,35 @@ class RouteCosts:
         n = len(anchors)
         found: list = [None] * n
         for r, k in enumerate(rank := self._order(anchors, related)):
+            self.check_time(n)
             found[k] = self._search(anchors[k], [anchors[m] for m in rank[r + 1:] if related(k, m)])
         out = [[0.0 if i == j else math.inf for j in range(n)] for i in range(n)]
         for i, j in ((i, j) for i in range(n) for j in range(i + 1, n) if related(i, j)):
+            if j == i + 1:
+                self.check_time(n)
             a, b = anchors[i], anchors[j]
             straight = math.dist(a.xy, b.xy)
             est = straight if set(a.places) & set(b.places) else max(straight, self._pair(found[i], found[j], a, b))
             out[i][j] = out[j][i] = max(0.0, est - a.slack - b.slack)
         return out
 
-    @staticmethod
-    def _order(anchors: Sequence[Anchor], related: Callable[[int, int], bool]) -> list[int]:
+    def check_time(self, poses: int) -> None:
+        """Give up when the deadline has passed: a task of thousands of poses (millions of moves)
+        is estimated for longer than any time limit a solve is given."""
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            raise PlannerTimeout(f"time limit reached while compiling: estimating the drives between {poses:,} poses "
+                                 f"({poses * (poses - 1):,} moves)")
+
+    def _order(self, anchors: Sequence[Anchor], related: Callable[[int, int], bool]) -> list[int]:
         """Which end searches each pair: the earlier in this order. Anchors related to most come
         first (the start's one search reaches every place); then the one farther from the anchors'
         centre, whose search reaches over to the centre, not across all the anchors."""
         n = len(anchors)
         cx, cy = (sum(a.xy[0] for a in anchors) / max(1, n), sum(a.xy[1] for a in anchors) / max(1, n))
-        degree = [sum(related(k, m) for m in range(n) if m != k) for k in range(n)]
+        degree = []
+        for k in range(n):
+            self.check_time(n)
+            degree.append(sum(related(k, m) for m in range(n) if m != k))
         return sorted(range(n), key=lambda k: (-degree[k], -math.dist(anchors[k].xy, (cx, cy))))
 
     def _pair(self, fa, fb, a: Anchor, b: Anchor) -> float:
@@ -226,8 +240,11 @@ def relaxed_costs(anchors: Mapping[str, Anchor], route: RouteCosts, poses: Mappi
     related = _related(names, poses, goal)
     dist = route.distances([anchors[n] for n in names], related)
     s = next(i for i, n in enumerate(names) if poses[n].kind == "start")
-    return {(a, b): move_cost(dist[i][j] if related(i, j) else dist[i][s] + dist[s][j])
-            for i, a in enumerate(names) for j, b in enumerate(names) if i != j}
+    out: dict[tuple[str, str], int] = {}
+    for i, a in enumerate(names):
+        route.check_time(len(names))
+        out.update({(a, b): move_cost(dist[i][j] if related(i, j) else dist[i][s] + dist[s][j]) for j, b in enumerate(names) if i != j})
+    return out
 
 
 def _related(names: Sequence[str], poses: Mapping[str, PoseSymbol], goal: Formula | bool) -> Callable[[int, int], bool]:

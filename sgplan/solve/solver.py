@@ -17,7 +17,7 @@ from sgplan.compile import CompiledTask, Feedback, compile_problem
 from sgplan.compile.actions import apply_goal_effect
 from sgplan.compile.costs import RouteCosts
 from sgplan.compile.prune import static_goal_values
-from sgplan.errors import InputError, PlannerError
+from sgplan.errors import InputError, PlannerError, PlannerTimeout
 from sgplan.goals import Atom, Clauses, Formula, format_goal, read_goal, visited
 from sgplan.motion import MotionPlanner, MotionResult, SceneContext
 from sgplan.motion.blocking import separated
@@ -199,7 +199,7 @@ class _Run:
         self.stats.encoding = self.options.encoding
         self.classes = Classes(self.problem)
         self.max_skeletons, self.samples = self.options.max_skeletons, self.options.samples
-        self.route = RouteCosts(self.problem.scene, self.planner.index)  # drive estimates, shared by the solve's tasks
+        self.route = RouteCosts(self.problem.scene, self.planner.index, self.deadline)  # drive estimates, shared by the solve's tasks
 
     def finish(self, status: str, message: str, skeleton: Sequence[GroundAction] = (), motion: Sequence[MotionStep] = (),
                places: Sequence[str] = (), why: Sequence[Reason] = (), found: PlannerResult | None = None) -> SolveResult:
@@ -248,8 +248,11 @@ class _Run:
             if time.perf_counter() >= self.deadline:
                 return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
             tc = time.perf_counter()
-            self.task = compile_problem(planned, self.options.encoding, objects=base_objects, feedback=self.feedback,  # type: ignore[arg-type]
-                                     route=self.route)
+            try:
+                self.task = compile_problem(planned, self.options.encoding, objects=base_objects, feedback=self.feedback,  # type: ignore[arg-type]
+                                         route=self.route)
+            except PlannerTimeout as e:  # the drive estimates of a huge task outlasted the limit
+                return self.timeout(str(e))
             self.stats.time_compile += time.perf_counter() - tc
             self.stats.tasks_compiled += 1
             self.say(f"task {self.stats.tasks_compiled}: {len(self.task.places)} places, {len(self.task.objects)} objects ({self.options.encoding})")
