@@ -247,7 +247,7 @@ class FreePieces:
         for (i, _k), c in targets.items():
             seeds[i] = min(c, seeds.get(i, math.inf))
         bound = lower_bounds(seeds, self._nbrs, self.index.xy_array, banned, {i for i, _k in src})
-        if not excluded and (walk := self._settled_chain(src, targets, seeds, bound, cuts)) is not None:
+        if not excluded and (walk := self._settled_chain(src, targets, seeds, bound, cuts, banned)) is not None:
             return walk
         return search(src, targets, self._estimate(bound, goal), expand)
 
@@ -262,23 +262,34 @@ class FreePieces:
         return lambda u: max(bound(u[0]), math.hypot(xy[u[0]][0] - gx, xy[u[0]][1] - gy))
 
     def _settled_chain(self, sources: dict[Node, float], targets: dict[Node, float], seeds: dict[int, float],
-                       bound: LowerBounds, cuts: Cuts) -> list[Node] | None:
-        """The bounds' own shortest place path from the best source, when each of its places is
-        one piece linked to the next: no piece chain is cheaper (cuts only remove links), so the
-        piece search (a Python A* over the 24,000 places of a long kitti route) is not needed."""
+                       bound: LowerBounds, cuts: Cuts, banned: set[int]) -> list[Node] | None:
+        """The bounds' own shortest place path from the best source, when it can be followed
+        piece by piece (from the pieces reached in one place, links reach some piece of the next,
+        and one of the last place's is a target): no piece chain is cheaper (cuts only remove
+        links), so the piece search (a Python A* over the 24,000 places of a long kitti route)
+        is not needed. A barrel inside a cell splits it in two: both pieces are followed."""
         if not sources:
             return None
-        (i, k), _c = min(sources.items(), key=lambda nc: nc[1] + bound(nc[0][0]))
-        walk = bound.path(i) if k == 0 else None
-        if walk is None or targets.get((walk[-1], 0)) != seeds[walk[-1]]:
+        start, _c = min(sources.items(), key=lambda nc: nc[1] + bound(nc[0][0]))
+        walk = bound.path(start[0])
+        if walk is None:
             return None
-        if any(self._cut(p, cuts) and len(self.pieces(p, cuts)) != 1 for p in walk):
+        reached: list[dict[Node, Node | None]] = [{start: None}]  # per place: piece -> its parent
+        for p in walk[1:]:
+            here = reached[-1]
+            if len(here) == 1 and not self._cut(p, cuts) and not self._cut(next(iter(here))[0], cuts):
+                reached.append({(p, 0): next(iter(here))})  # two uncut places: their whole border
+                continue
+            reached.append({v: u for u in here for v, _w, _via in self.links(u, cuts, banned) if v[0] == p})
+            if not reached[-1]:
+                return None
+        ends = [n for n in reached[-1] if targets.get(n) == seeds[walk[-1]]]
+        if not ends:
             return None
-        for a, b in zip(walk, walk[1:]):
-            if self._cut(a, cuts) or self._cut(b, cuts):
-                if (0, 0) not in {(x, y) for x, y, _via in self._edge_links(min(a, b), max(a, b), cuts)}:
-                    return None
-        return [(p, 0) for p in walk]
+        chain = [ends[0]]
+        for step in reversed(reached[1:]):
+            chain.append(step[chain[-1]])  # type: ignore[arg-type]
+        return chain[::-1]
 
     def uncut(self, i: int, j: int, cuts: Cuts) -> bool:
         """Whether nothing cuts places i and j: their whole border is free."""
