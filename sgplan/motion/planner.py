@@ -120,7 +120,8 @@ class MotionPlanner:
         self.state_space = state_space
         self.turning_radius = turning_radius
         self.context = SceneContext(scene, robot) if context is None else context.check(scene, robot)
-        self._unions = PlaceUnions()  # this planner's corridor unions
+        # One per scene: a scene whose places overlap refuses the first coverage union tried.
+        self._unions = self.context.kept("motion.PlaceUnions", PlaceUnions)
 
     # --- cached scene structures ---------------------------------------------------------
     @property

@@ -24,9 +24,11 @@ WINDOW = 24  # how many vertices ahead string pulling looks from each vertex
 
 
 class PlaceUnions:
-    """`union_of_places` for one planner's corridors, which stops trying coverage unions after
-    the first refusal: a scene whose places overlap (uhumans2's disks) refuses every one, and
-    each refusal cost a third of an overlay union's time there."""
+    """`union_of_places` for the corridors of one scene (kept in its `SceneContext`), which stops
+    trying coverage unions after the first refusal: a scene whose places overlap (uhumans2's
+    disks) refuses every one, and a refusal cost as much as the overlay union's time there
+    (a uhumans2 motion call has a single window). The one bit it learns is a fact of the
+    scene, so planners of different goals share it."""
 
     def __init__(self) -> None:
         self.tiles = True
