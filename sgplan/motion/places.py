@@ -41,7 +41,7 @@ class PlaceIndex:
 
     def __init__(self, scene: SceneGraph) -> None:
         self.scene = scene
-        self.ids: list[str] = [p.id for p in scene.places]
+        self.ids: list[str] = list(scene.place_position)  # the ids in place order (they are unique)
         self.pos: dict[str, int] = scene.place_position
         # Place.centroid one polygon at a time costs 46 ms on the city; the same GEOS call on all.
         cs = shapely.get_coordinates(shapely.centroid(scene.polygons))

@@ -11,6 +11,7 @@ from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from itertools import chain, repeat
+from operator import attrgetter
 from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
@@ -135,7 +136,7 @@ class SceneGraph:
     @cached_property
     def place_position(self) -> dict[str, int]:
         """Each place id's position in `places` (made by the validation, kept for the indexes)."""
-        return {p.id: i for i, p in enumerate(self.places)}
+        return dict(zip(map(attrgetter("id"), self.places), range(len(self.places))))  # C loops: 180,000 places
 
     @cached_property
     def edge_ends(self) -> np.ndarray:
