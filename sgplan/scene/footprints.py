@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +26,7 @@ MESH_RADIUS_RANGE = (0.5, 3.0)
 MESH_RADIUS_DEFAULT = 1.0
 MESH_CORRIDOR_FACTOR = 0.4  # corridor half-width = factor * smaller clip radius of the two ends
 QUAD_SEGS = 8
+UNION_THREADS_FROM = 500  # places: below this, starting the threads costs more than they save
 _log = logging.getLogger(__name__)
 
 
@@ -134,10 +136,23 @@ def _corridor_halves(nodes: list[PlaceNode], xy: np.ndarray, edges: list[tuple[i
     return list(zip(own.tolist(), halves.tolist()))
 
 
+def _unions(pieces: list[list[BaseGeometry]]) -> list[BaseGeometry]:
+    """Each place's pieces unioned, on two threads when there are many: GEOS releases the GIL
+    in a union, and uhumans2's 3,319 unions are half of its conversion (the same polygons as
+    one thread gives, in the same order)."""
+    def one(parts: list[BaseGeometry]) -> BaseGeometry:
+        return parts[0] if len(parts) == 1 else shapely.union_all(parts)
+
+    if len(pieces) < UNION_THREADS_FROM:
+        return [one(p) for p in pieces]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return list(pool.map(one, pieces, chunksize=64))
+
+
 def _merged(nodes: list[PlaceNode], pieces: list[list[BaseGeometry]]) -> list[Polygon]:
     """Each place's pieces as one polygon (`_as_polygon` of their union; a union that is a plain
     valid polygon is that polygon, checked for all at once), else the minimum disk."""
-    merged = [parts[0] if len(parts) == 1 else shapely.union_all(parts) for parts in pieces]
+    merged = _unions(pieces)
     arr = np.array(merged, dtype=object)
     plain = (shapely.get_type_id(arr) == 3) & shapely.is_valid(arr) & (shapely.area(arr) > 1e-9)
     polys: list[Polygon] = []
