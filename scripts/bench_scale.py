@@ -66,7 +66,7 @@ def scene_and_goals(name: str, directory: Path, count: int) -> tuple[Path, list[
     for seed, start in enumerate(start_points(prob.scene, dict(prob.suspicious), count, seed=0)):
         place = prob.scene.place_at(*start)
         assert place is not None  # start_points gives place centroids
-        goals.append(Goal(seed, (float(start[0]), float(start[1])), format_goal(sample_goal(prob.scene, prob.suspicious, place.id, 2, 2, seed))))
+        goals.append(Goal(seed, (float(start[0]), float(start[1])), format_goal(sample_goal(prob.scene, prob.suspicious, place.id, 2, 2, seed, kinds=("visit", "avoid")))))
     return scene_file, goals, len(prob.scene.places)
 
 
