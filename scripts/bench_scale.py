@@ -74,7 +74,9 @@ def timed(cmd: list[str], tree: Path) -> tuple[float, float, int]:
     """Wall seconds, peak MiB and exit code of one fresh process with `tree` first on the path."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # Run from the tree itself: `python -m` puts the working directory first on the path, so
+    # from another checkout that checkout's sgplan would be run instead.
+    proc = subprocess.Popen(cmd, env=env, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
     return time.perf_counter() - t0, usage.ru_maxrss / 1024, proc.returncode
@@ -164,6 +166,7 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=300.0)
     ap.add_argument("--jsonl", type=Path)
     args = ap.parse_args()
+    args.dir = args.dir.resolve()  # the processes run from their own trees
     args.dir.mkdir(parents=True, exist_ok=True)
     trees = {"new": args.new.resolve(), **({"old": args.old.resolve()} if args.old else {})}
     sink = args.jsonl.open("w") if args.jsonl else None
