@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -124,7 +126,10 @@ def cell(runs: list[Run], peak: bool = True) -> str:
 
 
 def measure_map(name: str, trees: dict[str, Path], args: argparse.Namespace, log) -> list[str]:  # type: ignore[no-untyped-def]
-    scene, goals, places = scene_and_goals(name, args.dir, args.goals)
+    # The maps are loaded in a process of their own: a child's peak memory counts from its
+    # parent's at the fork, so this process must stay small.
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        scene, goals, places = pool.submit(scene_and_goals, name, args.dir, args.goals).result()
     runs: dict[tuple[str, str], list[Run]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
