@@ -123,16 +123,15 @@ def scene_defaults(file: str, scene_inputs: SceneInputs, options: SolveOptions) 
         problem = override(problem, file, scene_inputs.start, None, scene_inputs.suspicious, scene_inputs.hazard_radius,
                            scene_inputs.movable)
         return BatchDefaults.of_problem(problem, options)
-    ids = [s.strip() for s in (scene_inputs.suspicious or "").split(",") if s.strip()]
-    suspicious = {s: scene_inputs.hazard_radius for s in ids}
+    from sgplan.commands.solve import hazards, movable_fields
+
+    suspicious = hazards(scene_inputs.suspicious, scene_inputs.hazard_radius)
     robot: dict[str, Any] = {"radius": scene_inputs.radius, "inspect_range": scene_inputs.inspect_range}
     if scene_inputs.start is not None:
         from sgplan.commands.solve import _start
         from sgplan.problem import Robot
 
         robot["start"] = _start(scene_inputs.start.strip(), scene, Robot(start=(0.0, 0.0, 0.0), **robot), suspicious)
-    from sgplan.commands.solve import movable_fields
-
     fields = {"scene": scene, "suspicious": suspicious, "scene_path": Path(file).resolve(), "name": Path(file).stem,
               **movable_fields(scene_inputs.movable)}
     return BatchDefaults(fields, robot, options, hazard_radius=scene_inputs.hazard_radius)

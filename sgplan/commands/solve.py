@@ -52,14 +52,20 @@ def _start(text: str, scene: SceneGraph, robot: Robot, hazards: dict[str, float]
     return _parse_xy(text)
 
 
-def _hazards(suspicious: str | None, hazard_radius: float) -> dict[str, float]:
-    return {s.strip(): hazard_radius for s in (suspicious or "").split(",") if s.strip()}
+def id_list(text: str | None) -> tuple[str, ...]:
+    """A comma-separated option's ids, blanks dropped, each once, in order."""
+    return tuple(dict.fromkeys(s.strip() for s in (text or "").split(",") if s.strip()))
+
+
+def hazards(suspicious: str | None, hazard_radius: float) -> dict[str, float]:
+    """`--suspicious O1,O2` with `--hazard-radius`."""
+    return dict.fromkeys(id_list(suspicious), hazard_radius)
 
 
 def movable_fields(movable: str | None) -> dict[str, object]:
     """`--movable O1,O2`: those objects, and the retrieval domain that moves them (a problem
     without movable objects keeps its own domain)."""
-    ids = tuple(dict.fromkeys(s.strip() for s in (movable or "").split(",") if s.strip()))
+    ids = id_list(movable)
     return {"movable": ids, "domain": "retrieval"} if ids else {} if movable is None else {"movable": ()}
 
 
@@ -71,10 +77,10 @@ def override(problem: Problem, file: str, start: str | None, goal: str | None, s
     if goal is not None:
         changes["goal"] = goal
     if suspicious is not None:
-        changes["suspicious"] = _hazards(suspicious, hazard_radius)
-    hazards = changes.get("suspicious", problem.suspicious)
+        changes["suspicious"] = hazards(suspicious, hazard_radius)
+    disks = changes.get("suspicious", problem.suspicious)
     if start is not None:
-        changes["robot"] = dataclasses.replace(problem.robot, start=_start(start.strip(), problem.scene, problem.robot, hazards))  # type: ignore[arg-type]
+        changes["robot"] = dataclasses.replace(problem.robot, start=_start(start.strip(), problem.scene, problem.robot, disks))  # type: ignore[arg-type]
     if not changes:
         return problem
     try:
@@ -93,7 +99,7 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
         return override(problem, file, start, goal, suspicious, hazard_radius, movable)
     if start is None or goal is None:
         raise InputError(f"{file}: a scene file needs --start X,Y and --goal '(...)'")
-    susp = _hazards(suspicious, hazard_radius)
+    susp = hazards(suspicious, hazard_radius)
     robot = Robot(start=(0.0, 0.0, 0.0), radius=radius, inspect_range=inspect_range)
     robot = dataclasses.replace(robot, start=_start(start.strip(), scene, robot, susp))
     try:
