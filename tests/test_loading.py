@@ -118,6 +118,17 @@ def test_loading_leaves_the_collector_as_it_was(tmp_path: Path) -> None:
     assert gc.get_freeze_count() == 0  # unfrozen: what the command leaves behind is collected
 
 
+def test_a_scene_loaded_from_its_parsed_file_consumes_only_the_vertex_lists() -> None:
+    path = Path(__file__).resolve().parent.parent / "problems" / "scenes" / "city.scene.json"
+    kept = scene_from_dict(json.loads(path.read_text()))
+    data = json.loads(path.read_text())
+    scene = load_scene(path, data=data)
+    assert [p.id for p in scene.places] == [p.id for p in kept.places] and scene.edges == kept.edges
+    assert bool(shapely.equals_exact(scene.polygons, kept.polygons, 0.0).all())
+    assert [(p.terrain, p.traversable, p.region) for p in scene.places] == [(p.terrain, p.traversable, p.region) for p in kept.places]
+    assert not any("polygon" in p for p in data["places"]) and {"id", "terrain"} <= set(data["places"][0])
+
+
 _DISKS = st.lists(st.tuples(st.integers(0, 12), st.integers(0, 12), st.integers(2, 9), st.integers(0, 3)), min_size=2, max_size=9)
 
 

@@ -23,7 +23,8 @@ def is_hydra_document(data: object) -> bool:
 
 def load_scene(path: str | Path, traversable: Collection[str] | None = None, data: Any = None) -> SceneGraph:
     """Load any supported scene file: `sgplan-scene/1` JSON, or Hydra / Spark-DSG JSON or binary
-    (`-` reads JSON from standard input; `data`, if given, is the file's already parsed JSON).
+    (`-` reads JSON from standard input; `data`, if given, is the file's already parsed JSON,
+    which the loading consumes: its places' vertex lists are dropped as they are read).
 
     `traversable` names the terrain classes the robot may drive on (Hydra files only; the
     native format stores the flag per place).
@@ -39,7 +40,7 @@ def _load_scene(path: Path, traversable: Collection[str] | None, data: Any) -> S
     if data is None:
         data = read_json(path, SceneError)
     if isinstance(data, dict) and data.get("format") == FORMAT:
-        return _prefixed(path, lambda: scene_from_dict(data))
+        return _prefixed(path, lambda: scene_from_dict(data, consume=True))
     if is_hydra_document(data):
         if is_stdio(path):
             return _prefixed(path, lambda: _hydra_from_stdin(data, traversable))

@@ -93,8 +93,8 @@ def _place(p: dict[str, Any], polygon: Polygon | None = None) -> Place:
                  region=None if region is None else str(region))
 
 
-def _places(items: Any) -> list[Place]:
-    polygons = _plain_polygons(items)
+def _places(items: Any, consume: bool) -> list[Place]:
+    polygons = _plain_polygons(items, consume)
     if polygons is None:  # something unusual: the vertex-by-vertex reading names it
         return [_place(p) for p in items]
     places = _plain_places(items, polygons)
@@ -115,10 +115,12 @@ def _plain_places(items: list[dict[str, Any]], polygons: list[Polygon]) -> list[
     return list(map(Place, ids, polygons, terrain, trav, region))
 
 
-def _plain_polygons(items: Any) -> list[Polygon] | None:
+def _plain_polygons(items: Any, consume: bool = False) -> list[Polygon] | None:
     """The polygons of places without holes whose vertices are all [x, y] pairs of numbers in
     range, built in one vectorised call (per-vertex checks in Python cost 1 s on uhumans2's
-    199k vertices); None when any place is not like that."""
+    199k vertices); None when any place is not like that. `consume`: drop each item's vertex
+    list once its numbers are in the array (they are most of a parsed file: 200 MB of kitti
+    160's peak, reused by what the scene builds next)."""
     # The checks map C functions over the items: generator expressions cost 0.3 s on kitti 160.
     if type(items) is not list or set(map(type, items)) - {dict} or any(map(operator.contains, items, repeat("holes"))):
         return None
@@ -135,7 +137,11 @@ def _plain_polygons(items: Any) -> list[Polygon] | None:
     if not bool((np.abs(xy) <= MAX_COORD).all()):
         return None
     counts = np.fromiter(map(len, rings), dtype=np.int64, count=len(rings))
-    return shapely.polygons(shapely.linearrings(xy, indices=np.repeat(np.arange(len(rings)), counts))).tolist()
+    if consume:
+        del rings, verts, nums
+        for p in items:
+            del p["polygon"]
+    return shapely.polygons(shapely.linearrings(xy, indices=np.repeat(np.arange(len(counts)), counts))).tolist()
 
 
 def _edges(items: Any) -> list[tuple[str, str]]:
@@ -151,12 +157,13 @@ def _edges(items: Any) -> list[tuple[str, str]]:
     return edges
 
 
-def scene_from_dict(data: dict[str, Any]) -> SceneGraph:
-    """Build a SceneGraph from parsed `sgplan-scene/1` JSON; raises SceneError on bad content."""
+def scene_from_dict(data: dict[str, Any], *, consume: bool = False) -> SceneGraph:
+    """Build a SceneGraph from parsed `sgplan-scene/1` JSON; raises SceneError on bad content.
+    `consume`: the places' vertex lists may be dropped from `data` as they are read."""
     if data.get("format") != FORMAT:
         raise SceneError(f"not a {FORMAT} document (format={data.get('format')!r})")
     try:
-        places = _places(data.get("places", []))
+        places = _places(data.get("places", []), consume)
         edges = _edges(data.get("edges", []))
         objects = [_object(o) for o in data.get("objects", [])]
         regions = [Region(id=str(r["id"]), label=str(r.get("label", ""))) for r in data.get("regions", [])]
