@@ -17,11 +17,12 @@ from click.testing import CliRunner
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from sgplan.cli import cli
 from sgplan.errors import SceneError
 from sgplan.problem import load_problem
-from sgplan.scene.footprints import DEFAULT_OBJECT_RADIUS
+from sgplan.scene.footprints import DEFAULT_OBJECT_RADIUS, MIN_CORRIDOR_HALF_WIDTH, MIN_PLACE_RADIUS, QUAD_SEGS
 from sgplan.scene.hydra import load_hydra, read_dsg, scene_from_dsg
 from sgplan.scene.load import load_scene
 
@@ -103,6 +104,36 @@ def test_3d_place_corridors_lie_in_their_end_places(scenes):
         pid = f"{n.id.category}{n.id.category_id}"
         r = max(n.attributes.distance, 0.3) * 0.95
         assert s.place(pid).polygon.covers(Point(pos[pid]).buffer(r, 8))
+
+
+def _every_half_unioned(g, ids) -> dict[str, BaseGeometry]:
+    """The scalar oracle of 3D places: each place's disk unioned with the half corridor of every
+    edge it ends, one shapely call per piece (none left out)."""
+    nodes = {n.id.value: n for n in g.get_layer(3).nodes}
+    xy = {k: tuple(round(float(c), 6) for c in n.attributes.position[:2]) for k, n in nodes.items()}  # snapped to µm
+    r = {k: max(n.attributes.distance, MIN_PLACE_RADIUS) for k, n in nodes.items()}
+    pieces = {k: [Point(xy[k]).buffer(r[k], quad_segs=QUAD_SEGS)] for k in nodes}
+    for e in g.get_layer(3).edges:
+        a, b = e.source, e.target
+        w = max(min(r[a], r[b]) / 2, MIN_CORRIDOR_HALF_WIDTH)
+        mid = ((xy[a][0] + xy[b][0]) / 2, (xy[a][1] + xy[b][1]) / 2)
+        for k in (a, b):
+            if math.dist(xy[k], mid) > 1e-9:
+                pieces[k].append(LineString([xy[k], mid]).buffer(w, quad_segs=QUAD_SEGS))
+    return {ids[k]: shapely.union_all(v) for k, v in pieces.items()}
+
+
+@pytest.mark.parametrize("name", ["uhumans2_places3d_only.json", "mp3d_x8F5xyUWy9e_places3d.json", "uhumans_apartment_places3d.json"])
+def test_3d_places_are_their_disk_and_every_half_corridor_unioned(scenes, name):
+    # the conversion leaves out the halves inside their place's disk: the same regions
+    g = read_dsg(REAL / name)
+    ids = {n.id.value: f"{n.id.category}{n.id.category_id}" for n in g.get_layer(3).nodes}
+    oracle = _every_half_unioned(g, ids)
+    s = scenes[name]
+    got = np.array([s.place(pid).polygon for pid in oracle], dtype=object)
+    want = np.array(list(oracle.values()), dtype=object)
+    assert shapely.hausdorff_distance(got, want).max() < 1e-9
+    assert shapely.area(shapely.symmetric_difference(got, want)).max() < 1e-9
 
 
 def test_b45_objects_labels_places_and_rooms(scenes):

@@ -108,7 +108,8 @@ def place_polygons(
     derived = np.zeros(n, dtype=bool)
     derived[missing] = True
     pieces: list[list[BaseGeometry]] = [[g] if g is not None else [] for g in base]
-    for i, h in _corridor_halves(nodes, xy, edges, derived, half_width):
+    disks = None if is_mesh else np.array(radius, dtype=float)
+    for i, h in _corridor_halves(nodes, xy, edges, derived, half_width, disks):
         pieces[i].append(h)
     polys = _merged(nodes, pieces)
     # Two derived ends already overlap around the midpoint; only boundary polygons can leave gaps.
@@ -117,10 +118,12 @@ def place_polygons(
 
 
 def _corridor_halves(nodes: list[PlaceNode], xy: np.ndarray, edges: list[tuple[int, int]], derived: np.ndarray,
-                     half_width: list[float]) -> list[tuple[int, BaseGeometry]]:
+                     half_width: list[float], disks: np.ndarray | None = None) -> list[tuple[int, BaseGeometry]]:
     """(owner, half corridor) for each end of each edge that is a derived region, edge by edge,
     the edge's first end first: each half runs from its owner to the edge's middle. Built in one
-    vectorised buffer (arrays of the same values the edge-by-edge loop computed)."""
+    vectorised buffer (arrays of the same values the edge-by-edge loop computed). `disks`: each
+    place's disk radius when its region is that disk; a half inside its owner's disk adds nothing
+    to the union and is left out (uhumans2: 8,700 of 20,400, 40% of its conversion's unions)."""
     if not edges:
         return []
     ends = np.array(edges, dtype=np.int64)
@@ -129,11 +132,22 @@ def _corridor_halves(nodes: list[PlaceNode], xy: np.ndarray, edges: list[tuple[i
     width = np.repeat(np.maximum(np.minimum(hw[ends[:, 0]], hw[ends[:, 1]]), MIN_CORRIDOR_HALF_WIDTH), 2)
     apart = np.fromiter(map(math.dist, (nodes[i].xy for i in owner.tolist()), (nodes[j].xy for j in other.tolist())),
                         dtype=float, count=len(owner)) > 1e-9
-    keep = np.flatnonzero(derived[owner] & apart)
+    useful = derived[owner] & apart
+    if disks is not None:
+        useful &= ~_inside_disk(xy, owner, other, width, disks)
+    keep = np.flatnonzero(useful)
     own, oth = owner[keep], other[keep]
     segs = np.stack([xy[own], (xy[own] + xy[oth]) / 2], axis=1)
     halves = shapely.buffer(shapely.linestrings(segs), width[keep], quad_segs=QUAD_SEGS)
     return list(zip(own.tolist(), halves.tolist()))
+
+
+def _inside_disk(xy: np.ndarray, owner: np.ndarray, other: np.ndarray, width: np.ndarray, disks: np.ndarray) -> np.ndarray:
+    """Whether each half corridor (owner to the middle, `width` wide) lies inside its owner's
+    polygonal disk: its farthest point from the owner is half the edge plus the width away,
+    and the disk's polygon holds the circle of its inner radius (a margin of 1e-9 m)."""
+    reach = np.hypot(*(xy[other] - xy[owner]).T) / 2 + width
+    return reach <= disks[owner] * math.cos(math.pi / (4 * QUAD_SEGS)) - 1e-9
 
 
 def _unions(pieces: list[list[BaseGeometry]]) -> list[BaseGeometry]:
