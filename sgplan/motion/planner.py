@@ -12,6 +12,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
+import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
@@ -19,10 +20,26 @@ from sgplan.errors import InputError
 from sgplan.motion.blocking import component_at, find_blockers
 from sgplan.motion.context import SceneContext
 from sgplan.motion.freespace import (
+    FORBIDDEN_PAD,
     hazard_obstacles,
     obstacles_near,
     point_free,
+    scene_obstacles,
     union_of,
+)
+from sgplan.motion.funnel import (
+    Channel,
+    ObstacleTree,
+    convex,
+    funnel,
+    in_cells,
+    keep_out,
+    longest_edge,
+    normals,
+    oriented,
+    rings,
+    shared_edges,
+    supports,
 )
 from sgplan.motion.ompl_plan import STATE_SPACES, ompl_path
 from sgplan.motion.pieces import Cuts, FreePieces, Node
@@ -91,6 +108,22 @@ def _places(chain: Sequence[Node]) -> list[int]:
     return list(dict.fromkeys(i for i, _k in chain))
 
 
+def _distinct(pts: list[XY], at: list[int]) -> tuple[list[XY], list[int]]:
+    """The vertices without repeats of the one before (and the portal of each one kept)."""
+    keep = [k for k in range(len(pts)) if k == 0 or pts[k] != pts[k - 1]]
+    if len(keep) == 1:  # start and goal coincide: a path of one segment of no length
+        keep.append(len(pts) - 1)
+    return [pts[k] for k in keep], [at[k] for k in keep]
+
+
+def _nearest(a: np.ndarray, c: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per row, the point of segment a-c nearest b."""
+    ac = c - a
+    den = (ac * ac).sum(axis=1)
+    t = np.divide(((b - a) * ac).sum(axis=1), den, out=np.zeros(len(a)), where=den > 0)
+    return a + np.clip(t, 0.0, 1.0)[:, None] * ac
+
+
 def _owner(chain: Sequence[Node], raw: Sequence[XY], a: XY, b: XY) -> Node:
     """The piece a failed segment crosses: segment raw[m] -> raw[m + 1] lies in chain[m]."""
     for m in range(min(len(raw) - 1, len(chain))):
@@ -131,6 +164,11 @@ class MotionPlanner:
     @property
     def pieces(self) -> FreePieces:
         return self.context.pieces
+
+    @property
+    def obstacles(self) -> ObstacleTree:
+        """The scene's static obstacles in one tree (the scene's own copies: grown once)."""
+        return self.context.kept("motion.ObstacleTree", lambda: ObstacleTree(self.pieces.static(scene_obstacles(self.scene, self.robot))))
 
     # --- queries -------------------------------------------------------------------------
     def free_at(
@@ -271,9 +309,15 @@ class MotionPlanner:
         return pts
 
     def _low(self, q: _Query, chain: list[Node]) -> _Low:
-        """The trajectory along the chain, built window by window: a window's corridor holds
+        """The trajectory along the chain: the funnel's shortest path through its places where
+        they are convex and tile (`_fast`), else built window by window: a window's corridor holds
         WINDOW pieces of the chain and their neighbours, so a route's geometry work grows with
         its length (one corridor of all 4,600 places of a kitti 100x100 route took 14 s)."""
+        # Curves of SE2 spaces come from the windows' OMPL repairs; places that overlap (a scene
+        # that refused a coverage union) have areas, not portals, between them.
+        fast = self._fast(q, chain) if self.state_space == "rv2" and self._unions.tiles else None
+        if fast is not None:
+            return fast
         pts: list[XY] = [q.start]
         used = False
         joins: list[tuple[int, BaseGeometry, BaseGeometry]] = []  # where windows meet, and their free spaces
@@ -292,6 +336,125 @@ class MotionPlanner:
             for at, a, b in reversed(joins):
                 taut_join(pts, at, a, b)
         return _Low(True, path=tuple(pts), used_ompl=used)
+
+    def _fast(self, q: _Query, chain: list[Node]) -> _Low | None:
+        """The funnel path through the chain's places (`sgplan.motion.funnel`), kept out of the
+        obstacles that cut them, checked on its own; None where that does not apply."""
+        places = [i for i, _k in chain]
+        ch = self._channel(q, places)
+        if ch is None:
+            return None
+        extra = self._extra(q, places)
+        cut = self._kept_out(q, places, ch, extra)
+        if cut is None:
+            return None
+        pts, at = _distinct(*funnel(cut))
+        if not in_cells(pts, at, ch) or self._meets_obstacle(q, pts, extra):
+            return None
+        return _Low(True, path=tuple(self._pulled(q, pts)))
+
+    def _pulled(self, q: _Query, pts: list[XY]) -> list[XY]:
+        """The funnel's path with vertices dropped where the segment between their neighbours is
+        free, in rounds (no two neighbouring vertices in one round): the funnel keeps to the
+        chain's places, and open space beside them (a grid of cells) may offer a straighter way."""
+        extra = self._extra(q, None)
+        while len(pts) > 2:
+            arr = np.asarray(pts, dtype=float)
+            ok = self._free(q, arr[:-2], arr[2:], arr[1:-1], extra)
+            drop: set[int] = set()
+            for k in np.flatnonzero(ok).tolist():
+                if k not in drop:  # vertex k + 1 goes unless vertex k went
+                    drop.add(k + 1)
+            if not drop:
+                break
+            pts = [p for k, p in enumerate(pts) if k not in drop]
+        return pts
+
+    def _free(self, q: _Query, a: np.ndarray, c: np.ndarray, b: np.ndarray, extra: np.ndarray) -> np.ndarray:
+        """Per row, whether segment a-c lies in the free space of the allowed places: no obstacle
+        met, the point of it nearest b (the vertex it would cut off) in an allowed place (the
+        cheap test that rejects kitti's corners), then covered by the places it meets."""
+        segs = shapely.linestrings(np.stack([a, c], axis=1))
+        ok = (a != c).any(axis=1)
+        ok[self.obstacles.hits(segs, q.cuts.carried)[0]] = False
+        if len(extra):
+            ok[shapely.STRtree(extra).query(segs, predicate="intersects")[0]] = False
+        allowed = self._allowed(q)
+        todo = np.flatnonzero(ok)
+        at, place = self.scene.place_tree.query(shapely.points(_nearest(a[todo], c[todo], b[todo])), predicate="intersects")
+        inside = np.zeros(len(todo), dtype=bool)
+        inside[at[allowed[place]]] = True
+        ok[todo[~inside]] = False
+        for k in np.flatnonzero(ok).tolist():
+            ok[k] = self._covered(segs[k], allowed, q.banned)
+        return ok
+
+    def _covered(self, seg: BaseGeometry, allowed: np.ndarray, banned: set[int]) -> bool:
+        """Whether the union of the allowed places near the segment covers it, none of the
+        forbidden ones within FORBIDDEN_PAD of it (the corridor's padding)."""
+        near = self.scene.place_tree.query(seg, predicate="dwithin", distance=FORBIDDEN_PAD)
+        if any(i in banned for i in near.tolist()):
+            return False
+        polys = self.scene.polygons[near[allowed[near]]]
+        return len(polys) > 0 and bool(self._unions(polys).covers(seg))
+
+    def _allowed(self, q: _Query) -> np.ndarray:
+        """Per scene place, whether a path may pass it: traversable and not forbidden."""
+        trav = self.context.kept("motion.traversable", lambda: np.asarray(self.index.traversable, dtype=bool))
+        if not q.banned:
+            return trav
+        out = trav.copy()
+        out[sorted(q.banned)] = False
+        return out
+
+    def _channel(self, q: _Query, places: list[int]) -> Channel | None:
+        """The portals of the place sequence, or None if a place is not convex or two do not
+        share a straight border (exact shared edges in bulk, GEOS borders for the rest)."""
+        got = rings(self.scene.polygons[places])
+        if got is None or not bool(convex(*got).all()):
+            return None
+        ring = got[0]
+        portals = shared_edges(ring[:-1], ring[1:])
+        missing = np.flatnonzero(np.isnan(portals[:, 0, 0])).tolist()
+        for k, border in zip(missing, self.index.borders([(places[k], places[k + 1]) for k in missing])):
+            edge = longest_edge(border)
+            if edge is None:
+                return None
+            portals[k] = edge
+        return oriented(portals, self.index.xy_array[places[:-1]], q.start, q.goal)
+
+    def _extra(self, q: _Query, places: list[int] | None) -> np.ndarray:
+        """The query's own obstacles: hazards, objects put down, and the forbidden places next
+        to the places (padded, as the corridor leaves them out; None: no forbidden place)."""
+        hits = q.cuts.forbidden_hits if places is not None else {}
+        near = sorted({j for i in places if i in hits for j in hits[i]}) if hits else []
+        pads = list(shapely.buffer(self.scene.polygons[near], FORBIDDEN_PAD)) if near else []
+        return np.array([h.polygon for h in q.cuts.hazards] + pads, dtype=object)
+
+    def _kept_out(self, q: _Query, places: list[int], ch: Channel, extra: np.ndarray) -> Channel | None:
+        """The channel with each obstacle that meets a place kept out of it by a half-plane."""
+        polys = self.scene.polygons[places]
+        cells, obs = self.obstacles.hits(polys, q.cuts.carried)
+        shapes = self.obstacles.polygons[obs]
+        if len(extra):
+            more, which = shapely.STRtree(extra).query(polys, predicate="intersects")
+            cells, shapes = np.concatenate([cells, more]), np.concatenate([shapes, extra[which]])
+        order = np.argsort(cells, kind="stable")
+        cells, shapes = cells[order], shapes[order]
+        dirs = normals(ch, cells)
+        starts = supports(shapes, dirs)
+        out = ch.copy()
+        for k, d, c in zip(cells.tolist(), dirs.tolist(), starts.tolist()):
+            if not keep_out(out, k, d, c):
+                return None
+        return out
+
+    def _meets_obstacle(self, q: _Query, pts: Sequence[XY], extra: np.ndarray) -> bool:
+        arr = np.asarray(pts, dtype=float)
+        segs = shapely.linestrings(np.stack([arr[:-1], arr[1:]], axis=1))
+        if len(self.obstacles.hits(segs, q.cuts.carried)[0]):
+            return True
+        return bool(len(extra)) and bool(len(shapely.STRtree(extra).query(segs, predicate="intersects")[0]))
 
     def _window(self, q: _Query, start: XY, part: list[Node], nxt: Node | None, several: bool) -> _Low:
         seq = _places(part)
