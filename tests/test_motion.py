@@ -93,7 +93,22 @@ def test_forbidden_corner_is_not_cut():
     assert_valid(sc, ROBOT, res, (5.0, 5.0), (25.0, 25.0), forbidden=forb)
 
 
-def test_ompl_repairs_a_segment_blocked_by_an_object():
+@pytest.fixture
+def windows_only(monkeypatch):
+    """The corridor windows alone (the funnel's fast path off), for what only they do: OMPL
+    repairs, joins of windows, places that are not convex."""
+    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)
+
+
+def test_the_funnel_keeps_out_of_an_object_on_the_line_of_the_border_midpoints():
+    sc = grid_scene(3, 1, objects={"B": (15.0, 5.0, 1.5)})
+    start, goal = (1.0, 5.0), (29.0, 5.0)
+    res = MotionPlanner(sc, ROBOT, seed=3).plan(start, goal)
+    assert not res.used_ompl
+    assert_valid(sc, ROBOT, res, start, goal)
+
+
+def test_ompl_repairs_a_segment_blocked_by_an_object(windows_only):
     # A single row; an object sits on the line through every border midpoint.
     sc = grid_scene(3, 1, objects={"B": (15.0, 5.0, 1.5)})
     mp = MotionPlanner(sc, ROBOT, seed=3)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import random
 
 import pytest
@@ -34,6 +35,7 @@ def test_routes_longer_than_a_window_are_valid_and_cross_the_same_places(kitti, 
     """The low level builds a long route's trajectory over corridors of a few pieces each; the
     result must satisfy the execution semantics (an independent check with exact disks) and
     follow the same place sequence as one corridor over the whole route."""
+    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)  # the windows alone
     barrels = {o.id: 1.0 for o in kitti.objects[:8]}
     long_routes = 0
     for a, b in _far_pairs(kitti, 6, seed=3):
@@ -47,6 +49,31 @@ def test_routes_longer_than_a_window_are_valid_and_cross_the_same_places(kitti, 
         assert whole.ok and whole.places == res.places
         long_routes += len(res.places) > window
     assert long_routes >= 3
+
+
+def _length(path) -> float:
+    return sum(math.dist(p, q) for p, q in zip(path, path[1:]))
+
+
+def test_the_funnel_path_is_valid_and_no_longer_than_the_windows_one(kitti, monkeypatch) -> None:
+    """The old code's results as the oracle: on kitti's long routes (poles by the kerbs, barrels'
+    hazard disks) the funnel's path verifies (exact disks), crosses the same places, comes from
+    the fast path, and is never longer than the corridor windows' path."""
+    barrels = {o.id: 1.0 for o in kitti.objects[:8]}
+    fast_calls = []
+    real = MotionPlanner._fast
+    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: fast_calls.append(real(self, q, chain)) or fast_calls[-1])
+    for a, b in _far_pairs(kitti, 6, seed=3):
+        res = MotionPlanner(kitti, ROBOT).plan(a, b, hazards=barrels)
+        if not res.ok:
+            continue
+        assert_valid(kitti, ROBOT, res, a, b, hazards=barrels)
+        assert fast_calls[-1] is not None and not res.used_ompl
+        with monkeypatch.context() as m:
+            m.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)
+            old = MotionPlanner(kitti, ROBOT).plan(a, b, hazards=barrels)
+        assert old.ok and old.places == res.places
+        assert _length(res.path) <= _length(old.path) + 1e-9
 
 
 # --- loading -------------------------------------------------------------------------------

@@ -32,7 +32,6 @@ XY = tuple[float, float]
 MAX_VERTICES = 16  # per place ring for the vectorised shared-edge search (P x m x m arrays)
 KEEP_OUT = 1e-6  # metres between a half-plane and the obstacle it keeps out (rounding of clips)
 SLACK = 1e-9  # metres: how far a checked segment may miss a portal (rounding of computed ends)
-TURN = 1e-12  # relative: a cross product this small is a straight vertex, not a reflex one
 
 
 @dataclass
@@ -72,18 +71,22 @@ def rings(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
 def convex(ring: np.ndarray, cnt: np.ndarray) -> np.ndarray:
     """Per ring (closed, as `rings` gives them), whether every turn goes the same way (valid
-    polygons: then convex)."""
+    polygons: then convex); False for a ring with a repeated vertex."""
     e = ring[:, 1:] - ring[:, :-1]  # edge k runs from vertex k to k + 1; k < cnt - 1 are real
     k = np.arange(e.shape[1])[None, :]
     edges = (cnt - 1)[:, None]
     nxt = np.where(k + 1 < edges, k + 1, 0)
     f = np.take_along_axis(e, nxt[:, :, None], axis=1)
     cross = e[..., 0] * f[..., 1] - e[..., 1] * f[..., 0]
-    tol = TURN * np.hypot(e[..., 0], e[..., 1]) * np.hypot(f[..., 0], f[..., 1])
+    # A turn whose vertex lies within SLACK of the line through its neighbours (|cross| is twice
+    # the triangle's area, |e + f| its base) is straight: rounding, not a reflex corner.
+    tol = SLACK * np.hypot(e[..., 0] + f[..., 0], e[..., 1] + f[..., 1])
     real = k < edges
     left = np.where(real, cross >= -tol, True).all(axis=1)
     right = np.where(real, cross <= tol, True).all(axis=1)
-    return left | right
+    # A repeated vertex (an edge of no length) hides the turn around it: not known to be convex.
+    repeated = (real & (e == 0).all(axis=2)).any(axis=1)
+    return (left | right) & ~repeated
 
 
 def shared_edges(a: np.ndarray, b: np.ndarray) -> np.ndarray:
