@@ -24,10 +24,11 @@ from sgplan.verify import verify_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 ALLEY = ROOT / "problems" / "alley.problem.json"
-# Goals whose plans need OMPL repairs around the alley's barrel (P5, P13, P20, P36) and one
-# that does not (P2); seeds differ per line, one line moves the start.
+# Goals whose plans pass the alley's barrel (P5, P13, P20, P36) and one that does not (P2);
+# seeds differ per line, one line moves the start. The funnel's fast path passes the barrel
+# without OMPL; the Reeds-Shepp line goes through the corridor windows, which repair with OMPL.
 LINES = [
-    {"id": "a", "goal": "(VisitedPlace P5)", "seed": 3},
+    {"id": "a", "goal": "(VisitedPlace P5)", "seed": 3, "state_space": "reedsshepp"},
     {"id": "b", "goal": "(VisitedPlace P13)", "seed": 11},
     {"id": "c", "goal": "(VisitedPlace P2)"},
     {"id": "d", "goal": "(VisitedPlace P36)", "seed": 7, "start": [2.0, 1.5]},
@@ -59,7 +60,7 @@ def _separate(tmp_path: Path, line: dict[str, Any]) -> dict[str, Any]:
         doc["robot"]["start"] = line["start"]
     problem, out = tmp_path / f"{line['id']}.problem.json", tmp_path / f"{line['id']}.plan.json"
     problem.write_text(json.dumps(doc))
-    r = _sgplan("solve", str(problem), "--seed", str(line.get("seed", 0)), "-o", str(out))
+    r = _sgplan("solve", str(problem), "--seed", str(line.get("seed", 0)), "--state-space", line.get("state_space", "rv2"), "-o", str(out))
     assert r.returncode == 0, r.stderr
     return json.loads(out.read_text())
 

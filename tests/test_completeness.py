@@ -99,12 +99,16 @@ def test_an_alley_closed_by_a_plain_object_is_closed_for_both_encodings() -> Non
             assert plan.stats["planner_calls"] >= 1
 
 
-def test_a_piece_the_low_level_cannot_cross_is_excluded_and_the_search_repeats() -> None:
+def test_a_piece_the_low_level_cannot_cross_is_excluded_and_the_search_repeats(monkeypatch) -> None:
     # The box in cell P1_0 leaves the cell open above it, but every straight line between the
-    # waypoints hits it: only OMPL gets past, and with no time it cannot.
+    # waypoints hits it: only OMPL gets past, and with no time it cannot. (The funnel's fast path
+    # passes above it, so it is turned off here: this is the corridor windows' failure.)
     robot = Robot(start=(1.0, 1.0, 0.0), radius=0.3)
     a, b = (1.0, 1.0), (29.0, 1.0)
     one_row = grid_scene(3, 1, objects={"B": (15.0, 3.0, 2.5)})
+    fast = MotionPlanner(one_row, robot, ompl_time=1e-9).plan(a, b)
+    assert fast.ok and not fast.used_ompl and fast.places == ("P0_0", "P1_0", "P2_0")
+    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)
     res = MotionPlanner(one_row, robot, ompl_time=1e-9).plan(a, b)
     assert not res.ok and res.reason == "low-level planner failed"  # uncertain: no claim of "blocked"
     assert res.tried == (("P0_0", "P1_0", "P2_0"),)

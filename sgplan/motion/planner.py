@@ -313,9 +313,9 @@ class MotionPlanner:
         they are convex and tile (`_fast`), else built window by window: a window's corridor holds
         WINDOW pieces of the chain and their neighbours, so a route's geometry work grows with
         its length (one corridor of all 4,600 places of a kitti 100x100 route took 14 s)."""
-        # Curves of SE2 spaces come from the windows' OMPL repairs; places that overlap (a scene
-        # that refused a coverage union) have areas, not portals, between them.
-        fast = self._fast(q, chain) if self.state_space == "rv2" and self._unions.tiles else None
+        # Curves of SE2 spaces come from the windows' OMPL repairs. (Not `self._unions.tiles`:
+        # what earlier goals learnt must not change a plan; places that overlap fail on their own.)
+        fast = self._fast(q, chain) if self.state_space == "rv2" else None
         if fast is not None:
             return fast
         pts: list[XY] = [q.start]
