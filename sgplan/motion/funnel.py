@@ -260,20 +260,28 @@ def segments_meet(p: np.ndarray, q: np.ndarray, u: np.ndarray, v: np.ndarray, sl
     return proper | (near <= slack)
 
 
+def chords_in_cells(a: np.ndarray, c: np.ndarray, ia: np.ndarray, ic: np.ndarray, ch: Channel) -> np.ndarray:
+    """Per row, whether segment a-c (a on portal ia, c on portal ic >= ia) meets every portal
+    strictly between them (of the channel before clipping): with convex cells, the pieces
+    between consecutive crossings each lie in one cell, so the segment lies in their union."""
+    span = np.maximum(ic - ia - 1, 0)
+    row = np.repeat(np.arange(len(a)), span)
+    k = ia[row] + 1 + np.arange(int(span.sum())) - np.repeat(np.cumsum(span) - span, span)
+    meet = segments_meet(a[row], c[row], ch.ends[k, 0], ch.ends[k, 1])
+    out = np.ones(len(a), dtype=bool)
+    out[row[~meet]] = False
+    return out
+
+
 def in_cells(pts: Sequence[XY], at: Sequence[int], ch: Channel) -> bool:
-    """Whether each vertex lies on its portal and each segment meets every portal between its
-    ends (of the channel before clipping): with convex cells, the path lies in their union."""
-    left, right = ch.ends[:, 0], ch.ends[:, 1]
+    """Whether each vertex lies on its portal (at[j]: portal 0 the start, the last the goal, in
+    order) and each segment meets every portal between its ends: the path lies in the cells."""
     p, a = np.asarray(pts, dtype=float), np.asarray(at)
-    if len(p) < 2 or a[0] != 0 or a[-1] != len(left) - 1 or bool((np.diff(a) < 0).any()):
+    if len(p) < 2 or a[0] != 0 or a[-1] != len(ch.left) - 1 or bool((np.diff(a) < 0).any()):
         return False
-    if not bool((_point_segment(p, left[a], right[a]) <= SLACK).all()):
+    if not bool((_point_segment(p, ch.ends[a, 0], ch.ends[a, 1]) <= SLACK).all()):
         return False
-    crossed = np.ones(len(left), dtype=bool)
-    crossed[a] = False
-    between = np.flatnonzero(crossed)
-    seg = np.searchsorted(a, between) - 1  # the segment whose ends are the vertices around it
-    return bool(segments_meet(p[seg], p[seg + 1], left[between], right[between]).all())
+    return bool(chords_in_cells(p[:-1], p[1:], a[:-1], a[1:], ch).all())
 
 
 class ObstacleTree:

@@ -30,6 +30,7 @@ from sgplan.motion.freespace import (
 from sgplan.motion.funnel import (
     Channel,
     ObstacleTree,
+    chords_in_cells,
     convex,
     funnel,
     in_cells,
@@ -351,43 +352,57 @@ class MotionPlanner:
         pts, at = _distinct(*funnel(cut))
         if not in_cells(pts, at, ch) or self._meets_obstacle(q, pts, extra):
             return None
-        return _Low(True, path=tuple(self._pulled(q, pts)))
+        return _Low(True, path=tuple(self._pulled(q, pts, at, ch)))
 
-    def _pulled(self, q: _Query, pts: list[XY]) -> list[XY]:
+    def _pulled(self, q: _Query, pts: list[XY], at: list[int], ch: Channel) -> list[XY]:
         """The funnel's path with vertices dropped where the segment between their neighbours is
         free, in rounds (no two neighbouring vertices in one round): the funnel keeps to the
         chain's places, and open space beside them (a grid of cells) may offer a straighter way."""
         extra = self._extra(q, None)
         while len(pts) > 2:
-            arr = np.asarray(pts, dtype=float)
-            ok = self._free(q, arr[:-2], arr[2:], arr[1:-1], extra)
+            arr, ports = np.asarray(pts, dtype=float), np.asarray(at)
+            ok = self._free(q, (arr[:-2], arr[2:], arr[1:-1]), (ports[:-2], ports[2:]), ch, extra)
             drop: set[int] = set()
             for k in np.flatnonzero(ok).tolist():
                 if k not in drop:  # vertex k + 1 goes unless vertex k went
                     drop.add(k + 1)
             if not drop:
                 break
-            pts = [p for k, p in enumerate(pts) if k not in drop]
+            keep = [k for k in range(len(pts)) if k not in drop]
+            pts, at = [pts[k] for k in keep], [at[k] for k in keep]
         return pts
 
-    def _free(self, q: _Query, a: np.ndarray, c: np.ndarray, b: np.ndarray, extra: np.ndarray) -> np.ndarray:
-        """Per row, whether segment a-c lies in the free space of the allowed places: no obstacle
-        met, the point of it nearest b (the vertex it would cut off) in an allowed place (the
-        cheap test that rejects kitti's corners), then covered by the places it meets."""
+    def _free(self, q: _Query, acb: tuple[np.ndarray, np.ndarray, np.ndarray], ports: tuple[np.ndarray, np.ndarray],
+              ch: Channel, extra: np.ndarray) -> np.ndarray:
+        """Per row, whether segment a-c (cutting off vertex b) lies in the free space: no obstacle
+        met, and in the chain's cells (its portals met), or else the point of it nearest b in an
+        allowed place (the cheap test that rejects kitti's corners) and covered by the allowed
+        places it meets."""
+        a, c, b = acb
         segs = shapely.linestrings(np.stack([a, c], axis=1))
         ok = (a != c).any(axis=1)
         ok[self.obstacles.hits(segs, q.cuts.carried)[0]] = False
         if len(extra):
             ok[shapely.STRtree(extra).query(segs, predicate="intersects")[0]] = False
+        inside = chords_in_cells(a, c, *ports, ch)
+        todo = np.flatnonzero(ok & ~inside)  # leaves the chain's cells: test on the scene's places
+        ok &= inside
         allowed = self._allowed(q)
-        todo = np.flatnonzero(ok)
-        at, place = self.scene.place_tree.query(shapely.points(_nearest(a[todo], c[todo], b[todo])), predicate="intersects")
-        inside = np.zeros(len(todo), dtype=bool)
-        inside[at[allowed[place]]] = True
-        ok[todo[~inside]] = False
-        for k in np.flatnonzero(ok).tolist():
+        for k in todo[self._samples_allowed(a[todo], c[todo], b[todo], allowed)].tolist():
             ok[k] = self._covered(segs[k], allowed, q.banned)
         return ok
+
+    def _samples_allowed(self, a: np.ndarray, c: np.ndarray, b: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+        """Per row, whether the point of segment a-c nearest b and seven points spread along it
+        lie in allowed places: a cheap necessary test (one tree query) that rejects the chords
+        across kitti's corners and blocks before any GEOS union."""
+        ts = np.array([0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875])
+        spread = a[:, None, :] + ts[None, :, None] * (c - a)[:, None, :]
+        pts = np.concatenate([_nearest(a, c, b)[:, None, :], spread], axis=1).reshape(-1, 2)
+        at, place = self.scene.place_tree.query(shapely.points(pts), predicate="intersects")
+        inside = np.zeros(len(pts), dtype=bool)
+        inside[at[allowed[place]]] = True
+        return inside.reshape(len(a), len(ts) + 1).all(axis=1)
 
     def _covered(self, seg: BaseGeometry, allowed: np.ndarray, banned: set[int]) -> bool:
         """Whether the union of the allowed places near the segment covers it, none of the
