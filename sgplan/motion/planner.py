@@ -411,7 +411,8 @@ class MotionPlanner:
         if any(i in banned for i in near.tolist()):
             return False
         polys = self.scene.polygons[near[allowed[near]]]
-        return len(polys) > 0 and bool(self._unions(polys).covers(seg))
+        # A handful of places: the overlay union (a coverage union refused costs more than it).
+        return len(polys) > 0 and bool(shapely.union_all(polys).covers(seg))
 
     def _allowed(self, q: _Query) -> np.ndarray:
         """Per scene place, whether a path may pass it: traversable and not forbidden."""
