@@ -6,7 +6,10 @@ not match vertex for vertex, and overlapping places."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -53,3 +56,20 @@ def test_border_points_are_the_scalar_border_points(spec: list[tuple[int, str]],
     free = box(-1, 0.5, 100, 2)  # where a border is "cut", only this part of it is free
     frees = [free if cut[k % len(cut)] else None for k in range(len(borders))]
     assert border_points(borders, frees) == [border_point(b, f) for b, f in zip(borders, frees)]
+
+
+@pytest.mark.parametrize("problem", ["city", "office", "b45", "alley"])
+def test_scene_obstacles_are_each_objects_obstacle_built_one_at_a_time(problem) -> None:
+    """The oracle is the scalar construction: `object_obstacle` per object (footprints from
+    `footprint_at`, one Polygon each) and the mesh's pieces; the bulk one must equal it."""
+    from pathlib import Path
+
+    from sgplan.motion.freespace import mesh_obstacles, object_obstacle, scene_obstacles
+    from sgplan.problem import load_problem
+
+    prob = load_problem(Path(__file__).resolve().parents[1] / "problems" / f"{problem}.problem.json")
+    for robot in (prob.robot, replace(prob.robot, height=0.05)):
+        one_by_one = [ob for o in prob.scene.objects if (ob := object_obstacle(o, robot)) is not None]
+        got = scene_obstacles(prob.scene, robot)
+        assert got == one_by_one + mesh_obstacles(prob.scene, robot)
+        assert all(a.footprint is None or a.footprint.wkb == b.footprint.wkb for a, b in zip(got, one_by_one))

@@ -144,9 +144,24 @@ def _mesh_obstacle(scene: SceneGraph, k: int, robot: Robot) -> Obstacle:
 
 
 def scene_obstacles(scene: SceneGraph, robot: Robot) -> list[Obstacle]:
-    """Every static obstacle of the scene for this robot: objects at their positions, mesh."""
-    objs = [object_obstacle(o, robot) for o in scene.objects]
-    return [ob for ob in objs if ob is not None] + mesh_obstacles(scene, robot)
+    """Every static obstacle of the scene for this robot: objects at their positions, mesh.
+    What `object_obstacle` makes of each object, the footprint polygons built in one call (one
+    at a time they cost 7 ms on the city's 1,336 objects, paid by every cold solve)."""
+    objs = [o for o in scene.objects if o.blocks_below(robot.height)]
+    feet = iter(_footprints([o for o in objs if o.footprint is not None]))
+    out = [Obstacle(o.id, o.xy, o.clearance(robot.radius), False, footprint=None if o.footprint is None else next(feet))
+           for o in objs]
+    return out + mesh_obstacles(scene, robot)
+
+
+def _footprints(objs: list[SceneObject]) -> list[Polygon]:
+    """The objects' footprint polygons where they stand (`footprint_at()`), in one call."""
+    if not objs:
+        return []
+    counts = [len(o.footprint) for o in objs]  # type: ignore[arg-type]
+    flat = np.array([xy for o in objs for xy in o.footprint], dtype=float).reshape(-1, 2)  # type: ignore[union-attr]
+    rings = shapely.linearrings(flat, indices=np.repeat(np.arange(len(objs)), counts))
+    return shapely.polygons(rings).tolist()
 
 
 def grow_all(obstacles: list[Obstacle]) -> np.ndarray:
