@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -26,8 +27,10 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, grow_all, scene_obstacles
-from sgplan.motion.places import LowerBounds, PlaceIndex, lower_bounds, neighbour_lists, search
+from sgplan.motion.places import LowerBounds, PlaceIndex, edge_key, exact_bounds, lower_bounds, neighbour_lists, search
 from sgplan.problem import Robot
+from sgplan.scene import searches
+from sgplan.scene.searches import Rows
 
 XY = tuple[float, float]
 Node = tuple[int, int]  # (place index, piece number)
@@ -93,8 +96,9 @@ def _crossings(geom: BaseGeometry) -> list[XY]:
 class FreePieces:
     """The piece graph of one scene and robot, with caches shared by all queries."""
 
-    def __init__(self, index: PlaceIndex, robot: Robot) -> None:
+    def __init__(self, index: PlaceIndex, robot: Robot, compiled: bool | None = None) -> None:
         self.index = index
+        self.compiled = searches.compiled(len(index.ids), compiled)  # the place bounds by csgraph
         self.scene = index.scene
         self.robot = robot
         polys, tree = self.scene.polygons, self.scene.place_tree
@@ -108,6 +112,11 @@ class FreePieces:
         self._pieces: dict[tuple, tuple[Polygon, ...]] = {}
         self._links: dict[tuple, tuple[tuple[int, int, XY | None], ...]] = {}
         self._cut_geoms: dict[tuple, BaseGeometry | None] = {}
+
+    @cached_property
+    def _rows(self) -> Rows:
+        """`neighbours` of every place as compressed rows, for `exact_bounds` (built on first use)."""
+        return Rows.of_weighted(self._nbrs)
 
     # --- what cuts a place ---------------------------------------------------------------
     def cuts(self, hazards: tuple[Obstacle, ...], forbidden: frozenset[str], carried: frozenset[str]) -> Cuts:
@@ -170,11 +179,25 @@ class FreePieces:
         got = self._pieces.get(key)
         if got is None:
             cut = self._cut_geometry(key)
-            got = (poly,) if cut is None else _polygons(poly.difference(cut))
-            for g in got:
-                shapely.prepare(g)
-            self._pieces[key] = got
+            got = self._keep_pieces(key, (poly,) if cut is None else _polygons(poly.difference(cut)))
         return got
+
+    def _keep_pieces(self, key: tuple, got: tuple[Polygon, ...]) -> tuple[Polygon, ...]:
+        for g in got:
+            shapely.prepare(g)
+        self._pieces[key] = got
+        return got
+
+    def _prefetch_pieces(self, places: Iterable[int], cuts: Cuts) -> None:
+        """`pieces` of these places, the missing cut ones in one vectorised difference."""
+        keys = {self._key(i, cuts): i for i in places if self._cut(i, cuts)}
+        todo = [(key, i) for key, i in keys.items() if key not in self._pieces and self._cut_geometry(key) is not None]
+        if not todo:
+            return
+        cut = np.empty(len(todo), dtype=object)
+        cut[:] = [self._cut_geometry(key) for key, _i in todo]
+        for (key, _i), g in zip(todo, shapely.difference(self.scene.polygons[[i for _k, i in todo]], cut).tolist()):
+            self._keep_pieces(key, _polygons(g))
 
     def _edge_links(self, i: int, j: int, cuts: Cuts) -> tuple[tuple[int, int, XY | None], ...]:
         """(piece of i, piece of j, crossing point) for every free crossing of the border (i < j)."""
@@ -189,13 +212,38 @@ class FreePieces:
         free = self.index.border(i, j)
         if cut:
             free = free.difference(_union(cut))
-        pi, pj = self.pieces(i, cuts), self.pieces(j, cuts)
-        out: list[tuple[int, int, XY | None]] = []
-        for xy in _crossings(free):
-            pt = Point(xy)
-            for a in _touching(pi, pt):
-                out.extend((a, b, xy) for b in _touching(pj, pt))
-        return tuple(dict.fromkeys(out))
+        return _crossing_links(free, self.pieces(i, cuts), self.pieces(j, cuts))
+
+    def _prefetch(self, pairs: Iterable[tuple[int, int]], cuts: Cuts) -> None:
+        """`_edge_links` of these place pairs (i < j), the missing ones computed together: the
+        same GEOS operations as `_compute_links`, in vectorised calls (a long kitti route crosses
+        a thousand cut borders, where one call per border cost more than GEOS's own work)."""
+        todo: dict[tuple, tuple[int, int]] = {}
+        for i, j in pairs:
+            todo.setdefault((self._key(i, cuts), self._key(j, cuts)), (i, j))
+        todo = {key: ij for key, ij in todo.items() if key not in self._links}
+        if not todo:
+            return
+        self._prefetch_pieces({p for ij in todo.values() for p in ij}, cuts)
+        free = self._free_borders(list(todo), list(todo.values()))
+        pieces = [(self.pieces(i, cuts), self.pieces(j, cuts)) for i, j in todo.values()]
+        self._links.update(zip(todo, _all_crossing_links(free, pieces)))
+
+    def _free_borders(self, keys: list[tuple], pairs: list[tuple[int, int]]) -> list[BaseGeometry]:
+        """Each pair's border less both places' cuts (`_compute_links`' `free`), vectorised."""
+        free = np.empty(len(pairs), dtype=object)
+        free[:] = self.index.borders(pairs)
+        cuts = [[g for g in (self._cut_geometry(ki), self._cut_geometry(kj)) if g is not None] for ki, kj in keys]
+        one, two = ([k for k, c in enumerate(cuts) if len(c) == n] for n in (1, 2))
+        cut = np.empty(len(pairs), dtype=object)
+        cut[one] = [cuts[k][0] for k in one]
+        if two:  # `_union` of two: their union_all, one row each
+            rows = np.empty((len(two), 2), dtype=object)
+            rows[:] = [cuts[k] for k in two]
+            cut[two] = shapely.union_all(rows, axis=1)
+        some = one + two
+        free[some] = shapely.difference(free[some], cut[some])
+        return free.tolist()
 
     def neighbours(self, i: int) -> tuple[tuple[int, float], ...]:
         """Traversable places whose polygons meet place i's along a line or an area, edge or no
@@ -246,10 +294,17 @@ class FreePieces:
         seeds: dict[int, float] = {}
         for (i, _k), c in targets.items():
             seeds[i] = min(c, seeds.get(i, math.inf))
-        bound = lower_bounds(seeds, self._nbrs, self.index.xy_array, banned, {i for i, _k in src})
+        bound = self._bounds(seeds, banned, {i for i, _k in src})
         if not excluded and (walk := self._settled_chain(src, targets, seeds, bound, cuts, banned)) is not None:
             return walk
         return search(src, targets, self._estimate(bound, goal), expand)
+
+    def _bounds(self, seeds: dict[int, float], banned: set[int], sources: set[int]) -> LowerBounds:
+        """Lower bounds on the uncut place graph's distance to the seeds: exact everywhere on a
+        large scene (csgraph), else exact between the seeds and the sources (a Python A*)."""
+        if self.compiled:
+            return exact_bounds(seeds, self._rows, banned)
+        return lower_bounds(seeds, self._nbrs, self.index.xy_array, banned, sources)
 
     def _estimate(self, bound: LowerBounds, goal: XY) -> Callable[[Node], float]:
         """A* heuristic: a lower bound on the cost to a target over the uncut places, exact on
@@ -274,22 +329,44 @@ class FreePieces:
         walk = bound.path(start[0])
         if walk is None:
             return None
-        reached: list[dict[Node, Node | None]] = [{start: None}]  # per place: piece -> its parent
-        for p in walk[1:]:
-            here = reached[-1]
-            if len(here) == 1 and not self._cut(p, cuts) and not self._cut(next(iter(here))[0], cuts):
-                reached.append({(p, 0): next(iter(here))})  # two uncut places: their whole border
-                continue
-            reached.append({v: u for u in here for v, _w, _via in self.links(u, cuts, banned) if v[0] == p})
-            if not reached[-1]:
+        cut = [self._cut(p, cuts) for p in walk]
+        self._prefetch([edge_key(walk[k - 1], walk[k]) for k in range(1, len(walk)) if cut[k] or cut[k - 1]], cuts)
+        chain: list[Node] = [start, *((p, 0) for p in walk[1:])]  # an uncut place has one piece
+        last, wanted = len(walk) - 1, seeds[walk[-1]]
+        at_end = lambda n: targets.get(n) == wanted  # noqa: E731  (a target as cheap as its place's seed)
+        for a, b in _runs(cut):  # the pieces of each run of cut places, and of the places around it
+            e = min(b + 1, last)
+            if not self._through(chain, walk, (max(a - 1, 0), e), cuts, at_end if e == last else _anything):
                 return None
-        ends = [n for n in reached[-1] if targets.get(n) == seeds[walk[-1]]]
-        if not ends:
-            return None
-        chain = [ends[0]]
-        for step in reversed(reached[1:]):
-            chain.append(step[chain[-1]])  # type: ignore[arg-type]
-        return chain[::-1]
+        return chain if at_end(chain[-1]) else None
+
+    def _through(self, chain: list[Node], walk: list[int], span: tuple[int, int], cuts: Cuts, keep: Callable[[Node], bool]) -> bool:
+        """Follow the walk from piece chain[s] to place walk[e] piece by piece (the pieces reached
+        in one place, linked to some of the next), take the first piece reached in the last that
+        `keep` accepts, and put the pieces that lead to it into chain[s + 1 .. e]; False when the
+        links break off."""
+        s, e = span
+        reached: list[dict[Node, Node | None]] = [{chain[s]: None}]  # per place: piece -> its parent
+        for k in range(s + 1, e + 1):
+            reached.append({v: u for u in reached[-1] for v in self._linked(u, walk[k], cuts)})
+            if not reached[-1]:
+                return False
+        node = next((n for n in reached[-1] if keep(n)), None)
+        if node is None:
+            return False
+        for k in range(e, s, -1):
+            chain[k] = node
+            node = reached[k - s][node]  # type: ignore[assignment]
+        return True
+
+    def _linked(self, u: Node, j: int, cuts: Cuts) -> list[Node]:
+        """The pieces of place j (a neighbour of u's place) that piece u is linked to, in the
+        order `links` yields them; only this border's links are computed."""
+        i, k = u
+        if not self._cut(i, cuts) and not self._cut(j, cuts):
+            return [(j, 0)]
+        links = self._edge_links(min(i, j), max(i, j), cuts)
+        return [(j, b) for a, b, _via in links if a == k] if i < j else [(j, a) for a, b, _via in links if b == k]
 
     def uncut(self, i: int, j: int, cuts: Cuts) -> bool:
         """Whether nothing cuts places i and j: their whole border is free."""
@@ -304,6 +381,50 @@ class FreePieces:
             if (a, b) == ((u[1], v[1]) if i < j else (v[1], u[1])):
                 return xy
         return None
+
+
+def _crossing_links(free: BaseGeometry, pi: tuple[Polygon, ...], pj: tuple[Polygon, ...]) -> tuple[tuple[int, int, XY | None], ...]:
+    """(piece of i, piece of j, crossing point) for every crossing of the free border."""
+    out: list[tuple[int, int, XY | None]] = []
+    for xy in _crossings(free):
+        pt = Point(xy)
+        for a in _touching(pi, pt):
+            out.extend((a, b, xy) for b in _touching(pj, pt))
+    return tuple(dict.fromkeys(out))
+
+
+def _all_crossing_links(frees: list[BaseGeometry], pieces: list[tuple[tuple[Polygon, ...], tuple[Polygon, ...]]]
+                        ) -> list[tuple[tuple[int, int, XY | None], ...]]:
+    """`_crossing_links` of each free border and its two places' pieces, with the points made
+    and the pieces they touch tested in one vectorised call each."""
+    xys = [_crossings(f) for f in frees]
+    flat = [xy for own in xys for xy in own]
+    if not flat:
+        return [() for _f in frees]
+    tried = [(pi, pj) for (pi, pj), own in zip(pieces, xys) for _xy in own]  # per crossing point
+    geoms = np.empty(sum(len(pi) + len(pj) for pi, pj in tried), dtype=object)
+    geoms[:] = [g for pi, pj in tried for g in (*pi, *pj)]
+    points = np.repeat(shapely.points(np.array(flat, dtype=float)), [len(pi) + len(pj) for pi, pj in tried])
+    hit = iter(shapely.dwithin(geoms, points, TOUCH).tolist())  # the tests in the loop's order
+    out = []
+    for (pi, pj), own in zip(pieces, xys):
+        links: list[tuple[int, int, XY | None]] = []
+        for xy in own:
+            a = [k for k in range(len(pi)) if next(hit)]
+            b = [k for k in range(len(pj)) if next(hit)]
+            links.extend((ka, kb, xy) for ka in a for kb in b)
+        out.append(tuple(dict.fromkeys(links)))
+    return out
+
+
+def _anything(_node: Node) -> bool:
+    return True
+
+
+def _runs(flags: list[bool]) -> list[tuple[int, int]]:
+    """The maximal runs [a, b] of consecutive true flags."""
+    step = np.diff(np.concatenate(([0], np.asarray(flags, dtype=np.int8), [0])))
+    return list(zip(np.flatnonzero(step == 1).tolist(), (np.flatnonzero(step == -1) - 1).tolist()))
 
 
 def _obstacles_per_place(obstacles: list[Obstacle], tree: shapely.STRtree, n: int) -> list[tuple[str, ...]]:

@@ -18,7 +18,9 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.errors import SceneError
+from sgplan.scene import searches
 from sgplan.scene.model import SceneGraph, lists_by
+from sgplan.scene.searches import Rows
 
 XY = tuple[float, float]
 Edge = tuple[int, int]  # (lower index, higher index)
@@ -159,18 +161,18 @@ def search(
 class LowerBounds:
     """`lower_bounds`' answer: called with a node, its bound; `path` from a settled node."""
 
-    def __init__(self, dist: dict[int, float], parent: dict[int, int], bound: Callable[[int], float]) -> None:
-        self.dist, self.parent, self._bound = dist, parent, bound
+    def __init__(self, bound: Callable[[int], float], parent: Callable[[int], int | None], settled: Callable[[int], bool]) -> None:
+        self._bound, self._parent, self._settled = bound, parent, settled
 
     def __call__(self, v: int) -> float:
         return self._bound(v)
 
     def path(self, v: int) -> list[int] | None:
         """A shortest path from settled node v to a seed (None if v was not settled)."""
-        if v not in self.dist:
+        if not self._settled(v):
             return None
         out = [v]
-        while (up := self.parent.get(out[-1])) is not None:
+        while (up := self._parent(out[-1])) is not None:
             out.append(up)
         return out
 
@@ -210,9 +212,21 @@ def lower_bounds(
                 parent[v] = u
                 push(heap, (d + w + e[v], d + w, v))
     if todo or not heap:  # the sources are cut off from the seeds: so is every unsettled node
-        return LowerBounds(dist, parent, lambda v: dist.get(v, math.inf))
+        return LowerBounds(lambda v: dist.get(v, math.inf), parent.get, dist.__contains__)
     open_f = heap[0][0]
-    return LowerBounds(dist, parent, lambda v: dist[v] if v in dist else open_f - e[v])
+    return LowerBounds(lambda v: dist[v] if v in dist else open_f - e[v], parent.get, dist.__contains__)
+
+
+def exact_bounds(seeds: Mapping[int, float], rows: Rows, banned: AbstractSet[int]) -> LowerBounds:
+    """`lower_bounds` by csgraph (`sgplan.scene.searches`), for large scenes: each node's exact
+    distance to the seeds without entering a banned node (inf: cut off, and at the banned nodes,
+    which the searches never enter), from one whole Dijkstra (16 ms on kitti 160 where the
+    Python A* took 0.2-0.4 s); exact is the tightest consistent bound, and every node is settled."""
+    mask = np.zeros(rows.size, dtype=bool)
+    mask[list(banned)] = True
+    dist, pred = searches.distances(rows, seeds, mask)
+    d, up = dist.tolist(), pred.tolist()  # Python floats and ints: the piece search reads them per node
+    return LowerBounds(d.__getitem__, lambda v: None if (u := up[v]) < 0 else u, lambda v: d[v] < math.inf)
 
 
 def _nearest(xy: Sequence[XY] | np.ndarray, points: list[XY]) -> list[float]:

@@ -21,6 +21,8 @@ from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import SceneError
+from sgplan.scene import searches
+from sgplan.scene.searches import Rows
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -201,11 +203,23 @@ class SceneGraph:
         """Each place's position in `places`, and per position its traversable neighbours'
         positions: the steps `reachable` may take, as integers because a breadth-first search
         over a city of ~18,000 places is several times faster on lists than on id strings."""
+        owner, other = self._steps
+        return self.place_position, lists_by(owner, other.tolist(), len(self.places))
+
+    @cached_property
+    def _steps(self) -> tuple[np.ndarray, np.ndarray]:
+        """The steps of `reachable` as (from, to) position arrays: i -> j and j -> i per edge,
+        into traversable places only."""
         trav = np.array([p.traversable for p in self.places], dtype=bool)
         ends = self.edge_ends
         owner, other = ends.reshape(-1), ends[:, ::-1].reshape(-1)  # i -> j, then j -> i, per edge
         keep = trav[other]
-        return self.place_position, lists_by(owner[keep], other[keep].tolist(), len(self.places))
+        return owner[keep], other[keep]
+
+    @cached_property
+    def _walk_rows(self) -> Rows:
+        """`_walkable`'s lists as compressed rows (the same order), for the compiled searches."""
+        return Rows.of_steps(*self._steps, len(self.places))
 
     def reachable(self, start: str, *, avoid: Collection[str] = frozenset(), until: Collection[str] | None = None) -> list[str]:
         """Places the robot can reach from `start` through traversable places not in `avoid`,
@@ -214,13 +228,44 @@ class SceneGraph:
         `until`: stop as soon as every one of these places is reached."""
         if start in avoid:
             return []
+        names = self.places
+        return [names[i].id for i in self._search(self.place_position[start], self._banned(avoid), until)]
+
+    def reach(self, start: str, *, avoid: Collection[str] | np.ndarray = frozenset(), until: Collection[str] | None = None,
+              compiled: bool | None = None) -> np.ndarray:
+        """`reachable` as a mask over `places` (True: reached); `avoid` may be such a mask too.
+        `until` may stop the search early (the mask holds at least those of them it reaches).
+        A large scene is searched by csgraph whole (`sgplan.scene.searches`; `compiled` forces
+        either way), a few milliseconds where the Python search took a quarter of a second."""
+        banned = avoid if isinstance(avoid, np.ndarray) else self._banned(avoid)
+        start_pos = self.place_position[start]
+        if searches.compiled(len(self.places), compiled):
+            return searches.reached(self._walk_rows, start_pos, banned.astype(bool, copy=False))
+        out = np.zeros(len(self.places), dtype=bool)
+        if not banned[start_pos]:
+            out[self._search(start_pos, banned, until)] = True
+        return out
+
+    def next_to(self, mask: np.ndarray) -> np.ndarray:
+        """The traversable places one step from a place of `mask` (masks over `places`), in one
+        array operation over the edges."""
+        owner, other = self._steps
+        out = np.zeros(len(self.places), dtype=bool)
+        out[other[mask[owner]]] = True
+        return out
+
+    def _banned(self, avoid: Collection[str]) -> np.ndarray:
+        pos = self.place_position
+        banned = np.zeros(len(self.places), dtype=bool)
+        banned[[pos[p] for p in avoid if p in pos]] = True
+        return banned
+
+    def _search(self, start: int, banned: np.ndarray, until: Collection[str] | None) -> list[int]:
+        """The breadth-first order from position `start` (not banned) over `_walkable`."""
         pos, walk = self._walkable
-        seen = bytearray(len(walk))
-        for p in avoid:
-            if p in pos:
-                seen[pos[p]] = 1
-        order = [pos[start]]
-        seen[order[0]] = 1
+        seen = bytearray(banned.astype(np.uint8).tobytes())
+        order = [start]
+        seen[start] = 1
         todo = {pos[p] for p in until if p in pos and not seen[pos[p]]} if until is not None else None
         k = 0
         while k < len(order) and (todo is None or todo):
@@ -231,8 +276,7 @@ class SceneGraph:
                     if todo is not None:
                         todo.discard(nb)
             k += 1
-        names = self.places
-        return [names[i].id for i in order]
+        return order
 
     def components(self) -> int:
         import networkx as nx

@@ -82,11 +82,14 @@ def _border(scene: SceneGraph, source: str, target: str, avoid: Collection[str])
     """Avoided places that border the part of the place graph `source` reaches without them and
     from which `target` is reachable without re-entering that part. Every path from the source
     to the target enters one of them right after its last step in that part: they are a cut."""
-    inside = set(scene.reachable(source, avoid=avoid))
-    places = scene.place_index
-    border = {nb for p in inside for nb in scene.adjacency[p] if nb in avoid and places[nb].traversable}
-    far = set(scene.reachable(target, avoid=inside)) if target not in inside else set()
-    return border & far
+    pos = scene.place_position
+    inside = scene.reach(source, avoid=avoid)  # a mask over the places
+    near = scene.next_to(inside)  # traversable places only
+    border = {a for a in avoid if a in pos and near[pos[a]]}
+    if inside[pos[target]] or not border:
+        return set()
+    far = scene.reach(target, avoid=inside)
+    return {a for a in border if far[pos[a]]}
 
 
 def cut_between(scene: SceneGraph, start: str, target: str, avoid: Collection[str]) -> tuple[str, ...]:
@@ -116,8 +119,10 @@ def unreachable_reasons(terms: Clauses, problem: Problem, covered: Mapping[str, 
             continue
         hidden = [covered[p] for p in sorted(visit) if p in covered]
         out.update(dict.fromkeys(hidden))
-        reached = set(scene.reachable(start, avoid=avoid, until=visit)) if not hidden else visit
-        for p in sorted(visit - reached):
+        if hidden:
+            continue
+        reached = scene.reach(start, avoid=avoid, until=visit)  # a mask over the places
+        for p in sorted(p for p in visit if not reached[scene.place_position[p]]):
             cut = cut_between(scene, start, p, avoid)
             why = (f"the avoided {', '.join(cut)} separate the start from {p}" if cut
                    else f"no place-graph path leads from the start to {p}")

@@ -59,8 +59,9 @@ def reachable_goal(goal: Formula, scene: SceneGraph, start_place: str) -> Formul
     wanted: dict[frozenset[str], set[str]] = {}
     for visit, avoid in places:
         wanted.setdefault(frozenset(avoid), set()).update(visit)
-    reached = {avoid: set(scene.reachable(start_place, avoid=avoid, until=visit)) for avoid, visit in wanted.items()}
-    keep = [t for t, (visit, avoid) in zip(terms, places) if visit <= reached[frozenset(avoid)]]
+    reached = {avoid: scene.reach(start_place, avoid=avoid, until=visit) for avoid, visit in wanted.items()}
+    pos = scene.place_position
+    keep = [t for t, (visit, avoid) in zip(terms, places) if all(reached[frozenset(avoid)][pos[p]] for p in visit)]
     if len(keep) == len(terms):
         return goal
     if not keep:
