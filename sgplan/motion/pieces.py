@@ -17,7 +17,7 @@ semantics), and only obstacles grown by the robot's radius close a crossing.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -245,7 +245,7 @@ class FreePieces:
         free[some] = shapely.difference(free[some], cut[some])
         return free.tolist()
 
-    def neighbours(self, i: int) -> tuple[tuple[int, float], ...]:
+    def neighbours(self, i: int) -> Sequence[tuple[int, float]]:
         """Traversable places whose polygons meet place i's along a line or an area, edge or no
         edge: free space is the union of the places, so the robot may pass wherever they meet."""
         return self._nbrs[i]
@@ -439,7 +439,7 @@ def _obstacles_per_place(obstacles: list[Obstacle], tree: shapely.STRtree, n: in
     return out
 
 
-def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | None = None) -> list[tuple[tuple[int, float], ...]]:
+def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | None = None) -> list[list[tuple[int, float]]]:
     """Per place: the traversable places it can be crossed to, as (place, centroid distance):
     its scene edges, and other places it meets along a line or an area (not at a corner)."""
     n = len(polys)
@@ -457,11 +457,12 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     # skips np.unique, whose check for masked arrays imports numpy.ma (tens of milliseconds).
     new = ~np.isin(a.astype(np.int64) * n + b, known, assume_unique=True)
     a, b = a[new], b[new]
+    # The index's own lists where nothing is added: a tuple per place cost 11 MB on kitti 160.
     if not len(a):
-        return [tuple(v) for v in index.adj]
+        return index.adj
     ok = _meeting(polys, a, b)
     more = neighbour_lists(a[ok].tolist(), b[ok].tolist(), index.xy)  # after the scene edges'
-    return [tuple(e + m) for e, m in zip(index.adj, more)]
+    return [e + m if m else e for e, m in zip(index.adj, more)]
 
 
 def _meeting(polys: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -30,11 +30,15 @@ def edge_key(a: int, b: int) -> Edge:
     return (a, b) if a < b else (b, a)
 
 
-def neighbour_lists(a: list[int], b: list[int], xy: list[XY]) -> list[list[tuple[int, float]]]:
+def neighbour_lists(a: list[int], b: list[int], xy: list[XY], ints: Sequence[int] | None = None) -> list[list[tuple[int, float]]]:
     """Per place, (other end, centroid distance) of each pair (a[k], b[k]) it is in, in pair
-    order, a's entry first; `math.dist`, what the searches' straight-line bounds compute."""
+    order, a's entry first; `math.dist`, what the searches' straight-line bounds compute.
+    `ints`: the int object to put in the pairs for each place (one per place, not one per pair:
+    10 MB less on kitti 160's 360,000 pairs)."""
     d = list(map(math.dist, map(xy.__getitem__, a), map(xy.__getitem__, b)))
     owner = np.array([a, b], dtype=np.int64).T.reshape(-1)  # a, b, per pair
+    if ints is not None:
+        a, b = list(map(ints.__getitem__, a)), list(map(ints.__getitem__, b))
     return lists_by(owner, [x for pair in zip(zip(b, d), zip(a, d)) for x in pair], len(xy))
 
 
@@ -54,7 +58,8 @@ class PlaceIndex:
         trav = np.asarray(self.traversable, dtype=bool)
         # The traversable edges as index pairs, lower index first (one row per scene edge).
         self.edges: np.ndarray = np.sort(ends[trav[ends].all(axis=1)], axis=1)
-        self.adj: list[list[tuple[int, float]]] = neighbour_lists(self.edges[:, 0].tolist(), self.edges[:, 1].tolist(), self.xy)
+        self.adj: list[list[tuple[int, float]]] = neighbour_lists(self.edges[:, 0].tolist(), self.edges[:, 1].tolist(), self.xy,
+                                                                  list(self.pos.values()))  # the scene's ints
         self._borders: dict[Edge, BaseGeometry] = {}
 
     def index(self, place_id: str) -> int:
@@ -225,8 +230,8 @@ def exact_bounds(seeds: Mapping[int, float], rows: Rows, banned: AbstractSet[int
     mask = np.zeros(rows.size, dtype=bool)
     mask[list(banned)] = True
     dist, pred = searches.distances(rows, seeds, mask)
-    d, up = dist.tolist(), pred.tolist()  # Python floats and ints: the piece search reads them per node
-    return LowerBounds(d.__getitem__, lambda v: None if (u := up[v]) < 0 else u, lambda v: d[v] < math.inf)
+    # Read node by node (`item`: Python numbers); whole lists would be 11 MB more on kitti 160.
+    return LowerBounds(dist.item, lambda v: None if (u := pred.item(v)) < 0 else u, lambda v: dist.item(v) < math.inf)
 
 
 def _nearest(xy: Sequence[XY] | np.ndarray, points: list[XY]) -> list[float]:

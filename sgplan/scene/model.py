@@ -203,23 +203,25 @@ class SceneGraph:
         """Each place's position in `places`, and per position its traversable neighbours'
         positions: the steps `reachable` may take, as integers because a breadth-first search
         over a city of ~18,000 places is several times faster on lists than on id strings."""
-        owner, other = self._steps
+        owner, other = self._steps()
         return self.place_position, lists_by(owner, other.tolist(), len(self.places))
 
     @cached_property
+    def _traversable(self) -> np.ndarray:
+        return np.array([p.traversable for p in self.places], dtype=bool)
+
     def _steps(self) -> tuple[np.ndarray, np.ndarray]:
         """The steps of `reachable` as (from, to) position arrays: i -> j and j -> i per edge,
-        into traversable places only."""
-        trav = np.array([p.traversable for p in self.places], dtype=bool)
+        into traversable places only (not kept: 6 MB on kitti 160)."""
         ends = self.edge_ends
         owner, other = ends.reshape(-1), ends[:, ::-1].reshape(-1)  # i -> j, then j -> i, per edge
-        keep = trav[other]
+        keep = self._traversable[other]
         return owner[keep], other[keep]
 
     @cached_property
     def _walk_rows(self) -> Rows:
         """`_walkable`'s lists as compressed rows (the same order), for the compiled searches."""
-        return Rows.of_steps(*self._steps, len(self.places))
+        return Rows.of_steps(*self._steps(), len(self.places))
 
     def reachable(self, start: str, *, avoid: Collection[str] = frozenset(), until: Collection[str] | None = None) -> list[str]:
         """Places the robot can reach from `start` through traversable places not in `avoid`,
@@ -249,9 +251,10 @@ class SceneGraph:
     def next_to(self, mask: np.ndarray) -> np.ndarray:
         """The traversable places one step from a place of `mask` (masks over `places`), in one
         array operation over the edges."""
-        owner, other = self._steps
-        out = np.zeros(len(self.places), dtype=bool)
-        out[other[mask[owner]]] = True
+        a, b = self.edge_ends.T
+        trav, out = self._traversable, np.zeros(len(self.places), dtype=bool)
+        out[b[mask[a] & trav[b]]] = True
+        out[a[mask[b] & trav[a]]] = True
         return out
 
     def _banned(self, avoid: Collection[str]) -> np.ndarray:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import operator
+import sys
+from collections.abc import Mapping
 from itertools import chain, repeat
 from pathlib import Path
 from typing import Any
@@ -110,7 +112,8 @@ def _plain_places(items: list[dict[str, Any]], polygons: list[Polygon]) -> list[
     if not all(map(operator.contains, items, repeat("id"))) or set(map(type, trav)) - {bool}:
         return None
     ids = [str(p["id"]) for p in items]
-    terrain = [str(p.get("terrain", "floor")) for p in items]
+    # One string per kind of terrain, not one per place (10 MB on kitti 160).
+    terrain = list(map(sys.intern, [str(p.get("terrain", "floor")) for p in items]))
     region = [None if (r := p.get("region")) is None else str(r) for p in items]
     return list(map(Place, ids, polygons, terrain, trav, region))
 
@@ -144,11 +147,14 @@ def _plain_polygons(items: Any, consume: bool = False) -> list[Polygon] | None:
     return shapely.polygons(shapely.linearrings(xy, indices=np.repeat(np.arange(len(counts)), counts))).tolist()
 
 
-def _edges(items: Any) -> list[tuple[str, str]]:
+def _edges(items: Any, ids: Mapping[str, str]) -> list[tuple[str, str]]:
     """The edges as pairs of id strings; a list of two-item lists (what files hold) is read
-    without a Python step per edge (0.2 s on kitti 160's 179,564), anything else edge by edge."""
+    without a Python step per edge (0.2 s on kitti 160's 179,564), anything else edge by edge.
+    An end that names a place is that place's own id string (`ids`): the parsed copies cost 19
+    MB on kitti 160."""
     if type(items) is list and not set(map(type, items)) - {list} and set(map(len, items)) <= {2}:
-        return list(zip(map(str, map(operator.itemgetter(0), items)), map(str, map(operator.itemgetter(1), items))))
+        a, b = (list(map(str, map(operator.itemgetter(k), items))) for k in (0, 1))
+        return list(zip(map(ids.get, a, a), map(ids.get, b, b)))
     edges = []
     for e in items:
         if not isinstance(e, (list, tuple)) or len(e) != 2:
@@ -164,7 +170,7 @@ def scene_from_dict(data: dict[str, Any], *, consume: bool = False) -> SceneGrap
         raise SceneError(f"not a {FORMAT} document (format={data.get('format')!r})")
     try:
         places = _places(data.get("places", []), consume)
-        edges = _edges(data.get("edges", []))
+        edges = _edges(data.get("edges", []), {p.id: p.id for p in places})
         objects = [_object(o) for o in data.get("objects", [])]
         regions = [Region(id=str(r["id"]), label=str(r.get("label", ""))) for r in data.get("regions", [])]
     except KeyError as e:

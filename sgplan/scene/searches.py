@@ -35,24 +35,17 @@ class Rows:
 
     indptr: np.ndarray
     indices: np.ndarray
-    weights: np.ndarray
+    weights: np.ndarray | None  # None: every step 1 (made per search: 3 MB kept less on kitti 160)
 
     @property
     def size(self) -> int:
         return len(self.indptr) - 1
 
     @classmethod
-    def of_lists(cls, lists: Sequence[Sequence[int]]) -> Rows:
-        """Unweighted rows (every step 1) from per-node neighbour lists."""
-        lengths = np.fromiter(map(len, lists), dtype=np.int64, count=len(lists))
-        indices = np.fromiter(chain.from_iterable(lists), dtype=np.int32, count=int(lengths.sum()))
-        return cls(_indptr(lengths), indices, np.ones(len(indices)))
-
-    @classmethod
     def of_steps(cls, owner: np.ndarray, other: np.ndarray, n: int) -> Rows:
         """Unweighted rows of n nodes from steps owner[k] -> other[k], each row in step order."""
         order = np.argsort(owner, kind="stable")
-        return cls(_indptr(np.bincount(owner, minlength=n)), other[order].astype(np.int32), np.ones(len(order)))
+        return cls(_indptr(np.bincount(owner, minlength=n)), other[order].astype(np.int32), None)
 
     @classmethod
     def of_weighted(cls, lists: Sequence[Iterable[tuple[int, float]]]) -> Rows:
@@ -68,13 +61,14 @@ class Rows:
             return self
         keep = ~banned[self.indices]
         kept = np.concatenate(([0], np.cumsum(keep)))
-        return Rows(kept[self.indptr].astype(np.int32), self.indices[keep], self.weights[keep])
+        return Rows(kept[self.indptr].astype(np.int32), self.indices[keep], None if self.weights is None else self.weights[keep])
 
     def matrix(self, extra: Mapping[int, float] | None = None) -> csr_matrix:
         """The rows as a square csr_matrix; `extra`: one more node, with a step to each key."""
         from scipy.sparse import csr_matrix
 
-        indptr, indices, weights, n = self.indptr, self.indices, self.weights, self.size
+        indptr, indices, n = self.indptr, self.indices, self.size
+        weights = np.ones(len(indices)) if self.weights is None else self.weights
         if extra is not None:
             indptr = np.append(indptr, indptr[-1] + len(extra))
             indices = np.concatenate((indices, np.fromiter(extra.keys(), dtype=np.int32, count=len(extra))))
