@@ -84,6 +84,29 @@ def test_reach_on_real_scenes_matches_the_breadth_first_search() -> None:
             assert _ids(scene, scene.reach(start, avoid=avoid, compiled=False)) == want
 
 
+def test_real_scene_reach_and_bounds_agree_with_networkx() -> None:
+    """kitti 25 (4,417 places, barrels): the compiled reachability against networkx's connected
+    component without the avoided places, and the exact bounds of the piece graph against
+    networkx's Dijkstra from the seeds (with their initial costs), place for place."""
+    scene = generate("kitti", seed=4, size=25)
+    rng = random.Random(5)
+    ids = [p.id for p in scene.places]
+    g = nx.Graph(list(scene.edges))
+    for _ in range(3):
+        start, avoid = rng.choice(ids), set(rng.sample(ids, 30))
+        want = nx.node_connected_component(g.subgraph(set(ids) - (avoid - {start})), start) if start not in avoid else set()
+        assert _ids(scene, scene.reach(start, avoid=avoid, compiled=True)) == want
+    fp = FreePieces(PlaceIndex(scene), ROBOT, compiled=True)
+    h = nx.Graph()
+    h.add_weighted_edges_from((u, v, w) for u in range(len(ids)) for v, w in fp.neighbours(u))
+    seeds, banned = {7: 1.5, 900: 0.0}, set(rng.sample(range(len(ids)), 40)) - {7, 900}
+    h.remove_nodes_from(banned)
+    h.add_weighted_edges_from(("seed", s, c) for s, c in seeds.items())
+    true = nx.single_source_dijkstra_path_length(h, "seed")
+    bound = fp._bounds(seeds, banned, {0})
+    assert all(bound(v) == pytest.approx(true.get(v, math.inf)) for v in range(len(ids)) if v not in banned)
+
+
 def test_compiled_breadth_first_order_is_the_python_order() -> None:
     """The rows keep `_walkable`'s neighbour order, so csgraph's breadth-first order is the
     Python search's, place for place."""
