@@ -78,6 +78,8 @@ def test_the_funnel_path_is_valid_and_no_longer_than_the_windows_one(kitti, monk
 
 # --- loading -------------------------------------------------------------------------------
 
+import copy  # noqa: E402
+
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
@@ -102,7 +104,9 @@ def _outcome(read):
 def test_vectorised_place_reading_equals_the_vertex_by_vertex_one(items) -> None:
     """The one-call polygon building must give the same polygons, or the same error, as
     reading each vertex with its checks (whose messages users see)."""
-    assert _outcome(lambda: native._places(items)) == _outcome(lambda: [native._place(p) for p in items])
+    one_by_one = _outcome(lambda: [native._place(p) for p in items])
+    assert _outcome(lambda: native._places(items)) == one_by_one
+    assert _outcome(lambda: native._places(copy.deepcopy(items), consume=True)) == one_by_one
 
 
 _number = st.one_of(st.floats(allow_nan=False, allow_infinity=False).map(repr), st.integers().map(str),

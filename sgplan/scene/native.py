@@ -95,7 +95,7 @@ def _place(p: dict[str, Any], polygon: Polygon | None = None) -> Place:
                  region=None if region is None else str(region))
 
 
-def _places(items: Any, consume: bool) -> list[Place]:
+def _places(items: Any, consume: bool = False) -> list[Place]:
     polygons = _plain_polygons(items, consume)
     if polygons is None:  # something unusual: the vertex-by-vertex reading names it
         return [_place(p) for p in items]
