@@ -36,6 +36,7 @@ from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
+from sgplan.clip import EPS, ROUNDING, SHRINK_ERROR, Edges, spans
 from sgplan.errors import InputError
 from sgplan.motion.freespace import MESH_PREFIX, Obstacle, dissolved, object_obstacle, scene_obstacles, too_close
 from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
@@ -129,6 +130,47 @@ class _Static:
     tree: STRtree | None
 
 
+@dataclass(frozen=True)
+class _Segments:
+    """One motion step's segments in bulk: the geometries (a Point where a segment has no
+    length), their ends, the (segment, place) pairs whose boxes meet (every pair that intersects,
+    and a few that do not) and the clipping edges of those places (`at`: a pair's place there)."""
+
+    geoms: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    line: np.ndarray
+    si: np.ndarray
+    pi: np.ndarray
+    edges: Edges
+    at: np.ndarray
+
+    @cached_property
+    def length(self) -> np.ndarray:
+        return np.hypot(*(self.b - self.a).T)
+
+    @cached_property
+    def extent(self) -> np.ndarray:
+        """Per pair, the largest absolute coordinate of the segment and the place (rounding
+        errors of GEOS's own arithmetic scale with it)."""
+        ends = np.maximum(np.abs(self.a).max(axis=1), np.abs(self.b).max(axis=1))
+        return np.maximum(ends[self.si], self.edges.extent[self.at])
+
+
+def _bulk(geo: _Geometry, path: Sequence[XY]) -> _Segments:
+    pts = np.asarray(path, dtype=float).reshape(-1, 2)
+    a, b = (pts, pts) if len(pts) == 1 else (pts[:-1], pts[1:])
+    line = np.any(a != b, axis=1)
+    geoms = np.empty(len(a), dtype=object)
+    if line.any():
+        geoms[line] = shapely.linestrings(np.stack([a[line], b[line]], axis=1))
+    if not line.all():
+        geoms[~line] = shapely.points(a[~line])
+    si, pi = geo.tree.query(geoms)  # boxes only: the clipping decides, GEOS's predicate is not needed
+    places, at = np.unique(pi, return_inverse=True)
+    return _Segments(geoms, a, b, line, si, pi, Edges.of(geo.polys[places]), at.reshape(-1))
+
+
 class _Geometry:
     """Spatial indexes of one scene, with caches for one verification."""
 
@@ -188,6 +230,22 @@ class _Geometry:
         ok[ok] = shapely.covers(unions[ok], segs[idx[ok]])
         return set(idx[ok].tolist())
 
+    def sure_free(self, sg: _Segments) -> np.ndarray:
+        """Per segment: does it surely lie in traversable space up to the tolerance? The sure
+        spans of the convex traversable places around it cover all of it but less than the
+        tolerance, with room for the rounding of GEOS's measure; the other segments are GEOS's
+        (`outside_length`), so no verdict turns on this arithmetic."""
+        k = np.nonzero(self.trav[sg.pi] & sg.line[sg.si] & sg.edges.convex[sg.at])[0]
+        s = sg.si[k]
+        sp = spans(sg.a[s], sg.b[s], sg.edges, sg.at[k], 0.0, np.zeros(len(k)))
+        ok = sp.sure
+        covered = _union_length(s[ok], sp.sure_lo[ok], sp.sure_hi[ok], len(sg.a))
+        n = np.bincount(sg.si, minlength=len(sg.a))
+        scale = np.zeros(len(sg.a))
+        np.maximum.at(scale, sg.si, sg.extent)
+        room = (ROUNDING * (scale + sg.length) + 8 * EPS * len(sg.a) * sg.length) * (n + 2)
+        return sg.line & ((1.0 - covered) * sg.length <= self.tol - room)
+
     def covered(self, geom: BaseGeometry) -> bool:
         """Is the point/area `geom` inside traversable space, up to the tolerance?"""
         cand = self.tree.query(geom, predicate="intersects").tolist()
@@ -225,6 +283,39 @@ class _Geometry:
         return seg_i, place_i, d
 
 
+    def entry_spans(self, sg: _Segments, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For the pairs `k`: whether the segment enters the place (1: surely, as `entries` would
+        say; 0: surely not; -1: ask `entries`) and bounds [lo, hi] on the distance along it of
+        the first entry, as `entries` measures it (0 exactly where its start is surely inside)."""
+        si, at = sg.si[k], sg.at[k]
+        num = np.nonzero(sg.line[si] & sg.edges.convex[at])[0]
+        status = np.full(len(k), -1, dtype=np.int8)
+        lo, hi = np.zeros(len(k)), np.zeros(len(k))
+        s, e, ext = si[num], at[num], sg.extent[k[num]]
+        slack = SHRINK_ERROR * self.tol + ROUNDING * ext  # GEOS's shrunk polygon against the exact one
+        sp = spans(sg.a[s], sg.b[s], sg.edges, e, self.tol, slack)
+        # "surely not" needs the shrunk polygon not empty (an empty one is the place itself)
+        thick = sg.edges.thicker_than(2 * (self.tol + slack), e)
+        status[num] = np.where(sp.sure, 1, np.where(~sp.maybe & thick, 0, -1))
+        length, err = sg.length[s], ROUNDING * (ext + sg.length[s])
+        at_start = sp.sure_lo == 0.0
+        lo[num] = np.where(at_start, 0.0, sp.maybe_lo * length - err)
+        hi[num] = np.where(at_start, 0.0, sp.sure_lo * length + err)
+        return status, lo, hi
+
+
+def _union_length(seg: np.ndarray, lo: np.ndarray, hi: np.ndarray, n: int) -> np.ndarray:
+    """Per segment (of n), the length in t of the union of its intervals [lo, hi]."""
+    if not len(seg):
+        return np.zeros(n)
+    o = np.lexsort((lo, seg))
+    seg, lo, hi = seg[o], lo[o], hi[o]
+    base = 2.0 * seg  # t lies in [0, 1]: one running maximum over all segments, kept apart
+    reach = np.maximum.accumulate(base + hi)
+    before = np.concatenate(([-np.inf], reach[:-1])) - base  # negative at each segment's first interval
+    return np.bincount(seg, weights=np.maximum(hi - np.maximum(lo, before), 0.0), minlength=n)
+
+
 def _deep_polygons(polys: np.ndarray, tol: float) -> np.ndarray:
     """`_deep_polygon` of each polygon, in one GEOS call."""
     if tol <= 0:
@@ -248,39 +339,56 @@ def start_visits(scene: SceneGraph, xy: XY, *, tolerance: float = 1e-6) -> list[
     return inside or [p.id for p in cand]
 
 
-def _segments(path: Sequence[XY]) -> list[BaseGeometry]:
-    if len(path) == 1:
-        return [Point(path[0])]
-    return [Point(a) if a == b else LineString([a, b]) for a, b in zip(path[:-1], path[1:])]
-
-
 def visited_places(scene: SceneGraph, path: Sequence[XY], *, tolerance: float = 1e-6) -> list[str]:
     """Ids of the places whose interior the path enters, in order of first visit."""
     if not path:
         return []
     geo = _Geometry(scene, tolerance, SceneIndex(scene, None))
-    return [scene.places[i].id for i in _visit_order(geo, _segments(path), set())]
+    return [scene.places[i].id for i in _visit_order(geo, _bulk(geo, path), set())]
 
 
-def _visit_order(geo: _Geometry, segs: list[BaseGeometry], already: set[int],
-                 near: tuple[np.ndarray, np.ndarray] | None = None) -> list[int]:
-    """The places the segments enter, in order of first entry; `near`: the (segment, place)
-    pairs of the places' tree query on these segments, if already made."""
-    if not segs:
+def _visit_order(geo: _Geometry, sg: _Segments, already: set[int]) -> list[int]:
+    """The places the segments enter, in order of first entry: segment by segment, each
+    segment's places by distance of entry, then index (as `entries` measures it). Each place
+    counts from its first entering segment; GEOS decides only the pairs the clipping leaves
+    open that could come before that, and distances the clipping cannot tell apart."""
+    if not len(sg.geoms):
         return []
-    arr = np.array(segs, dtype=object)
-    seg_i, place_i = geo.tree.query(arr, predicate="intersects") if near is None else near
-    fresh = ~np.isin(place_i, np.fromiter(already, dtype=np.int64, count=len(already)))
-    seg_i, place_i, d = geo.entries(arr, seg_i[fresh], place_i[fresh])
-    order: list[int] = []
-    seen = set(already)
-    # segment by segment, each segment's places by distance of entry (then index)
-    for k in np.lexsort((place_i, d, seg_i)).tolist():
-        p = int(place_i[k])
-        if p not in seen:
-            seen.add(p)
-            order.append(p)
-    return order
+    k = np.nonzero(~np.isin(sg.pi, np.fromiter(already, dtype=np.int64, count=len(already))))[0]
+    si, pi = sg.si[k], sg.pi[k]
+    status, lo, hi = geo.entry_spans(sg, k)
+    places, inv = np.unique(pi, return_inverse=True)
+    first = np.full(len(places), np.iinfo(np.int64).max)
+    np.minimum.at(first, inv[status == 1], si[status == 1])
+    ask = (status == -1) & (si < first[inv])
+    gs, gp, gd = geo.entries(sg.geoms, si[ask], pi[ask])
+    sure = status == 1
+    seg, place = np.concatenate([si[sure], gs]), np.concatenate([pi[sure], gp])
+    lo, hi = np.concatenate([lo[sure], gd]), np.concatenate([hi[sure], gd])
+    if not len(seg):
+        return []
+    o = np.lexsort((seg, place))
+    o = o[np.concatenate(([True], place[o][1:] != place[o][:-1]))]  # each place's first segment
+    return _ordered(geo, sg, seg[o], place[o], lo[o], hi[o])
+
+
+def _ordered(geo: _Geometry, sg: _Segments, seg: np.ndarray, place: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[int]:
+    """Places by (segment, distance, index), the distances known within [lo, hi]: where two
+    places of one segment have bounds that overlap (and are not one exact value), GEOS
+    measures that segment's distances."""
+    o = np.lexsort((place, lo, seg))
+    seg, place, lo, hi = seg[o], place[o], lo[o], hi[o]
+    tie = (lo[:-1] == hi[:-1]) & (lo[1:] == hi[1:]) & (hi[:-1] == lo[1:])
+    mixed = (seg[1:] == seg[:-1]) & ~(hi[:-1] < lo[1:]) & ~tie
+    if mixed.any():
+        redo = np.isin(seg, seg[1:][mixed])
+        es, ep, ed = geo.entries(sg.geoms, seg[redo], place[redo])
+        exact = dict(zip(zip(es.tolist(), ep.tolist()), ed.tolist()))
+        lo = lo.copy()
+        lo[redo] = [exact[q] for q in zip(seg[redo].tolist(), place[redo].tolist())]
+        o = np.lexsort((place, lo, seg))
+        place = place[o]
+    return place.tolist()
 
 
 @dataclass
@@ -353,27 +461,37 @@ class _Replay:
                     hits[s] = (oid, float(d[s]), hz)
         return hits
 
-    def _check_free(self, step: int, segs: list[BaseGeometry], what: str) -> tuple[np.ndarray, np.ndarray]:
-        """Raise at the first segment (lowest index) that leaves free space; else return the
-        (segment, place) pairs of the places' tree query (the visits need them too)."""
-        arr = np.array(segs, dtype=object)
-        seg_i, place_i = self.geo.tree.query(arr, predicate="intersects")
+    def _off_places(self, sg: _Segments) -> dict[int, str]:
+        """The segments that leave traversable space, with what to say of each: those the
+        clipping does not clear are measured by GEOS, against the places they intersect."""
+        todo = np.nonzero(~self.geo.sure_free(sg))[0]
+        if not len(todo):
+            return {}
+        arr, geo = sg.geoms, self.geo
+        m = np.isin(sg.si, todo)
+        seg_i, place_i = sg.si[m], sg.pi[m]
+        hit = shapely.intersects(geo.polys[place_i], arr[seg_i])
+        seg_i, place_i = seg_i[hit], place_i[hit]
         cand: dict[int, list[int]] = {}
         for s, p in zip(seg_i.tolist(), place_i.tolist()):
             cand.setdefault(s, []).append(p)
-        problems: dict[int, str] = {}
         # The common case, a segment inside one traversable place, for all segments in one call.
-        inside = self.geo.trav[place_i]
-        inside[inside] = shapely.covers(self.geo.polys[place_i[inside]], arr[seg_i[inside]])
+        inside = geo.trav[place_i]
+        inside[inside] = shapely.covers(geo.polys[place_i[inside]], arr[seg_i[inside]])
         whole = set(seg_i[inside].tolist())
-        whole |= self.geo.in_unions(arr, [(s, cand.get(s, [])) for s in range(len(segs)) if s not in whole])
-        for s, g in enumerate(segs):
-            if s in whole:
-                continue
-            out = self.geo.outside_length(g, cand.get(s, []))
+        whole |= geo.in_unions(arr, [(s, cand.get(s, [])) for s in todo.tolist() if s not in whole])
+        problems: dict[int, str] = {}
+        for s in todo.tolist():
+            out = 0.0 if s in whole else geo.outside_length(arr[s], cand.get(s, []))
             if out > self.tol:
                 extra = "" if math.isinf(out) else f" ({out:.3g} m outside)"
                 problems[s] = f"leaves traversable space{extra}"
+        return problems
+
+    def _check_free(self, step: int, sg: _Segments, what: str) -> None:
+        """Raise at the first segment (lowest index) that leaves free space."""
+        segs = sg.geoms
+        problems = self._off_places(sg)
         for s, (oid, d, need) in self._object_hits(segs).items():
             what_hit = "the mesh" if oid.startswith(MESH_PREFIX) else f"object {oid!r}"
             problems.setdefault(s, f"collides with {what_hit} (clearance {d:.3f} < {need:.3f})")
@@ -388,7 +506,6 @@ class _Replay:
                 (ax, ay), (bx, by) = g.coords
                 where = f"segment {s} {_fmt((ax, ay))}->{_fmt((bx, by))}"
             raise _Violation(step, f"step {step} ({what}): {where} {problems[s]}")
-        return seg_i, place_i
 
     # --- steps ---------------------------------------------------------------------------
     def follow(self, step: int, m: FollowPath) -> None:
@@ -399,9 +516,9 @@ class _Replay:
         for v in m.path:
             if not all(math.isfinite(c) for c in v):
                 raise _Violation(step, f"step {step} (FollowPath): non-finite vertex {v!r}")
-        segs = _segments(m.path)
-        near = self._check_free(step, segs, "FollowPath")
-        for p in _visit_order(self.geo, segs, st.visited_set, near):
+        sg = _bulk(self.geo, m.path)
+        self._check_free(step, sg, "FollowPath")
+        for p in _visit_order(self.geo, sg, st.visited_set):
             st.visited_set.add(p)
             st.visited.append(p)
         st.pos = m.path[-1]
@@ -419,7 +536,7 @@ class _Replay:
         rng = self.problem.robot.inspect_range
         if d > rng + self.tol:
             raise _Violation(step, f"step {step} (InspectObject): object {m.object!r} is {d:.3f} m away, beyond inspect_range {rng:g}")
-        self._check_free(step, [Point(st.pos)], "InspectObject")  # e.g. a plan starting in a hazard
+        self._check_free(step, _bulk(self.geo, [st.pos]), "InspectObject")  # e.g. a plan starting in a hazard
         if m.object not in st.safe:
             st.safe.add(m.object)
             st.safe_order.append(m.object)
