@@ -22,7 +22,7 @@ import numpy as np
 import shapely
 
 EPS = float(np.finfo(float).eps)
-ROUNDING = 64 * EPS  # per unit of the lengths in one signed-distance evaluation (a loose bound)
+ROUNDING = 64 * EPS  # per unit of coordinate: a loose bound on what GEOS's own arithmetic rounds
 SHRINK_ERROR = 0.05  # GEOS's buffer drops vertices closer than 1 % of the distance to a line
 
 
@@ -109,7 +109,7 @@ def spans(a: np.ndarray, b: np.ndarray, edges: Edges, poly: np.ndarray, depth: f
     c, d, ln = edges.start[edge], edges.vec[edge], edges.length[edge]
     fa, ea = _signed(d, ln, a[rows] - c)
     fb, eb = _signed(d, ln, b[rows] - c)
-    m = 2 * (np.maximum(ea, eb) + slack[rows])
+    m = 2 * (np.maximum(ea, eb) + slack[rows]) + 4 * EPS * depth
     lo_s, hi_s = _clip(fa - depth - m, fb - fa, rows, edges, poly)
     lo_m, hi_m = _clip(fa - depth + m, fb - fa, rows, edges, poly)
     return Spans(lo_s, hi_s, lo_m, hi_m)
@@ -126,10 +126,13 @@ def _rows(edges: Edges, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _signed(d: np.ndarray, ln: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance of the points `w` (relative to the edges' starts) to the edges' lines,
-    positive on the left (inside), and a bound on its rounding error: a difference of two
-    doubles is rounded to within EPS of itself, so the error scales with the lengths involved."""
-    f = (d[:, 0] * w[:, 1] - d[:, 1] * w[:, 0]) / ln
-    return f, ROUNDING * (np.abs(w).sum(axis=1) + ln)
+    positive on the left (inside), and a bound on its rounding error. A difference of two
+    doubles is rounded to within EPS of itself, so the error is a few EPS of the two products'
+    magnitudes (about 3.6 EPS; twice that is allowed, and as much again for the clipping's own
+    steps): exactly 0 where the products are, as for a point on an axis-parallel edge."""
+    p, q = d[:, 0] * w[:, 1], d[:, 1] * w[:, 0]
+    f = (p - q) / ln
+    return f, 16 * EPS * (np.abs(p) + np.abs(q)) / ln
 
 
 def _clip(a: np.ndarray, b: np.ndarray, rows: np.ndarray, edges: Edges, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

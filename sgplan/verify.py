@@ -292,7 +292,9 @@ class _Geometry:
         status = np.full(len(k), -1, dtype=np.int8)
         lo, hi = np.zeros(len(k)), np.zeros(len(k))
         s, e, ext = si[num], at[num], sg.extent[k[num]]
-        slack = SHRINK_ERROR * self.tol + ROUNDING * ext  # GEOS's shrunk polygon against the exact one
+        # GEOS's shrunk polygon against the exact one, and a polygon taken for convex that has a
+        # vertex bent outwards by a rounding error
+        slack = SHRINK_ERROR * self.tol + ROUNDING * (ext + sg.edges.perimeter[e])
         sp = spans(sg.a[s], sg.b[s], sg.edges, e, self.tol, slack)
         # "surely not" needs the shrunk polygon not empty (an empty one is the place itself)
         thick = sg.edges.thicker_than(2 * (self.tol + slack), e)
