@@ -60,21 +60,26 @@ class Edges:
 
     @staticmethod
     def of(polys: np.ndarray) -> Edges:
+        # (columns apart: numpy's reductions along an axis of length 2 are slow)
         coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(polys), return_index=True)
-        keep = (owner[:-1] == owner[1:]) & np.any(coords[1:] != coords[:-1], axis=1)
+        x, y = coords[:, 0], coords[:, 1]
+        keep = (owner[:-1] == owner[1:]) & ((x[1:] != x[:-1]) | (y[1:] != y[:-1]))
         start, end, own = coords[:-1][keep], coords[1:][keep], owner[:-1][keep]
         vec = end - start
         k = len(polys)
         count = np.bincount(own, minlength=k)
         first = np.concatenate(([0], np.cumsum(count)))
-        rel = start - coords[np.searchsorted(owner, own)]  # vertices from each ring's first
+        ring_first = np.concatenate(([0], np.nonzero(owner[1:] != owner[:-1])[0] + 1))  # each ring's first vertex
+        origin = coords[ring_first[np.searchsorted(owner[ring_first], own)]] if len(own) else start
+        rel = start - origin  # the shoelace from each ring's first vertex: little cancellation
         area = np.bincount(own, weights=rel[:, 0] * vec[:, 1] - rel[:, 1] * vec[:, 0], minlength=k) / 2
         ccw = area >= 0
         convex = _convex(vec, first, count, ccw) & (shapely.get_num_interior_rings(polys) == 0) & (count >= 3)
         back = np.repeat(~ccw, count)[:, None]  # clockwise rings are walked backwards
         start, vec = np.where(back, end, start), np.where(back, -vec, vec)
         length = np.hypot(vec[:, 0], vec[:, 1])
-        extent = np.abs(shapely.bounds(polys)).max(axis=1)
+        b = np.abs(shapely.bounds(polys))
+        extent = np.maximum(np.maximum(b[:, 0], b[:, 1]), np.maximum(b[:, 2], b[:, 3]))
         return Edges(start, vec, length, first, convex, np.abs(area), np.bincount(own, weights=length, minlength=k), extent)
 
     def thicker_than(self, r: np.ndarray, which: np.ndarray) -> np.ndarray:
@@ -83,6 +88,22 @@ class Edges:
         lies outside the band."""
         n = np.diff(self.first)[which]
         return self.area[which] > 2 * r * self.perimeter[which] + n * np.pi * r * r
+
+
+def meets_box(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Per pair, may the segment a[i] -> b[i] meet the box (xmin, ymin, xmax, ymax)? False only
+    where it surely misses (a segment's box can meet a place's box far from the segment)."""
+    lo, hi = np.zeros(len(a)), np.ones(len(a))
+    grow = 1e-9 * (1.0 + np.abs(box).max(axis=1)) if len(box) else np.zeros(0)
+    for axis in (0, 1):
+        p, q = a[:, axis], b[:, axis] - a[:, axis]
+        low, high = box[:, axis] - grow - p, box[:, axis + 2] + grow - p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t0, t1 = low / q, high / q
+        flat = q == 0
+        lo = np.maximum(lo, np.where(flat, np.where(low <= 0, 0.0, np.inf), np.minimum(t0, t1)))
+        hi = np.minimum(hi, np.where(flat, np.where(high >= 0, 1.0, -np.inf), np.maximum(t0, t1)))
+    return lo <= hi
 
 
 def _convex(vec: np.ndarray, first: np.ndarray, count: np.ndarray, ccw: np.ndarray) -> np.ndarray:
@@ -95,7 +116,7 @@ def _convex(vec: np.ndarray, first: np.ndarray, count: np.ndarray, ccw: np.ndarr
     nv = vec[nxt] if len(vec) else vec
     own = np.repeat(np.arange(k), count)
     turn = (vec[:, 0] * nv[:, 1] - vec[:, 1] * nv[:, 0]) * np.where(ccw[own], 1.0, -1.0)
-    dot = (vec * nv).sum(axis=1)
+    dot = vec[:, 0] * nv[:, 0] + vec[:, 1] * nv[:, 1]
     bad = (turn < 0) | ((turn == 0) & (dot <= 0))
     total = np.bincount(own, weights=np.arctan2(turn, dot), minlength=k)
     return (np.bincount(own, weights=bad, minlength=k) == 0) & (np.abs(total - 2 * np.pi) < 1.0)

@@ -36,7 +36,7 @@ from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
-from sgplan.clip import EPS, ROUNDING, SHRINK_ERROR, Edges, spans
+from sgplan.clip import EPS, ROUNDING, SHRINK_ERROR, Edges, meets_box, spans
 from sgplan.errors import InputError
 from sgplan.motion.freespace import MESH_PREFIX, Obstacle, dissolved, object_obstacle, scene_obstacles, too_close
 from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
@@ -99,6 +99,8 @@ class SceneIndex:
         self.polys = scene.polygons  # the scene's own array and tree: built once per scene
         self.trav = np.array([p.traversable for p in scene.places], dtype=bool)
         self.tree = scene.place_tree
+        # per place, learnt on first use: 1 convex (clipped in numpy), 0 not (GEOS), -1 unknown
+        self.convex = np.full(len(scene.places), -1, dtype=np.int8)
 
     @cached_property
     def pos(self) -> dict[str, int]:
@@ -133,8 +135,9 @@ class _Static:
 @dataclass(frozen=True)
 class _Segments:
     """One motion step's segments in bulk: the geometries (a Point where a segment has no
-    length), their ends, the (segment, place) pairs whose boxes meet (every pair that intersects,
-    and a few that do not) and the clipping edges of those places (`at`: a pair's place there)."""
+    length), their ends, and the (segment, place) pairs to look at: every pair that intersects,
+    and, for convex places (`convex`), some whose boxes only meet; `at`: a convex pair's place
+    in `edges`, the clipping edges."""
 
     geoms: np.ndarray
     a: np.ndarray
@@ -142,8 +145,9 @@ class _Segments:
     line: np.ndarray
     si: np.ndarray
     pi: np.ndarray
-    edges: Edges
+    convex: np.ndarray
     at: np.ndarray
+    edges: Edges
 
     @cached_property
     def length(self) -> np.ndarray:
@@ -151,24 +155,39 @@ class _Segments:
 
     @cached_property
     def extent(self) -> np.ndarray:
-        """Per pair, the largest absolute coordinate of the segment and the place (rounding
-        errors of GEOS's own arithmetic scale with it)."""
-        ends = np.maximum(np.abs(self.a).max(axis=1), np.abs(self.b).max(axis=1))
-        return np.maximum(ends[self.si], self.edges.extent[self.at])
+        """Per pair, the largest absolute coordinate of the segment and the (convex) place:
+        rounding errors of GEOS's own arithmetic scale with it."""
+        ends = np.maximum(np.maximum(np.abs(self.a[:, 0]), np.abs(self.a[:, 1])),
+                          np.maximum(np.abs(self.b[:, 0]), np.abs(self.b[:, 1])))[self.si]
+        if not self.convex.any():
+            return ends
+        return np.where(self.convex, np.maximum(ends, self.edges.extent[self.at]), ends)
 
 
 def _bulk(geo: _Geometry, path: Sequence[XY]) -> _Segments:
     pts = np.asarray(path, dtype=float).reshape(-1, 2)
     a, b = (pts, pts) if len(pts) == 1 else (pts[:-1], pts[1:])
-    line = np.any(a != b, axis=1)
+    line = (a[:, 0] != b[:, 0]) | (a[:, 1] != b[:, 1])
     geoms = np.empty(len(a), dtype=object)
     if line.any():
         geoms[line] = shapely.linestrings(np.stack([a[line], b[line]], axis=1))
     if not line.all():
         geoms[~line] = shapely.points(a[~line])
-    si, pi = geo.tree.query(geoms)  # boxes only: the clipping decides, GEOS's predicate is not needed
-    places, at = np.unique(pi, return_inverse=True)
-    return _Segments(geoms, a, b, line, si, pi, Edges.of(geo.polys[places]), at.reshape(-1))
+    si, pi = geo.tree.query(geoms)  # boxes only: the clipping decides the convex places' pairs
+    places, inv = np.unique(pi, return_inverse=True)
+    near = meets_box(a[si], b[si], shapely.bounds(geo.polys[places])[inv.reshape(-1)])  # a long
+    si, pi = si[near], pi[near]  # diagonal's box holds many places the diagonal misses
+    places = np.unique(pi)
+    clip = places[geo.convex[places] != 0]
+    edges = Edges.of(geo.polys[clip])
+    geo.convex[clip] = edges.convex
+    convex = geo.convex[pi] == 1
+    if not convex.all():  # GEOS decides the others: only the pairs that intersect, as before
+        keep = convex.copy()
+        keep[~convex] = shapely.intersects(geo.polys[pi[~convex]], geoms[si[~convex]])
+        si, pi, convex = si[keep], pi[keep], convex[keep]
+    at = np.where(convex, np.searchsorted(clip, pi), 0)
+    return _Segments(geoms, a, b, line, si, pi, convex, at, edges)
 
 
 class _Geometry:
@@ -177,7 +196,7 @@ class _Geometry:
     def __init__(self, scene: SceneGraph, tolerance: float, index: SceneIndex) -> None:
         self.scene = scene
         self.tol = tolerance
-        self.polys, self.trav, self.tree = index.polys, index.trav, index.tree
+        self.polys, self.trav, self.tree, self.convex = index.polys, index.trav, index.tree, index.convex
         self._unions: dict[tuple[int, ...], BaseGeometry] = {}
         self._deep: dict[int, BaseGeometry] = {}
 
@@ -235,7 +254,7 @@ class _Geometry:
         spans of the convex traversable places around it cover all of it but less than the
         tolerance, with room for the rounding of GEOS's measure; the other segments are GEOS's
         (`outside_length`), so no verdict turns on this arithmetic."""
-        k = np.nonzero(self.trav[sg.pi] & sg.line[sg.si] & sg.edges.convex[sg.at])[0]
+        k = np.nonzero(self.trav[sg.pi] & sg.line[sg.si] & sg.convex)[0]
         s = sg.si[k]
         sp = spans(sg.a[s], sg.b[s], sg.edges, sg.at[k], 0.0, np.zeros(len(k)))
         ok = sp.sure
@@ -288,7 +307,7 @@ class _Geometry:
         say; 0: surely not; -1: ask `entries`) and bounds [lo, hi] on the distance along it of
         the first entry, as `entries` measures it (0 exactly where its start is surely inside)."""
         si, at = sg.si[k], sg.at[k]
-        num = np.nonzero(sg.line[si] & sg.edges.convex[at])[0]
+        num = np.nonzero(sg.line[si] & sg.convex[k])[0]
         status = np.full(len(k), -1, dtype=np.int8)
         lo, hi = np.zeros(len(k)), np.zeros(len(k))
         s, e, ext = si[num], at[num], sg.extent[k[num]]
@@ -382,8 +401,8 @@ def _ordered(geo: _Geometry, sg: _Segments, seg: np.ndarray, place: np.ndarray, 
     seg, place, lo, hi = seg[o], place[o], lo[o], hi[o]
     tie = (lo[:-1] == hi[:-1]) & (lo[1:] == hi[1:]) & (hi[:-1] == lo[1:])
     mixed = (seg[1:] == seg[:-1]) & ~(hi[:-1] < lo[1:]) & ~tie
-    if mixed.any():
-        redo = np.isin(seg, seg[1:][mixed])
+    if mixed.any():  # GEOS measured some already (lo == hi): the others of those segments
+        redo = np.isin(seg, seg[1:][mixed]) & (lo != hi)
         es, ep, ed = geo.entries(sg.geoms, seg[redo], place[redo])
         exact = dict(zip(zip(es.tolist(), ep.tolist()), ed.tolist()))
         lo = lo.copy()
