@@ -59,6 +59,12 @@ class Edges:
     extent: np.ndarray  # (k,) largest absolute coordinate
 
     @staticmethod
+    def none() -> Edges:
+        """The edges of no polygon."""
+        z = np.zeros(0)
+        return Edges(np.zeros((0, 2)), np.zeros((0, 2)), z, np.zeros(1, dtype=np.int64), np.zeros(0, dtype=bool), z, z, z)
+
+    @staticmethod
     def of(polys: np.ndarray) -> Edges:
         # (columns apart: numpy's reductions along an axis of length 2 are slow)
         coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(polys), return_index=True)

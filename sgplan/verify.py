@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     from sgplan.motion import SceneContext
 
 XY = tuple[float, float]
+FEW_PAIRS = 64  # segment-place pairs of a motion step below which GEOS decides them all
 
 
 @dataclass(frozen=True)
@@ -174,6 +175,10 @@ def _bulk(geo: _Geometry, path: Sequence[XY]) -> _Segments:
     if not line.all():
         geoms[~line] = shapely.points(a[~line])
     si, pi = geo.tree.query(geoms)  # boxes only: the clipping decides the convex places' pairs
+    if len(si) < FEW_PAIRS:  # GEOS's own predicates cost less than setting the clipping up
+        si, pi = geo.tree.query(geoms, predicate="intersects")
+        none = np.zeros(len(si), dtype=bool)
+        return _Segments(geoms, a, b, line, si, pi, none, np.zeros(len(si), dtype=np.int64), Edges.none())
     places, inv = np.unique(pi, return_inverse=True)
     near = meets_box(a[si], b[si], shapely.bounds(geo.polys[places])[inv.reshape(-1)])  # a long
     si, pi = si[near], pi[near]  # diagonal's box holds many places the diagonal misses
@@ -254,6 +259,8 @@ class _Geometry:
         spans of the convex traversable places around it cover all of it but less than the
         tolerance, with room for the rounding of GEOS's measure; the other segments are GEOS's
         (`outside_length`), so no verdict turns on this arithmetic."""
+        if not sg.convex.any():
+            return np.zeros(len(sg.a), dtype=bool)
         k = np.nonzero(self.trav[sg.pi] & sg.line[sg.si] & sg.convex)[0]
         s = sg.si[k]
         sp = spans(sg.a[s], sg.b[s], sg.edges, sg.at[k], 0.0, np.zeros(len(k)))
@@ -377,6 +384,8 @@ def _visit_order(geo: _Geometry, sg: _Segments, already: set[int]) -> list[int]:
         return []
     k = np.nonzero(~np.isin(sg.pi, np.fromiter(already, dtype=np.int64, count=len(already))))[0]
     si, pi = sg.si[k], sg.pi[k]
+    if not sg.convex[k].any():  # nothing to clip: GEOS measures every pair
+        return _by_entry(*geo.entries(sg.geoms, si, pi))
     status, lo, hi = geo.entry_spans(sg, k)
     places, inv = np.unique(pi, return_inverse=True)
     first = np.full(len(places), np.iinfo(np.int64).max)
@@ -391,6 +400,18 @@ def _visit_order(geo: _Geometry, sg: _Segments, already: set[int]) -> list[int]:
     o = np.lexsort((seg, place))
     o = o[np.concatenate(([True], place[o][1:] != place[o][:-1]))]  # each place's first segment
     return _ordered(geo, sg, seg[o], place[o], lo[o], hi[o])
+
+
+def _by_entry(seg: np.ndarray, place: np.ndarray, d: np.ndarray) -> list[int]:
+    """Places in order of first entry, from every entering pair's exact distance."""
+    order: list[int] = []
+    seen: set[int] = set()
+    for k in np.lexsort((place, d, seg)).tolist():
+        p = int(place[k])
+        if p not in seen:
+            seen.add(p)
+            order.append(p)
+    return order
 
 
 def _ordered(geo: _Geometry, sg: _Segments, seg: np.ndarray, place: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[int]:
@@ -485,11 +506,12 @@ class _Replay:
     def _off_places(self, sg: _Segments) -> dict[int, str]:
         """The segments that leave traversable space, with what to say of each: those the
         clipping does not clear are measured by GEOS, against the places they intersect."""
-        todo = np.nonzero(~self.geo.sure_free(sg))[0]
+        sure = self.geo.sure_free(sg)
+        todo = np.nonzero(~sure)[0]
         if not len(todo):
             return {}
         arr, geo = sg.geoms, self.geo
-        m = np.isin(sg.si, todo)
+        m = ~sure[sg.si]
         seg_i, place_i = sg.si[m], sg.pi[m]
         hit = shapely.intersects(geo.polys[place_i], arr[seg_i])
         seg_i, place_i = seg_i[hit], place_i[hit]
