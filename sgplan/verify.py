@@ -270,7 +270,9 @@ class _Geometry:
         scale = np.zeros(len(sg.a))
         np.maximum.at(scale, sg.si, sg.extent)
         room = (ROUNDING * (scale + sg.length) + 8 * EPS * len(sg.a) * sg.length) * (n + 2)
-        return sg.line & ((1.0 - covered) * sg.length <= self.tol - room)
+        # a segment that meets no traversable place is off it however short (`outside_length`)
+        meets = np.bincount(s[ok], minlength=len(sg.a)) > 0
+        return sg.line & meets & ((1.0 - covered) * sg.length <= self.tol - room)
 
     def covered(self, geom: BaseGeometry) -> bool:
         """Is the point/area `geom` inside traversable space, up to the tolerance?"""
