@@ -6,8 +6,13 @@ the union of traversable place polygons, minus each (not held) object's footprin
 by the robot radius (objects entirely above the robot's height are none), minus the mesh's
 obstacles grown by the robot radius, minus the hazard disk of each suspicious object not yet
 safe; the obstacle shapes come from `sgplan.motion.freespace`, as the motion level's do. Segments are checked as
-segments (not only their vertices), locally: spatial-tree queries around each segment and cached
-unions of the few nearby traversable polygons keep a city-scale path well under a second.
+segments (not only their vertices), locally: spatial-tree queries around each segment give its
+candidate places. Where these are convex, the segments are clipped against them in numpy
+(`sgplan.clip`) for all (segment, place) pairs of a motion step at once: a segment surely inside
+traversable space, a place surely entered or surely not, and bounds on where it is first
+entered come out of that; only what its error margins leave open (and non-convex places, and
+small steps) is asked of GEOS, by the same predicates as before, so the verdicts do not depend
+on the arithmetic. A 100 km kitti route (3,000 segments, 25,000 places) takes about 0.1 s.
 
 Tolerance policy (one number, `tolerance`): contact is allowed (a segment may touch a disk or run
 along a boundary), a path may leave traversable space by at most `tolerance` of length (float
@@ -32,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import shapely
 from shapely.errors import GEOSException
-from shapely.geometry import LineString, Point
+from shapely.geometry import Point
 from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
@@ -103,16 +108,16 @@ class SceneIndex:
         # per place, learnt on first use: 1 convex (clipped in numpy), 0 not (GEOS), -1 unknown
         self.convex = np.full(len(scene.places), -1, dtype=np.int8)
 
-    @cached_property
+    @property
     def pos(self) -> dict[str, int]:
-        """Place id -> index."""
-        return {p.id: i for i, p in enumerate(self.scene.places)}
+        """Place id -> index: the scene's own (the motion level's too), not a copy per index."""
+        return self.scene.place_position
 
     @cached_property
     def obstacles(self) -> _Static:
         assert self.robot is not None
         static = scene_obstacles(self.scene, self.robot)
-        shapes = np.array([ob.shape for ob in static], dtype=object)
+        shapes = _shapes(static)
         clear = np.array([ob.radius for ob in static], dtype=float)
         return _Static(static, shapes, clear, float(clear.max()) if len(static) else 0.0,
                        STRtree(shapes) if len(static) else None)
@@ -122,6 +127,16 @@ class SceneIndex:
         if context is None:
             return SceneIndex(scene, robot)
         return context.check(scene, robot).kept("verify.SceneIndex", lambda: SceneIndex(scene, robot))
+
+
+def _shapes(static: list[Obstacle]) -> np.ndarray:
+    """Each obstacle's `shape`: its footprint, or the Point at its position, made in one call
+    (one Point at a time took 0.13 s of kitti 160's 8,559 barrels)."""
+    shapes = np.array([ob.footprint for ob in static] + [None], dtype=object)[:-1]  # never 2D
+    bare = np.array([ob.footprint is None for ob in static], dtype=bool)
+    if bare.any():
+        shapes[bare] = shapely.points(np.array([ob.xy for ob in static], dtype=float).reshape(-1, 2)[bare])
+    return shapes
 
 
 @dataclass(frozen=True)
@@ -429,7 +444,9 @@ def _ordered(geo: _Geometry, sg: _Segments, seg: np.ndarray, place: np.ndarray, 
         es, ep, ed = geo.entries(sg.geoms, seg[redo], place[redo])
         exact = dict(zip(zip(es.tolist(), ep.tolist()), ed.tolist()))
         lo = lo.copy()
-        lo[redo] = [exact[q] for q in zip(seg[redo].tolist(), place[redo].tolist())]
+        pairs = list(zip(seg[redo].tolist(), place[redo].tolist()))
+        assert all(q in exact for q in pairs), "a pair the clipping found entered is not entered for GEOS"
+        lo[redo] = [exact[q] for q in pairs]
         o = np.lexsort((place, lo, seg))
         place = place[o]
     return place.tolist()
