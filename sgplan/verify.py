@@ -325,7 +325,6 @@ class _Geometry:
         d = np.where(shapely.is_empty(inter), 0.0, shapely.distance(starts[seg_i], inter))
         return seg_i, place_i, d
 
-
     def entry_spans(self, sg: _Segments, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For the pairs `k`: whether the segment enters the place (1: surely, as `entries` would
         say; 0: surely not; -1: ask `entries`) and bounds [lo, hi] on the distance along it of
