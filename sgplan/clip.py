@@ -67,7 +67,9 @@ class Edges:
     @staticmethod
     def of(polys: np.ndarray) -> Edges:
         # (columns apart: numpy's reductions along an axis of length 2 are slow)
-        coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(polys), return_index=True)
+        # a polygon's coordinates: its exterior ring, then its holes (a polygon with holes is
+        # not clipped, so its mixed-up edges are never used)
+        coords, owner = shapely.get_coordinates(polys, return_index=True)
         x, y = coords[:, 0], coords[:, 1]
         keep = (owner[:-1] == owner[1:]) & ((x[1:] != x[:-1]) | (y[1:] != y[:-1]))
         start, end, own = coords[:-1][keep], coords[1:][keep], owner[:-1][keep]
@@ -81,8 +83,9 @@ class Edges:
         area = np.bincount(own, weights=rel[:, 0] * vec[:, 1] - rel[:, 1] * vec[:, 0], minlength=k) / 2
         ccw = area >= 0
         convex = _convex(vec, first, count, ccw) & (shapely.get_num_interior_rings(polys) == 0) & (count >= 3)
-        back = np.repeat(~ccw, count)[:, None]  # clockwise rings are walked backwards
-        start, vec = np.where(back, end, start), np.where(back, -vec, vec)
+        if not ccw.all():  # clockwise rings are walked backwards
+            back = np.repeat(~ccw, count)[:, None]
+            start, vec = np.where(back, end, start), np.where(back, -vec, vec)
         length = np.hypot(vec[:, 0], vec[:, 1])
         b = np.abs(shapely.bounds(polys))
         extent = np.maximum(np.maximum(b[:, 0], b[:, 1]), np.maximum(b[:, 2], b[:, 3]))

@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from collections.abc import Set
 from dataclasses import dataclass, field
 from functools import cached_property
+from operator import attrgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -681,8 +682,8 @@ def _true_atoms(rep: _Replay, wanted: Set[Any]) -> set[Any]:
 
     st = rep.state
     scene = rep.scene
-    ids = {scene.places[i].id for i in st.visited}
-    atoms: set[Any] = {a for a in wanted if a.pred == VISITED_PLACE and a.args[0] in ids}
+    at = scene.place_position
+    atoms: set[Any] = {a for a in wanted if a.pred == VISITED_PLACE and at.get(a.args[0], -1) in st.visited_set}
     atoms |= {safe(o) for o in st.safe}
     final = rep.final_positions()
     if final and any(a.pred == OBJECT_AT_PLACE for a in wanted):
@@ -721,7 +722,7 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, contex
             valid=violation is None and goal_ok,
             violation=violation,
             step=step,
-            visited=tuple(rep.scene.places[i].id for i in st.visited),
+            visited=tuple(map(attrgetter("id"), map(rep.scene.places.__getitem__, st.visited))),  # C loops
             safe=tuple(st.safe_order),
             goal_satisfied=goal_ok,
             reported=rep.reported,
