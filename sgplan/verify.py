@@ -531,8 +531,10 @@ class _Replay:
             return {}
         arr, geo = sg.geoms, self.geo
         m = ~sure[sg.si]
-        seg_i, place_i = sg.si[m], sg.pi[m]
-        hit = shapely.intersects(geo.polys[place_i], arr[seg_i])
+        seg_i, place_i, boxed = sg.si[m], sg.pi[m], sg.convex[m]
+        hit = ~boxed  # the other pairs intersect (`_bulk`)
+        if boxed.any():
+            hit[boxed] = shapely.intersects(geo.polys[place_i[boxed]], arr[seg_i[boxed]])
         seg_i, place_i = seg_i[hit], place_i[hit]
         cand: dict[int, list[int]] = {}
         for s, p in zip(seg_i.tolist(), place_i.tolist()):
