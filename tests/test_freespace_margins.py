@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import given
+import shapely
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
@@ -21,6 +22,7 @@ SHAPES = st.one_of(
 
 
 @given(shape=SHAPES, clearance=st.floats(0.0, 3.0), angle=st.floats(0, 2 * math.pi), beyond=st.floats(-1e-3, 2e-2))
+@example(shape=Polygon([(0, 0), (1, 0), (0.2, 0.3), (0, 1)]), clearance=1.0, angle=0.5, beyond=0.0)  # a 159-degree corner arc
 def test_hits_is_the_grown_polygon_and_the_polygon_keeps_the_margin(shape: Polygon | None, clearance: float,
                                                                      angle: float, beyond: float) -> None:
     ob = Obstacle("X", (0.0, 0.0), clearance, shape is None, footprint=shape)
@@ -36,8 +38,23 @@ def test_hits_is_the_grown_polygon_and_the_polygon_keeps_the_margin(shape: Polyg
     assert ob.hits(xy) == ob.polygon.covers(Point(xy))  # the one planning test is the polygon
     if d <= clearance + CONTACT:
         assert ob.hits(xy)  # the polygon holds the clearance region and the contact margin
-    if d > _grown(clearance):
+    if d > ob.reach:
         assert not ob.hits(xy)  # and nothing beyond its bound
+
+
+_STAR = st.lists(st.tuples(st.floats(0, 2 * math.pi), st.floats(0.05, 2.0)), min_size=3, max_size=8, unique_by=lambda t: round(t[0], 3))
+
+
+@settings(max_examples=200, deadline=None)
+@given(star=_STAR, clearance=st.floats(0.05, 3.0))
+def test_a_footprints_grown_polygon_holds_every_point_at_its_clearance(star: list[tuple[float, float]], clearance: float) -> None:
+    # the oracle: a fine buffer's vertices lie on the true offset curve, at clearance + CONTACT
+    shape = Polygon([(r * math.cos(a), r * math.sin(a)) for a, r in sorted(star)])
+    if not shape.is_valid or shape.area < 1e-3:
+        return
+    ob = Obstacle("X", (0.0, 0.0), clearance, False, footprint=shape)
+    ring = shapely.get_coordinates(shape.buffer(clearance + CONTACT, quad_segs=64).exterior)
+    assert bool(shapely.covers(ob.polygon, shapely.points(ring)).all())
 
 
 @given(radius=st.floats(0.01, 5.0), angle=st.floats(0, 2 * math.pi))

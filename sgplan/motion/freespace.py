@@ -11,9 +11,10 @@ Forbidden places are excluded by their interior.
 The margin policy. The semantics lets the robot centre touch a clearance boundary: a point
 violates an obstacle only when closer to its shape than the clearance, less the verifier's
 tolerance (`too_close(d, clearance, -tolerance)`). Planning treats each obstacle as its *grown
-polygon* (`Obstacle.polygon`): a 32-gon that contains every point within clearance + `CONTACT`
-(2 micrometres) and reaches at most `_grown(clearance)` from the shape (0.5 % of the clearance
-more, plus 3 micrometres: 8.4 mm for a 1.75 m hazard disk). The piece search and OMPL avoid these
+polygon* (`Obstacle.polygon`): a buffer that contains every point within clearance + `CONTACT`
+(2 micrometres) and reaches at most `Obstacle.reach` from the shape (a disk's 32-gon 0.5 % of the
+clearance more, plus 3 micrometres: 8.4 mm for a 1.75 m hazard disk; a footprint's buffer 1.1 %,
+as its corner arcs may have longer sides). The piece search and OMPL avoid these
 polygons, and every point test of planning is `Obstacle.hits` (point in the polygon; for a
 hazard `in_hazard`): the pose streams, the motion level's start and goal check and the problem's
 start check. So whatever is planned keeps more than `CONTACT` from every boundary and verifies
@@ -65,9 +66,14 @@ def in_hazard(centre: XY, radius: float, xy: XY) -> bool:
     return radius > 0 and Obstacle("", centre, radius, True).hits(xy)
 
 
-def _grown(radius: float) -> float:
-    """The buffer distance of a grown polygon: its 32-gon's inradius exceeds `radius` + `CONTACT`."""
-    return (radius + CONTACT) / math.cos(math.pi / (4 * QUAD_SEGS)) + EPS
+def _grown(radius: float, corners: bool = False) -> float:
+    """The buffer distance of a grown polygon, whose sides then keep `radius` + `CONTACT` from
+    the shape. A point's buffer is a regular 32-gon: a side spans pi/16, half of it pi/32. A
+    polygon's corner arc gets round(angle / (pi/16)) sides (GEOS rounds to the nearest), so one
+    side may span up to 1.5 pi/16 (`corners`: half of it 3 pi/64); without that, a point at the
+    clearance from a footprint's corner could lie outside its grown polygon."""
+    half = (3 if corners else 2) * math.pi / (8 * QUAD_SEGS)
+    return (radius + CONTACT) / math.cos(half) + EPS
 
 
 def disk(xy: XY, radius: float) -> Polygon:
@@ -94,13 +100,18 @@ class Obstacle:
     def shape(self) -> BaseGeometry:
         return Point(self.xy) if self.footprint is None else self.footprint
 
+    @property
+    def reach(self) -> float:
+        """How far `polygon` may reach from the shape (its buffer distance)."""
+        return _grown(self.radius, corners=self.footprint is not None)
+
     @cached_property
     def polygon(self) -> Polygon:
         """The obstacle as planning sees it: every point within `radius` + `CONTACT` of the shape,
-        and at most `_grown(radius)` from it."""
+        and at most `reach` from it."""
         if self.footprint is None:
             return disk(self.xy, self.radius)
-        return self.footprint.buffer(_grown(self.radius), quad_segs=QUAD_SEGS)
+        return self.footprint.buffer(self.reach, quad_segs=QUAD_SEGS)
 
     def distance(self, xy: XY) -> float:
         return math.dist(self.xy, xy) if self.footprint is None else float(shapely.distance(self.footprint, Point(xy)))
@@ -110,7 +121,7 @@ class Obstacle:
         region the piece search and OMPL avoid. The distance decides outside the thin band
         between the true clearance and the polygon's outer circle; the polygon, inside it."""
         d = self.distance(xy)
-        if d > _grown(self.radius):
+        if d > self.reach:
             return False
         return too_close(d, self.radius, CONTACT) or bool(self.polygon.covers(Point(xy)))
 
@@ -133,7 +144,7 @@ def mesh_obstacles(scene: SceneGraph, robot: Robot, geom: BaseGeometry | None = 
     if geom is None:
         idx = range(len(scene.mesh_obstacles))
     else:
-        idx = sorted(scene.mesh_tree.query(geom, predicate="dwithin", distance=_grown(robot.radius)))
+        idx = sorted(scene.mesh_tree.query(geom, predicate="dwithin", distance=_grown(robot.radius, corners=True)))
     return [_mesh_obstacle(scene, int(k), robot) for k in idx]
 
 
@@ -172,7 +183,7 @@ def grow_all(obstacles: list[Obstacle]) -> np.ndarray:
         if not group:
             continue
         shapes = np.array([ob.footprint for ob in group] if kind else shapely.points([ob.xy for ob in group]), dtype=object)
-        grown = shapely.buffer(shapes, np.array([_grown(ob.radius) for ob in group]), quad_segs=QUAD_SEGS)
+        grown = shapely.buffer(shapes, np.array([ob.reach for ob in group]), quad_segs=QUAD_SEGS)
         for ob, g in zip(group, grown.tolist()):
             ob.__dict__["polygon"] = g  # where functools.cached_property keeps its value
     return np.array([ob.polygon for ob in obstacles], dtype=object)
@@ -199,7 +210,7 @@ def obstacles_near(
     `moved` maps objects that no longer stand at their scene position to where they are now.
     """
     r = scene.max_disk_radius  # a disk's polygon reaches _grown(radius + robot radius) from its centre
-    margin = _grown(robot.radius + r) - r
+    margin = max(_grown(robot.radius + r) - r, _grown(robot.radius, corners=True))  # a footprint's, its reach
     out = []
     for o in scene.objects_intersecting(geom, margin=margin):
         if o.id not in carried and o.id not in moved:
