@@ -131,18 +131,41 @@ def _convex(vec: np.ndarray, first: np.ndarray, count: np.ndarray, ccw: np.ndarr
     return (np.bincount(own, weights=bad, minlength=k) == 0) & (np.abs(total - 2 * np.pi) < 1.0)
 
 
-def spans(a: np.ndarray, b: np.ndarray, edges: Edges, poly: np.ndarray, depth: float, slack: np.ndarray) -> Spans:
-    """Clip segments a[i] -> b[i] (arrays (n, 2)) against the convex polygons `poly[i]` of
-    `edges`, keeping the points at least `depth` inside; `slack[i]`: the error of the polygon
-    the answer stands for (GEOS's shrunk polygon) besides this arithmetic's own."""
-    rows, edge = _rows(edges, poly)
-    c, d, ln = edges.start[edge], edges.vec[edge], edges.length[edge]
-    fa, ea = _signed(d, ln, a[rows] - c)
-    fb, eb = _signed(d, ln, b[rows] - c)
-    m = 2 * (np.maximum(ea, eb) + slack[rows]) + 4 * EPS * depth
-    lo_s, hi_s = _clip(fa - depth - m, fb - fa, rows, edges, poly)
-    lo_m, hi_m = _clip(fa - depth + m, fb - fa, rows, edges, poly)
-    return Spans(lo_s, hi_s, lo_m, hi_m)
+@dataclass(frozen=True)
+class Distances:
+    """For (segment, convex polygon) pairs, one row per edge of the pair's polygon (a pair's rows
+    contiguous): the signed distances of the segment's two ends to the edge's line and a bound on
+    their rounding. `spans` clips any of the pairs from them, at any depth."""
+
+    fa: np.ndarray
+    fb: np.ndarray
+    err: np.ndarray
+    rows: np.ndarray  # row -> pair
+    count: np.ndarray  # pair -> its number of rows
+
+    @staticmethod
+    def of(a: np.ndarray, b: np.ndarray, edges: Edges, poly: np.ndarray) -> Distances:
+        """Segments a[i] -> b[i] (arrays (n, 2)) against the convex polygons `poly[i]` of `edges`."""
+        rows, edge = _rows(edges, poly)
+        c, d, ln = edges.start[edge], edges.vec[edge], edges.length[edge]
+        fa, ea = _signed(d, ln, a[rows] - c)
+        fb, eb = _signed(d, ln, b[rows] - c)
+        return Distances(fa, fb, np.maximum(ea, eb), rows, edges.first[poly + 1] - edges.first[poly])
+
+    def spans(self, pairs: np.ndarray, depth: float, slack: np.ndarray) -> Spans:
+        """The pairs `pairs` (ascending positions) clipped to their points at least `depth`
+        inside; `slack[j]`: the error of the polygon the answer for pairs[j] stands for (GEOS's
+        shrunk polygon) besides this arithmetic's own."""
+        keep = np.zeros(len(self.count), dtype=bool)
+        keep[pairs] = True
+        sel = keep[self.rows]
+        count = self.count[pairs]
+        rows = np.repeat(np.arange(len(pairs)), count)
+        fa, fb = self.fa[sel], self.fb[sel]
+        m = 2 * (self.err[sel] + slack[rows]) + 4 * EPS * depth
+        lo_s, hi_s = _clip(fa - depth - m, fb - fa, rows, count)
+        lo_m, hi_m = _clip(fa - depth + m, fb - fa, rows, count)
+        return Spans(lo_s, hi_s, lo_m, hi_m)
 
 
 def _rows(edges: Edges, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -165,16 +188,15 @@ def _signed(d: np.ndarray, ln: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, n
     return f, 16 * EPS * (np.abs(p) + np.abs(q)) / ln
 
 
-def _clip(a: np.ndarray, b: np.ndarray, rows: np.ndarray, edges: Edges, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _clip(a: np.ndarray, b: np.ndarray, rows: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per pair, the interval of t in [0, 1] where a + t b >= 0 on every row of the pair."""
     with np.errstate(divide="ignore", invalid="ignore"):
         t = -a / b
     lower = np.where(b > 0, t, -np.inf)
     upper = np.where(b < 0, t, np.inf)
     blocked = (b == 0) & (a < 0)
-    count = edges.first[poly + 1] - edges.first[poly]
-    at = np.cumsum(count) - count
-    lo = np.maximum(np.maximum.reduceat(lower, at), 0.0) if len(rows) else np.zeros(len(poly))
-    hi = np.minimum(np.minimum.reduceat(upper, at), 1.0) if len(rows) else np.zeros(len(poly))
-    shut = np.bincount(rows, weights=blocked, minlength=len(poly)) > 0
+    at = np.cumsum(count) - count  # every pair has rows (a convex polygon has 3 edges or more)
+    lo = np.maximum(np.maximum.reduceat(lower, at), 0.0) if len(rows) else np.zeros(len(count))
+    hi = np.minimum(np.minimum.reduceat(upper, at), 1.0) if len(rows) else np.zeros(len(count))
+    shut = np.bincount(rows, weights=blocked, minlength=len(count)) > 0
     return np.where(shut, np.inf, lo), np.where(shut, -np.inf, hi)

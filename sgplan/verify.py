@@ -42,7 +42,7 @@ from shapely.geometry import Point
 from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
-from sgplan.clip import EPS, ROUNDING, SHRINK_ERROR, Edges, meets_box, spans
+from sgplan.clip import EPS, ROUNDING, SHRINK_ERROR, Distances, Edges, Spans, meets_box
 from sgplan.errors import InputError
 from sgplan.motion.freespace import MESH_PREFIX, Obstacle, dissolved, object_obstacle, scene_obstacles, too_close
 from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
@@ -171,6 +171,21 @@ class _Segments:
         return np.hypot(*(self.b - self.a).T)
 
     @cached_property
+    def clippable(self) -> np.ndarray:
+        """The pairs of a line segment and a convex place, ascending."""
+        return np.nonzero(self.line[self.si] & self.convex)[0]
+
+    @cached_property
+    def distances(self) -> Distances:
+        """The clippable pairs' signed distances, shared by the free-space and visit checks."""
+        k = self.clippable
+        return Distances.of(self.a[self.si[k]], self.b[self.si[k]], self.edges, self.at[k])
+
+    def spans(self, k: np.ndarray, depth: float, slack: np.ndarray) -> Spans:
+        """The clippable pairs `k` (ascending) clipped at `depth`."""
+        return self.distances.spans(np.searchsorted(self.clippable, k), depth, slack)
+
+    @cached_property
     def extent(self) -> np.ndarray:
         """Per pair, the largest absolute coordinate of the segment and the (convex) place:
         rounding errors of GEOS's own arithmetic scale with it."""
@@ -279,7 +294,7 @@ class _Geometry:
             return np.zeros(len(sg.a), dtype=bool)
         k = np.nonzero(self.trav[sg.pi] & sg.line[sg.si] & sg.convex)[0]
         s = sg.si[k]
-        sp = spans(sg.a[s], sg.b[s], sg.edges, sg.at[k], 0.0, np.zeros(len(k)))
+        sp = sg.spans(k, 0.0, np.zeros(len(k)))
         ok = sp.sure
         covered = _union_length(s[ok], sp.sure_lo[ok], sp.sure_hi[ok], len(sg.a))
         n = np.bincount(sg.si, minlength=len(sg.a))
@@ -317,6 +332,8 @@ class _Geometry:
         # interior(place) ∩ interior(geom) non-empty; for a point its interior is itself
         m = shapely.relate_pattern(self.polys[place_i], segs[seg_i], "T********")
         seg_i, place_i = seg_i[m], place_i[m]
+        if not len(seg_i):
+            return seg_i, place_i, np.zeros(0)
         deep = self.deep_all(place_i)
         m = shapely.relate_pattern(deep, segs[seg_i], "T********")
         seg_i, place_i, deep = seg_i[m], place_i[m], deep[m]
@@ -338,7 +355,7 @@ class _Geometry:
         # GEOS's shrunk polygon against the exact one, and a polygon taken for convex that has a
         # vertex bent outwards by a rounding error
         slack = SHRINK_ERROR * self.tol + ROUNDING * (ext + sg.edges.perimeter[e])
-        sp = spans(sg.a[s], sg.b[s], sg.edges, e, self.tol, slack)
+        sp = sg.spans(k[num], self.tol, slack)
         # "surely not" needs the shrunk polygon not empty (an empty one is the place itself)
         thick = sg.edges.thicker_than(2 * (self.tol + slack), e)
         status[num] = np.where(sp.sure, 1, np.where(~sp.maybe & thick, 0, -1))
