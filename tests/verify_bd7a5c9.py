@@ -1,3 +1,6 @@
+# The plan verifier as it was at commit bd7a5c9 (GEOS on every segment-place pair), kept
+# unchanged as the oracle of tests/test_verify_bulk.py: the numpy clipping of sgplan/verify.py
+# must give the same verdicts. Not used by the package.
 """The plan verifier: replays a plan's motion sequence on the FULL scene graph and checks the
 execution semantics (docs/semantics.md), independently of the motion planner.
 
