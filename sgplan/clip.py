@@ -59,12 +59,6 @@ class Edges:
     extent: np.ndarray  # (k,) largest absolute coordinate
 
     @staticmethod
-    def none() -> Edges:
-        """The edges of no polygon."""
-        z = np.zeros(0)
-        return Edges(np.zeros((0, 2)), np.zeros((0, 2)), z, np.zeros(1, dtype=np.int64), np.zeros(0, dtype=bool), z, z, z)
-
-    @staticmethod
     def of(polys: np.ndarray) -> Edges:
         # (columns apart: numpy's reductions along an axis of length 2 are slow)
         # a polygon's coordinates: its exterior ring, then its holes (a polygon with holes is

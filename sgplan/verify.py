@@ -164,7 +164,7 @@ class _Segments:
     pi: np.ndarray
     convex: np.ndarray
     at: np.ndarray
-    edges: Edges
+    edges: Edges | None  # None: no pair is clipped
 
     @cached_property
     def length(self) -> np.ndarray:
@@ -179,6 +179,7 @@ class _Segments:
     def distances(self) -> Distances:
         """The clippable pairs' signed distances, shared by the free-space and visit checks."""
         k = self.clippable
+        assert self.edges is not None  # there are clippable pairs
         return Distances.of(self.a[self.si[k]], self.b[self.si[k]], self.edges, self.at[k])
 
     def spans(self, k: np.ndarray, depth: float, slack: np.ndarray) -> Spans:
@@ -191,7 +192,7 @@ class _Segments:
         rounding errors of GEOS's own arithmetic scale with it."""
         ends = np.maximum(np.maximum(np.abs(self.a[:, 0]), np.abs(self.a[:, 1])),
                           np.maximum(np.abs(self.b[:, 0]), np.abs(self.b[:, 1])))[self.si]
-        if not self.convex.any():
+        if self.edges is None or not self.convex.any():
             return ends
         return np.where(self.convex, np.maximum(ends, self.edges.extent[self.at]), ends)
 
@@ -200,16 +201,16 @@ def _bulk(geo: _Geometry, path: Sequence[XY]) -> _Segments:
     pts = np.asarray(path, dtype=float).reshape(-1, 2)
     a, b = (pts, pts) if len(pts) == 1 else (pts[:-1], pts[1:])
     line = (a[:, 0] != b[:, 0]) | (a[:, 1] != b[:, 1])
-    geoms = np.empty(len(a), dtype=object)
-    if line.any():
+    if line.all():
+        geoms = shapely.linestrings(np.stack([a, b], axis=1))
+    else:
+        geoms = np.empty(len(a), dtype=object)
         geoms[line] = shapely.linestrings(np.stack([a[line], b[line]], axis=1))
-    if not line.all():
         geoms[~line] = shapely.points(a[~line])
     si, pi = geo.tree.query(geoms)  # boxes only: the clipping decides the convex places' pairs
     if len(si) < FEW_PAIRS:  # GEOS's own predicates cost less than setting the clipping up
         si, pi = geo.tree.query(geoms, predicate="intersects")
-        none = np.zeros(len(si), dtype=bool)
-        return _Segments(geoms, a, b, line, si, pi, none, np.zeros(len(si), dtype=np.int64), Edges.none())
+        return _Segments(geoms, a, b, line, si, pi, np.zeros(len(si), dtype=bool), np.zeros_like(si), None)
     places, inv = np.unique(pi, return_inverse=True)
     near = meets_box(a[si], b[si], shapely.bounds(geo.polys[places])[inv.reshape(-1)])  # a long
     si, pi = si[near], pi[near]  # diagonal's box holds many places the diagonal misses
@@ -352,6 +353,7 @@ class _Geometry:
         status = np.full(len(k), -1, dtype=np.int8)
         lo, hi = np.zeros(len(k)), np.zeros(len(k))
         s, e, ext = si[num], at[num], sg.extent[k[num]]
+        assert sg.edges is not None  # the caller has convex pairs
         # GEOS's shrunk polygon against the exact one, and a polygon taken for convex that has a
         # vertex bent outwards by a rounding error
         slack = SHRINK_ERROR * self.tol + ROUNDING * (ext + sg.edges.perimeter[e])
