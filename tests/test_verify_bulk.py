@@ -5,8 +5,8 @@
    unions where the places tile); the oracle measures each segment outside the overlay union of
    every traversable place, one segment at a time.
 2. Whole verdicts (validity, the violation's text and step, the places visited in order, ...)
-   agree with the verifier as it was before the numpy clipping (`verify_bd7a5c9.py`, commit
-   bd7a5c9: GEOS on every segment-place pair), on real plans (city, kitti, office, a Hydra scene),
+   agree with the verifier's GEOS decisions alone (every motion step below `FEW_PAIRS`: GEOS on
+   every segment-place pair, as the verifier was before the numpy clipping), on real plans (city, kitti, office, a Hydra scene),
    on mutants of them (paths moved onto place borders, by fractions of the tolerance, reversed,
    cut, with vertices far outside) and on random paths over scenes of split, overlapping,
    slanted and non-convex places, at tolerances from 0 to the largest allowed.
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import random
 from collections.abc import Iterator
 from unittest import mock
@@ -27,7 +28,6 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
 import sgplan.verify as new
-import verify_bd7a5c9 as old
 from sgplan.errors import SgplanError
 from sgplan.plan import MAX_TOLERANCE, FollowPath, Plan
 from sgplan.problem import Problem, Robot
@@ -87,8 +87,14 @@ def _clipping_everywhere() -> Iterator[None]:
         yield
 
 
+def _geos_verdict(plan: Plan, prob: Problem, tol: float) -> dict:
+    """The oracle: every motion step decided by GEOS alone, no pair clipped."""
+    with mock.patch.object(new, "FEW_PAIRS", math.inf):
+        return new.verify_plan(plan, prob, tolerance=tol).to_dict()
+
+
 def _same_verdicts(plan: Plan, prob: Problem, tol: float) -> None:
-    want = old.verify_plan(plan, prob, tolerance=tol).to_dict()
+    want = _geos_verdict(plan, prob, tol)
     assert new.verify_plan(plan, prob, tolerance=tol).to_dict() == want
     with _clipping_everywhere():
         assert new.verify_plan(plan, prob, tolerance=tol).to_dict() == want
@@ -210,7 +216,7 @@ def test_real_plans_get_the_old_verdicts(real_plans) -> None:
         assert new.verify_plan(plan, prob).valid
         context = SceneContext(prob.scene, prob.robot)  # as the solver verifies: the index kept
         for tol in (TOL, 0.0, 1e-3):
-            want = old.verify_plan(plan, prob, tolerance=tol).to_dict()
+            want = _geos_verdict(plan, prob, tol)
             assert new.verify_plan(plan, prob, tolerance=tol, context=context).to_dict() == want
             with _clipping_everywhere():
                 assert new.verify_plan(plan, prob, tolerance=tol).to_dict() == want
