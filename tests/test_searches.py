@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import random
+from unittest import mock
 
 import networkx as nx
 import numpy as np
@@ -69,6 +70,11 @@ def test_reach_compiled_and_in_python_agree_with_networkx(scene, data) -> None: 
         assert _ids(scene, scene.reach(start, avoid=mask, compiled=compiled)) == want
         until = data.draw(st.sets(st.sampled_from(ids), max_size=3))  # may stop early: holds those it reaches
         early = _ids(scene, scene.reach(start, avoid=avoid, until=until, compiled=compiled))
+        assert until & want <= early <= want
+    # a large scene's own choice: a Python search within a budget of places, else csgraph's
+    with mock.patch.object(searches, "COMPILED_FROM", 0), mock.patch.object(searches, "PYTHON_FIRST", data.draw(st.integers(1, 20))):
+        assert _ids(scene, scene.reach(start, avoid=avoid)) == want
+        early = _ids(scene, scene.reach(start, avoid=avoid, until=until))
         assert until & want <= early <= want
 
 
@@ -155,6 +161,8 @@ def test_exact_bounds_are_the_networkx_distances(data) -> None:  # type: ignore[
     true = nx.single_source_dijkstra_path_length(h, "seed")
     exact = exact_bounds(seeds, Rows.of_weighted(nbrs), banned)
     python = lower_bounds(seeds, nbrs, xy, banned, sources)
+    budgeted = lower_bounds(seeds, nbrs, xy, banned, sources, data.draw(st.integers(1, 14)))
+    assert budgeted is None or all(budgeted(v) == python(v) for v in set(range(n)) - banned)
     for v in set(range(n)) - banned:
         assert exact(v) == pytest.approx(true.get(v, math.inf))
         assert exact(v) >= python(v) - 1e-9
@@ -184,15 +192,16 @@ def test_piece_chains_cost_the_same_compiled_and_in_python(objs, start, goal, fo
     idx = PlaceIndex(scene)
     banned = {idx.pos[f"P{i}_{j}"] for i, j in forbidden}
     costs = []
-    for compiled in (False, True):
-        fp = FreePieces(idx, ROBOT, compiled=compiled)
+    for compiled, first in ((False, None), (True, None), (None, 3), (None, 10**6)):
+        with mock.patch.object(searches, "COMPILED_FROM", 0), mock.patch.object(searches, "PYTHON_FIRST", first):
+            fp = FreePieces(idx, ROBOT, compiled=compiled)  # None: csgraph's after a Python try of `first` places
         cuts = fp.cuts((), frozenset(f"P{i}_{j}" for i, j in forbidden), frozenset())
         src = fp.ends(start, [idx.pos[p.id] for p in scene.places_at(*start) if idx.pos[p.id] not in banned], cuts)
         dst = fp.ends(goal, [idx.pos[p.id] for p in scene.places_at(*goal) if idx.pos[p.id] not in banned], cuts)
         costs.append(_chain_cost(fp, fp.chain(src, dst, goal, cuts, banned), src, dst))
-    assert (costs[0] is None) == (costs[1] is None)
+    assert all((c is None) == (costs[0] is None) for c in costs)
     if costs[0] is not None:
-        assert costs[1] == pytest.approx(costs[0])
+        assert costs[1:] == pytest.approx([costs[0]] * 3)
 
 
 def _links_one_by_one(fp: FreePieces, pairs, cuts):  # type: ignore[no-untyped-def]

@@ -98,7 +98,7 @@ class FreePieces:
 
     def __init__(self, index: PlaceIndex, robot: Robot, compiled: bool | None = None) -> None:
         self.index = index
-        self.compiled = searches.compiled(len(index.ids), compiled)  # the place bounds by csgraph
+        self._budget = searches.python_budget(len(index.ids), compiled)  # the place bounds by csgraph after it
         self.scene = index.scene
         self.robot = robot
         polys, tree = self.scene.polygons, self.scene.place_tree
@@ -301,10 +301,13 @@ class FreePieces:
 
     def _bounds(self, seeds: dict[int, float], banned: set[int], sources: set[int]) -> LowerBounds:
         """Lower bounds on the uncut place graph's distance to the seeds: exact everywhere on a
-        large scene (csgraph), else exact between the seeds and the sources (a Python A*)."""
-        if self.compiled:
-            return exact_bounds(seeds, self._rows, banned)
-        return lower_bounds(seeds, self._nbrs, self.index.xy_array, banned, sources)
+        large scene (csgraph) unless a Python A* settles the sources within the budget, else
+        exact between the seeds and the sources (that A*)."""
+        if self._budget != 0:
+            near = lower_bounds(seeds, self._nbrs, self.index.xy_array, banned, sources, self._budget)
+            if near is not None:
+                return near
+        return exact_bounds(seeds, self._rows, banned)
 
     def _estimate(self, bound: LowerBounds, goal: XY) -> Callable[[Node], float]:
         """A* heuristic: a lower bound on the cost to a target over the uncut places, exact on

@@ -188,14 +188,16 @@ def lower_bounds(
     xy: Sequence[XY] | np.ndarray,
     banned: AbstractSet[int],
     sources: Iterable[int],
-) -> LowerBounds:
+    budget: int | None = None,
+) -> LowerBounds | None:
     """Lower bounds on each node's distance to the seeds (initial costs) in an undirected graph
     whose edges are at least as long as the straight line between their nodes' `xy`.
 
     A* from the seeds toward the sources, stopped once every source is settled: exact on the
     nodes it settled (those between the seeds and the sources); for any other node v,
     `F - e(v)`, where F is the smallest open estimate and e(v) the straight distance to the
-    nearest source. Consistent, so an A* towards the seeds that uses it stays optimal."""
+    nearest source. Consistent, so an A* towards the seeds that uses it stays optimal.
+    None when `budget` nodes were settled before the sources were."""
     todo = set(sources) - set(banned)
     e = _nearest(xy, [tuple(xy[s]) for s in todo])
     dist: dict[int, float] = {}
@@ -209,6 +211,8 @@ def lower_bounds(
         _f, d, u = pop(heap)
         if u in dist:
             continue
+        if len(dist) == budget:
+            return None
         dist[u] = d
         todo.discard(u)
         for v, w in nbrs[u]:

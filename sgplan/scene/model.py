@@ -241,11 +241,14 @@ class SceneGraph:
         either way), a few milliseconds where the Python search took a quarter of a second."""
         banned = avoid if isinstance(avoid, np.ndarray) else self._banned(avoid)
         start_pos = self.place_position[start]
-        if searches.compiled(len(self.places), compiled):
-            return searches.reached(self._walk_rows, start_pos, banned.astype(bool, copy=False))
         out = np.zeros(len(self.places), dtype=bool)
-        if not banned[start_pos]:
-            out[self._search(start_pos, banned, until)] = True
+        if banned[start_pos]:
+            return out
+        budget = searches.python_budget(len(self.places), compiled)
+        order = self._search(start_pos, banned, until, budget) if budget is None or (until is not None and budget) else None
+        if order is None:  # a large scene's whole search, or targets farther than the budget
+            return searches.reached(self._walk_rows, start_pos, banned.astype(bool, copy=False))
+        out[order] = True
         return out
 
     def next_to(self, mask: np.ndarray) -> np.ndarray:
@@ -263,8 +266,9 @@ class SceneGraph:
         banned[[pos[p] for p in avoid if p in pos]] = True
         return banned
 
-    def _search(self, start: int, banned: np.ndarray, until: Collection[str] | None) -> list[int]:
-        """The breadth-first order from position `start` (not banned) over `_walkable`."""
+    def _search(self, start: int, banned: np.ndarray, until: Collection[str] | None, budget: int | None = None) -> list[int] | None:
+        """The breadth-first order from position `start` (not banned) over `_walkable`; None
+        when `budget` places were expanded with some of `until` still unreached."""
         pos, walk = self._walkable
         seen = bytearray(banned.astype(np.uint8).tobytes())
         order = [start]
@@ -272,6 +276,8 @@ class SceneGraph:
         todo = {pos[p] for p in until if p in pos and not seen[pos[p]]} if until is not None else None
         k = 0
         while k < len(order) and (todo is None or todo):
+            if k == budget:
+                return None
             for nb in walk[order[k]]:
                 if not seen[nb]:
                     seen[nb] = 1

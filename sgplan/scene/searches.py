@@ -21,11 +21,22 @@ if TYPE_CHECKING:
     from scipy.sparse import csr_matrix
 
 COMPILED_FROM = 50_000  # places: where the compiled searches repay scipy's import on one goal
+# Places a Python search may settle first, on a large scene, before the compiled one takes over:
+# a goal near its start (most cold solves of kitti 100) then never imports scipy (0.3 s).
+PYTHON_FIRST = 20_000
 
 
 def compiled(places: int, force: bool | None = None) -> bool:
     """Whether a graph of this many places is searched by csgraph (`force` decides if given)."""
     return places >= COMPILED_FROM if force is None else force
+
+
+def python_budget(places: int, force: bool | None = None) -> int | None:
+    """How many places a Python search may settle before csgraph's is run instead: None (no
+    limit) where the Python searches are the only ones, 0 where csgraph's is forced."""
+    if not compiled(places, force):
+        return None
+    return PYTHON_FIRST if force is None else 0
 
 
 @dataclass(frozen=True, eq=False)
