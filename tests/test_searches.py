@@ -78,6 +78,15 @@ def test_reach_compiled_and_in_python_agree_with_networkx(scene, data) -> None: 
         assert until & want <= early <= want
 
 
+@settings(max_examples=100, deadline=None)
+@given(place_graphs())
+def test_components_of_a_large_scene_are_networkxs(scene) -> None:  # type: ignore[no-untyped-def]
+    want = nx.number_connected_components(scene.graph)
+    assert scene.components() == want
+    with mock.patch.object(searches, "COMPILED_FROM", 0):  # csgraph's count, as on kitti 160
+        assert scene.components() == want
+
+
 def test_reach_on_real_scenes_matches_the_breadth_first_search() -> None:
     """kitti (barrels, 4,417 places) and the city: random starts and avoided places, both ways."""
     rng = random.Random(3)

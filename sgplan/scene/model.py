@@ -288,9 +288,17 @@ class SceneGraph:
         return order
 
     def components(self) -> int:
+        """Connected components of the place graph (every place and edge, traversable or not):
+        networkx's count, or csgraph's on a large scene, where building the networkx graph
+        alone took 3 s (kitti 160)."""
+        if not self.places:
+            return 0
+        if searches.compiled(len(self.places)):
+            ends = self.edge_ends
+            return searches.components(Rows.of_steps(ends[:, 0], ends[:, 1], len(self.places)))
         import networkx as nx
 
-        return nx.number_connected_components(self.graph) if self.places else 0
+        return nx.number_connected_components(self.graph)
 
     # --- geometry ------------------------------------------------------------------------
     @cached_property

@@ -104,6 +104,13 @@ def reached(rows: Rows, start: int, banned: np.ndarray) -> np.ndarray:
     return out
 
 
+def components(rows: Rows) -> int:
+    """How many connected components the rows' graph has, its steps taken as undirected."""
+    from scipy.sparse.csgraph import connected_components
+
+    return int(connected_components(rows.matrix(), directed=False, return_labels=False))
+
+
 def distances(rows: Rows, seeds: Mapping[int, float], banned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each node's shortest distance to the seeds (each with its initial cost) without entering a
     banned node (inf: cut off), and its next node on such a path (-1 at a seed that no other
