@@ -212,7 +212,7 @@ class FreePieces:
         free = self.index.border(i, j)
         if cut:
             free = free.difference(_union(cut))
-        return _crossing_links(free, self.pieces(i, cuts), self.pieces(j, cuts))
+        return _all_crossing_links([free], [(self.pieces(i, cuts), self.pieces(j, cuts))])[0]
 
     def _prefetch(self, pairs: Iterable[tuple[int, int]], cuts: Cuts) -> None:
         """`_edge_links` of these place pairs (i < j), the missing ones computed together: the
@@ -386,20 +386,11 @@ class FreePieces:
         return None
 
 
-def _crossing_links(free: BaseGeometry, pi: tuple[Polygon, ...], pj: tuple[Polygon, ...]) -> tuple[tuple[int, int, XY | None], ...]:
-    """(piece of i, piece of j, crossing point) for every crossing of the free border."""
-    out: list[tuple[int, int, XY | None]] = []
-    for xy in _crossings(free):
-        pt = Point(xy)
-        for a in _touching(pi, pt):
-            out.extend((a, b, xy) for b in _touching(pj, pt))
-    return tuple(dict.fromkeys(out))
-
-
 def _all_crossing_links(frees: list[BaseGeometry], pieces: list[tuple[tuple[Polygon, ...], tuple[Polygon, ...]]]
                         ) -> list[tuple[tuple[int, int, XY | None], ...]]:
-    """`_crossing_links` of each free border and its two places' pieces, with the points made
-    and the pieces they touch tested in one vectorised call each."""
+    """(piece of i, piece of j, crossing point) for every crossing of each free border of places
+    i and j, given their pieces: the points made and the pieces they touch (within TOUCH)
+    tested in one vectorised call each, for all borders at once."""
     xys = [_crossings(f) for f in frees]
     flat = [xy for own in xys for xy in own]
     if not flat:
