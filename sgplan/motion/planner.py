@@ -416,7 +416,7 @@ class MotionPlanner:
 
     def _allowed(self, q: _Query) -> np.ndarray:
         """Per scene place, whether a path may pass it: traversable and not forbidden."""
-        trav = self.context.kept("motion.traversable", lambda: np.asarray(self.index.traversable, dtype=bool))
+        trav = self.scene.traversable_mask
         if not q.banned:
             return trav
         out = trav.copy()

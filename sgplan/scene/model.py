@@ -207,15 +207,16 @@ class SceneGraph:
         return self.place_position, lists_by(owner, other.tolist(), len(self.places))
 
     @cached_property
-    def _traversable(self) -> np.ndarray:
-        return np.array([p.traversable for p in self.places], dtype=bool)
+    def traversable_mask(self) -> np.ndarray:
+        """Per position in `places`, whether the place is traversable (read-only)."""
+        return _read_only(np.array([p.traversable for p in self.places], dtype=bool))
 
     def _steps(self) -> tuple[np.ndarray, np.ndarray]:
         """The steps of `reachable` as (from, to) position arrays: i -> j and j -> i per edge,
         into traversable places only (not kept: 6 MB on kitti 160)."""
         ends = self.edge_ends
         owner, other = ends.reshape(-1), ends[:, ::-1].reshape(-1)  # i -> j, then j -> i, per edge
-        keep = self._traversable[other]
+        keep = self.traversable_mask[other]
         return owner[keep], other[keep]
 
     @cached_property
@@ -245,7 +246,9 @@ class SceneGraph:
         if banned[start_pos]:
             return out
         budget = searches.python_budget(len(self.places), compiled)
-        order = self._search(start_pos, banned, until, budget) if budget is None or (until is not None and budget) else None
+        # Python's search: a small scene's only one; a large one's first try, for near targets
+        python = budget is None or (budget > 0 and until is not None)
+        order = self._search(start_pos, banned, until, budget) if python else None
         if order is None:  # a large scene's whole search, or targets farther than the budget
             return searches.reached(self._walk_rows, start_pos, banned.astype(bool, copy=False))
         out[order] = True
@@ -255,7 +258,7 @@ class SceneGraph:
         """The traversable places one step from a place of `mask` (masks over `places`), in one
         array operation over the edges."""
         a, b = self.edge_ends.T
-        trav, out = self._traversable, np.zeros(len(self.places), dtype=bool)
+        trav, out = self.traversable_mask, np.zeros(len(self.places), dtype=bool)
         out[b[mask[a] & trav[b]]] = True
         out[a[mask[b] & trav[a]]] = True
         return out
