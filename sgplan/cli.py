@@ -24,6 +24,7 @@ COMMANDS = {
     "compile": ("compile_cmd", "Write domain.pddl, problem.pddl and symbols.json."),
     "solve": ("solve", "Plan for a problem (or a scene with --start/--goal)."),
     "validate": ("validate", "Check a plan against the execution semantics."),
+    "diff": ("diff", "What changed between two scene graphs, by node id."),
     "bench": ("bench", "Benchmark suites (run) and their report with figures (report)."),
 }
 

@@ -95,6 +95,33 @@ def _place(p: dict[str, Any], polygon: Polygon | None = None) -> Place:
                  region=None if region is None else str(region))
 
 
+def read_place(p: Any) -> Place:
+    """One place record of `sgplan-scene/1` (a session's change), read vertex by vertex."""
+    return _record(p, _place)
+
+
+def read_object(o: Any) -> SceneObject:
+    """One object record of `sgplan-scene/1`."""
+    return _record(o, _object)
+
+
+def read_region(r: Any) -> Region:
+    """One region record of `sgplan-scene/1`."""
+    return _record(r, lambda r: Region(id=str(r["id"]), label=str(r.get("label", ""))))
+
+
+def _record(item: Any, read: Any) -> Any:
+    """`read(item)`, its KeyError and TypeError turned into a SceneError naming the record."""
+    if not isinstance(item, dict):
+        raise SceneError(f"expected a record (a JSON object), got {str(item)[:40]}")
+    try:
+        return read(item)
+    except KeyError as e:
+        raise SceneError(f"record {str(item.get('id', '?'))[:40]!r}: missing field {e.args[0]!r}") from None
+    except (TypeError, ValueError) as e:
+        raise SceneError(f"record {str(item.get('id', '?'))[:40]!r}: malformed ({e})") from None
+
+
 def _places(items: Any, consume: bool = False) -> list[Place]:
     polygons = _plain_polygons(items, consume)
     if polygons is None:  # something unusual: the vertex-by-vertex reading names it

@@ -1,0 +1,140 @@
+"""A scene with a session's `changes` applied: nodes added, removed or replaced by id.
+
+The body (the `update` request's `changes`) holds, per layer (`places`, `objects`, `regions`),
+`add` and `change` lists of whole `sgplan-scene/1` records and a `remove` list of ids, and for
+`edges`, `add` and `remove` lists of [a, b] pairs. Removals come first, then changes, then
+additions; a removed place takes its edges with it (Hydra drops a node's edges with the node).
+Every mistake is an InputError naming the id: removing or changing an id the scene lacks,
+adding one it has, a malformed record, an edge to a missing place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from sgplan.errors import InputError, SceneError
+from sgplan.scene.model import SceneGraph
+from sgplan.scene.native import read_object, read_place, read_region
+
+N = TypeVar("N")
+LAYERS = ("places", "objects", "regions")
+LAYER_KEYS = frozenset({"add", "remove", "change"})
+EDGE_KEYS = frozenset({"add", "remove"})
+NOUN = {"places": "place", "objects": "object", "regions": "region"}
+READERS: dict[str, Callable[[Any], Any]] = {"places": read_place, "objects": read_object, "regions": read_region}
+
+
+@dataclass(frozen=True)
+class LayerChanges:
+    """One layer's part of the body, read: records to add, ids to remove, records to put in place."""
+
+    add: tuple[Any, ...] = ()
+    remove: tuple[str, ...] = ()
+    change: tuple[Any, ...] = ()
+
+
+def apply_changes(scene: SceneGraph, changes: Any) -> SceneGraph:
+    """`scene` with `changes` applied (see the module's docstring); `scene` itself is unchanged."""
+    if not isinstance(changes, dict):
+        raise InputError("changes: expected an object with places, objects, regions or edges")
+    unknown = sorted(set(changes) - {*LAYERS, "edges"})
+    if unknown:
+        raise InputError(f"changes: unknown key {unknown[0]!r} (expected places, objects, regions, edges)")
+    layers = {name: _read_layer(name, changes.get(name)) for name in LAYERS}
+    places = _apply(scene.places, layers["places"], "place")
+    edges = _edges(scene, {p.id for p in places}, changes.get("edges"))
+    objects = _apply(scene.objects, layers["objects"], "object")
+    regions = _apply(scene.regions, layers["regions"], "region")
+    try:
+        return SceneGraph.assemble(scene.name, places, edges, objects, regions, dict(scene.metadata))
+    except SceneError as e:
+        raise SceneError(f"changes: {e}") from None
+
+
+def _read_layer(name: str, body: Any) -> LayerChanges:
+    if body is None:
+        return LayerChanges()
+    if not isinstance(body, dict) or set(body) - LAYER_KEYS:
+        raise InputError(f"changes.{name}: expected an object with add, remove and change lists")
+    read = READERS[name]
+    return LayerChanges(add=tuple(_records(name, "add", body, read)), remove=tuple(_ids(name, body.get("remove", []))),
+                        change=tuple(_records(name, "change", body, read)))
+
+
+def _records(name: str, key: str, body: dict[str, Any], read: Callable[[Any], Any]) -> list[Any]:
+    items = body.get(key, [])
+    if not isinstance(items, list):
+        raise InputError(f"changes.{name}.{key}: expected a list of records")
+    try:
+        return [read(r) for r in items]
+    except SceneError as e:
+        raise SceneError(f"changes.{name}.{key}: {e}") from None
+
+
+def _ids(name: str, items: Any) -> list[str]:
+    if not isinstance(items, list) or not all(isinstance(i, (str, int)) and not isinstance(i, bool) for i in items):
+        raise InputError(f"changes.{name}.remove: expected a list of ids")
+    return [str(i) for i in items]
+
+
+def _apply(nodes: Sequence[N], ch: LayerChanges, noun: str) -> list[N]:
+    """Removals, then replacements in place, then additions at the end."""
+    by_id = {n.id: n for n in nodes}  # type: ignore[attr-defined]
+    _check_known(by_id, ch.remove, noun, "remove")
+    gone = set(ch.remove)
+    _check_known({i: n for i, n in by_id.items() if i not in gone}, [r.id for r in ch.change], noun, "change")
+    swap = {r.id: r for r in ch.change}
+    kept = [swap.get(n.id, n) for n in nodes if n.id not in gone]  # type: ignore[attr-defined]
+    present = {n.id for n in kept}  # type: ignore[attr-defined]
+    for r in ch.add:
+        if r.id in present:
+            raise InputError(f"changes: cannot add {noun} {r.id!r}: the scene already has it")
+        present.add(r.id)
+    return kept + list(ch.add)
+
+
+def _check_known(by_id: dict[str, Any], ids: Sequence[str], noun: str, verb: str) -> None:
+    seen: set[str] = set()
+    for i in ids:
+        if i not in by_id or i in seen:
+            why = "named twice" if i in seen else "the scene has no such id"
+            raise InputError(f"changes: cannot {verb} {noun} {i!r}: {why}")
+        seen.add(i)
+
+
+def _edges(scene: SceneGraph, place_ids: set[str], body: Any) -> tuple[tuple[str, str], ...]:
+    """The scene's edges between places still there, minus `remove`, plus `add`."""
+    add, remove = _read_edges(body)
+    keyed = {_key(e): e for e in scene.edges if e[0] in place_ids and e[1] in place_ids}
+    for e in remove:
+        if keyed.pop(_key(e), None) is None:
+            raise InputError(f"changes: cannot remove edge {e[0]!r}-{e[1]!r}: the scene has no such edge")
+    for e in add:
+        if _key(e) in keyed:
+            raise InputError(f"changes: cannot add edge {e[0]!r}-{e[1]!r}: the scene already has it")
+        keyed[_key(e)] = e
+    return tuple(keyed.values())
+
+
+def _read_edges(body: Any) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+    if body is None:
+        return [], []
+    if not isinstance(body, dict) or set(body) - EDGE_KEYS:
+        raise InputError("changes.edges: expected an object with add and remove lists of [a, b] pairs")
+    return _pairs(body.get("add", []), "add"), _pairs(body.get("remove", []), "remove")
+
+
+def _pairs(items: Any, key: str) -> list[tuple[str, str]]:
+    ok = isinstance(items, list) and all(isinstance(e, list) and len(e) == 2 for e in items)
+    if not ok:
+        raise InputError(f"changes.edges.{key}: expected a list of [a, b] pairs of place ids")
+    return [(str(a), str(b)) for a, b in items]
+
+
+def _key(e: tuple[str, str]) -> tuple[str, str]:
+    return (e[0], e[1]) if e[0] <= e[1] else (e[1], e[0])
+
+
+__all__ = ["apply_changes", "LayerChanges"]
