@@ -25,6 +25,7 @@ COMMANDS = {
     "solve": ("solve", "Plan for a problem (or a scene with --start/--goal)."),
     "validate": ("validate", "Check a plan against the execution semantics."),
     "diff": ("diff", "What changed between two scene graphs, by node id."),
+    "serve": ("serve", "A warm session: JSON requests on stdin, answers on stdout."),
     "bench": ("bench", "Benchmark suites (run) and their report with figures (report)."),
 }
 

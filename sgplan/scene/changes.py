@@ -48,7 +48,8 @@ def apply_changes(scene: SceneGraph, changes: Any) -> SceneGraph:
     objects = _apply(scene.objects, layers["objects"], "object")
     regions = _apply(scene.regions, layers["regions"], "region")
     try:
-        return SceneGraph.assemble(scene.name, places, edges, objects, regions, dict(scene.metadata))
+        # the mesh obstacles came with a problem: they stay
+        return SceneGraph(scene.name, tuple(places), edges, tuple(objects), tuple(regions), scene.metadata, scene.mesh_obstacles)
     except SceneError as e:
         raise SceneError(f"changes: {e}") from None
 

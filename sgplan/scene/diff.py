@@ -108,7 +108,7 @@ def diff_scenes(old: SceneGraph, new: SceneGraph, move_threshold: float = DEFAUL
                 tolerance: float = TOLERANCE) -> SceneDiff:
     """What changed from `old` to `new`, by node id; ids keep their scene's order. Geometry
     within `tolerance` (vertices, radii, heights) is the same."""
-    if not (isinstance(move_threshold, (int, float)) and 0 <= move_threshold < math.inf):
+    if isinstance(move_threshold, bool) or not (isinstance(move_threshold, (int, float)) and 0 <= move_threshold < math.inf):
         raise InputError(f"move threshold must be a finite number >= 0, got {move_threshold!r}")
     added, removed = _edge_changes(old.edges, new.edges)
     objects, moved = _object_diff(old.objects, new.objects, float(move_threshold), tolerance)

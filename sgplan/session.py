@@ -1,0 +1,330 @@
+"""A warm planning session: one scene held with its motion context and a planner worker, changed
+by updates, asked for plans, repairs, verdicts and differences (`sgplan serve` speaks it as JSON
+lines; a Python robot stack may call `Session` directly).
+
+Requests are mappings with an `op` and its fields (docs/changing-world.md lists them); `handle`
+answers every one with a mapping, `{"ok": true, ...}` or `{"ok": false, "exit_code", "message"}`,
+and never raises for a bad request, so a long-running caller goes on after one. A solved or
+repaired plan is kept under its request's id (the newest `max_plans`, least recently used first
+out, so memory stays flat) with the problem it answers, for later `repair`, `validate` and
+`update` answers.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
+
+from sgplan.affects import on_scene, plan_affects
+from sgplan.errors import EXIT_INTERNAL, InputError, SgplanError
+from sgplan.motion.context import SceneContext
+from sgplan.plan import Plan, plan_from_dict
+from sgplan.problem import Problem
+from sgplan.scene.model import SceneGraph
+from sgplan.solve.batch import OPTION_FIELDS, PROBLEM_FIELDS, BatchDefaults, GoalLine, line_options, line_problem
+from sgplan.solve.solver import SolveOptions, solve
+from sgplan.task import TaskPlanner
+
+if TYPE_CHECKING:
+    from sgplan.verify import Verdict
+
+DEFAULT_MAX_PLANS = 64
+RequestId = str | int | None
+
+
+@dataclass(frozen=True)
+class HeldPlan:
+    """A plan the session answered with, and the problem (on the scene of that time) it is for."""
+
+    plan: Plan
+    problem: Problem
+
+
+@dataclass(frozen=True)
+class World:
+    """The scene in force and what a request leaves out (the loaded problem's fields, or a bare
+    scene's: then a solve must give its start and goal)."""
+
+    scene: SceneGraph
+    defaults: BatchDefaults
+    problem: Problem | None = None  # the loaded problem, on `scene`, while it still fits it
+
+
+class Session:
+    """See the module docstring. Use as a context manager, or call `close()`: it ends the planner
+    worker, so no process outlives the session."""
+
+    def __init__(self, *, max_plans: int = DEFAULT_MAX_PLANS, options: SolveOptions = SolveOptions(),
+                 task_planner: TaskPlanner | None = None) -> None:
+        if not (isinstance(max_plans, int) and max_plans >= 1):
+            raise InputError(f"max_plans must be a positive integer, got {max_plans!r}")
+        self.max_plans, self.options = max_plans, options
+        self._own_planner = task_planner is None
+        self.task_planner = TaskPlanner() if task_planner is None else task_planner
+        self.world: World | None = None
+        self.context: SceneContext | None = None
+        self.plans: OrderedDict[RequestId, HeldPlan] = OrderedDict()
+        self.closed = False
+
+    def __enter__(self) -> Session:
+        return self
+
+    def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._own_planner:
+            self.task_planner.close()
+        self.closed = True
+
+    # --- requests --------------------------------------------------------------------------
+    def handle(self, request: Any) -> dict[str, Any]:
+        """The answer to one request (a mapping with `op`); errors become error answers."""
+        rid = request.get("id") if isinstance(request, Mapping) else None
+        try:
+            if not isinstance(request, Mapping):
+                raise InputError(f"a request must be a JSON object, got {str(request)[:40]}")
+            return {"id": _check_id(rid), "ok": True, **_dispatch(self, request)}
+        except SgplanError as e:
+            return error_answer(rid, e.exit_code, str(e))
+        except OSError as e:
+            return error_answer(rid, 2, f"{e.filename + ': ' if e.filename else ''}{e.strerror or e}")
+        except (RecursionError, MemoryError) as e:  # an input too deep or too large for this process
+            return error_answer(rid, 2, f"request too large or too deeply nested ({type(e).__name__})")
+        except Exception as e:  # a bug: answered as internal, logged in full, the session goes on
+            logging.getLogger("sgplan").debug("internal error", exc_info=True)
+            return error_answer(rid, EXIT_INTERNAL, f"internal error: {type(e).__name__}: {e}")
+
+    # --- the Python API --------------------------------------------------------------------
+    def load_problem(self, path: str | Path) -> Problem:
+        """Hold this problem's scene; its fields become what later solves leave out."""
+        from sgplan.problem import load_problem
+
+        problem = load_problem(path)
+        self.world = World(problem.scene, BatchDefaults.of_problem(problem, self.options), problem)
+        self.context = None
+        return problem
+
+    def load_scene(self, path: str | Path) -> SceneGraph:
+        """Hold this scene; later solves must give their start and goal."""
+        from sgplan.scene.load import load_scene
+
+        scene = load_scene(path)
+        fields = {"scene": scene, "scene_path": Path(path).resolve(), "name": Path(path).stem}
+        self.world = World(scene, BatchDefaults(fields, {}, self.options))
+        self.context = None
+        return scene
+
+    def update(self, *, scene: str | Path | SceneGraph | None = None, changes: Any = None) -> dict[str, Any]:
+        """Put a new snapshot (a path or a scene) or `changes` in force; the answer has the
+        `sgplan-diff/1` of what changed and the ids of the held plans it breaks."""
+        from sgplan.scene.changes import apply_changes
+        from sgplan.scene.diff import diff_scenes
+
+        old = self._world().scene
+        new = apply_changes(old, changes) if changes is not None else self._snapshot(scene, old)
+        self._put(new)
+        broken = [rid for rid, held in self.plans.items() if not plan_affects(held.plan, held.problem, new,
+                                                                                context=self._context_for(held.problem, new)).valid]
+        return {"diff": diff_scenes(old, new).to_json(), "broken": broken, "scene": self.counts()}
+
+    def solve(self, request_id: RequestId, problem: str | Path | Problem | None = None, **fields: Any) -> dict[str, Any]:
+        """Solve a problem (a file, read on the scene in force, or a Problem) or the loaded one
+        with `fields` (goal, start, suspicious, movable, home, solve options) over it; the plan
+        is kept under `request_id`."""
+        prob = self._request_problem(problem, fields)
+        options = line_options(GoalLine(0, 0, fields), prob, self.options)
+        result = solve(prob, options, task_planner=self.task_planner, context=self._context_for(prob, prob.scene))
+        self._keep(request_id, HeldPlan(result.plan, prob))
+        return {"status": result.plan.status, "plan": result.plan.to_dict()}
+
+    # --- helpers ---------------------------------------------------------------------------
+    def _world(self) -> World:
+        if self.world is None:
+            raise InputError("no scene loaded: send a load request first")
+        return self.world
+
+    def _snapshot(self, scene: str | Path | SceneGraph | None, old: SceneGraph) -> SceneGraph:
+        from sgplan.scene.load import load_scene
+
+        new = scene if isinstance(scene, SceneGraph) else load_scene(scene)  # type: ignore[arg-type]
+        return new.with_mesh_obstacles(old.mesh_obstacles) if old.mesh_obstacles and not new.mesh_obstacles else new
+
+    def _put(self, new: SceneGraph) -> None:
+        """`new` in force: the defaults and the loaded problem moved onto it."""
+        w = self._world()
+        defaults = replace(w.defaults, problem={**w.defaults.problem, "scene": new})
+        try:
+            problem = None if w.problem is None else on_scene(w.problem, new)
+        except InputError:  # the loaded problem no longer fits (its start is blocked): requests must say more
+            problem = None
+        self.world = World(new, defaults, problem)
+        self.context = None if self.context is None else SceneContext(new, self.context.robot)
+
+    def _request_problem(self, problem: str | Path | Problem | None, fields: Mapping[str, Any]) -> Problem:
+        if isinstance(problem, Problem):
+            return problem
+        if problem is not None:
+            return self.problem_file(problem)
+        w = self._world()
+        problem_fields = {k: v for k, v in fields.items() if k in PROBLEM_FIELDS}
+        if not problem_fields and w.problem is not None:
+            return w.problem
+        return line_problem(GoalLine(0, 0, problem_fields), w.defaults)
+
+    def problem_file(self, path: str | Path) -> Problem:
+        """A problem file read on the scene in force (its own scene, loaded and held, if none is)."""
+        from sgplan.problem import load_problem
+
+        if self.world is None:
+            return self.load_problem(path)
+        return load_problem(path, scene=self.world.scene)
+
+    def _context_for(self, problem: Problem, scene: SceneGraph) -> SceneContext | None:
+        """The held context for `problem` on `scene` when the scene is the one in force (built, or
+        rebuilt for another robot body, on first use); None for another scene."""
+        try:
+            on = on_scene(problem, scene) if scene is not problem.scene else problem
+        except InputError:  # the problem no longer fits the scene: its verdict needs no context
+            return None
+        if self.world is None or on.scene is not self.world.scene:
+            return None
+        if self.context is None or not self.context.fits(on.scene, on.robot):
+            self.context = SceneContext(on.scene, on.robot)
+        return self.context
+
+    def verify(self, held: HeldPlan) -> Verdict:
+        """The held plan's verdict on the scene in force."""
+        from sgplan.verify import verify_plan
+
+        problem = on_scene(held.problem, self._world().scene)
+        return verify_plan(held.plan, problem, context=self._context_for(problem, problem.scene))
+
+    def plan_of(self, r: Mapping[str, Any]) -> HeldPlan:
+        """The request's `plan`: a held plan's id, or a plan object for the loaded problem."""
+        if "plan" not in r:
+            raise InputError(f"{r.get('op')}: missing field 'plan' (a held plan's id or a plan object)")
+        ref = r["plan"]
+        if isinstance(ref, Mapping):
+            w = self._world()
+            if w.problem is None:
+                raise InputError(f"{r.get('op')}: a plan object needs a loaded problem (or 'problem')")
+            return HeldPlan(plan_from_dict(dict(ref)), w.problem)
+        if isinstance(ref, bool) or not isinstance(ref, (str, int)) or ref not in self.plans:
+            raise InputError(f"{r.get('op')}: no held plan {str(ref)[:40]!r} (held: {len(self.plans)}, the newest {self.max_plans} are kept)")
+        self.plans.move_to_end(ref)
+        return self.plans[ref]
+
+    def _keep(self, rid: RequestId, held: HeldPlan) -> None:
+        self.plans[rid] = held
+        self.plans.move_to_end(rid)
+        while len(self.plans) > self.max_plans:
+            self.plans.popitem(last=False)
+
+    def counts(self) -> dict[str, Any]:
+        s = self._world().scene
+        """The sizes of the scene in force."""
+        return {"name": s.name, "places": len(s.places), "edges": len(s.edges), "objects": len(s.objects), "regions": len(s.regions)}
+
+
+def _op_load(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    _fields(r, {"problem", "scene"})
+    if ("problem" in r) == ("scene" in r):
+        raise InputError("load: give either 'problem' (a problem file) or 'scene' (a scene file)")
+    if "problem" in r:
+        s.load_problem(_path(r, "problem"))
+    else:
+        s.load_scene(_path(r, "scene"))
+    return {"scene": s.counts()}
+
+
+def _op_update(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    _fields(r, {"scene", "changes"})
+    if ("scene" in r) == ("changes" in r):
+        raise InputError("update: give either 'scene' (a new snapshot) or 'changes'")
+    if "scene" in r:
+        return s.update(scene=_path(r, "scene"))
+    return s.update(changes=r["changes"])
+
+
+def _op_solve(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    _fields(r, {"problem", *PROBLEM_FIELDS, *OPTION_FIELDS})
+    fields = {k: v for k, v in r.items() if k not in ("id", "op", "problem")}
+    problem = None if "problem" not in r else _path(r, "problem")
+    return s.solve(r.get("id"), problem, **fields)
+
+
+def _op_validate(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    _fields(r, {"plan", "problem"})
+    held = s.plan_of(r)
+    if "problem" in r:
+        held = HeldPlan(held.plan, s.problem_file(_path(r, "problem")))
+    v = s.verify(held)
+    return {"valid": v.valid, "verdict": v.to_dict()}
+
+
+def _op_diff(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    from sgplan.scene.diff import DEFAULT_MOVE_THRESHOLD, diff_scenes
+    from sgplan.scene.load import load_scene
+
+    _fields(r, {"scene", "old", "move_threshold"})
+    new = load_scene(_path(r, "scene"))
+    old = s._world().scene if "old" not in r else load_scene(_path(r, "old"))
+    return {"diff": diff_scenes(old, new, r.get("move_threshold", DEFAULT_MOVE_THRESHOLD)).to_json()}
+
+
+def _op_info(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    _fields(r, set())
+    return {"scene": None if s.world is None else s.counts(), "plans": list(s.plans), "max_plans": s.max_plans,
+            "problem": None if s.world is None or s.world.problem is None else s.world.problem.name}
+
+
+def _op_shutdown(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    _fields(r, set())
+    s.close()
+    return {"shutdown": True}
+
+
+def _dispatch(session: Session, request: Mapping[str, Any]) -> dict[str, Any]:
+    op = request.get("op")
+    if op not in OPS:
+        raise InputError(f"unknown op {str(op)[:40]!r} (expected one of {', '.join(OPS)})")
+    return OPS[op](session, request)
+
+
+OPS: dict[str, Callable[[Session, Mapping[str, Any]], dict[str, Any]]] = {
+    "load": _op_load, "update": _op_update, "solve": _op_solve, "validate": _op_validate, "diff": _op_diff, "info": _op_info,
+    "shutdown": _op_shutdown}
+
+
+def error_answer(rid: Any, exit_code: int, message: str) -> dict[str, Any]:
+    """An error answer: the request's id (when it has a usable one), the exit code, one line."""
+    usable = rid if isinstance(rid, (str, int)) and not isinstance(rid, bool) else None
+    return {"id": usable, "ok": False, "exit_code": exit_code, "message": " ".join(message.split())[:2000]}
+
+
+def _check_id(rid: Any) -> RequestId:
+    if rid is not None and (isinstance(rid, bool) or not isinstance(rid, (str, int))):
+        raise InputError(f"id must be a string or an integer, got {str(rid)[:40]}")
+    return rid  # type: ignore[no-any-return]
+
+
+def _fields(r: Mapping[str, Any], allowed: set[str]) -> None:
+    unknown = sorted(set(r) - allowed - {"id", "op"})
+    if unknown:
+        raise InputError(f"{r.get('op')}: unknown field {unknown[0]!r}" + (f" (known: {', '.join(sorted(allowed))})" if allowed else ""))
+
+
+def _path(r: Mapping[str, Any], key: str) -> str:
+    v = r[key]
+    if not isinstance(v, str) or not v or "\0" in v:
+        raise InputError(f"{r.get('op')}: {key} must be a file path")
+    return v
+
+
+__all__ = ["Session", "HeldPlan", "World", "OPS", "error_answer"]
