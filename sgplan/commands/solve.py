@@ -114,7 +114,7 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
                               "sgplan solve problems/alley.problem.json --goals problems/alley.goals.jsonl -o plans.jsonl"))
 @click.argument("file", type=PATH)
 @click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
-@click.option("--png", default=None, type=PATH, help="Also draw the plan on the scene.")
+@click.option("--png", default=None, type=PATH, help="Also draw the plan on the scene: .png, .svg, .pdf or .html by extension.")
 @click.option("--encoding", type=click.Choice(["relaxed", "direct", "auto"]), default="relaxed", show_default=True,
               help="auto: direct or relaxed, chosen from the goal and the scene before planning.")
 @click.option("--objects", default="incremental", show_default=True, help="incremental | all | goal | O1,O2,...")
@@ -171,6 +171,10 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     from sgplan.io import check_outputs, long_lived
     from sgplan.solve import solve
 
+    if png:
+        from sgplan.render.formats import picture_format
+
+        picture_format(png, "--png")  # .png, .svg, .pdf or .html, known before the work
     check_outputs((output, png), inputs=(file,))  # a bad name is reported before the work, not after
     problem = click.get_current_context().with_resource(
         long_lived(lambda: _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range, movable)))
@@ -198,9 +202,9 @@ def _write(output: str | None, png: str | None, problem: Problem, result: SolveR
 
     outputs = {output: plan_bytes(result.plan)} if output is not None else {}
     if png:
-        from sgplan.render import render_png
+        from sgplan.render import picture_format, render_bytes
 
-        outputs[png], _drawn = render_png(problem.scene, problem=problem, plan=result.plan,
+        outputs[png], _drawn = render_bytes(problem.scene, picture_format(png), problem=problem, plan=result.plan,
                                           highlight_places=result.task.places if result.task else (), place_path=result.place_path,
                                           title=f"{problem.name}: {result.plan.status}, {result.plan.stats.get('path_length', 0.0):.1f} m driven")
     write_outputs(outputs)

@@ -1,0 +1,199 @@
+"""`sgplan show` pictures a person can read: formats by extension, the goal's ids labelled, one
+legend entry per mark with the count of what is drawn, one colour per terrain, and an inset per
+reason of a plan that is not solved in which the reason's ids are drawn and labelled.
+
+The CLI writes the files as a user runs it; the same picture built through `sgplan.render.figure`
+gives the figure's artists (texts, legend) to check."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from sgplan.cli import cli
+from sgplan.load import load_any
+from sgplan.plan import Plan, load_plan, write_plan
+from sgplan.problem import Problem, Robot, problem_to_dict
+from sgplan.render.figure import figure, subject
+from sgplan.solve import SolveOptions, solve
+
+from test_explain import BOX, CRATE_W, PILE, _alley, crate_problem
+
+REPO = Path(__file__).resolve().parents[1]
+CITY = REPO / "problems" / "city.problem.json"
+
+
+def _show(*args: str):  # type: ignore[no-untyped-def]
+    return CliRunner().invoke(cli, ["show", *map(str, args)])
+
+
+def _artists(problem: Problem | None, plan: Plan | None, scene=None):  # type: ignore[no-untyped-def]
+    """(overview texts, legend labels, [(inset title, inset texts)]) of the picture."""
+    fig, main, _windows = figure(subject(scene or problem.scene, problem, plan), None, None, 80)
+    insets = [(ax.get_title(), {t.get_text() for t in ax.texts}) for ax in fig.axes if ax is not main]
+    return {t.get_text() for t in main.texts}, [t.get_text() for t in main.get_legend().get_texts()], insets
+
+
+def _files(tmp_path: Path, prob: Problem, plan: Plan | None = None) -> Path:
+    from sgplan.scene.native import write_scene
+
+    write_scene(prob.scene, tmp_path / "s.scene.json")
+    object.__setattr__(prob, "scene_path", tmp_path / "s.scene.json")
+    (tmp_path / "p.json").write_text(json.dumps(problem_to_dict(prob, tmp_path)))
+    if plan is not None:
+        write_plan(plan, tmp_path / "plan.json")
+    return tmp_path / "p.json"
+
+
+def _count(legend: list[str], start: str) -> int:
+    (entry,) = [e for e in legend if e.startswith(start)]
+    return int(entry.rsplit("(", 1)[1].rstrip(")").replace(",", ""))
+
+
+# --- formats -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("ext, magic", [("svg", b"<?xml"), ("pdf", b"%PDF-"), ("png", b"\x89PNG")])
+def test_the_extension_chooses_the_format(tmp_path: Path, ext: str, magic: bytes) -> None:
+    out = tmp_path / f"office.{ext}"
+    r = _show(REPO / "problems" / "office.problem.json", "-o", out)
+    assert r.exit_code == 0, r.output
+    data = out.read_bytes()
+    assert data.startswith(magic)
+    if ext == "pdf":
+        assert b"/FontFile2" in data  # the TrueType font is in the file, not only named
+    if ext == "svg":
+        assert b"<svg" in data and b"<text" not in data  # glyphs as paths: reads the same without the font
+
+
+@pytest.mark.parametrize("name", ["x.txt", "x", "x.jpeg"])
+def test_an_unknown_extension_is_exit_2_and_nothing_is_written(tmp_path: Path, name: str) -> None:
+    out = tmp_path / name
+    r = _show(REPO / "problems" / "office.problem.json", "-o", out)
+    assert r.exit_code == 2
+    assert r.output.startswith("sgplan: error: -o ") and "use .png, .svg, .pdf, .html" in r.output
+    assert len(r.output.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_solve_checks_the_picture_format_before_solving(tmp_path: Path) -> None:
+    r = CliRunner().invoke(cli, ["solve", str(REPO / "problems" / "alley.problem.json"), "-o", str(tmp_path / "p.json"),
+                                 "--png", str(tmp_path / "p.txt")])
+    assert r.exit_code == 2 and "--png" in r.output
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_solve_draws_a_vector_picture(tmp_path: Path) -> None:
+    r = CliRunner().invoke(cli, ["solve", str(REPO / "problems" / "alley.problem.json"), "-o", str(tmp_path / "p.json"),
+                                 "--png", str(tmp_path / "p.svg")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "p.svg").read_bytes().startswith(b"<?xml")
+
+
+# --- legible at a glance -------------------------------------------------------------------------
+@pytest.mark.parametrize("name, ids", [("office", {"P559", "O6", "O2"}), ("b45", {"P25698", "O43"})])
+def test_a_problem_shows_its_goal_ids_and_every_legend_entry_is_distinct(tmp_path: Path, name: str, ids: set[str]) -> None:
+    r = _show(REPO / "problems" / f"{name}.problem.json", "-o", tmp_path / "p.png")
+    assert r.exit_code == 0, r.output
+    scene, prob = load_any(REPO / "problems" / f"{name}.problem.json")
+    texts, legend, insets = _artists(prob, None)
+    assert ids <= texts and insets == []
+    assert len(legend) == len(set(legend))
+    assert _count(legend, "goal: visit") == 1 and _count(legend, "goal objects") == len(ids) - 1
+    assert _count(legend, "hazards") == len(prob.suspicious)
+
+
+def test_every_terrain_has_its_own_colour() -> None:
+    from sgplan.render.layers import scene_colours
+
+    scene, _ = load_any(REPO / "problems" / "b45.problem.json")
+    colours = scene_colours(scene)
+    assert {t for t, _ in colours} == {"floor", "surface", "structure"}
+    assert len(set(colours.values())) == len(colours)
+
+
+def test_a_plan_labels_what_it_inspects(tmp_path: Path) -> None:
+    prob = load_any(REPO / "problems" / "office.problem.json")[1]
+    plan = solve(prob, SolveOptions(time_limit=60.0)).plan
+    assert plan.status == "solved"
+    texts, legend, _ = _artists(prob, plan)
+    assert {"O6", "O2", "P559"} <= texts
+    assert _count(legend, "inspected") == len({m.object for m in plan.motion if m.type == "InspectObject"})
+
+
+# --- an inset per reason -------------------------------------------------------------------------
+def _inset_with(insets: list, kind: str, ids: set[str]) -> None:
+    (texts,) = [t for title, t in insets if kind in title]
+    assert ids <= texts, (kind, ids, texts)
+
+
+def test_a_city_goal_cut_off_by_avoided_places_gets_an_inset_around_the_start(tmp_path: Path) -> None:
+    _, prob = load_any(CITY)
+    start = prob.start_place.id
+    cut = sorted(prob.scene.neighbors(start))
+    goal = "(and (VisitedPlace P8301) " + " ".join(f"(not (VisitedPlace {p}))" for p in cut) + ")"
+    r = CliRunner().invoke(cli, ["solve", str(CITY), "--goal", goal, "-o", str(tmp_path / "plan.json")])
+    assert r.exit_code == 5, r.output
+    plan = load_plan(tmp_path / "plan.json")
+    assert [x.kind for x in plan.explanation] == ["cut"] and sorted(plan.explanation[0].places) == cut
+    data = json.loads(CITY.read_text())
+    data.update(goal=goal, scene=str(REPO / "problems" / data["scene"]))
+    (tmp_path / "cut.json").write_text(json.dumps(data))
+    r = _show(tmp_path / "cut.json", "--plan", tmp_path / "plan.json", "-o", tmp_path / "cut.png")
+    assert r.exit_code == 0, r.output
+    _, cut_prob = load_any(tmp_path / "cut.json")
+    texts, legend, insets = _artists(cut_prob, plan)
+    _inset_with(insets, "cut", set(cut))
+    assert _count(legend, "cut: avoided places") == len(cut) and _count(legend, "cut: goal place") == 1
+    assert "P8301" in texts  # the goal place is labelled on the overview
+
+
+def test_a_covered_place_gets_an_inset_with_the_place_and_what_covers_it(tmp_path: Path) -> None:
+    prob = crate_problem()
+    plan = solve(prob, SolveOptions(time_limit=30.0)).plan
+    assert _show(_files(tmp_path, prob, plan), "--plan", tmp_path / "plan.json", "-o", tmp_path / "c.png").exit_code == 0
+    _, legend, insets = _artists(prob, plan)
+    _inset_with(insets, "covered", {"P0_2", "Crate"})
+    _inset_with(insets, "cut", {"P1_0", "P1_1", "P1_2"})
+    assert _count(legend, "covered goal place") == 1 and _count(legend, "covered: by objects") == 1
+    assert not any(e.startswith("covered: the place") for e in legend)  # one entry: the place is filled and outlined
+
+
+def test_a_blocked_move_gets_an_inset_with_its_end_places(tmp_path: Path) -> None:
+    prob = Problem(scene=_alley([BOX]), robot=Robot(start=(3.0, 3.0, 0.0)), goal="(VisitedPlace East)")
+    plan = solve(prob, SolveOptions(time_limit=60.0)).plan
+    assert plan.status == "infeasible"
+    assert _show(_files(tmp_path, prob, plan), "--plan", tmp_path / "plan.json", "-o", tmp_path / "b.png").exit_code == 0
+    _, legend, insets = _artists(prob, plan)
+    blocked = [r for r in plan.explanation if r.kind == "blocked"][-1]
+    _inset_with(insets, "blocked", {blocked.source, blocked.target})
+    assert _count(legend, "blocked move") == len({r.kind for r in plan.explanation if r.kind == "blocked"})
+
+
+def test_a_put_with_no_pose_gets_an_inset_with_the_place_and_the_objects(tmp_path: Path) -> None:
+    prob = Problem(scene=_alley([CRATE_W, PILE]), robot=Robot(start=(3.0, 3.0, 0.0)), goal="(ObjectAtPlace Crate East)",
+                   domain="retrieval", movable=("Crate",))
+    plan = solve(prob, SolveOptions(time_limit=60.0)).plan
+    assert _show(_files(tmp_path, prob, plan), "--plan", tmp_path / "plan.json", "-o", tmp_path / "n.png").exit_code == 0
+    _, legend, insets = _artists(prob, plan)
+    _inset_with(insets, "no_pose", {"East", "Pile", "Crate"})
+    assert _count(legend, "no pose: objects") == 2
+
+
+# --- framing -----------------------------------------------------------------------------------
+def test_focus_frames_the_ids_and_an_unknown_id_is_exit_2(tmp_path: Path) -> None:
+    office = REPO / "problems" / "office.problem.json"
+    r = _show(office, "--focus", "P559,O6", "-o", tmp_path / "f.png")
+    assert r.exit_code == 0, r.output
+    r = _show(office, "--focus", "P559,nope", "-o", tmp_path / "g.png")
+    assert r.exit_code == 2 and "'nope'" in r.output and not (tmp_path / "g.png").exists()
+
+
+@pytest.mark.parametrize("bbox, ok", [("10,10,20,25", True), ("10,10,5,25", False), ("1,2,3", False), ("a,b,c,d", False)])
+def test_bbox_frames_a_box(tmp_path: Path, bbox: str, ok: bool) -> None:
+    r = _show(REPO / "problems" / "office.problem.json", "--bbox", bbox, "-o", tmp_path / "b.png")
+    assert (r.exit_code == 0) == ok, r.output
+    assert (tmp_path / "b.png").exists() == ok
+    if not ok:
+        assert r.exit_code == 2 and r.output.startswith("sgplan: error: --bbox")
