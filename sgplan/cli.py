@@ -13,13 +13,16 @@ import click
 
 from sgplan.errors import EXIT_CODES, EXIT_INTERNAL, SgplanError
 
+EXIT_SIGINT = 128 + signal.SIGINT  # 130, as a shell reports a command Ctrl-C ended
+INTERRUPTED = "interrupted by SIGINT (Ctrl-C)"
+
 # name -> (module under sgplan.commands exporting `command`, one-line help). The help lives here
 # so that `sgplan --help` lists the commands without importing them.
 COMMANDS = {
     "info": ("info", "Counts of a scene or problem file."),
     "convert": ("convert", "Convert any readable scene to sgplan-scene/1."),
     "show": ("show", "Draw a scene, problem or plan as a PNG."),
-    "generate": ("generate", "Generate a map: alley, grid, office, city."),
+    "generate": ("generate", "Generate a map: alley, grid, office, city, kitti."),
     "goal": ("goal", "Sample a DNF goal of N clauses with K literals."),
     "compile": ("compile_cmd", "Write domain.pddl, problem.pddl and symbols.json."),
     "solve": ("solve", "Plan for a problem (or a scene with --start/--goal)."),
@@ -54,8 +57,7 @@ class LazyGroup(click.Group):
             except click.ClickException as e:  # usage errors: bad option, missing argument
                 _error(e.format_message(), e.exit_code, e.ctx if isinstance(e, click.UsageError) else None)
             except click.exceptions.Abort:  # Ctrl-C while click itself reads input
-                click.echo("sgplan: interrupted", err=True)
-                sys.exit(130)
+                _error(INTERRUPTED, EXIT_SIGINT, None)
         sys.exit(rv if isinstance(rv, int) else 0)
 
     def invoke(self, ctx: click.Context):  # type: ignore[no-untyped-def]
@@ -63,10 +65,12 @@ class LazyGroup(click.Group):
             return super().invoke(ctx)
         except SgplanError as e:
             click.echo(f"sgplan: error: {_one_line(str(e))}", err=True)
+            for line in e.details:  # the reasons under the one line, each once
+                click.echo(f"  {_one_line(line)}", err=True)
             ctx.exit(e.exit_code)
         except KeyboardInterrupt:
-            click.echo("sgplan: interrupted", err=True)
-            ctx.exit(130)
+            click.echo(f"sgplan: error: {INTERRUPTED}", err=True)
+            ctx.exit(EXIT_SIGINT)
         except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort):
             raise
         except BrokenPipeError:  # the reader stopped early (`| head`): what it read is what it wanted

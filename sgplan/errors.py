@@ -11,9 +11,14 @@ EXIT_INTERNAL = 6  # an exception outside this hierarchy: a bug, never the user'
 
 
 class SgplanError(Exception):
-    """Base of every error sgplan reports to a user (raise a subclass: the base is no category)."""
+    """Base of every error sgplan reports to a user (raise a subclass: the base is no category).
+    `details` are lines the CLI prints under the one-line message (an infeasible plan's reasons)."""
 
     exit_code = EXIT_INTERNAL
+
+    def __init__(self, message: str = "", *, details: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.details = details
 
 
 class InputError(SgplanError):

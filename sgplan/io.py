@@ -184,12 +184,14 @@ def read_json(path: str | Path, error: type[InputError] = InputError) -> Any:
 
 
 # --- outputs -----------------------------------------------------------------------------
-def output_target(path: str | Path) -> Path | None:
+def output_target(path: str | Path, made: Iterable[Path] = ()) -> Path | None:
     """Where writing `path` must go: None for standard output, else the symlink-resolved path.
-    InputError for an empty path, a NUL byte, a symlink loop or a directory."""
+    InputError for an empty path, a NUL byte, a symlink loop, a directory or a missing parent
+    directory (unless it is one of `made`, see `check_output_parent`)."""
     name = _check_name(path, InputError)
     if name == STDIO:
         return None
+    check_output_parent(name, made)
     real = Path(os.path.realpath(name))
     try:
         mode = os.stat(real).st_mode
@@ -204,6 +206,30 @@ def output_target(path: str | Path) -> Path | None:
     return real
 
 
+def check_output_parent(name: str, made: Iterable[Path] = ()) -> None:
+    """InputError unless the directory output `name` goes in exists, or is one of `made` (the
+    resolved directories the command makes itself, as `compile -o DIR`): a typo in a directory
+    name must not quietly become a new tree, as shells and most tools refuse it too."""
+    parent = Path(os.path.realpath(name)).parent
+    if parent.is_dir() or parent in set(made):
+        return
+    shown = os.path.dirname(name.rstrip("/")) or "."
+    if parent.exists():
+        raise InputError(f"{name}: {shown} is not a directory")
+    raise InputError(f"{name}: directory {shown} does not exist")
+
+
+def output_directory(name: str | Path) -> Path:
+    """The resolved directory `name` of a file set the command may make itself (its own parent
+    must exist); InputError when it is empty, has a missing parent or is not a directory."""
+    text = _check_name(name, InputError)
+    check_output_parent(text)
+    d = Path(os.path.realpath(text))
+    if d.exists() and not d.is_dir():
+        raise InputError(f"{text}: exists and is not a directory")
+    return d
+
+
 def _is_stream(path: Path) -> bool:
     """An existing character device, FIFO or socket: written straight through, never replaced."""
     try:
@@ -213,12 +239,14 @@ def _is_stream(path: Path) -> bool:
     return not stat.S_ISREG(mode)
 
 
-def check_outputs(paths: Iterable[str | Path | None], inputs: Iterable[str | Path | None] = ()) -> None:
+def check_outputs(paths: Iterable[str | Path | None], inputs: Iterable[str | Path | None] = (),
+                  directories: Iterable[str | Path] = ()) -> None:
     """InputError unless every named output can be a target of one set (see `write_outputs`)
     and none is one of the command's `inputs`; commands call this before their work, so a bad
     name costs no planning. None is skipped."""
     ins = [i for i in inputs if i is not None and not is_stdio(i) and os.path.exists(i)]
-    for name, target, _data in _resolve([(p, b"") for p in paths if p is not None]):
+    made = [output_directory(d) for d in directories]
+    for name, target, _data in _resolve([(p, b"") for p in paths if p is not None], made):
         _not_an_input(name, target, ins)
 
 
@@ -233,13 +261,13 @@ def _not_an_input(name: str, target: Path | None, inputs: list[str | Path]) -> N
             raise InputError(f"{name}: is also an input{also}; write the output elsewhere")
 
 
-def _resolve(outputs: Iterable[tuple[str | Path, bytes]]) -> list[tuple[str, Path | None, bytes]]:
+def _resolve(outputs: Iterable[tuple[str | Path, bytes]], made: list[Path]) -> list[tuple[str, Path | None, bytes]]:
     """(name, target, data) per output: the target as `output_target`; two names for one
     target (or two `-`) are bad input: one of them would be lost."""
     seen: dict[Path | None, str] = {}
     out = []
     for path, data in outputs:
-        target = output_target(path)
+        target = output_target(path, made)
         if target in seen:
             raise InputError(f"{seen[target]!r} and {str(path)!r} name the same output")
         seen[target] = str(path)
@@ -247,29 +275,32 @@ def _resolve(outputs: Iterable[tuple[str | Path, bytes]]) -> list[tuple[str, Pat
     return out
 
 
-def write_outputs(outputs: Mapping[str | Path, bytes]) -> None:
+def write_outputs(outputs: Mapping[str | Path, bytes], directories: Iterable[str | Path] = ()) -> None:
     """Write every output of one command as one set: all or none of the files are replaced.
 
-    First every name is resolved and every target checked (writable name, replaceable file);
+    `directories` are the directories the set may make (`compile -o DIR`); every other output's
+    directory must exist. First every name is resolved and every target checked (writable name,
+    existing directory, replaceable file);
     then every regular file is written in full to a temporary file beside its target; then the
     streams (`-`, devices, FIFOs: they cannot be staged) are written; only when all of that
     succeeded are the temporary files renamed into place. A failure at any step removes the
-    temporary files (and any directory made for them) and leaves every existing file as it was;
+    temporary files (and a directory made for them) and leaves every existing file as it was;
     a stream written before the failure stays written. The renames themselves are not undone if
     one fails: every target was checked first, so that takes a change made meanwhile by another
     process.
     """
     files: list[tuple[Path, bytes]] = []
     streams: list[tuple[str, Path | None, bytes]] = []
-    for name, target, data in _resolve(outputs.items()):
+    made = [output_directory(d) for d in directories]
+    for name, target, data in _resolve(outputs.items(), made):
         if target is None or _is_stream(target):
             streams.append((name, target, data))
         else:
             _check_replaceable(target)
             files.append((target, data))
     with contextlib.ExitStack() as stack:
-        for parent in sorted({t.parent for t, _d in files}):
-            stack.enter_context(_directory(parent))
+        for d in made:
+            stack.enter_context(_directory(d))
         staged = [(stack.enter_context(_temp_beside(t, d)), t) for t, d in files]
         for name, target, data in streams:
             _write_stream(name, target, data)
@@ -303,19 +334,17 @@ def _check_replaceable(target: Path) -> None:
 
 @contextlib.contextmanager
 def _directory(path: Path) -> Iterator[None]:
-    """`path`, made with its missing parents; on the way out, what was made is removed again
-    if it is empty (the write failed: nothing was renamed into it)."""
-    made = []
-    for d in reversed([path, *path.parents]):
-        if not d.exists():
-            d.mkdir()
-            made.append(d)
+    """`path` (its parent exists), made if missing; on the way out, a directory made here is
+    removed again if it is empty (the write failed: nothing was renamed into it)."""
+    if path.is_dir():
+        yield
+        return
+    path.mkdir()
     try:
         yield
     finally:
-        for d in reversed(made):
-            with contextlib.suppress(OSError):  # not empty: it holds the new files
-                d.rmdir()
+        with contextlib.suppress(OSError):  # not empty: it holds the new files
+            path.rmdir()
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -342,10 +371,7 @@ def write_file_set(directory: str | Path, files: Mapping[str, bytes]) -> None:
     """Replace the files of `directory` as one set (`write_outputs`): never a new file beside
     an old one of the same set."""
     name = _check_name(directory, InputError)
-    d = Path(os.path.realpath(name))
-    if d.exists() and not d.is_dir():
-        raise InputError(f"{name}: exists and is not a directory")
-    write_outputs({Path(name) / fname: data for fname, data in files.items()})
+    write_outputs({Path(name) / fname: data for fname, data in files.items()}, directories=(name,))
 
 
 def _umask() -> int:

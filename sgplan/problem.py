@@ -12,6 +12,7 @@ from typing import Any
 
 from sgplan.errors import ProblemError, SceneError
 from sgplan.io import read_json
+from sgplan.scene.listing import id_hint
 from sgplan.scene.load import load_scene
 from sgplan.scene.native import MAX_COORD
 from sgplan.scene.model import Place, SceneGraph
@@ -83,7 +84,7 @@ def _validate(p: Problem) -> None:
         raise ProblemError(f"robot start ({x:g}, {y:g}) lies outside every traversable place")
     for oid, hz in p.suspicious.items():
         if oid not in p.scene.object_index:
-            raise ProblemError(f"suspicious object {oid!r} is not in the scene")
+            raise ProblemError(f"suspicious object {oid!r} is not in the scene{id_hint(p.scene, 'object', oid)}")
         if not (math.isfinite(hz) and hz >= 0):
             raise ProblemError(f"suspicious object {oid!r}: hazard_radius must be >= 0, got {hz!r}")
         if hz >= r.inspect_range:
@@ -95,10 +96,10 @@ def _validate(p: Problem) -> None:
         raise ProblemError(f"movable objects need the retrieval domain, not {p.domain!r}")
     for oid in p.movable:
         if oid not in p.scene.object_index:
-            raise ProblemError(f"movable object {oid!r} is not in the scene")
+            raise ProblemError(f"movable object {oid!r} is not in the scene{id_hint(p.scene, 'object', oid)}")
     for h in p.home:
         if h not in p.scene.place_index:
-            raise ProblemError(f"home place {h!r} is not in the scene")
+            raise ProblemError(f"home place {h!r} is not in the scene{id_hint(p.scene, 'place', h)}")
     if not isinstance(p.goal, str) or not p.goal.strip():
         raise ProblemError("goal must be a non-empty formula string")
     from sgplan.goals import ground_goal

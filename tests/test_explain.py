@@ -267,7 +267,8 @@ def test_solve_prints_the_reasons_under_its_message(tmp_path: Path) -> None:
     at = next(i for i, line in enumerate(lines) if line.strip().startswith("cut: clause 0:"))
     assert "P1_0, P1_1, P1_2" in lines[at] and "P2_1" in lines[at]
     assert lines[at + 1].strip().startswith("covered: P0_2") and "Crate" in lines[at + 1]
-    assert lines[at - 1].startswith("no plan")  # right under the one-line message
+    assert lines[at - 1].startswith("sgplan: error: no plan")  # right under the one-line message, said once
+    assert sum("no goal clause can hold" in line for line in lines) == 1
     assert [r.kind for r in load_plan(tmp_path / "plan.json").explanation] == ["cut", "covered"]
 
 

@@ -57,6 +57,7 @@ def test_show_problem_with_plan_differs_from_scene(files):
 
 def test_render_api_with_highlights(files):
     scene = scene_from_dict(SCENE)
+    (files / "sub").mkdir()  # a writer makes no directory: a missing one is bad input (test_cli_messages)
     out = files / "sub" / "r.png"
     render(scene, out, problem=problem(scene, GOAL_C), plan=GOOD, highlight_places=("A", "C"),
            place_path=("A", "B", "C"), title="t")

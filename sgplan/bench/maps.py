@@ -162,6 +162,7 @@ def prepare(name: str, directory: str | Path, real_dir: str | Path = "tests/data
     out = directory / f"{name}.problem.json"
     if out.is_file():
         return out
+    directory.mkdir(parents=True, exist_ok=True)  # the bench's own map cache (`sgplan bench run` checked its parent)
     if spec.kind == "real":
         from sgplan.scene.load import load_scene
 

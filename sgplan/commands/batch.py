@@ -190,6 +190,8 @@ def run_batch(file: str, goals: str, output: str | None, workers: int, scene_inp
             for outcome in outcomes:
                 writer.write(outcome.line)
                 tally.add(outcome)
+                if outcome.note:  # which line failed, and why, without opening the output
+                    console.print(outcome.note, soft_wrap=True, highlight=False, markup=False)
                 advance(str(tally))
     console.print(tally.summary(output), soft_wrap=True, highlight=False, markup=False)
     if tally.worst:

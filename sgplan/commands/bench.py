@@ -43,6 +43,11 @@ def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, t
     from sgplan.bench.runner import plan_run, run_trials
     from sgplan.bench.suites import Context, trials_of
 
+    from sgplan.io import check_output_parent, output_directory
+
+    check_output_parent(db)
+    if maps_dir:
+        output_directory(maps_dir)
     results = ResultsDB(db)
     maps = Path(maps_dir) if maps_dir else results.path.parent / f"{results.path.stem}-maps"
     console = Console(stderr=True)
@@ -97,14 +102,14 @@ def report(db: str, csv_path: str | None, plots: str | None, fmt: str | None) ->
 
     if not Path(db).is_file():
         raise InputError(f"{db}: no such results database")
-    check_outputs((csv_path,), inputs=(db,))  # a CSV over the database would lose every result
+    check_outputs((csv_path,), inputs=(db,), directories=(plots,) if plots else ())  # a CSV over the database would lose every result
     rows = ResultsDB(db).rows()
     outputs: dict[str | Path, bytes] = {csv_path: csv_bytes(rows)} if csv_path else {}
     if plots:
         from sgplan.bench.plots import figures
 
         outputs.update({Path(plots) / name: png for name, png in figures(rows).items()})
-    write_outputs(outputs)  # the CSV and the figures: all or none
+    write_outputs(outputs, directories=(plots,) if plots else ())  # the CSV and the figures: all or none
     fmt = fmt or ("table" if sys.stdout.isatty() else "markdown")
     if fmt == "table":
         print_summary(Console(), rows)  # the tables are the report: stdout

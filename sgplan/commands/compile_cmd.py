@@ -23,8 +23,12 @@ def command(problem_file: str, encoding: str, objects: str, goal_text: str | Non
     from sgplan.compile import compile_problem
     from sgplan.problem import load_problem
 
+    from sgplan.io import STDIO, output_directory
+
     if not output:
         raise InputError("-o: empty directory name")
+    if output != STDIO:
+        output_directory(output)  # a bad name is reported before the work, not after
     problem = load_problem(problem_file)
     if goal_text is not None:
         problem = dataclasses.replace(problem, goal=goal_text)

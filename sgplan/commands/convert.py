@@ -13,9 +13,11 @@ from sgplan.commands._options import PATH, example
 @click.option("--traversable", default=None, help="Comma-separated terrain classes to treat as traversable (Hydra input).")
 def command(src: str, output: str, traversable: str | None) -> None:
     """Convert SRC (native or Hydra / Spark-DSG; `-`: stdin) to the native scene format."""
+    from sgplan.io import check_outputs
     from sgplan.scene.load import load_scene
     from sgplan.scene.native import write_scene
 
+    check_outputs((output,), inputs=(src,))  # before the work: a converted scene is not lost to a typo
     trav = None if traversable is None else [t.strip() for t in traversable.split(",") if t.strip()]
     scene = load_scene(src, traversable=trav)
     write_scene(scene, output)

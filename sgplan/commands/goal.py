@@ -25,6 +25,7 @@ def command(scene_file: str, clauses: int, literals: int, seed: int, visit_avoid
     from sgplan.bench.sampler import sample_goal
     from sgplan.load import load_any
     from sgplan.problem import load_problem
+    from sgplan.scene.listing import id_hint
 
     scene, prob = load_any(scene_file)
     if problem_file is not None:
@@ -38,6 +39,6 @@ def command(scene_file: str, clauses: int, literals: int, seed: int, visit_avoid
         if not start:
             raise InputError(f"{scene_file}: no traversable place to start from")
     if start not in scene.place_index:
-        raise InputError(f"unknown place id {start!r}")
+        raise InputError(f"unknown place id {start!r}{id_hint(scene, 'place', start)}")
     kinds = ("visit", "avoid") if visit_avoid_only else ("visit", "avoid", "inspect")
     click.echo(format_goal(sample_goal(scene, suspicious, start, clauses, literals, seed, kinds=kinds)))

@@ -20,7 +20,7 @@ LISTS = {"places": "place", "objects": "object", "regions": "region"}
 
 @click.command(epilog=example("sgplan info problems/alley.problem.json", "sgplan generate grid --seed 1 -o - | sgplan info -",
                               "sgplan info problems/scenes/b45_mesh_places.json --list regions --label lounge --json",
-                              "sgplan info problems/b45.problem.json --list objects --near -12.3,-4.7 --within 5"))
+                              "sgplan info problems/b45.problem.json --list objects --near -18.7,-4.2 --within 3"))
 @click.argument("file", type=PATH)
 @click.option("--json", "as_json", is_flag=True, help="Print the counts as one JSON object (with --list: one JSON object per line).")
 @click.option("--list", "layer", type=click.Choice(list(LISTS)), default=None,

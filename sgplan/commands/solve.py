@@ -49,7 +49,13 @@ def _start(text: str, scene: SceneGraph, robot: Robot, hazards: dict[str, float]
         from sgplan.motion.starts import clear_start
 
         return (*clear_start(scene, robot, text, hazards), 0.0)
-    return _parse_xy(text)
+    try:
+        return _parse_xy(text)
+    except InputError as e:
+        from sgplan.suggest import hint
+
+        ids = [*scene.place_index, *scene.object_index]
+        raise InputError(f"{e}{hint(text, ids, 'place and object ids')}") from None
 
 
 def id_list(text: str | None) -> tuple[str, ...]:
@@ -144,10 +150,12 @@ def _build_problem(file: str, start: str | None, goal: str | None, suspicious: s
 def command(file: str, output: str | None, png: str | None, encoding: str, objects: str, time_limit: float, seed: int, search: str,
             max_skeletons: int, samples: int, state_space: str, driver: str | None, start: str | None, goal: str | None, suspicious: str | None,
             movable: str | None, hazard_radius: float, radius: float, inspect_range: float, goals: str | None, workers: int) -> None:
-    """Solve FILE (a problem, or a scene with --start and --goal) and write the plan.
+    """Solve FILE (a problem, or a scene with --start and --goal), print the plan on stderr and,
+    with -o, write it (with --png, its picture too).
 
-    Exit 0 when solved, 5 when infeasible, 4 on time-out; the plan JSON is written in every case.
-    With --goals, one plan line per goal line; the exit code is the worst the lines met.
+    Exit 0 when solved, 5 when infeasible, 4 on time-out; -o's plan JSON is written in every
+    one of these cases (its status says which). Without -o nothing is written.
+    With --goals, one plan line per goal line to -o; the exit code is the worst the lines met.
     """
     def options() -> SolveOptions:
         return _solve_options(encoding, objects, time_limit, seed, search, max_skeletons, samples, state_space, driver)
@@ -188,11 +196,20 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
         result = solve(problem, opts, progress=progress, task_planner=task_planner)
     plan = result.plan
     _write(output, png, problem, result)
-    _summary(console, plan, output)
+    _summary(console, plan, [p for p in (output, png) if p is not None and p != "-"])
     if plan.status == "timeout":
-        raise PlannerTimeout(plan.message)
+        raise PlannerTimeout(plan.message, details=_reasons(plan))
     if plan.status == "infeasible":
-        raise Infeasible(plan.message)
+        raise Infeasible(plan.message, details=_reasons(plan))
+
+
+def _reasons(plan) -> tuple[str, ...]:  # type: ignore[no-untyped-def]
+    """The explanation's lines the CLI prints under the plan's one-line message; a reason that
+    only repeats that message is left out (it is printed once)."""
+    from sgplan.explanation import summary_line
+
+    said = {plan.message, plan.message.removeprefix("no plan: ")}
+    return tuple(dict.fromkeys(summary_line(r) for r in plan.explanation if r.message not in said))
 
 
 def _write(output: str | None, png: str | None, problem: Problem, result: SolveResult) -> None:
@@ -242,7 +259,8 @@ def _status(console: Console) -> Iterator[Callable[[str], None]]:
         yield status.update
 
 
-def _summary(console, plan, output) -> None:  # type: ignore[no-untyped-def]
+def _summary(console, plan, written: list[str]) -> None:  # type: ignore[no-untyped-def]
+    from rich.markup import escape
     from rich.table import Table
 
     st = plan.stats
@@ -259,14 +277,7 @@ def _summary(console, plan, output) -> None:  # type: ignore[no-untyped-def]
         f"(task {st.get('time_task', 0):.2f} s, mid {st.get('time_mid', 0):.3f} s, low {st.get('time_low', 0):.3f} s); "
         f"{st.get('planner_calls', 0)} planner calls, {st.get('skeletons_tried', 0)} skeletons, "
         f"objects added: {', '.join(st.get('objects_added', [])) or 'none'}"
-        + (f"; wrote {output}" if output and output != "-" else "")
+        + (f"; wrote {escape(' and '.join(written))}" if written else "")  # a "[...]" in a name is no markup
     )
-    if plan.status != "solved":
-        from sgplan.explanation import summary_line
-
-        # Plain text: ids and labels come from files, and "[...]" would be read as rich markup.
-        console.print(plan.message, markup=False, highlight=False, soft_wrap=True)
-        for reason in plan.explanation:
-            console.print(f"  {summary_line(reason)}", markup=False, highlight=False, soft_wrap=True)
 
 

@@ -19,7 +19,7 @@ from sgplan.goals.syntax import (
     KINDS, PREDICATES, REGION_ATOMS, SAFE, And, Atom, Exists, Forall, Formula, Imply, Not, Or, Param,
     Quantifier, Var, atoms_of, children, format_goal, format_params, parse_goal, var_kinds,
 )
-from sgplan.scene.listing import label_hint, label_ids, layer_labels
+from sgplan.scene.listing import id_hint, label_hint, label_ids, layer_labels
 
 if TYPE_CHECKING:
     from sgplan.scene.model import SceneGraph
@@ -120,12 +120,8 @@ def check_goal(f: Formula, scene: SceneGraph, suspicious: Iterable[str] | Mappin
     susp = set(suspicious)
     for a in atoms_of(f):
         for kind, v in zip(PREDICATES[a.pred], a.args):
-            if kind == "place" and v not in scene.place_index:
-                raise GoalError(f"unknown place id {v!r} in {format_goal(a)}")
-            if kind == "object" and v not in scene.object_index:
-                raise GoalError(f"unknown object id {v!r} in {format_goal(a)}")
-            if kind == "region" and v not in scene.region_index:
-                raise GoalError(f"unknown region id {v!r} in {format_goal(a)}")
+            if v not in (scene.place_index if kind == "place" else scene.object_index if kind == "object" else scene.region_index):
+                raise GoalError(f"unknown {kind} id {v!r} in {format_goal(a)}{id_hint(scene, kind, v)}")
         if a.pred == SAFE and a.args[0] not in susp:
             raise GoalError(f"Safe({a.args[0]}): {a.args[0]} is not suspicious")
 

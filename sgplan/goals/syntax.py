@@ -266,8 +266,11 @@ class _Parser:
     def atom(self, head: Token, pos: int) -> Atom:
         pred = _CANON.get(head[1].lower())
         if pred is None:
-            known = ", ".join(PREDICATES)
-            raise GoalError(f"goal: unknown predicate {head[1]!r} at position {head[2]} (known: {known})")
+            from sgplan.suggest import nearest
+
+            words = (*PREDICATES, "and", "or", "not", "imply", "exists", "forall")  # every word a "(" may open
+            near = "".join(f"did you mean {n}? " for n in nearest(head[1], words, 1))
+            raise GoalError(f"goal: unknown predicate {head[1]!r} at position {head[2]} ({near}known: {', '.join(words)})")
         args: list[Term] = []
         while self.peek()[0] in ("bare", "id"):
             args.append(self.term(self.take()))

@@ -75,6 +75,8 @@ def read_dsg(path: str | Path) -> Any:
     path = Path(path)
     if not path.is_file():
         raise SceneError(f"{path}: no such file")
+    if path.suffix not in (".json", ".sparkdsg"):  # spark_dsg's own message quotes the name twice
+        raise SceneError(f"{path}: a Hydra JSON scene graph must be named *.json (spark_dsg reads it by its extension); rename it")
     try:
         with capture_stdout("spark_dsg"):
             return spark_dsg.DynamicSceneGraph.load(str(path))

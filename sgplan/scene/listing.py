@@ -45,8 +45,27 @@ def label_hint(scene: SceneGraph, kind: str, label: str) -> str:
     labels = sorted({lb for _, lb in layer_labels(scene, kind) if lb})
     if not labels:
         return f" (no {kind} has a label)"
-    more = ", ..." if len(labels) > _SHOWN_LABELS else ""
-    return f" ({kind} labels: {', '.join(labels[:_SHOWN_LABELS])}{more})"
+    if len(labels) <= _SHOWN_LABELS:
+        return f" ({kind} labels: {', '.join(labels)})"
+    from sgplan.suggest import hint
+
+    return f" ({len(labels)} {kind} labels{hint(label, labels, f'{kind} labels')})"
+
+
+def id_hint(scene: SceneGraph, kind: str, ident: str) -> str:
+    """Why `ident` is no id of the layer, for a one-line message: the layer it is an id of
+    instead, and the layer's nearest ids by edit distance."""
+    from sgplan.suggest import hint
+
+    other = next((k for k in LAYERS if k != kind and ident in _index(scene, k)), None)
+    said = f"it is {'an' if other == 'object' else 'a'} {other} id" if other else ""
+    near = hint(ident, [i for i, _ in layer_labels(scene, kind)], f"{kind} ids").removeprefix("; ")
+    both = "; ".join(s for s in (said, near) if s)
+    return f" ({both})" if both else ""
+
+
+def _index(scene: SceneGraph, kind: str) -> Collection[str]:
+    return scene.place_index if kind == "place" else scene.object_index if kind == "object" else scene.region_index
 
 
 _LAYER_FIELDS = {"place": ("region", "traversable"), "object": ("region", "place"), "region": ("places",)}

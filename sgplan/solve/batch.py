@@ -69,6 +69,7 @@ class BatchItem:
     result: SolveResult | None = None
     error: SgplanError | None = None
     problem: Problem | None = field(default=None, compare=False)
+    number: int = field(default=0, compare=False)  # the input line's number, from 1 (0: not known)
 
     @property
     def plan(self) -> Plan | None:
@@ -91,7 +92,15 @@ class BatchItem:
 
     def outcome(self) -> Outcome:
         status = "error" if self.error is not None else self.result.plan.status  # type: ignore[union-attr]
-        return Outcome(status, self.exit_code, json.dumps(self.to_dict(), separators=(",", ":")) + "\n")
+        line = self.to_dict()
+        note = "" if status == "solved" else f"{self.name()}: {status}: {line['message'].removeprefix(f'line {self.number}: ')}"
+        return Outcome(status, self.exit_code, json.dumps(line, separators=(",", ":")) + "\n", note)
+
+    def name(self) -> str:
+        """How a person finds the line: its number, and its id when the line gave one."""
+        if not self.number:
+            return f"id {json.dumps(self.id)}"
+        return f"line {self.number}" + ("" if self.id == self.number else f" (id {json.dumps(self.id)})")
 
 
 @dataclass(frozen=True)
@@ -101,6 +110,7 @@ class Outcome:
     status: str  # a plan status, or "error"
     exit_code: int
     line: str
+    note: str = ""  # unless solved: the line's number (and id), status and one-line reason, for stderr
 
 
 @dataclass(frozen=True)
@@ -264,14 +274,14 @@ class BatchSolver:
     def solve(self, line: GoalLine) -> BatchItem:
         """Solve one line; bad input and failed planner calls become the item's error."""
         if line.error is not None:
-            return BatchItem(line.id, error=line.error)
+            return BatchItem(line.id, error=line.error, number=line.number)
         try:
             problem = line_problem(line, self.defaults)
             options = line_options(line, problem, self.defaults.options)
             result = solve(problem, options, task_planner=self.task_planner, context=self._context(problem))
-            return BatchItem(line.id, result, problem=problem)
+            return BatchItem(line.id, result, problem=problem, number=line.number)
         except SgplanError as e:  # a bad line, or a planner call that failed: reported, the batch goes on
-            return BatchItem(line.id, error=type(e)(f"line {line.number}: {e}"))
+            return BatchItem(line.id, error=type(e)(f"line {line.number}: {e}"), number=line.number)
 
 
 def solve_many(defaults: BatchDefaults | Problem, lines: Iterable[bytes | str | Mapping[str, Any]],

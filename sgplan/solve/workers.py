@@ -151,7 +151,7 @@ class WorkerPool:
             if line is None:
                 continue
             if line.error is not None:
-                done[seq] = BatchItem(line.id, error=line.error).outcome()
+                done[seq] = BatchItem(line.id, error=line.error, number=line.number).outcome()
             else:
                 waiting.append((seq, line))
             seq += 1
