@@ -1,12 +1,14 @@
 """Decided retrieval on real scenes: how many sampled goals end solved or infeasible, and how fast.
 
     python scripts/bench_decided.py [--goals 30] [--scenes b45,mp3d,apartment] [--time-limit 30]
-                                    [--direct-limit 120] [--seed 0] [--jsonl FILE]
+                                    [--direct-limit 120] [--seeds 0,1,2] [--crowded] [--jsonl FILE]
 
 Each case (`sgplan.bench.realcases.retrieval_cases`): every object that stands in a place is
 movable, the goal puts one of them 1-4 place-graph hops from where it stands, every odd case
-also visits a place; the start is drawn clear of every object. The relaxed encoding solves each
-case in `--time-limit` seconds (one Fast Downward worker pool and one scene context per scene, as
+also visits a place; the start is drawn clear of every object. `--crowded` draws the target
+places from the five places of each scene that hold the most objects (`crowded_places`). Each
+seed of `--seeds` is one set of goals; a scene's summary line covers all of them. The relaxed
+encoding solves each case in `--time-limit` seconds (one Fast Downward worker pool and one scene context per scene, as
 a service would). Every solved plan is verified again; every infeasible one must carry an
 explanation, and is then given to the direct encoding for `--direct-limit` seconds, which must not
 solve it (0 skips that check). One JSON line per case, then one summary line per scene.
@@ -53,7 +55,7 @@ def summary(name: str, rows: list[dict]) -> dict:
 
     inf = [r for r in rows if r["status"] == "infeasible"]
     return {
-        "scene": name, "cases": len(rows),
+        "scene": name, "cases": len(rows), "seeds": sorted({r["seed"] for r in rows}),
         "solved": sum(r["status"] == "solved" for r in rows), "infeasible": len(inf),
         "decided_pct": round(100 * sum(r["status"] in ("solved", "infeasible") for r in rows) / max(1, len(rows)), 1),
         "median_solved_s": med("solved"), "median_infeasible_s": med("infeasible"),
@@ -71,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", default=",".join(SCENES))
     ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument("--direct-limit", type=float, default=120.0)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", default="0", help="comma-separated goal-set seeds")
+    ap.add_argument("--crowded", action="store_true", help="targets in the five most crowded places of each scene")
     ap.add_argument("--jsonl", type=Path, default=None, help="also append every line to this file")
     a = ap.parse_args(argv)
     out = a.jsonl.open("a") if a.jsonl else None
@@ -79,11 +82,12 @@ def main(argv: list[str] | None = None) -> int:
     with TaskPlanner() as planner:
         for name in a.scenes.split(","):
             scene = load_any(REAL / SCENES[name])[0]
-            context = SceneContext(scene, retrieval_problem(scene, retrieval_cases(scene, 1, a.seed)[0]).robot)
+            context = SceneContext(scene, retrieval_problem(scene, retrieval_cases(scene, 1, 0)[0]).robot)
             rows = []
-            for case in retrieval_cases(scene, a.goals, a.seed):
-                rows.append(run_case(retrieval_problem(scene, case), a.time_limit, a.direct_limit, planner, context))
-                _emit(rows[-1], out)
+            for seed in (int(s) for s in a.seeds.split(",")):
+                for case in retrieval_cases(scene, a.goals, seed, crowded=a.crowded):
+                    rows.append({"seed": seed, **run_case(retrieval_problem(scene, case), a.time_limit, a.direct_limit, planner, context)})
+                    _emit(rows[-1], out)
             s = summary(name, rows)
             _emit(s, out)
             ok &= s["decided_pct"] >= 97 and not (s["invalid"] or s["infeasible_unexplained"] or s["infeasible_solved_direct"])

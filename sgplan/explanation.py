@@ -51,9 +51,12 @@ class Covered(_Occupied):
 @dataclass(frozen=True)
 class NoPose(_Occupied):
     """No free spot in `place` for the robot (`object` None) or for `object` put down there;
-    `objects` (and the mesh, when `mesh`) occupy it."""
+    `objects` (and the mesh, when `mesh`) occupy it. `proved`: the pose's free region is empty
+    (with the fixed obstacles alone, or with the named objects where they stand); false for a
+    guess (where objects the skeleton put down left no room, or the sampler gave up)."""
 
     object: str | None = None
+    proved: bool = True
     kind: ClassVar[str] = "no_pose"
 
 

@@ -206,12 +206,13 @@ def test_the_same_way_closed_by_objects_that_cannot_be_moved_or_inspected_is_inf
     assert "unsolvable_task" in kinds and (kinds["blocked"].source, kinds["blocked"].target) == ("West", "East")
 
 
-def test_a_box_set_aside_where_the_goal_object_must_go_is_learnt_as_a_guess_and_backjumped_over() -> None:
+def test_a_box_set_aside_where_the_goal_object_must_go_is_learnt_as_a_guess_from_the_clash() -> None:
     # West - a 0.3 m neck - a 1.2 m bay that only the 1 m crate fits, centred. The skeleton sets
-    # the box aside in the bay, then carries the crate there: no spot is left. Backtracking
-    # goes straight to where the box went (not over every grasp of the crate); the box's put pose
-    # in the bay is dead for the next tasks, as a guess (`sampled`: planned again with it should
-    # it prove the task unsolvable), and the reason says why.
+    # the box aside in the bay, then carries the crate there. The spots of both are chosen
+    # together at the box's put (the crate's first): the box finds no room left, so the clash is
+    # learnt there, before any drive into the bay (39 motion calls once, then 21 by backjumping):
+    # the box's put pose in the bay is dead for the next tasks, as a guess (`sampled`: planned
+    # again with it should it prove the task unsolvable), and the reason says why.
     from sgplan.compile import compile_problem
     from sgplan.motion import MotionPlanner
     from sgplan.solve.learn import no_pose_reasons
@@ -232,10 +233,10 @@ def test_a_box_set_aside_where_the_goal_object_must_go_is_learnt_as_a_guess_and_
                 GroundAction("moveRelaxedToGrasp", (pb, gc, crate)), GroundAction("pick", (crate, gc, west)),
                 GroundAction("moveRelaxedToPlace", (gc, pc, crate, bay)), GroundAction("putDown", (crate, pc, bay)))
     out = refine(skeleton, task, p, MotionPlanner(scene, p.robot), frozenset(), RefineOptions())
-    assert out.motion is None and out.crowded and f"no free pose for {pc}" in out.reason
+    assert out.motion is None and out.crowded and "do not all fit in Bay" in out.reason
     (name, cover), = out.no_pose
     assert name == pb and cover.dead and cover.sampled and cover.objects == ("Box",)
-    assert out.motion_calls <= 3 + 3 * 3 * 2  # per grasp of the box, its 3 spots, each then one drive to the crate (39 before)
+    assert out.motion_calls == 1  # the drive to the box's grasp pose only
     (why,) = no_pose_reasons(p, task, dict(out.no_pose))
     assert (why.place, why.object) == ("Bay", "Box") and "Crate's put pose" in why.message
 

@@ -84,24 +84,54 @@ def _within_hops(scene: SceneGraph, place: str, lo: int, hi: int) -> list[str]:
     return sorted(p for p, d in depth.items() if lo <= d <= hi)
 
 
-def retrieval_cases(scene: SceneGraph, n: int, seed: int, radius: float = 0.2) -> list[RealCase]:
+def crowded_places(scene: SceneGraph, k: int = 5) -> tuple[str, ...]:
+    """The k traversable places that hold the most standing objects (ties by id)."""
+    count: dict[str, int] = {}
+    for oid in standing_objects(scene):
+        here = scene.place_at(*scene.object(oid).xy)
+        if here is not None and here.traversable:
+            count[here.id] = count.get(here.id, 0) + 1
+    return tuple(sorted(count, key=lambda p: (-count[p], p))[:k])
+
+
+def retrieval_cases(scene: SceneGraph, n: int, seed: int, radius: float = 0.2, crowded: bool = False) -> list[RealCase]:
     """n cases: `(ObjectAtPlace O P)` for a standing object O and a place P 1-4 hops from O's
-    place, every odd case with a `(VisitedPlace Q)` too (Q reachable from the start); clear starts."""
+    place, every odd case with a `(VisitedPlace Q)` too (Q reachable from the start); clear starts.
+    `crowded`: P is one of the five most crowded places (`crowded_places`) and O an object
+    standing 1-4 hops from it (any other standing object when none does)."""
     objects = standing_objects(scene)
+    targets = crowded_places(scene) if crowded else ()
     out: list[RealCase] = []
     for i in range(n):
         rng = random.Random(seed * 100_003 + i)
         xy = clear_start(scene, Robot(start=(0.0, 0.0, 0.0), radius=radius), rng)
-        obj = rng.choice(objects)
-        home = scene.place_at(*scene.object(obj).xy)
-        assert home is not None  # standing_objects checked it
-        goal: Formula = object_at(obj, rng.choice(_within_hops(scene, home.id, 1, 4) or [home.id]))
+        obj, target = _crowded_target(scene, objects, targets, rng) if crowded else _near_target(scene, objects, rng)
+        goal: Formula = object_at(obj, target)
         if i % 2:
             here = scene.place_at(*xy)
             assert here is not None  # clear_start checked it
             goal = And((goal, visited(rng.choice(scene.reachable(here.id)))))
         out.append(RealCase(i, xy, format_goal(goal)))
     return out
+
+
+def _home(scene: SceneGraph, obj: str) -> str:
+    home = scene.place_at(*scene.object(obj).xy)
+    assert home is not None  # standing_objects checked it
+    return home.id
+
+
+def _near_target(scene: SceneGraph, objects: tuple[str, ...], rng: random.Random) -> tuple[str, str]:
+    obj = rng.choice(objects)
+    home = _home(scene, obj)
+    return obj, rng.choice(_within_hops(scene, home, 1, 4) or [home])
+
+
+def _crowded_target(scene: SceneGraph, objects: tuple[str, ...], targets: tuple[str, ...], rng: random.Random) -> tuple[str, str]:
+    target = rng.choice(targets)
+    near = set(_within_hops(scene, target, 1, 4))
+    pool = [o for o in objects if _home(scene, o) in near] or [o for o in objects if _home(scene, o) != target]
+    return rng.choice(pool), target
 
 
 def retrieval_problem(scene: SceneGraph, case: RealCase, radius: float = 0.2) -> Problem:

@@ -16,6 +16,7 @@ from shapely import affinity
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
+from sgplan.motion import regions
 from sgplan.motion.freespace import Obstacle, hazard_obstacles, mesh_obstacles, object_obstacle, obstacles_near, point_free, union_of
 from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
@@ -165,12 +166,6 @@ def _robot_free(scene: SceneGraph, robot: Robot, xy: XY, hazards: Mapping[str, f
     return point_free(scene, robot, xy, hazards=hazards, carried=held, forbidden=forbidden, moved=placed)
 
 
-def _ring(rng: random.Random, centre: XY, r_in: float, r_out: float) -> XY:
-    a = rng.uniform(0.0, 2 * math.pi)
-    r = rng.uniform(r_in, r_out)
-    return (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a))
-
-
 def _inner(scene: SceneGraph, robot: Robot, object_id: str) -> float:
     """No robot position closer than this to the object's centre can be free."""
     obj = scene.object(object_id)
@@ -191,27 +186,47 @@ def grasp_poses(
     forbidden: frozenset[str] = frozenset(),
     attempts: int = 60,
     toward: XY | None = None,
+    cache: dict | None = None,
 ) -> list[XY]:
-    """Free robot positions within `reach` of the object's centre, the shortest way through
-    them (`route_detour`) first.
+    """Free robot positions within `reach` of the object's centre, spread over the free part of
+    the ring around it (`regions.spread`), the shortest way through them (`route_detour`) first.
 
-    Drawn where the ring around the object is free (the ring minus the obstacles' clearance
-    regions), so a small free part is found and a ring without one gives none at once."""
+    Drawn from the ring minus the obstacles' clearance regions (computed once per scene state,
+    `cache`), so a small free part is found and a ring without one gives none at once."""
     r_in, r_out = _inner(scene, robot, object_id), robot.reach - 1e-3
     if n <= 0 or r_out <= r_in:
         return []
-    centre = scene.object(object_id).xy
-    ring = _on_ground(scene, _pt(centre).buffer(r_out).difference(_pt(centre).buffer(r_in)))
-    obs = [*obstacles_near(scene, robot, ring, held, placed), *hazard_obstacles(scene, hazards)]
-    free = ring.difference(union_of(obs)) if obs else ring
+    state = regions.Scene(held, tuple(sorted(placed.items())), regions.hazards_tuple(hazards), forbidden)
+    free = _cached(cache, ("grasp", object_id, state), lambda: _grasp_free(scene, robot, object_id, r_in, r_out, state))
     if free.is_empty:
         return []
+    cands = regions.sample_points(free, rng, attempts)
+    out: list[XY] = []
+    for c in regions.spread(cands, lambda p: (route_detour(p, from_xy, toward),), free):
+        if len(out) == n:
+            break
+        if free.covers(_pt(c)) and _robot_free(scene, robot, c, hazards, held, placed, forbidden):
+            out.append(c)
+    return out
+
+
+def _grasp_free(scene: SceneGraph, robot: Robot, object_id: str, r_in: float, r_out: float, state: regions.Scene) -> BaseGeometry:
+    centre = _pt(scene.object(object_id).xy)
+    ring = _on_ground(scene, centre.buffer(r_out).difference(centre.buffer(r_in)))
+    placed = state.placed_at
+    obs = [*obstacles_near(scene, robot, ring, state.removed, placed), *hazard_obstacles(scene, dict(state.hazards))]
+    free = ring.difference(union_of(obs)) if obs else ring
     shapely.prepare(free)
-    x0, y0, x1, y1 = free.bounds
-    cands = [_xy(free.representative_point())] + [(rng.uniform(x0, x1), rng.uniform(y0, y1)) for _ in range(attempts)]
-    out = [c for c in cands if free.covers(_pt(c)) and _robot_free(scene, robot, c, hazards, held, placed, forbidden)]
-    out.sort(key=lambda p: route_detour(p, from_xy, toward))
-    return out[:n]
+    return free
+
+
+def _cached(cache: dict | None, key: tuple, make: Callable[[], BaseGeometry]) -> BaseGeometry:
+    if cache is None:
+        return make()
+    got = cache.get(key)
+    if got is None:
+        got = cache[key] = make()
+    return got
 
 
 def placements(
@@ -228,39 +243,67 @@ def placements(
     forbidden: frozenset[str] = frozenset(),
     attempts: int = 80,
     leave: BaseGeometry | None = None,
+    reserved: tuple[tuple[str, XY], ...] = (),
+    prefer: XY | None = None,
+    cache: dict | None = None,
 ) -> list[tuple[XY, XY]]:
     """(robot position, object position) pairs for putting the held object into the place.
 
     The object's centre lies in the place and its outline inside traversable space, clear of
-    every other object where it stands now; the robot position is free, within `reach` and clear
-    of the object put down. Spots far from the place's borders with its neighbours come first:
-    paths cross a place through those borders, so a spot away from them keeps the way open.
-    Before that, spots whose outline covers less of `leave` (where objects put here later may
-    stand) come first: a box set aside in the goal place took the only room the goal object had.
+    every other object where it stands now (and of the `reserved` spots of objects put here
+    later); the robot position is free, within `reach` and clear of the object put down. The
+    spots are drawn from the put region (`regions.put_region`, once per scene state: `cache`):
+    `prefer` first (a spot chosen with the other objects put here), then spread out, those whose
+    outline covers less of `leave` (where objects put here later may stand) and those far from
+    the place's borders with its neighbours first: paths cross a place through those borders,
+    so a spot away from them keeps the way open.
     """
     place = scene.place(place_id)
     if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - 1e-3:
         return []
-    borders = _borders(scene, place_id)
-    ground = ground_for(scene, object_id, place.polygon)
-    # Spots are drawn where one can be (moved objects stand elsewhere now): a tight place's few
-    # spots are found, and a place without one gives none at once.
-    region = spot_region(scene, object_id, place_id, frozenset(placed) | {object_id}, ground)
-    if region.is_empty:
+    reg = put_region_of(scene, robot, object_id, place_id, hazards=hazards, held=held, placed=placed, forbidden=forbidden,
+                        reserved=reserved, cache=cache)
+    if reg.region.is_empty:
         return []
-    shapely.prepare(region)
-    x0, y0, x1, y1 = region.bounds
-    scored: list[tuple[tuple[float, float], XY, XY]] = []
-    for _ in range(attempts):
-        spot = (rng.uniform(x0, x1), rng.uniform(y0, y1))
-        if not region.covers(_pt(spot)) or not _spot_free(scene, object_id, place.polygon, ground, spot, placed):
+    borders = _borders(scene, place_id)
+    obj = scene.object(object_id)
+
+    def rank(spot: XY) -> tuple[float, ...]:
+        taken = 0.0 if leave is None else float(obj.outline_at(spot).intersection(leave).area)
+        return (spot != prefer, round(taken, 6), -borders.distance(_pt(spot)) if not borders.is_empty else 0.0)
+
+    cands = [*([prefer] if prefer is not None else []), *regions.sample_points(reg.region, rng, attempts)]
+    ground = ground_for(scene, object_id, place.polygon)
+    keep = {**placed, **dict(reserved)}
+    out: list[tuple[XY, XY]] = []
+    for spot in regions.spread(cands, rank, reg.region):
+        if len(out) == n:
+            break
+        if not _spot_free(scene, object_id, place.polygon, ground, spot, keep, held):
             continue
-        stand = _stand_for(scene, robot, object_id, spot, hazards, held, {**placed, object_id: spot}, forbidden, rng)
+        stand = _stand_for(scene, robot, object_id, spot, reg.free, hazards, held, {**placed, object_id: spot}, forbidden, rng)
         if stand is not None:
-            taken = 0.0 if leave is None else float(scene.object(object_id).outline_at(spot).intersection(leave).area)
-            scored.append(((taken, -borders.distance(_pt(spot)) if not borders.is_empty else 0.0), stand, spot))
-    scored.sort(key=lambda t: t[0])
-    return [(stand, spot) for _s, stand, spot in scored[:n]]
+            out.append((stand, spot))
+    return out
+
+
+def put_region_of(scene: SceneGraph, robot: Robot, object_id: str, place_id: str, *, hazards: Mapping[str, float],
+                  held: frozenset[str], placed: Placed, forbidden: frozenset[str] = frozenset(),
+                  reserved: tuple[tuple[str, XY], ...] = (), cache: dict | None = None) -> regions.PutRegion:
+    """The put region of `object_id` in `place_id` in this scene state (cached per state)."""
+    state = regions.Scene(held | frozenset(placed) | {object_id}, tuple(sorted(placed.items())), regions.hazards_tuple(hazards), forbidden)
+    key = ("put", object_id, place_id, state, reserved)
+
+    def make() -> regions.PutRegion:
+        ground = ground_for(scene, object_id, scene.place(place_id).polygon)
+        outlines = [scene.object(o).outline_at(at) for o, at in reserved]
+        return regions.put_region(scene, robot, object_id, place_id, state, ground, outlines)
+
+    if cache is None:
+        return make()
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]  # type: ignore[no-any-return]
 
 
 def _borders(scene: SceneGraph, place_id: str) -> BaseGeometry:
@@ -280,31 +323,39 @@ def ground_for(scene: SceneGraph, object_id: str, poly: Polygon) -> BaseGeometry
     return ground
 
 
-def _spot_free(scene: SceneGraph, object_id: str, poly: Polygon, ground: BaseGeometry, spot: XY, placed: Placed) -> bool:
-    """The object at `spot`: centre in the place, outline in `ground` (traversable space), no overlap."""
+def _spot_free(scene: SceneGraph, object_id: str, poly: Polygon, ground: BaseGeometry, spot: XY, placed: Placed,
+               gone: frozenset[str] = frozenset()) -> bool:
+    """The object at `spot`: centre in the place, outline in `ground` (traversable space), no
+    overlap with the objects `placed` where they stand now, or with the others (but `gone`) where
+    the scene has them."""
     if not poly.contains(_pt(spot)):
         return False
     shape = scene.object(object_id).outline_at(spot)
     if not ground.covers(shape):
         return False
     margin = 1e-3  # keep a hair between objects: the verifier allows contact only up to its tolerance
-    others = [o for o in scene.objects_intersecting(shape, margin=margin) if o.id != object_id and o.id not in placed]
+    others = [o for o in scene.objects_intersecting(shape, margin=margin) if o.id != object_id and o.id not in placed and o.id not in gone]
     if any(o.outline_at().distance(shape) <= margin for o in others):
         return False
     return all(o == object_id or scene.object(o).outline_at(at).distance(shape) > margin for o, at in placed.items())
 
 
-def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, hazards: Mapping[str, float], held: frozenset[str], placed: Placed, forbidden: frozenset[str], rng: random.Random, tries: int = 12) -> XY | None:
+def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, free: BaseGeometry, hazards: Mapping[str, float],
+               held: frozenset[str], placed: Placed, forbidden: frozenset[str], rng: random.Random, tries: int = 6) -> XY | None:
     """A free robot position within reach of `spot` and clear of the object put there
-    (`placed` already holds it at `spot`; the hand no longer does)."""
-    r_in = _inner(scene, robot, object_id)
+    (`placed` already holds it at `spot`; the hand no longer does): the clearest point of the
+    free space around the spot (`regions.stand_region`), else points drawn from it."""
+    stand = regions.stand_region(scene, robot, object_id, spot, free)
+    if stand.is_empty:
+        return None
     obj = scene.object(object_id)
     # An object above the robot's height is no obstacle, but the robot may not stand inside it
     # when it puts it down (the verifier's rule for Place).
     shape, clearance = obj.shape_at(spot), obj.clearance(robot.radius) + 1e-3
-    for _ in range(tries):
-        cand = _ring(rng, spot, r_in, robot.reach - 1e-3)
-        if shapely.distance(shape, _pt(cand)) >= clearance and _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden):
+    pole = regions.clear_point(stand)
+    for cand in [*([pole] if pole is not None else []), *regions.uniform_points(stand, rng, tries)]:
+        if (math.dist(cand, spot) <= robot.reach - 1e-3 and shapely.distance(shape, _pt(cand)) >= clearance
+                and _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden)):
             return cand
     return None
 

@@ -113,11 +113,14 @@ def block_classes(classes: Classes, task: CompiledTask, blocks: set[tuple[str, s
 class Learnt:
     feedback: Feedback  # the new facts only
     proofs: frozenset[Pair]  # failed moves shown impossible with every movable / suspicious object out of the way
+    guessed: frozenset[str] = frozenset()  # dead poses that are guesses (`PoseCover.sampled`), not proofs
 
     def counts(self) -> dict[str, int]:
+        """Facts by kind; `no_pose` counts the proved dead poses, `no_pose_guessed` the guesses."""
         f = self.feedback
+        guessed = len(f.dead_poses & self.guessed)
         return {"objects": len(f.objects), "blocks": len(f.blocks), "motion_failed": len(f.failed_motions),
-                "no_pose": len(f.dead_poses), "pose_blocked": len(f.pose_blockers)}
+                "no_pose": len(f.dead_poses) - guessed, "no_pose_guessed": guessed, "pose_blocked": len(f.pose_blockers)}
 
 
 def learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: str, classes: Classes) -> Learnt | None:
@@ -143,7 +146,7 @@ def learn(feedback: Feedback, outcome: RefineOutcome, task: CompiledTask, mode: 
         return None
     new = Feedback(objects=add, blocks=frozenset(blocks), failed_motions=frozenset(failed), dead_poses=frozenset(dead),
                    pose_blockers=frozenset(pose_blockers))
-    return Learnt(new, frozenset(proofs))
+    return Learnt(new, frozenset(proofs), frozenset(q for q, c in outcome.no_pose if c.sampled))
 
 
 def add_counts(total: Mapping[str, int], learnt: Learnt) -> dict[str, int]:
@@ -178,8 +181,9 @@ def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, P
         if cover.sampled:
             what = cover.crowded or "none found at the largest sample count"
         others = tuple(o for o in cover.objects if o != sym.object)
-        out.append(NoPose(pose_place(problem, sym), others, cover.mesh, f"no free spot for {who} ({sym.kind} pose): {what}",
-                          object=sym.object if sym.kind == "put" else None))
+        note = " (a guess: planned again should it prove the task unsolvable)" if cover.sampled else ""
+        out.append(NoPose(pose_place(problem, sym), others, cover.mesh, f"no free spot for {who} ({sym.kind} pose): {what}{note}",
+                          object=sym.object if sym.kind == "put" else None, proved=not cover.sampled))
     return out
 
 

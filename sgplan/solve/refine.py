@@ -13,6 +13,7 @@ import math
 import random
 import time
 from collections.abc import Mapping
+from typing import Any
 from dataclasses import dataclass, field, replace
 
 import shapely
@@ -27,7 +28,7 @@ from sgplan.motion import (
     placements, sample_poses_in_place,
 )
 from sgplan.motion.freespace import Obstacle, hazard_obstacles, object_obstacle
-from sgplan.motion.streams import PoseCover, free_part, ground_for, pose_cover, pose_region, spot_region
+from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, put_region_of, spot_region
 from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
@@ -122,6 +123,8 @@ class _Refiner:
     # in PDDLStream, a query is never planned twice.
     cache: dict[tuple, MotionResult]
     spots: dict[tuple[str, XY], XY] = field(default_factory=dict)  # (object, robot xy) -> where it is put
+    regions: dict[tuple, Any] = field(default_factory=dict)  # pose regions per scene state (`streams`), kept across skeletons
+    together: dict[str, dict[str, XY]] = field(default_factory=dict)  # place -> the spots chosen together for its objects
     deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
     last: bool = False  # see RefineOptions.last
     new_objects: set[str] = field(default_factory=set)
@@ -137,6 +140,7 @@ class _Refiner:
     reason: str = ""
     uncertain: bool = False
     crowded: bool = False  # a pose had no candidate where objects put down earlier stand
+    clash: bool = False  # objects the skeleton puts into one place do not all fit (`_clash`): stop
 
     def run(self) -> tuple[tuple[MotionStep, ...], tuple[str, ...]] | None:
         # Depth-first over candidate poses with an explicit stack: direct-encoding skeletons
@@ -310,13 +314,10 @@ class _Refiner:
         common = dict(hazards=hazards, rng=self.rng, n=self.samples, forbidden=self.forbidden)
         if sym.kind == "grasp":
             assert sym.object is not None
-            return grasp_poses(p.scene, p.robot, sym.object, held=w.held_set, placed=w.placed_at, from_xy=here, toward=toward, **common)  # type: ignore[arg-type]
+            return grasp_poses(p.scene, p.robot, sym.object, held=w.held_set, placed=w.placed_at, from_xy=here, toward=toward,
+                               cache=self.regions, **common)  # type: ignore[arg-type]
         if sym.kind == "put":
-            assert sym.object is not None and sym.place is not None
-            pairs = placements(p.scene, p.robot, sym.object, sym.place, held=w.held_set, placed=w.placed_at,
-                               leave=self._later_spots(i, sym, w), **common)  # type: ignore[arg-type]
-            self.spots.update({(sym.object, stand): spot for stand, spot in pairs})
-            return [stand for stand, _spot in pairs]
+            return self._puts(sym, w, i, common)
         if sym.kind == "start":
             cands = [p.robot.start_xy]
         elif sym.kind == "place":
@@ -328,12 +329,101 @@ class _Refiner:
                                      toward=toward, held=w.held_set, placed=w.placed_at, **common)  # type: ignore[arg-type]
         return [c for c in cands if clear_of_placed(p.scene, p.robot, c, w.placed_at)]
 
+    def _puts(self, sym: PoseSymbol, w: _World, i: int, common: dict[str, Any]) -> list[XY]:
+        """Stand poses for a put, the spots they serve kept in `spots`. When the skeleton puts
+        several objects into one place, the first of them chooses all their spots together
+        (`_together`); each then prefers its own and keeps off those of the ones put later."""
+        p = self.problem
+        assert sym.object is not None and sym.place is not None
+        group = self._group(i, sym)
+        if len(group) > 1 and group[0] == sym.object:
+            self.together[sym.place] = self._together(group, sym.place, w, common)
+            if self.clash:
+                return []
+        chosen = self.together.get(sym.place, {}) if len(group) > 1 else {}
+        later = group[group.index(sym.object) + 1:]
+        reserved = tuple((o, chosen[o]) for o in later if o in chosen)
+        pairs = placements(p.scene, p.robot, sym.object, sym.place, held=w.held_set, placed=w.placed_at, leave=self._later_spots(i, sym, w),
+                           reserved=reserved, prefer=chosen.get(sym.object), cache=self.regions, **common)
+        self.spots.update({(sym.object, stand): spot for stand, spot in pairs})
+        return [stand for stand, _spot in pairs]
+
+    def _group(self, i: int, sym: PoseSymbol) -> list[str]:
+        """The objects the skeleton puts into `sym`'s place from step i on, in skeleton order
+        (those put there before step i stand there already)."""
+        out: list[str] = []
+        for _name, t in self._put_targets(i):
+            if t.place == sym.place and t.object is not None and t.object not in out:
+                out.append(t.object)
+        return out
+
+    def _put_targets(self, i: int = 0) -> list[tuple[str, PoseSymbol]]:
+        """The put poses the skeleton's moves from step i on drive to (name, symbol)."""
+        out = []
+        for act in self.skeleton[i:]:
+            spec = self.task.action(act.name)
+            if spec.is_move and self.task.poses[_arg(act, spec.target)].kind == "put":
+                out.append((_arg(act, spec.target), self.task.poses[_arg(act, spec.target)]))
+        return out
+
+    def _together(self, group: list[str], place: str, w: _World, common: dict[str, Any]) -> dict[str, XY]:
+        """Spots for every object of `group` (skeleton order) in `place`, largest footprint first,
+        each from the region the ones before leave and, of a few spread-out spots, the one that
+        leaves the next object the most room (two boxes that fit a nook side by side, not one in
+        its middle); when one finds none, the clash is learnt (`_clash`)."""
+        p = self.problem
+        order = sorted(group, key=lambda o: -p.scene.object(o).outline_at().area)
+        chosen: dict[str, XY] = {}
+        for k, o in enumerate(order):
+            pairs = placements(p.scene, p.robot, o, place, **self._state_for(group, o, w, chosen), cache=self.regions,
+                               **{**common, "n": 1 if k == len(order) - 1 else 8})
+            if not pairs:
+                self._clash(group, place, o, order)
+                return {}
+            nxt = order[k + 1] if k + 1 < len(order) else None
+            chosen[o] = pairs[0][1] if nxt is None else max(
+                (spot for _stand, spot in pairs), key=lambda spot: self._room_left(group, place, nxt, w, {**chosen, o: spot}))
+        return chosen
+
+    def _state_for(self, group: list[str], o: str, w: _World, chosen: Mapping[str, XY]) -> dict[str, Any]:
+        """The scene state in which `o` of `group` is put: those put before it in the skeleton
+        are gone from where they stood, and the spots chosen so far are reserved."""
+        before = group[:group.index(o)]
+        held = (w.held_set | frozenset(before) | {o}) - set(w.placed_at)
+        placed = {k: v for k, v in w.placed_at.items() if k not in before and k != o}
+        return {"held": held, "placed": placed, "reserved": tuple(sorted((k, v) for k, v in chosen.items() if k != o))}
+
+    def _room_left(self, group: list[str], place: str, o: str, w: _World, chosen: Mapping[str, XY]) -> float:
+        """The area of `o`'s put region with the spots `chosen` reserved."""
+        p = self.problem
+        reg = put_region_of(p.scene, p.robot, o, place, hazards={}, forbidden=self.forbidden, cache=self.regions,
+                            **self._state_for(group, o, w, chosen))
+        return float(reg.region.area)
+
+    def _clash(self, group: list[str], place: str, stuck: str, order: list[str]) -> None:
+        """The objects of `group` do not all fit into `place` as chosen: the goal's objects stay,
+        and the largest other object put there before `stuck` found room should go elsewhere (its
+        put pose into `place` is dead for the next tasks: a guess, `sampled`)."""
+        goal_puts = {a.args for a in atoms_of(self.task.goal) if a.pred == OBJECT_AT_PLACE}
+        movers = [o for o in order[:order.index(stuck) + 1] if (o, place) not in goal_puts]
+        if not movers:
+            return
+        out = movers[0]
+        q = next(name for name, t in self._put_targets() if t.object == out and t.place == place)
+        needs = ", ".join(o for o in group if o != out)
+        why = f"it would take the room object {needs}'s put pose needs ({', '.join(group)} do not all fit in {place})"
+        self.no_pose.setdefault(q, PoseCover(True, objects=(out,), sampled=True, crowded=why))
+        self.clash = True
+
     def _conclude(self, move: _Move) -> bool:
         """Learn from a move whose candidates are all spent; True when what it learnt holds
         whatever the earlier choices (a pose no spot of which is free): stop refining.
 
         Only a move with no successful candidate says something about its own motion.
         """
+        if self.clash:
+            self.reason, self.crowded = f"step {move.index + 1} {move.action}: {self.no_pose[min(self.no_pose)].crowded}", True
+            return True
         if move.moved:
             return False
         spec = self.task.action(move.action.name)
@@ -408,10 +498,12 @@ class _Refiner:
         own = frozenset([sym.object]) if sym.kind in ("grasp", "inspect") and sym.object else frozenset()
         if sym.kind == "put" and sym.object is not None and sym.place is not None:
             obj, place, held = sym.object, sym.place, p.scene.object(sym.object)
-            ground = ground_for(p.scene, obj, p.scene.place(place).polygon)
-            # What to blame: every object the outline may meet with its centre in the place.
-            region: BaseGeometry | None = p.scene.place(place).polygon.buffer(Point(held.xy).hausdorff_distance(held.outline_at()))
-            free_of = lambda removed, _h: not spot_region(p.scene, obj, place, removed, ground, boundary=True).is_empty  # noqa: E731
+            # What to blame: every object the outline may meet with its centre in the place, and
+            # every one that may take the robot's room within reach of such a centre.
+            extent = Point(held.xy).hausdorff_distance(held.outline_at())
+            region: BaseGeometry | None = p.scene.place(place).polygon.buffer(extent + p.robot.reach)
+            free_of = lambda removed, h: not put_region_of(p.scene, p.robot, obj, place, hazards=h, held=removed, placed={},  # noqa: E731
+                                                           cache=self.regions).region.is_empty
         else:
             radius = p.suspicious.get(sym.object, 0.0) if sym.object else 0.0
             region = pose_region(p.scene, p.robot, sym.kind, sym.place, sym.object, radius)
@@ -442,13 +534,15 @@ def refine(
     forbidden: frozenset[str],
     options: RefineOptions = RefineOptions(),
     cache: dict[tuple, MotionResult] | None = None,
+    regions: dict[tuple, Any] | None = None,
 ) -> RefineOutcome:
-    """Bind `skeleton`; `cache` carries planned motions from one call to the next."""
+    """Bind `skeleton`; `cache` carries planned motions from one call to the next, `regions` the
+    pose regions computed (one per pose and scene state)."""
     t0 = time.perf_counter()
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
     moves = sum(1 for a in skeleton if task.action(a.name).is_move)
     r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache,
-                 deadline=options.deadline, last=options.last)
+                 deadline=options.deadline, last=options.last, regions={} if regions is None else regions)
     found = r.run()
     steps, places = found if found is not None else (None, ())
     return RefineOutcome(

@@ -178,6 +178,7 @@ class _Run:
     goal: Formula = True
     stats: _Stats = field(default_factory=_Stats)
     motion_cache: dict[tuple, MotionResult] = field(default_factory=dict)  # every motion planned in this solve, failures too
+    region_cache: dict[tuple, Any] = field(default_factory=dict)  # pose regions per scene state (`sgplan.motion.regions`)
     feedback: Feedback = field(default_factory=Feedback)
     task: CompiledTask | None = None
     classes: Classes | None = None
@@ -354,7 +355,7 @@ class _Run:
                 RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
                               seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=self.deadline,
                               last=samples * 2 > options.max_samples),
-                cache=self.motion_cache,
+                cache=self.motion_cache, regions=self.region_cache,
             )
             stats.motion_calls += outcome.motion_calls
             stats.ompl_calls += outcome.ompl_calls
