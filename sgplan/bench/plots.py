@@ -135,6 +135,12 @@ def scale_xl_figure(rows: Sequence[Row]) -> bytes:
     return _png(fig)
 
 
+def _replan_figure(rows: Sequence[Row]) -> bytes:
+    from sgplan.bench.replan_report import replan_figure
+
+    return replan_figure(rows)
+
+
 def figures(rows: Sequence[Row]) -> dict[str, bytes]:
     """File name -> PNG of every figure whose suite has rows."""
     by_suite: dict[str, list[Row]] = {}
@@ -142,5 +148,5 @@ def figures(rows: Sequence[Row]) -> dict[str, bytes]:
         by_suite.setdefault(r["suite"], []).append(r)
     draw = {"panel_a_scale.png": ("scale", panel_a), "panel_a_real.png": ("real", panel_a),
             "panel_b_complexity.png": ("complexity", panel_b), "obstruction.png": ("obstruction", obstruction_figure),
-            "scale_xl.png": ("scale-xl", scale_xl_figure)}
+            "scale_xl.png": ("scale-xl", scale_xl_figure), "replan.png": ("replan", _replan_figure)}
     return {name: fn(by_suite[suite]) for name, (suite, fn) in draw.items() if by_suite.get(suite)}

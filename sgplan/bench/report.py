@@ -160,9 +160,20 @@ def summary(rows: Sequence[Row]) -> list[Item]:
         out.append(f"crossover (relaxed slower than direct from): {_fmt(crossover(by_suite['complexity']))} unique goal symbols")
     if "obstruction" in by_suite:
         out.append(Table("obstruction: 13 barrels that close roads", tuple(obstruction_table(by_suite["obstruction"]))))
+    if "replan" in by_suite:
+        out += _replan(by_suite["replan"])
     if "components" in by_suite:
         out.append(f"components: {len(by_suite['components'])} measurements (in the CSV)")
     return [i for i in out if not isinstance(i, Table) or i.rows]
+
+
+def _replan(rows: Sequence[Row]) -> list[Item]:
+    from sgplan.bench.replan_report import acceptance, episode_table, event_table, split
+
+    events, episodes = split(rows)
+    return [Table("replan: episodes (executed steps checked on the world in force when they ran)", tuple(episode_table(episodes))),
+            Table("replan: events, repair against a fresh solve of the same problem (warm, side by side)", tuple(event_table(events))),
+            *(f"replan: {line}" for line in acceptance(events, episodes))]
 
 
 def _rich_table(t: Table) -> Any:

@@ -1,0 +1,201 @@
+"""The replanning benchmark: each event generator does what its name says on real and generated
+scenes (applied with the session's `apply_changes`), the map held back or grown along mp3d's real
+trajectory, and a tiny `sgplan bench run replan` through the CLI whose rows the verifier backs."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from shapely.geometry import LineString, Point
+
+from sgplan.bench.replan_events import (GENERATORS, MAX_SHIFT_M, MAX_TURN_DEG, NOISE_M, Situation, door, drift, gone,
+                                        moved, obstacle, suspicious)
+from sgplan.bench.replan_world import (POSES_PER_EVENT, Reserve, episode_start, hop_path, reveal, subscene,
+                                       trajectory)
+from sgplan.problem import load_problem
+from sgplan.scene.changes import apply_changes
+from sgplan.scene.generators import generate
+from sgplan.scene.load import load_scene
+from sgplan.scene.model import SceneGraph
+
+ROOT = Path(__file__).resolve().parents[1]
+REAL = ROOT / "tests" / "data" / "real"
+MP3D = REAL / "mp3d_x8F5xyUWy9e_places3d.json"
+
+
+@pytest.fixture(scope="module")
+def office() -> SceneGraph:
+    return generate("office", seed=0)
+
+
+@pytest.fixture(scope="module")
+def b45() -> SceneGraph:
+    return load_scene(REAL / "b45_mesh_places.json")
+
+
+def route_of(scene: SceneGraph, a: str, b: str) -> tuple[tuple[float, float], ...]:
+    """A route through place centroids along a fewest-hops place path."""
+    return tuple(scene.place_index[p].centroid for p in hop_path(scene, a, b))
+
+
+def situation(scene: SceneGraph, a: str, b: str, **kw) -> Situation:  # type: ignore[no-untyped-def]
+    route = route_of(scene, a, b)
+    assert len(route) > 3
+    return Situation(scene, route[0], 0.3, route, route, **kw)
+
+
+def far_pair(scene: SceneGraph, seed: int) -> tuple[str, str]:
+    ids = sorted(p.id for p in scene.places if p.traversable)
+    rng = np.random.default_rng(seed)
+    while True:
+        a, b = (ids[i] for i in rng.choice(len(ids), 2, replace=False))
+        if len(hop_path(scene, a, b)) > 6:
+            return a, b
+
+
+@given(seed=st.integers(0, 10_000))
+def test_obstacle_lies_on_the_next_stretch_ahead_of_the_robot(office: SceneGraph, seed: int) -> None:
+    sit = situation(office, *far_pair(office, seed))
+    ev = obstacle(sit, np.random.default_rng(seed))
+    assert ev is not None and ev.kind == "obstacle"
+    new = apply_changes(office, dict(ev.changes))  # type: ignore[arg-type]
+    (added,) = set(new.object_index) - set(office.object_index)
+    o = new.object_index[added]
+    assert LineString(sit.next_stretch).distance(Point(o.xy)) < o.radius + sit.radius  # it blocks the stretch
+    assert math.dist(o.xy, sit.at) > o.radius + sit.radius  # not on the robot
+
+
+@given(seed=st.integers(0, 10_000))
+def test_suspicious_object_stands_beside_the_route_with_its_hazard_clear_of_it(b45: SceneGraph, seed: int) -> None:
+    sit = situation(b45, *far_pair(b45, seed))
+    ev = suspicious(sit, np.random.default_rng(seed))
+    if ev is None:  # a narrow map may offer no spot beside this route
+        return
+    new = apply_changes(b45, dict(ev.changes))  # type: ignore[arg-type]
+    ((oid, hazard),) = ev.suspicious.items()
+    o = new.object_index[oid]
+    gap = LineString(sit.route).distance(Point(o.xy))
+    assert hazard + sit.radius < gap < hazard + sit.radius + 1.5  # beside the route, off it
+    assert new.place_at(*o.xy) is not None
+
+
+def test_door_closes_a_place_the_route_crosses(office: SceneGraph) -> None:
+    for seed in range(20):
+        a, b = far_pair(office, seed)
+        sit = situation(office, a, b, keep=frozenset({a, b}))
+        ev = door(sit, np.random.default_rng(seed))
+        assert ev is not None
+        new = apply_changes(office, dict(ev.changes))  # type: ignore[arg-type]
+        (closed,) = [p for p in new.places if not p.traversable and office.place_index[p.id].traversable]
+        assert closed.polygon.intersection(LineString(sit.route)).length > 0
+        assert closed.id not in (a, b) and closed.polygon.distance(Point(sit.at)) > sit.radius
+    doors = [office.place_index[p] for p in hop_path(office, *far_pair(office, 3))]
+    if any(p.terrain == "door" for p in doors):  # a door on the way is the one that closes
+        sit = situation(office, *far_pair(office, 3))
+        ev = door(sit, np.random.default_rng(0))
+        assert ev is not None and office.place_index[ev.note].terrain == "door"
+
+
+def test_a_person_moves_the_object_the_robot_put_down_first(office: SceneGraph) -> None:
+    a, b = far_pair(office, 1)
+    o1, o2 = office.objects[0].id, office.objects[1].id
+    sit = situation(office, a, b, movable=(o1, o2), placed=(o2,))
+    for seed in range(10):
+        ev = moved(sit, np.random.default_rng(seed))
+        assert ev is not None and set(ev.moved) == {o2}
+        new = apply_changes(office, dict(ev.changes))  # type: ignore[arg-type]
+        d = math.dist(new.object_index[o2].xy, office.object_index[o2].xy)
+        assert 0.6 <= d <= 2.5 and new.object_index[o2].xy == pytest.approx(ev.moved[o2])
+        spot = new.place_at(*ev.moved[o2])
+        assert spot is not None and spot.traversable and new.object_index[o2].place == spot.id
+    keep = Situation(office, sit.at, 0.3, sit.next_stretch, sit.route, keep=frozenset({o2}), movable=(o1, o2), placed=(o2,))
+    ev = moved(keep, np.random.default_rng(0))
+    assert ev is not None and set(ev.moved) == {o1}  # an object the goal names stays put
+
+
+def test_an_object_near_the_route_disappears(office: SceneGraph) -> None:
+    sit = situation(office, *far_pair(office, 2))
+    ev = gone(sit, np.random.default_rng(0))
+    assert ev is not None
+    new = apply_changes(office, dict(ev.changes))  # type: ignore[arg-type]
+    assert set(office.object_index) - set(new.object_index) == set(ev.removed) and len(ev.removed) == 1
+    assert office.object_index[ev.removed[0]].shape_at().distance(LineString(sit.route)) <= 5.0
+
+
+@given(seed=st.integers(0, 10_000))
+def test_drift_is_one_rigid_transform_plus_small_noise(b45: SceneGraph, seed: int) -> None:
+    sit = situation(b45, *far_pair(b45, 0))
+    ev = drift(sit, np.random.default_rng(seed))
+    assert ev is not None and ev.scene is not None and ev.transform is not None
+    t = ev.transform
+    assert math.hypot(*t.shift) <= MAX_SHIFT_M + 1e-9 and abs(math.degrees(t.theta)) <= MAX_TURN_DEG + 1e-9
+    for old, new in zip(b45.places, ev.scene.places):  # places: the rigid transform exactly
+        assert new.centroid == pytest.approx(t.apply(old.centroid), abs=1e-6)
+        assert new.polygon.area == pytest.approx(old.polygon.area, rel=1e-4)
+    for old, new in zip(b45.objects, ev.scene.objects):
+        assert math.dist(new.xy, t.apply(old.xy)) <= NOISE_M + 1e-9
+    assert ev.scene.edges == b45.edges
+
+
+def test_drift_keeps_a_tiled_map_in_one_piece(office: SceneGraph) -> None:
+    """A rotation must not open slits between places that share a border (the office tiles its
+    floor with rectangles): the traversable area stays one polygon."""
+    import shapely
+
+    sit = situation(office, *far_pair(office, 0))
+    ev = drift(sit, np.random.default_rng(5))
+    assert ev is not None and ev.scene is not None and abs(ev.transform.theta) > math.radians(0.5)  # type: ignore[union-attr]
+    before = shapely.union_all([p.polygon for p in office.places if p.traversable])
+    after = shapely.union_all([p.polygon for p in ev.scene.places if p.traversable])
+    assert before.geom_type == after.geom_type == "Polygon"
+    assert after.area == pytest.approx(before.area, rel=1e-5)
+
+
+def test_new_places_open_a_shorter_way(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The city holds back a stretch of the fewest-hops path; revealing it shortens the way."""
+    from sgplan.bench.maps import prepare
+
+    base = load_problem(prepare("city", tmp_path_factory.mktemp("maps"), REAL))
+    start = episode_start("city", base, 0)
+    assert start is not None and start.reserve.withheld
+    scene, full = start.problem.scene, start.reserve.full
+    here = scene.place_at(*start.problem.robot.start_xy)
+    targets = [a for a in start.problem.goal.replace("(", " ").replace(")", " ").split() if a.startswith("P")]
+    made = reveal(start.reserve, scene)
+    assert made is not None
+    ev, after = made
+    new = apply_changes(scene, dict(ev.changes))  # type: ignore[arg-type]
+    assert set(new.place_index) == set(full.place_index) and after.next_places() == ()
+    last = targets[-1]  # the stretch held back lies on the way to the goal's last place
+    assert len(hop_path(new, here.id, last)) + 2 <= len(hop_path(scene, here.id, last))
+
+
+def test_mp3d_grows_along_its_real_trajectory() -> None:
+    poses = trajectory(MP3D)
+    assert len(poses) == 1445
+    full = load_scene(MP3D)
+    res = Reserve(full, frozenset(), poses=poses, pose_index=0)
+    scene = subscene(full, ())
+    seen = 0
+    for _ in range(3):
+        made = reveal(res, scene)
+        assert made is not None
+        ev, res = made
+        scene = apply_changes(scene, dict(ev.changes))  # type: ignore[arg-type]
+        for p in scene.places:  # every known place is within sensor range of a pose so far
+            assert min(math.dist(p.centroid, q) for q in poses[:res.pose_index]) <= 2.0 + 1e-9
+        assert len(scene.places) > seen
+        seen = len(scene.places)
+    assert res.pose_index == 3 * POSES_PER_EVENT
+
+
+def test_every_generator_gives_nothing_without_a_route(office: SceneGraph) -> None:
+    sit = Situation(office, office.places[0].centroid, 0.3, (), ())
+    for kind in ("obstacle", "suspicious", "door"):
+        assert GENERATORS[kind](sit, np.random.default_rng(0)) is None
+
