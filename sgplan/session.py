@@ -152,8 +152,12 @@ class Session:
     def _snapshot(self, scene: str | Path | SceneGraph | None, old: SceneGraph) -> SceneGraph:
         from sgplan.scene.load import load_scene
 
+        from sgplan.scene.changes import carried_over
+
         new = scene if isinstance(scene, SceneGraph) else load_scene(scene)  # type: ignore[arg-type]
-        return new.with_mesh_obstacles(old.mesh_obstacles) if old.mesh_obstacles and not new.mesh_obstacles else new
+        if old.mesh_obstacles and not new.mesh_obstacles:
+            new = new.with_mesh_obstacles(old.mesh_obstacles)
+        return carried_over(old, new)  # only objects changed: the held context carries over
 
     def _put(self, new: SceneGraph) -> None:
         """`new` in force: the defaults and the loaded problem moved onto it."""
@@ -164,7 +168,7 @@ class Session:
         except InputError:  # the loaded problem no longer fits (its start is blocked): requests must say more
             problem = None
         self.world = World(new, defaults, problem)
-        self.context = None if self.context is None else SceneContext(new, self.context.robot)
+        self.context = None if self.context is None else self.context.updated(new)
 
     def _request_problem(self, problem: str | Path | Problem | None, fields: Mapping[str, Any]) -> Problem:
         if isinstance(problem, Problem):

@@ -35,6 +35,7 @@ class SceneContext:
         self._index: PlaceIndex | None = None
         self._pieces: FreePieces | None = None
         self._kept: dict[str, object] = {}
+        self._places_only: set[str] = set()  # kept entries that depend on the places alone
 
     @property
     def index(self) -> PlaceIndex:
@@ -50,13 +51,34 @@ class SceneContext:
                 self._pieces = FreePieces(self.index, self.robot)
         return self._pieces
 
-    def kept(self, key: str, build: Callable[[], T]) -> T:
+    def kept(self, key: str, build: Callable[[], T], *, places_only: bool = False) -> T:
         """What `build` makes of this scene and body, built once: a stage above motion (the
         verifier's indexes) keeps its own read-only structures here without this module
-        knowing them."""
+        knowing them. `places_only`: it depends on the places alone, and `updated` keeps it
+        when only objects change."""
         if key not in self._kept:
             self._kept[key] = build()
+            if places_only:
+                self._places_only.add(key)
         return self._kept[key]  # type: ignore[return-value]
+
+    def updated(self, scene: SceneGraph) -> SceneContext:
+        """A context for `scene`, a later version of this one's. When only objects changed (the
+        places are shared: `SceneGraph.with_objects`, which `apply_changes` uses), the place
+        index, the piece graph of every place no changed object meets and the places-only kept
+        entries carry over (sgplan.motion.incremental); otherwise it is built afresh on first use."""
+        from sgplan.motion.incremental import changed_objects, same_layout, updated_pieces
+
+        new = SceneContext(scene, self.robot)
+        if not same_layout(self.scene, scene) or self._index is None:
+            return new
+        new._index = self._index.rebased(scene)
+        if self._pieces is not None:
+            with collector_paused():
+                new._pieces = updated_pieces(self._pieces, new._index, changed_objects(self.scene, scene))
+        new._kept = {k: self._kept[k] for k in self._places_only}
+        new._places_only = set(self._places_only)
+        return new
 
     def fits(self, scene: SceneGraph, robot: Robot) -> bool:
         return scene is self.scene and (robot.radius, robot.height) == (self.robot.radius, self.robot.height)

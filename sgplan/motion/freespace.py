@@ -158,11 +158,15 @@ def scene_obstacles(scene: SceneGraph, robot: Robot) -> list[Obstacle]:
     """Every static obstacle of the scene for this robot: objects at their positions, mesh.
     What `object_obstacle` makes of each object, the footprint polygons built in one call (one
     at a time they cost 7 ms on the city's 1,336 objects, paid by every cold solve)."""
-    objs = [o for o in scene.objects if o.blocks_below(robot.height)]
+    return object_obstacles(scene.objects, robot) + mesh_obstacles(scene, robot)
+
+
+def object_obstacles(objects: Iterable[SceneObject], robot: Robot) -> list[Obstacle]:
+    """`scene_obstacles` of these objects (those the robot's height meets), in their order."""
+    objs = [o for o in objects if o.blocks_below(robot.height)]
     feet = iter(_footprints([o for o in objs if o.footprint is not None]))
-    out = [Obstacle(o.id, o.xy, o.clearance(robot.radius), False, footprint=None if o.footprint is None else next(feet))
-           for o in objs]
-    return out + mesh_obstacles(scene, robot)
+    return [Obstacle(o.id, o.xy, o.clearance(robot.radius), False, footprint=None if o.footprint is None else next(feet))
+            for o in objs]
 
 
 def _footprints(objs: list[SceneObject]) -> list[Polygon]:

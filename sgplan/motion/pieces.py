@@ -16,6 +16,7 @@ semantics), and only obstacles grown by the robot's radius close a crossing.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -112,6 +113,35 @@ class FreePieces:
         self._pieces: dict[tuple, tuple[Polygon, ...]] = {}
         self._links: dict[tuple, tuple[tuple[int, int, XY | None], ...]] = {}
         self._cut_geoms: dict[tuple, BaseGeometry | None] = {}
+
+    # --- a later version of the scene (sgplan.motion.incremental) --------------------------
+    def with_objects(self, index: PlaceIndex, obstacles: dict[str, Obstacle], per_place: Mapping[int, tuple[str, ...]]) -> FreePieces:
+        """A copy for `index`'s scene (the same places, other objects): its static obstacles
+        `obstacles`, the ids meeting each place of `per_place` replaced, and what was cached of
+        those places dropped; the rest (crossable neighbours, pads, the pieces and links of the
+        other places) is shared."""
+        new = copy.copy(self)
+        new.index, new.scene = index, index.scene
+        new._obstacle = obstacles
+        new._objects, new._has_objects = list(self._objects), list(self._has_objects)
+        for i, ids in per_place.items():
+            new._objects[i], new._has_objects[i] = ids, bool(ids)
+        new._pieces = {k: v for k, v in self._pieces.items() if k[0] not in per_place}
+        new._cut_geoms = {k: v for k, v in self._cut_geoms.items() if k[0] not in per_place}
+        new._links = {k: v for k, v in self._links.items() if k[0][0] not in per_place and k[1][0] not in per_place}
+        new._overlapping, new._pads = dict(self._overlapping), dict(self._pads)
+        return new
+
+    def obstacle(self, oid: str) -> Obstacle | None:
+        return self._obstacle.get(oid)
+
+    def obstacles_at(self, i: int) -> tuple[str, ...]:
+        """The ids of the static obstacles whose grown polygon meets place i, in obstacle order."""
+        return self._objects[i]
+
+    @property
+    def obstacle_ids(self) -> Iterable[str]:
+        return self._obstacle.keys()
 
     @cached_property
     def _rows(self) -> Rows:

@@ -7,6 +7,7 @@ once and kept by whoever plans many queries (the MotionPlanner).
 
 from __future__ import annotations
 
+import copy
 import heapq
 import math
 from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
@@ -61,6 +62,14 @@ class PlaceIndex:
         self.adj: list[list[tuple[int, float]]] = neighbour_lists(self.edges[:, 0].tolist(), self.edges[:, 1].tolist(), self.xy,
                                                                   list(self.pos.values()))  # the scene's ints
         self._borders: dict[Edge, BaseGeometry] = {}
+
+    def rebased(self, scene: SceneGraph) -> PlaceIndex:
+        """This index for `scene`, which shares this one's places and edges (`SceneGraph.with_objects`)."""
+        if scene.places is not self.scene.places or scene.edges is not self.scene.edges:
+            raise SceneError("a place index is rebased only onto a scene with the same places and edges")
+        new = copy.copy(self)  # the borders cache is shared: it is the places' own
+        new.scene = scene
+        return new
 
     def index(self, place_id: str) -> int:
         try:

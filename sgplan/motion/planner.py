@@ -155,7 +155,7 @@ class MotionPlanner:
         self.turning_radius = turning_radius
         self.context = SceneContext(scene, robot) if context is None else context.check(scene, robot)
         # One per scene: a scene whose places overlap refuses the first coverage union tried.
-        self._unions = self.context.kept("motion.PlaceUnions", PlaceUnions)
+        self._unions = self.context.kept("motion.PlaceUnions", PlaceUnions, places_only=True)
 
     # --- cached scene structures ---------------------------------------------------------
     @property

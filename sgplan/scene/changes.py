@@ -43,6 +43,8 @@ def apply_changes(scene: SceneGraph, changes: Any) -> SceneGraph:
     if unknown:
         raise InputError(f"changes: unknown key {unknown[0]!r} (expected places, objects, regions, edges)")
     layers = {name: _read_layer(name, changes.get(name)) for name in LAYERS}
+    if layers["places"] == layers["regions"] == LayerChanges() and not changes.get("edges"):
+        return _with_objects(scene, _apply(scene.objects, layers["objects"], "object"))
     places = _apply(scene.places, layers["places"], "place")
     edges = _edges(scene, {p.id for p in places}, changes.get("edges"))
     objects = _apply(scene.objects, layers["objects"], "object")
@@ -50,6 +52,31 @@ def apply_changes(scene: SceneGraph, changes: Any) -> SceneGraph:
     try:
         # the mesh obstacles came with a problem: they stay
         return SceneGraph(scene.name, tuple(places), edges, tuple(objects), tuple(regions), scene.metadata, scene.mesh_obstacles)
+    except SceneError as e:
+        raise SceneError(f"changes: {e}") from None
+
+
+def carried_over(old: SceneGraph, new: SceneGraph) -> SceneGraph:
+    """`new` itself, or when it differs from `old` in its objects only (a snapshot in which Hydra
+    left the places alone), the same content sharing `old`'s places, what was derived of them
+    and its unchanged objects: what lets a held context carry over to a new snapshot."""
+    from sgplan.scene.diff import diff_scenes
+
+    same = (old.name, old.metadata, old.mesh_obstacles) == (new.name, new.metadata, new.mesh_obstacles)
+    if not same or old.regions != new.regions:
+        return new
+    if old.edges != new.edges or list(old.place_position) != list(new.place_position):  # the same order too
+        return new
+    if not diff_scenes(old, new, 0.0, tolerance=0.0).places.empty:
+        return new
+    before = old.object_index
+    return old.with_objects(before[o.id] if before.get(o.id) == o else o for o in new.objects)
+
+
+def _with_objects(scene: SceneGraph, objects: list[Any]) -> SceneGraph:
+    """Only objects changed: the places and all derived of them are shared (`with_objects`)."""
+    try:
+        return scene.with_objects(objects)
     except SceneError as e:
         raise SceneError(f"changes: {e}") from None
 
@@ -138,4 +165,4 @@ def _key(e: tuple[str, str]) -> tuple[str, str]:
     return (e[0], e[1]) if e[0] <= e[1] else (e[1], e[0])
 
 
-__all__ = ["apply_changes", "LayerChanges"]
+__all__ = ["apply_changes", "carried_over", "LayerChanges"]

@@ -10,7 +10,7 @@ incremental context, asks with threshold 0).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -126,6 +126,8 @@ def _added_removed(old: Sequence[Any], new: Sequence[Any]) -> tuple[tuple[str, .
 
 
 def _layer(old: Sequence[Any], new: Sequence[Any], fields: Any) -> LayerDiff:
+    if old is new:
+        return LayerDiff()
     added, removed, both = _added_removed(old, new)
     changed = tuple(Changed(b.id, what) for a, b in both if (what := fields(a, b)))
     return LayerDiff(added, removed, changed)
@@ -138,7 +140,10 @@ def _region_fields(a: Region, b: Region) -> tuple[str, ...]:
 def _place_diff(old: SceneGraph, new: SceneGraph, tolerance: float) -> LayerDiff:
     """The places' fields compared one by one, the polygons in one vectorised GEOS call (a
     loop over kitti's 70,000 places would cost a second)."""
+    if old.places is new.places:  # shared (`SceneGraph.with_objects`): nothing to compare
+        return LayerDiff()
     added, removed, both = _added_removed(old.places, new.places)
+    both = [(a, b) for a, b in both if a is not b]  # the same Place: unchanged
     if not both:
         return LayerDiff(added, removed, ())
     same = _same_polygons([a for a, _b in both], [b for _a, b in both], tolerance)
@@ -160,6 +165,7 @@ def _place_fields(a: Place, b: Place, same_polygon: bool) -> tuple[str, ...]:
 def _object_diff(old: Sequence[SceneObject], new: Sequence[SceneObject], threshold: float,
                  tolerance: float) -> tuple[LayerDiff, tuple[Moved, ...]]:
     added, removed, both = _added_removed(old, new)
+    both = [(a, b) for a, b in both if a is not b]  # the same SceneObject: unchanged
     changed = tuple(Changed(b.id, what) for a, b in both if (what := _object_fields(a, b, tolerance)))
     moved = tuple(m for a, b in both if (m := _moved(a, b, threshold)) is not None)
     return LayerDiff(added, removed, changed), moved
@@ -191,9 +197,13 @@ def _close(a: Sequence[float] | None, b: Sequence[float] | None, tol: float) -> 
     return len(a) == len(b) and all(abs(x - y) <= tol for x, y in zip(a, b))
 
 
-def _edge_changes(old: Iterable[tuple[str, str]], new: Iterable[tuple[str, str]]) -> tuple[tuple[tuple[str, str], ...], ...]:
-    """Edges (as lower-id-first pairs) only in `new`, and only in `old`, each sorted."""
-    a, b = set(map(_key, old)), set(map(_key, new))
+def _edge_changes(old: tuple[tuple[str, str], ...], new: tuple[tuple[str, str], ...]) -> tuple[tuple[tuple[str, str], ...], ...]:
+    """Edges (as lower-id-first pairs) only in `new`, and only in `old`, each sorted; the pairs
+    as written first (most are the same), then the few left over turned lower id first."""
+    if old is new:
+        return (), ()
+    a, b = set(old), set(new)
+    a, b = set(map(_key, a - b)), set(map(_key, b - a))
     return tuple(sorted(b - a)), tuple(sorted(a - b))
 
 
