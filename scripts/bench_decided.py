@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jsonl", type=Path, default=None, help="also append every line to this file")
     a = ap.parse_args(argv)
     out = a.jsonl.open("a") if a.jsonl else None
-    ok = True
+    failed: list[str] = []
     with TaskPlanner() as planner:
         for name in a.scenes.split(","):
             scene = load_any(REAL / SCENES[name])[0]
@@ -90,8 +90,18 @@ def main(argv: list[str] | None = None) -> int:
                     _emit(rows[-1], out)
             s = summary(name, rows)
             _emit(s, out)
-            ok &= s["decided_pct"] >= 97 and not (s["invalid"] or s["infeasible_unexplained"] or s["infeasible_solved_direct"])
-    return 0 if ok else 1
+            failed += [f"{name}: {why}" for why in shortfalls(s)]
+    for line in failed:  # a non-zero exit always says why, on stderr (stdout is the JSON lines)
+        print(f"bench_decided: below target: {line}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def shortfalls(s: dict) -> list[str]:  # type: ignore[type-arg]
+    """What a scene's summary misses of the targets: 97% decided, every plan valid, every
+    infeasible answer explained and not solved by the direct encoding."""
+    out = [f"{s['decided_pct']}% decided (target 97%)"] if s["decided_pct"] < 97 else []
+    out += [f"{s[k]} {k.replace('_', ' ')}" for k in ("invalid", "infeasible_unexplained", "infeasible_solved_direct") if s[k]]
+    return out
 
 
 def _emit(row: dict, out) -> None:  # type: ignore[no-untyped-def]

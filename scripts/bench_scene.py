@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import tempfile
 from pathlib import Path
 
@@ -89,6 +90,8 @@ def main() -> None:
             t.add_row(k, f"{med[k]:.2f}" if k == "file_mib" else f"{int(med[k])}", "")
         Console().print(t)
         print("within targets" if ok else "OUTSIDE TARGETS")
+    if not ok:  # with --json too: a non-zero exit says why on stderr
+        print(f"{Path(__file__).name}: outside its targets (see the table or the JSON's within_targets)", file=sys.stderr)
     raise SystemExit(0 if ok else 1)
 
 

@@ -21,7 +21,7 @@ INTERRUPTED = "interrupted by SIGINT (Ctrl-C)"
 COMMANDS = {
     "info": ("info", "Counts of a scene or problem file."),
     "convert": ("convert", "Convert any readable scene to sgplan-scene/1."),
-    "show": ("show", "Draw a scene, problem or plan as a PNG."),
+    "show": ("show", "Draw a scene, problem or plan: PNG, SVG, PDF or HTML."),
     "generate": ("generate", "Generate a map: alley, grid, office, city, kitti."),
     "goal": ("goal", "Sample a DNF goal of N clauses with K literals."),
     "compile": ("compile_cmd", "Write domain.pddl, problem.pddl and symbols.json."),

@@ -84,7 +84,8 @@ def _progress(console, total: int):  # type: ignore[no-untyped-def]
     return bar()
 
 
-@command.command("report", epilog=example("sgplan bench report --db bench.sqlite --csv trials.csv --plots figures"))
+@command.command("report", epilog=example("sgplan bench run scale --quick --db bench.sqlite",
+                                          "sgplan bench report --db bench.sqlite --csv trials.csv --plots figures"))
 @click.option("--db", default="bench.sqlite", show_default=True, type=PATH, help="Results database.")
 @click.option("--csv", "csv_path", default=None, type=PATH, help="Write one row per trial as CSV.")
 @click.option("--plots", default=None, type=PATH, help="Write the paper's figures (PNG) here.")

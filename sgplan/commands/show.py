@@ -8,9 +8,9 @@ import click
 from sgplan.commands._options import PATH, example
 
 
-@click.command(epilog=example("sgplan show problems/alley.problem.json -o alley.png\n"
-                              "    sgplan show problems/city.problem.json --focus P8301,O419 -o near.pdf\n"
-                              "    sgplan show problems/city.problem.json -o city.html"))
+@click.command(epilog=example("sgplan show problems/alley.problem.json -o alley.png",
+                              "sgplan show problems/city.problem.json --focus P8301,O419 -o near.pdf",
+                              "sgplan show problems/city.problem.json -o city.html"))
 @click.argument("file", type=PATH)
 @click.option("-o", "--output", required=True, type=PATH,
               help="Picture to write, its format by extension: .png, .svg, .pdf or .html (interactive); '-': PNG on stdout.")
