@@ -97,7 +97,7 @@ def test_solve_help_says_only_o_writes_and_solve_without_o_writes_nothing(tmp_pa
     assert "written in every case" not in text and "Without -o nothing is written" in text
     shutil.copytree(shipped / "problems", tmp_path / "problems")
     r = sgplan(tmp_path, "solve", "problems/alley.problem.json")
-    assert r.returncode == 0 and "wrote" not in r.stderr
+    assert r.returncode == 0 and "wrote" not in r.stderr and "nothing written (-o FILE saves the plan)" in " ".join(r.stderr.split())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["problems"]
 
 

@@ -190,13 +190,16 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     if isinstance(opts.objects, tuple):
         missing = [o for o in opts.objects if o not in problem.suspicious]
         if missing:
-            raise InputError(f"--objects: {missing[0]!r} is not a suspicious object of {file}")
+            from sgplan.suggest import hint
+
+            near = hint(missing[0], list(problem.suspicious), "suspicious objects") or f"; its suspicious objects: {', '.join(problem.suspicious) or 'none'}"
+            raise InputError(f"--objects: {missing[0]!r} is not a suspicious object of {file}{near}")
     console = Console(stderr=True)
     with _status(console) as progress:
         result = solve(problem, opts, progress=progress, task_planner=task_planner)
     plan = result.plan
     _write(output, png, problem, result)
-    _summary(console, plan, [p for p in (output, png) if p is not None and p != "-"])
+    _summary(console, plan, _written(output, png))
     if plan.status == "timeout":
         raise PlannerTimeout(plan.message, details=_reasons(plan))
     if plan.status == "infeasible":
@@ -259,7 +262,16 @@ def _status(console: Console) -> Iterator[Callable[[str], None]]:
         yield status.update
 
 
-def _summary(console, plan, written: list[str]) -> None:  # type: ignore[no-untyped-def]
+def _written(output: str | None, png: str | None) -> str:
+    """The summary's last words: every file written, or that nothing was (a newcomer's plan is
+    not lost without a word)."""
+    files = [p for p in (output, png) if p is not None and p != "-"]
+    if files:
+        return f"; wrote {' and '.join(files)}"
+    return "; nothing written (-o FILE saves the plan)" if output is None and png is None else ""
+
+
+def _summary(console, plan, written: str) -> None:  # type: ignore[no-untyped-def]
     from rich.markup import escape
     from rich.table import Table
 
@@ -277,7 +289,7 @@ def _summary(console, plan, written: list[str]) -> None:  # type: ignore[no-unty
         f"(task {st.get('time_task', 0):.2f} s, mid {st.get('time_mid', 0):.3f} s, low {st.get('time_low', 0):.3f} s); "
         f"{st.get('planner_calls', 0)} planner calls, {st.get('skeletons_tried', 0)} skeletons, "
         f"objects added: {', '.join(st.get('objects_added', [])) or 'none'}"
-        + (f"; wrote {escape(' and '.join(written))}" if written else "")  # a "[...]" in a name is no markup
+        + escape(written)  # a "[...]" in a file name is no markup
     )
 
 
