@@ -37,7 +37,7 @@ def one_run(scene_path: str, mesh_path: str) -> dict[str, float]:
         import trimesh  # noqa: F401
         import trimesh.exchange.ply  # noqa: F401
 
-        from sgplan.motion.freespace import _grown
+        from sgplan.space import _grown
         from sgplan.scene.load import load_scene
         from sgplan.scene.mesh import load_mesh, project, slab_triangles, tiles
 

@@ -78,7 +78,7 @@ def has_free_point(prob: Any, place: str, n: int = 25) -> bool:
     hazards can cover a small place entirely: then it cannot be visited at all)."""
     from shapely.geometry import Point
 
-    from sgplan.motion.freespace import point_free
+    from sgplan.space import point_free
 
     poly = prob.scene.place_index[place].polygon
     x0, y0, x1, y1 = poly.bounds

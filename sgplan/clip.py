@@ -1,4 +1,4 @@
-"""Segments against convex polygons in bulk, in numpy: the verifier's fast path (`sgplan/verify.py`).
+"""Segments against convex polygons in bulk, in numpy: the verifier's fast path (`sgplan/verify/`).
 
 For each (segment, polygon) pair, the parameters t in [0, 1] of the segment A + t (B - A) whose
 point lies at least `depth` inside the polygon (depth 0: in the closed polygon; depth = the

@@ -14,17 +14,17 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import gc
 import json
 import math
 import os
 import stat
 import sys
 import tempfile
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+from sgplan.collector import collector_paused, long_lived  # noqa: F401 (their earlier home)
 from sgplan.errors import InputError
 
 T = TypeVar("T")
@@ -120,42 +120,6 @@ def _risky_numbers(text: str) -> bool:
 
 def _no_constant(name: str) -> Any:
     raise ValueError(f"{name} is not a JSON number")
-
-
-@contextlib.contextmanager
-def collector_paused() -> Iterator[None]:
-    """The cyclic garbage collector off meanwhile (restored after). Parsing a scene and building
-    its model make millions of objects and no reference cycles, yet every collection that their
-    allocation set off walked all of them: 7 of the 20 s of a cold kitti 160x160 solve."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was and gc.get_freeze_count():
-            # Inside a command's `long_lived` block what was built here (a scene's context)
-            # lives as long: frozen too, or the next collections would walk it. Objects made
-            # here hold no cycles, so those freed meanwhile are still freed by reference counts.
-            gc.freeze()
-        if was:
-            gc.enable()
-
-
-@contextlib.contextmanager
-def long_lived(load: Callable[[], T]) -> Iterator[T]:
-    """What `load()` returns (a command's scene), loaded with the collector paused and then,
-    with all else that exists, frozen (`gc.freeze`) until the block ends: later full collections
-    no longer walk it (they cost a cold kitti 160x160 solve 2 to 3 s more). Frozen before the
-    collector is back, or its first collection would walk all that was loaded; unfrozen after,
-    so that what a command leaves behind (OMPL's objects above all, see `sgplan.cli.main`) is
-    still collected, also in a process that runs many commands."""
-    with collector_paused():
-        value = load()
-        gc.freeze()
-    try:
-        yield value
-    finally:
-        gc.unfreeze()
 
 
 def parse_json(text: str, name: str, error: type[InputError] = InputError) -> Any:

@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from sgplan.errors import InputError
-from sgplan.io import collector_paused, read_json
+from sgplan.collector import collector_paused
+from sgplan.io import read_json
 from sgplan.problem import Problem, is_problem_document, load_problem
 from sgplan.scene.load import load_scene
 from sgplan.scene.model import SceneGraph

@@ -16,22 +16,10 @@ from sgplan.scene.listing import id_hint
 from sgplan.scene.load import load_scene
 from sgplan.scene.native import MAX_COORD
 from sgplan.scene.model import Place, SceneGraph
+from sgplan.space import Robot, point_conflict
 
 FORMAT = "sgplan-problem/1"
 DOMAINS = ("inspection", "retrieval")
-
-
-@dataclass(frozen=True)
-class Robot:
-    start: tuple[float, float, float]
-    radius: float = 0.3
-    inspect_range: float = 3.0
-    reach: float = 1.0
-    height: float = 1.0  # m above the floor: objects entirely above it are no obstacle
-
-    @property
-    def start_xy(self) -> tuple[float, float]:
-        return (self.start[0], self.start[1])
 
 
 @dataclass(frozen=True)
@@ -108,11 +96,9 @@ def _validate(p: Problem) -> None:
 
 
 def _check_start_clear(p: Problem) -> None:
-    """The start is free by the motion level's own test (`sgplan.motion.freespace`, with its
-    planning margin): clear of every object footprint, the mesh and every hazard disk, so the
-    planner can leave it."""
-    from sgplan.motion.freespace import point_conflict
-
+    """The start is free by the motion level's own test (`sgplan.space`, with its planning
+    margin): clear of every object footprint, the mesh and every hazard disk, so the planner
+    can leave it."""
     why = point_conflict(p.scene, p.robot, p.robot.start_xy, hazards=p.suspicious)
     if why is not None:
         x, y = p.robot.start_xy

@@ -27,7 +27,7 @@ from sgplan.plan import Plan, plan_from_dict
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
 from sgplan.solve.batch import OPTION_FIELDS, PROBLEM_FIELDS, BatchDefaults, GoalLine, line_options, line_problem
-from sgplan.solve.solver import SolveOptions, solve
+from sgplan.solve import SolveOptions, solve
 from sgplan.task import TaskPlanner
 
 if TYPE_CHECKING:

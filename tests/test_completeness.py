@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion import MotionPlanner, sample_poses_in_place
-from sgplan.motion.freespace import FORBIDDEN_PAD, hazard_obstacles, scene_obstacles
+from sgplan.motion.low import LowLevel
+from sgplan.space import FORBIDDEN_PAD, hazard_obstacles, scene_obstacles
 from sgplan.problem import Problem, Robot
 from sgplan.scene.generators import generate
 from sgplan.scene.model import SceneGraph
@@ -108,7 +109,7 @@ def test_a_piece_the_low_level_cannot_cross_is_excluded_and_the_search_repeats(m
     one_row = grid_scene(3, 1, objects={"B": (15.0, 3.0, 2.5)})
     fast = MotionPlanner(one_row, robot, ompl_time=1e-9).plan(a, b)
     assert fast.ok and not fast.used_ompl and fast.places == ("P0_0", "P1_0", "P2_0")
-    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)
+    monkeypatch.setattr(LowLevel, "_fast", lambda self, q, chain: None)
     res = MotionPlanner(one_row, robot, ompl_time=1e-9).plan(a, b)
     assert not res.ok and res.reason == "low-level planner failed"  # uncertain: no claim of "blocked"
     assert res.tried == (("P0_0", "P1_0", "P2_0"),)

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
 from sgplan.motion import MotionPlanner
-from sgplan.motion.freespace import object_obstacle, point_free
+from sgplan.space import object_obstacle, point_free
 from sgplan.plan import FollowPath, Plan
 from sgplan.errors import ProblemError
 from sgplan.problem import Problem, Robot

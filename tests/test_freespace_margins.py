@@ -1,4 +1,4 @@
-"""The margin policy of `sgplan.motion.freespace` (docs/semantics.md, *Margins*), checked against
+"""The margin policy of `sgplan.space` (docs/semantics.md, *Margins*), checked against
 shapely's exact distances: the planning point test is the grown polygon, that polygon holds every
 point within clearance + CONTACT and nothing farther than its bound, and the verifier's test
 (`too_close` with -tolerance) lets a point touch the boundary."""
@@ -12,7 +12,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
-from sgplan.motion.freespace import CONTACT, Obstacle, _grown, in_hazard, too_close
+from sgplan.space import CONTACT, Obstacle, _grown, in_hazard, too_close
 
 SHAPES = st.one_of(
     st.none(),  # a disk obstacle (a hazard, an object without footprint)

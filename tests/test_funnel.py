@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon, box
 
-from sgplan.motion.freespace import disk
+from sgplan.space import disk
 from sgplan.motion.funnel import (
     Channel,
     convex,

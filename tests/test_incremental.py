@@ -16,7 +16,7 @@ from sgplan.motion.context import SceneContext
 from sgplan.problem import load_problem
 from sgplan.scene.changes import apply_changes, carried_over
 from sgplan.scene.native import scene_from_dict, scene_to_dict
-from sgplan.solve.solver import SolveOptions, solve
+from sgplan.solve import SolveOptions, solve
 from sgplan.task import TaskPlanner
 from sgplan.verify import verify_plan
 

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sgplan.errors import SceneError
-from sgplan.io import collector_paused, long_lived
+from sgplan.collector import collector_paused, long_lived
 from sgplan.scene.load import load_scene
 from sgplan.scene.model import Place, SceneGraph, _check_edges
 from sgplan.scene.native import _place, _r, _rounded, scene_from_dict

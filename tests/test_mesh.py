@@ -18,7 +18,7 @@ from shapely.geometry import LineString, Point
 
 from sgplan.errors import ProblemError
 from sgplan.motion import MotionPlanner
-from sgplan.motion.freespace import point_free
+from sgplan.space import point_free
 from sgplan.plan import FollowPath, Plan, load_plan
 from sgplan.problem import Problem, load_problem, problem_to_dict
 from sgplan.scene.generators.office import furniture

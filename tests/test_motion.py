@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
 from sgplan.motion import MotionPlanner, inspection_poses, place_path, sample_poses_in_place
+from sgplan.motion.low import LowLevel
 from sgplan.problem import Robot
 from sgplan.scene.native import scene_from_dict
 from scenes import grid_scene
@@ -97,7 +98,7 @@ def test_forbidden_corner_is_not_cut():
 def windows_only(monkeypatch):
     """The corridor windows alone (the funnel's fast path off), for what only they do: OMPL
     repairs, joins of windows, places that are not convex."""
-    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)
+    monkeypatch.setattr(LowLevel, "_fast", lambda self, q, chain: None)
 
 
 def test_the_funnel_keeps_out_of_an_object_on_the_line_of_the_border_midpoints():
@@ -322,7 +323,7 @@ def test_city_routes_are_valid():
 
 
 def test_shapely_disk_margin_is_conservative():
-    from sgplan.motion.freespace import disk
+    from sgplan.space import disk
 
     poly = disk((0.0, 0.0), 2.0)
     # Every point on the circle is inside the polygon: the polygon circumscribes the disk.

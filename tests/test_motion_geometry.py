@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import box
 
-from sgplan.motion.freespace import union_of_places
+from sgplan.space import union_of_places
 from sgplan.motion.trajectory import PlaceUnions, border_point, border_points
 
 # A row of cells of random widths (a tiling), some split in two across (their long edge then
@@ -64,7 +64,7 @@ def test_scene_obstacles_are_each_objects_obstacle_built_one_at_a_time(problem) 
     `footprint_at`, one Polygon each) and the mesh's pieces; the bulk one must equal it."""
     from pathlib import Path
 
-    from sgplan.motion.freespace import mesh_obstacles, object_obstacle, scene_obstacles
+    from sgplan.space import mesh_obstacles, object_obstacle, scene_obstacles
     from sgplan.problem import load_problem
 
     prob = load_problem(Path(__file__).resolve().parents[1] / "problems" / f"{problem}.problem.json")

@@ -32,14 +32,8 @@ from sgplan.task import (
     run_fast_downward,
 )
 from sgplan.task.fd import run_search
-from sgplan.task.sas import (
-    leave_out,
-    leave_out_argv,
-    main,
-    parse_sas,
-    parse_steps,
-    write_sas,
-)
+from sgplan.task.sas import leave_out, parse_sas, write_sas
+from sgplan.task.sascmd import leave_out_argv, main, parse_steps
 from sgplan.task.skeletons import forbid_plans
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,7 +8,8 @@ import random
 import pytest
 
 from sgplan.motion import MotionPlanner, sample_poses_in_place
-from sgplan.motion import planner as planner_module
+from sgplan.motion import low as low_module
+from sgplan.motion.low import LowLevel
 from sgplan.problem import Robot
 from sgplan.scene.generators import generate
 from test_motion import assert_valid
@@ -35,16 +36,16 @@ def test_routes_longer_than_a_window_are_valid_and_cross_the_same_places(kitti, 
     """The low level builds a long route's trajectory over corridors of a few pieces each; the
     result must satisfy the execution semantics (an independent check with exact disks) and
     follow the same place sequence as one corridor over the whole route."""
-    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)  # the windows alone
+    monkeypatch.setattr(LowLevel, "_fast", lambda self, q, chain: None)  # the windows alone
     barrels = {o.id: 1.0 for o in kitti.objects[:8]}
     long_routes = 0
     for a, b in _far_pairs(kitti, 6, seed=3):
-        monkeypatch.setattr(planner_module, "WINDOW", window)
+        monkeypatch.setattr(low_module, "WINDOW", window)
         res = MotionPlanner(kitti, ROBOT).plan(a, b, hazards=barrels)
         if not res.ok:
             continue
         assert_valid(kitti, ROBOT, res, a, b, hazards=barrels)
-        monkeypatch.setattr(planner_module, "WINDOW", 10**9)
+        monkeypatch.setattr(low_module, "WINDOW", 10**9)
         whole = MotionPlanner(kitti, ROBOT).plan(a, b, hazards=barrels)
         assert whole.ok and whole.places == res.places
         long_routes += len(res.places) > window
@@ -61,8 +62,8 @@ def test_the_funnel_path_is_valid_and_no_longer_than_the_windows_one(kitti, monk
     the fast path, and is never longer than the corridor windows' path."""
     barrels = {o.id: 1.0 for o in kitti.objects[:8]}
     fast_calls = []
-    real = MotionPlanner._fast
-    monkeypatch.setattr(MotionPlanner, "_fast", lambda self, q, chain: fast_calls.append(real(self, q, chain)) or fast_calls[-1])
+    real = LowLevel._fast
+    monkeypatch.setattr(LowLevel, "_fast", lambda self, q, chain: fast_calls.append(real(self, q, chain)) or fast_calls[-1])
     for a, b in _far_pairs(kitti, 6, seed=3):
         res = MotionPlanner(kitti, ROBOT).plan(a, b, hazards=barrels)
         if not res.ok:
@@ -70,7 +71,7 @@ def test_the_funnel_path_is_valid_and_no_longer_than_the_windows_one(kitti, monk
         assert_valid(kitti, ROBOT, res, a, b, hazards=barrels)
         assert fast_calls[-1] is not None and not res.used_ompl
         with monkeypatch.context() as m:
-            m.setattr(MotionPlanner, "_fast", lambda self, q, chain: None)
+            m.setattr(LowLevel, "_fast", lambda self, q, chain: None)
             old = MotionPlanner(kitti, ROBOT).plan(a, b, hazards=barrels)
         assert old.ok and old.places == res.places
         assert _length(res.path) <= _length(old.path) + 1e-9

@@ -228,7 +228,7 @@ def test_prefetched_links_are_the_ones_computed_one_by_one(kind, size) -> None: 
     cut_places = [i for i in range(len(scene.places)) if fresh._has_objects[i]]
     rng = random.Random(0)
     pairs = sorted({(min(i, j), max(i, j)) for i in rng.sample(cut_places, min(300, len(cut_places))) for j, _w in fresh.neighbours(i)})
-    from sgplan.motion.freespace import hazard_obstacles
+    from sgplan.space import hazard_obstacles
 
     for hazards in ({}, {o.id: 2.0 for o in rng.sample(list(scene.objects), 5)}):
         cuts = fresh.cuts(tuple(hazard_obstacles(scene, hazards)), frozenset(), frozenset())

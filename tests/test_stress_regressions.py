@@ -12,7 +12,7 @@ import pytest
 import shapely
 from shapely.geometry import Point
 
-from sgplan.motion.freespace import point_free
+from sgplan.space import point_free
 from sgplan.motion.pieces import MIN_LENGTH, _crossable
 from sgplan.motion.places import PlaceIndex
 from sgplan.motion.streams import sample_poses_in_place

@@ -28,6 +28,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
 import sgplan.verify as new
+import sgplan.verify.geometry as bulk_geometry
 from sgplan.errors import SgplanError
 from sgplan.plan import MAX_TOLERANCE, FollowPath, Plan
 from sgplan.problem import Problem, Robot
@@ -83,13 +84,13 @@ def _first_outside(scene, path) -> int | None:
 @contextlib.contextmanager
 def _clipping_everywhere() -> Iterator[None]:
     """Small motion steps go to GEOS directly; these tests want the clipping on them too."""
-    with mock.patch.object(new, "FEW_PAIRS", 0):
+    with mock.patch.object(bulk_geometry, "FEW_PAIRS", 0):
         yield
 
 
 def _geos_verdict(plan: Plan, prob: Problem, tol: float) -> dict:
     """The oracle: every motion step decided by GEOS alone, no pair clipped."""
-    with mock.patch.object(new, "FEW_PAIRS", math.inf):
+    with mock.patch.object(bulk_geometry, "FEW_PAIRS", math.inf):
         return new.verify_plan(plan, prob, tolerance=tol).to_dict()
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from sgplan.errors import GoalError
 from sgplan.goals import And, Formula, format_goal, object_at, visited
 from sgplan.bench.sampler import sample_goal
-from sgplan.motion.freespace import point_free
+from sgplan.space import point_free
 from sgplan.problem import Problem, Robot
 from sgplan.scene.model import SceneGraph
 

@@ -231,7 +231,7 @@ def _problem(base: Problem, scene: SceneGraph, start: XY, goal: str, retrieval: 
 
 
 def _start_point(scene: SceneGraph, base: Problem, rng: np.random.Generator, pose: XY | None) -> XY | None:
-    from sgplan.motion.freespace import point_free
+    from sgplan.space import point_free
 
     import networkx as nx
 

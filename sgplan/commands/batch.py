@@ -15,12 +15,13 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from sgplan.collector import long_lived
+from sgplan.commands.inputs import SceneInputs, hazards, movable_fields, override, start_xyz
 from sgplan.errors import BatchUnsolved, InputError
-from sgplan.io import STDIO, check_input_file, check_outputs, long_lived, output_target
+from sgplan.io import STDIO, check_input_file, check_outputs, output_target
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -31,18 +32,6 @@ if TYPE_CHECKING:
 
 #: Signals held back while a line is written (their handlers end sgplan), so no line is cut.
 _HELD = {signal.SIGTERM, signal.SIGHUP, signal.SIGINT}
-
-
-@dataclass(frozen=True)
-class SceneInputs:
-    """The command line's robot and objects, the defaults of every line on a bare scene."""
-
-    start: str | None
-    suspicious: str | None
-    hazard_radius: float
-    radius: float
-    inspect_range: float
-    movable: str | None = None
 
 
 class FdLines:
@@ -118,20 +107,15 @@ def scene_defaults(file: str, scene_inputs: SceneInputs, options: SolveOptions) 
 
     scene, problem = load_any(file)
     if problem is not None:
-        from sgplan.commands.solve import override
-
         problem = override(problem, file, scene_inputs.start, None, scene_inputs.suspicious, scene_inputs.hazard_radius,
                            scene_inputs.movable)
         return BatchDefaults.of_problem(problem, options)
-    from sgplan.commands.solve import hazards, movable_fields
-
     suspicious = hazards(scene_inputs.suspicious, scene_inputs.hazard_radius)
     robot: dict[str, Any] = {"radius": scene_inputs.radius, "inspect_range": scene_inputs.inspect_range}
     if scene_inputs.start is not None:
-        from sgplan.commands.solve import _start
         from sgplan.problem import Robot
 
-        robot["start"] = _start(scene_inputs.start.strip(), scene, Robot(start=(0.0, 0.0, 0.0), **robot), suspicious)
+        robot["start"] = start_xyz(scene_inputs.start.strip(), scene, Robot(start=(0.0, 0.0, 0.0), **robot), suspicious)
     fields = {"scene": scene, "suspicious": suspicious, "scene_path": Path(file).resolve(), "name": Path(file).stem,
               **movable_fields(scene_inputs.movable)}
     return BatchDefaults(fields, robot, options, hazard_radius=scene_inputs.hazard_radius)

@@ -7,7 +7,6 @@ fast."""
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,103 +15,17 @@ import click
 
 from sgplan.commands import batch
 from sgplan.commands._options import PATH, SEED, FiniteFloat, example
-from sgplan.errors import InputError, Infeasible, PlannerTimeout, ProblemError
+from sgplan.commands.inputs import SceneInputs, build_problem
+from sgplan.errors import InputError, Infeasible, PlannerTimeout
 from sgplan.goals import VISITED_PLACE
 
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from sgplan.problem import Problem, Robot
-    from sgplan.scene.model import SceneGraph
+    from sgplan.problem import Problem
     from sgplan.solve import SolveOptions, SolveResult
 
 MAX_TIME = 86_400.0  # seconds: one day
-
-
-def _parse_xy(text: str) -> tuple[float, float, float]:
-    from sgplan.scene.native import MAX_COORD
-
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise InputError(f"--start: expected X,Y or a place or object id, got {text!r}") from None
-    if not all(abs(v) <= MAX_COORD for v in vals):  # NaN fails this too
-        raise InputError(f"--start: coordinates must be finite, |value| <= {MAX_COORD:g}, got {text!r}")
-    if len(vals) not in (2, 3):
-        raise InputError(f"--start: expected X,Y, got {text!r}")
-    return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
-
-
-def _start(text: str, scene: SceneGraph, robot: Robot, hazards: dict[str, float]) -> tuple[float, float, float]:
-    """--start X,Y, or a place or object id: a clear point in the place, or beside the object."""
-    if text in scene.place_index or text in scene.object_index:
-        from sgplan.motion.starts import clear_start
-
-        return (*clear_start(scene, robot, text, hazards), 0.0)
-    try:
-        return _parse_xy(text)
-    except InputError as e:
-        from sgplan.suggest import hint
-
-        ids = [*scene.place_index, *scene.object_index]
-        raise InputError(f"{e}{hint(text, ids, 'place and object ids')}") from None
-
-
-def id_list(text: str | None) -> tuple[str, ...]:
-    """A comma-separated option's ids, blanks dropped, each once, in order."""
-    return tuple(dict.fromkeys(s.strip() for s in (text or "").split(",") if s.strip()))
-
-
-def hazards(suspicious: str | None, hazard_radius: float) -> dict[str, float]:
-    """`--suspicious O1,O2` with `--hazard-radius`."""
-    return dict.fromkeys(id_list(suspicious), hazard_radius)
-
-
-def movable_fields(movable: str | None) -> dict[str, object]:
-    """`--movable O1,O2`: those objects, and the retrieval domain that moves them (a problem
-    without movable objects keeps its own domain)."""
-    ids = id_list(movable)
-    return {"movable": ids, "domain": "retrieval"} if ids else {} if movable is None else {"movable": ()}
-
-
-def override(problem: Problem, file: str, start: str | None, goal: str | None, suspicious: str | None,
-             hazard_radius: float, movable: str | None = None) -> Problem:
-    """A problem file with what the command line gives in place of its start, goal, suspicious
-    or movable objects (checked against its scene as the file's own fields are)."""
-    changes: dict[str, object] = movable_fields(movable)
-    if goal is not None:
-        changes["goal"] = goal
-    if suspicious is not None:
-        changes["suspicious"] = hazards(suspicious, hazard_radius)
-    disks = changes.get("suspicious", problem.suspicious)
-    if start is not None:
-        changes["robot"] = dataclasses.replace(problem.robot, start=_start(start.strip(), problem.scene, problem.robot, disks))  # type: ignore[arg-type]
-    if not changes:
-        return problem
-    try:
-        return dataclasses.replace(problem, **changes)  # type: ignore[arg-type]
-    except ProblemError as e:
-        raise ProblemError(f"{file}: {e}") from None
-
-
-def _build_problem(file: str, start: str | None, goal: str | None, suspicious: str | None, hazard_radius: float,
-                   radius: float, inspect_range: float, movable: str | None) -> Problem:
-    from sgplan.load import load_any
-    from sgplan.problem import Problem, Robot
-
-    scene, problem = load_any(file)
-    if problem is not None:
-        return override(problem, file, start, goal, suspicious, hazard_radius, movable)
-    if start is None or goal is None:
-        raise InputError(f"{file}: a scene file needs --start X,Y and --goal '(...)'")
-    susp = hazards(suspicious, hazard_radius)
-    robot = Robot(start=(0.0, 0.0, 0.0), radius=radius, inspect_range=inspect_range)
-    robot = dataclasses.replace(robot, start=_start(start.strip(), scene, robot, susp))
-    try:
-        return Problem(scene=scene, robot=robot, goal=goal, suspicious=susp, scene_path=Path(file).resolve(), name=Path(file).stem,
-                       **movable_fields(movable))  # type: ignore[arg-type]
-    except ProblemError as e:
-        raise ProblemError(f"{file}: {e}") from None
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json --png plan.png",
@@ -163,9 +76,9 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
     from sgplan.task.searchcheck import check_search
 
     check_search(search, Path(driver) if driver is not None else None)  # before any planning, batch or not
+    scene_inputs = SceneInputs(start, suspicious, hazard_radius, radius, inspect_range, movable)
     if goals is not None or workers != 1:
-        _batch(file, goals, output, png, goal, workers, options,
-               batch.SceneInputs(start, suspicious, hazard_radius, radius, inspect_range, movable))
+        _batch(file, goals, output, png, goal, workers, options, scene_inputs)
         return
     from sgplan.task.runner import TaskPlanner
 
@@ -176,7 +89,8 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
 
     from rich.console import Console
 
-    from sgplan.io import check_outputs, long_lived
+    from sgplan.collector import long_lived
+    from sgplan.io import check_outputs
     from sgplan.solve import solve
 
     if png:
@@ -184,8 +98,7 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
 
         picture_format(png, "--png")  # .png, .svg, .pdf or .html, known before the work
     check_outputs((output, png), inputs=(file,))  # a bad name is reported before the work, not after
-    problem = click.get_current_context().with_resource(
-        long_lived(lambda: _build_problem(file, start, goal, suspicious, hazard_radius, radius, inspect_range, movable)))
+    problem = click.get_current_context().with_resource(long_lived(lambda: build_problem(file, goal, scene_inputs)))
     opts = options()
     if isinstance(opts.objects, tuple):
         missing = [o for o in opts.objects if o not in problem.suspicious]
@@ -241,7 +154,7 @@ def _solve_options(encoding: str, objects: str, time_limit: float, seed: int, se
 
 
 def _batch(file: str, goals: str | None, output: str | None, png: str | None, goal: str | None, workers: int,
-           options: Callable[[], SolveOptions], scene_inputs: batch.SceneInputs) -> None:
+           options: Callable[[], SolveOptions], scene_inputs: SceneInputs) -> None:
     """`--goals`: the options that make no sense there are bad input, the rest are the lines' defaults."""
     if goals is None:
         raise InputError("--workers applies to a batch: give --goals FILE")

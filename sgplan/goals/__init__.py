@@ -1,4 +1,4 @@
-"""Goal formulas: syntax (AST, parser, printer, queries), logic (normal forms, substitution,
+"""Goal formulas: syntax (AST, printer, queries), the parser, logic (normal forms, substitution,
 entailed literals) and scene (quantifiers over labels, id checks, region expansion). The names below are the package's
 public vocabulary; import them from here."""
 
@@ -22,6 +22,7 @@ from sgplan.goals.scene import (
     ground_goal,
     read_goal,
 )
+from sgplan.goals.parse import parse_goal
 from sgplan.goals.syntax import (
     KINDS,
     MAX_DEPTH,
@@ -48,7 +49,6 @@ from sgplan.goals.syntax import (
     format_goal,
     object_at,
     objects_of,
-    parse_goal,
     places_of,
     reported,
     safe,

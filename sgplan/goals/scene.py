@@ -15,9 +15,10 @@ from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING
 
 from sgplan.errors import GoalError
+from sgplan.goals.parse import parse_goal
 from sgplan.goals.syntax import (
     KINDS, PREDICATES, REGION_ATOMS, SAFE, And, Atom, Exists, Forall, Formula, Imply, Not, Or, Param,
-    Quantifier, Var, atoms_of, children, format_goal, format_params, parse_goal, var_kinds,
+    Quantifier, Var, atoms_of, children, format_goal, format_params, var_kinds,
 )
 from sgplan.scene.listing import id_hint, label_hint, label_ids, layer_labels
 

@@ -2,7 +2,7 @@
 repair (low level), blocking feedback for the incremental solver, and pose streams.
 
 The names below are imported from their modules on first use, so that importing one module of
-the package (the problem's start check needs only `sgplan.motion.freespace`) loads no planner."""
+the package (`sgplan.motion.starts` for `--start ID`, the context for a bench trial) loads no planner."""
 
 from __future__ import annotations
 

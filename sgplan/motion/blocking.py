@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import Obstacle
+from sgplan.space import Obstacle
 
 XY = tuple[float, float]
 

@@ -13,10 +13,10 @@ from collections.abc import Callable
 from typing import TypeVar
 
 from sgplan.errors import InputError
-from sgplan.io import collector_paused
+from sgplan.collector import collector_paused
 from sgplan.motion.pieces import FreePieces
 from sgplan.motion.places import PlaceIndex
-from sgplan.problem import Robot
+from sgplan.space import Robot
 from sgplan.scene.model import SceneGraph
 
 T = TypeVar("T")

@@ -25,7 +25,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import Obstacle
+from sgplan.space import Obstacle
 
 XY = tuple[float, float]
 

@@ -15,10 +15,10 @@ from collections import defaultdict
 
 import numpy as np
 
-from sgplan.motion.freespace import Obstacle, grow_all, object_obstacles
 from sgplan.motion.pieces import FreePieces
 from sgplan.motion.places import PlaceIndex
 from sgplan.scene.model import SceneGraph
+from sgplan.space import Obstacle, grow_all, object_obstacles
 
 
 def same_layout(old: SceneGraph, new: SceneGraph) -> bool:

@@ -27,9 +27,8 @@ import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import FORBIDDEN_PAD, Obstacle, grow_all, scene_obstacles
+from sgplan.space import FORBIDDEN_PAD, Obstacle, Robot, grow_all, scene_obstacles
 from sgplan.motion.places import LowerBounds, PlaceIndex, edge_key, exact_bounds, lower_bounds, neighbour_lists, search
-from sgplan.problem import Robot
 from sgplan.scene import searches
 from sgplan.scene.searches import Rows
 

@@ -20,7 +20,8 @@ from shapely.geometry.base import BaseGeometry
 
 from sgplan.errors import SceneError
 from sgplan.scene import searches
-from sgplan.scene.model import SceneGraph, lists_by
+from sgplan.scene.graph import lists_by
+from sgplan.scene.model import SceneGraph
 from sgplan.scene.searches import Rows
 
 XY = tuple[float, float]

@@ -24,9 +24,8 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import polylabel
 
-from sgplan.motion.freespace import FORBIDDEN_PAD, hazard_obstacles, obstacles_near, union_of
-from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
+from sgplan.space import FORBIDDEN_PAD, Robot, hazard_obstacles, obstacles_near, union_of
 
 XY = tuple[float, float]
 GAP = 1e-3  # m kept between objects and inside reach: the streams' exact tests use the same hair

@@ -17,9 +17,8 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
 from sgplan.errors import InputError
-from sgplan.motion.freespace import point_free
+from sgplan.space import Robot, point_free
 from sgplan.motion.streams import free_part
-from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
 
 XY = tuple[float, float]

@@ -17,9 +17,8 @@ from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion import regions
-from sgplan.motion.freespace import Obstacle, hazard_obstacles, mesh_obstacles, object_obstacle, obstacles_near, point_free, union_of
-from sgplan.problem import Robot
 from sgplan.scene.model import SceneGraph
+from sgplan.space import Obstacle, Robot, hazard_obstacles, mesh_obstacles, minus, object_obstacle, obstacles_near, point_free
 
 XY = tuple[float, float]
 Placed = Mapping[str, XY]  # objects moved so far -> where they stand now (held ones are absent)
@@ -78,7 +77,7 @@ def free_part(scene: SceneGraph, robot: Robot, poly: Polygon, *, hazards: Mappin
     the mesh, the hazard disks): where the robot's centre may be (up to the obstacles' polygons,
     which contain their true regions)."""
     obs = [*obstacles_near(scene, robot, poly, carried), *hazard_obstacles(scene, hazards)]
-    return poly.difference(union_of(obs)) if obs else poly
+    return minus(poly, obs)
 
 
 def inspection_poses(
@@ -215,7 +214,7 @@ def _grasp_free(scene: SceneGraph, robot: Robot, object_id: str, r_in: float, r_
     ring = _on_ground(scene, centre.buffer(r_out).difference(centre.buffer(r_in)))
     placed = state.placed_at
     obs = [*obstacles_near(scene, robot, ring, state.removed, placed), *hazard_obstacles(scene, dict(state.hazards))]
-    free = ring.difference(union_of(obs)) if obs else ring
+    free = minus(ring, obs)
     shapely.prepare(free)
     return free
 

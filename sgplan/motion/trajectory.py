@@ -15,7 +15,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion.freespace import FORBIDDEN_PAD, coverage_union, union_of_places
+from sgplan.space import FORBIDDEN_PAD, coverage_union, union_of_places
 from sgplan.scene.model import SceneGraph
 
 XY = tuple[float, float]

@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from sgplan.errors import SceneError
-from sgplan.io import check_input_file, collector_paused, is_stdio, read_json
+from sgplan.collector import collector_paused
+from sgplan.io import check_input_file, is_stdio, read_json
 from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import FORMAT, scene_from_dict
 

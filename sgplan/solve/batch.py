@@ -22,7 +22,8 @@ from sgplan.io import parse_json
 from sgplan.motion import SceneContext
 from sgplan.plan import Plan
 from sgplan.problem import Problem, Robot, read_goal, read_ids, read_start, read_suspicious
-from sgplan.solve.solver import OBJECT_MODES, SolveOptions, SolveResult, solve
+from sgplan.solve.options import OBJECT_MODES, SolveOptions
+from sgplan.solve.solver import SolveResult, solve
 from sgplan.task import TaskPlanner
 
 #: The problem fields a line may give.

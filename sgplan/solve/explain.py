@@ -29,7 +29,7 @@ from sgplan.goals import (
     to_dnf,
     visited,
 )
-from sgplan.motion.freespace import obstacles_near
+from sgplan.space import obstacles_near
 from sgplan.motion.streams import free_part
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph

@@ -27,7 +27,7 @@ from shapely.geometry.base import BaseGeometry
 
 from sgplan.compile import CompiledTask, Feedback, PoseSymbol
 from sgplan.motion.blocking import FreeComponents, separated
-from sgplan.motion.freespace import hazard_obstacles, object_obstacle, scene_obstacles
+from sgplan.space import hazard_obstacles, object_obstacle, scene_obstacles
 from sgplan.motion.streams import PoseCover, pose_region
 from sgplan.problem import Problem
 from sgplan.solve.explain import Blocked, NoPose

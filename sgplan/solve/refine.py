@@ -27,7 +27,7 @@ from sgplan.motion import (
     MotionPlanner, MotionResult, clear_of_placed, grasp_poses, inspection_poses, placed_obstacles,
     placements, sample_poses_in_place,
 )
-from sgplan.motion.freespace import Obstacle, hazard_obstacles, object_obstacle
+from sgplan.space import Obstacle, hazard_obstacles, object_obstacle
 from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, put_region_of, spot_region
 from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem

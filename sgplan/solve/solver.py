@@ -10,7 +10,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 from sgplan.compile import CompiledTask, Feedback, compile_problem
@@ -27,6 +26,7 @@ from sgplan.problem import Problem
 from sgplan.solve.consistency import forbidden_places
 from sgplan.solve.explain import Reason, Timeout, clause_of, dnf, learnt_facts
 from sgplan.solve.narrow import Narrowed, narrow
+from sgplan.solve.options import OBJECT_MODES, SolveOptions
 from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, no_pose_reasons
 from sgplan.solve.reachability import check_goal
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
@@ -35,27 +35,7 @@ from sgplan.task.search import search_plan
 from sgplan.verify import verify_plan
 
 XY = tuple[float, float]
-OBJECT_MODES = ("incremental", "all", "goal")
 Progress = Callable[[str], None]
-
-
-@dataclass(frozen=True)
-class SolveOptions:
-    encoding: str = "relaxed"  # relaxed | direct | auto (sgplan.solve.auto chooses before planning)
-    objects: str | tuple[str, ...] = "incremental"  # a mode or an explicit id list
-    time_limit: float = 60.0
-    seed: int = 0
-    search: str = "cost"  # cost | fast | a Fast Downward alias or --search string (sgplan.task.search)
-    planner_time_limit: float = 30.0  # per Fast Downward call, capped by what is left of time_limit
-    max_skeletons: int = 5  # per compiled task, before giving up on it
-    width: int = 32  # alternatives of the goal's `or`s (in all) the first task plans with, the nearest (sgplan.solve.narrow)
-    distinct: str = "actions"  # how skeletons of one task differ (sgplan.task.DISTINCT)
-    samples: int = 3  # per optimistic pose, first try
-    max_samples: int = 12  # adaptive: doubled up to this before a skeleton's motions are given up
-    motion_budget: int = 60
-    ompl_time: float = 1.0
-    state_space: str = "rv2"
-    driver: Path | None = None  # Fast Downward driver; None: the one from up-fast-downward
 
 
 @dataclass(frozen=True)

@@ -266,7 +266,7 @@ def run_fast_downward(
 def run_search(sas: str, leave_out: list[str], config: PlannerConfig, planner: TaskPlanner | None = None) -> PlannerResult:
     """Search a SAS task (an earlier translation, edited) with Fast Downward's ``downward`` binary,
     under ``config``'s limits, as a worker call; ``leave_out``: the options of ``python -m
-    sgplan.task.sas`` that made it from the translation, for the logged command line."""
+    sgplan.task.sascmd`` that made it from the translation, for the logged command line."""
     if config.driver is not None:
         return PlannerResult(PlannerStatus.ERROR, None, None, 0.0, (), None, "a SAS task needs the worker's search, not a driver")
     return _run({**_request(config), "sas": sas, "leave_out": leave_out}, config, planner)

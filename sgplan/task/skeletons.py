@@ -26,7 +26,8 @@ from sgplan.task.fd import (
 from sgplan.task.forbid import DISTINCT, forbid, forbid_plans
 from sgplan.task.model import PddlTask, objects_only, parse_task, plan_violation
 from sgplan.task.runner import TaskPlanner
-from sgplan.task.sas import SasTask, leave_out, leave_out_argv, parse_sas, write_sas
+from sgplan.task.sas import SasTask, leave_out, parse_sas, write_sas
+from sgplan.task.sascmd import leave_out_argv
 
 Budget = Callable[[], float]  # seconds left of the caller's overall limit
 

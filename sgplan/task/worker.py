@@ -196,7 +196,7 @@ class Worker:
             if "sas" not in req:
                 return True, [translate, [str(binary), *search_args, "--internal-plan-file", "plan", "<", "output.sas"]]
             # What the client did to the translated task, as a step a user can re-run.
-            forbid = [sys.executable, "-m", "sgplan.task.sas", "output.sas", *req["leave_out"], "--sas-file", SAS_FILE]
+            forbid = [sys.executable, "-m", "sgplan.task.sascmd", "output.sas", *req["leave_out"], "--sas-file", SAS_FILE]
             return True, [translate, forbid, [str(binary), *search_args, "--internal-plan-file", "plan", "<", SAS_FILE]]
         limit, mem = float(req["time_limit"]), int(req["memory_limit_mb"])
         argv = [sys.executable, str(driver), "--overall-time-limit", f"{max(1, math.ceil(limit))}s",
