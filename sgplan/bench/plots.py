@@ -10,34 +10,18 @@
 
 from __future__ import annotations
 
-import io
 import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from sgplan.bench.canvas import figure, plain_log_ticks, png
 from sgplan.bench.report import SYMBOL_BIN, crossover, obstruction_table, paired_times, solve_time, symbol_curves
 
 Row = Mapping[str, Any]
 
 
-def _figure(size: tuple[float, float]):  # type: ignore[no-untyped-def]
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=size)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _png(fig: Any) -> bytes:
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    return buf.getvalue()
-
-
 def panel_a(rows: Sequence[Row]) -> bytes:
-    fig = _figure((5.5, 5))
+    fig = figure((5.5, 5))
     ax = fig.add_subplot()
     pairs = paired_times(rows)
     maps = sorted({a["map"] for a, _ in pairs})
@@ -55,21 +39,13 @@ def panel_a(rows: Sequence[Row]) -> bytes:
     ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="y = x")
     ax.set(xscale="log", yscale="log", xlim=(lo, hi), ylim=(lo, hi), xlabel="relaxed: solve time [s]",
            ylabel="direct: solve time [s]", title="A: direct vs relaxed, per trial")
-    _plain_log_ticks(ax.xaxis, ax.yaxis)
+    plain_log_ticks(ax.xaxis, ax.yaxis)
     ax.legend(fontsize=7, loc="upper left")
-    return _png(fig)
-
-
-def _plain_log_ticks(*axes: Any) -> None:
-    from matplotlib.ticker import LogFormatter, NullFormatter
-
-    for a in axes:
-        a.set_major_formatter(LogFormatter(labelOnlyBase=False))
-        a.set_minor_formatter(NullFormatter())
+    return png(fig)
 
 
 def panel_b(rows: Sequence[Row]) -> bytes:
-    fig = _figure((5.5, 4))
+    fig = figure((5.5, 4))
     ax = fig.add_subplot()
     for i, (enc, curve) in enumerate(sorted(symbol_curves(rows).items())):
         xs = sorted(curve)
@@ -85,12 +61,12 @@ def panel_b(rows: Sequence[Row]) -> bytes:
     for fmt in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
         fmt(FuncFormatter(lambda v, _pos: f"{v:g}"))  # the range is within a decade or two
     ax.legend(fontsize=8)
-    return _png(fig)
+    return png(fig)
 
 
 def obstruction_figure(rows: Sequence[Row]) -> bytes:
     data = obstruction_table(rows)
-    fig = _figure((6.5, 1.2 + 0.35 * len(data)))
+    fig = figure((6.5, 1.2 + 0.35 * len(data)))
     ax = fig.add_subplot()
     ax.axis("off")
     cells = [[d["setting"], f"{d['solved']}/{d['trials']}", str(d["with_inspection"]),
@@ -99,7 +75,7 @@ def obstruction_figure(rows: Sequence[Row]) -> bytes:
     table = ax.table(cellText=cells, colLabels=["setting", "solved", "with inspection", "objects added", "median s"], loc="center")
     table.scale(1, 1.4)
     ax.set_title("Obstruction: 13 suspicious barrels, each closing a road")
-    return _png(fig)
+    return png(fig)
 
 
 def _xl_points(rows: Sequence[Row], setting: str, kitti: bool) -> list[tuple[int, float, str]]:
@@ -118,7 +94,7 @@ def _xl_points(rows: Sequence[Row], setting: str, kitti: bool) -> list[tuple[int
 
 def scale_xl_figure(rows: Sequence[Row]) -> bytes:
     """Median solve time against places, log-log: kitti maps as lines, real graphs as markers."""
-    fig = _figure((6.5, 4.8))
+    fig = figure((6.5, 4.8))
     ax = fig.add_subplot()
     for setting, colour in (("cold", "C0"), ("warm", "C1")):
         line = _xl_points(rows, setting, kitti=True)
@@ -130,9 +106,9 @@ def scale_xl_figure(rows: Sequence[Row]) -> bytes:
             ax.annotate(m, (n, t), fontsize=7, xytext=(3, 3), textcoords="offset points")
     ax.set(xscale="log", yscale="log", xlabel="places", ylabel="median time per goal [s]",
            title="scale-xl: (2,2) visit/avoid goals, cold process vs warm solve")
-    _plain_log_ticks(ax.xaxis, ax.yaxis)
+    plain_log_ticks(ax.xaxis, ax.yaxis)
     ax.legend(fontsize=7, loc="lower right")
-    return _png(fig)
+    return png(fig)
 
 
 def _replan_figure(rows: Sequence[Row]) -> bytes:

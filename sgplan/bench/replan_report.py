@@ -116,10 +116,10 @@ def _fmt_ms(v: float | None) -> str:
 
 def replan_figure(rows: Sequence[Row]) -> bytes:
     """Repair against fresh-solve time per event, log-log, one colour per event kind, y = x."""
-    from sgplan.bench.plots import _figure, _plain_log_ticks, _png
+    from sgplan.bench.canvas import figure, plain_log_ticks, png
 
     events, _ = split(rows)
-    fig = _figure((6.0, 5.2))
+    fig = figure((6.0, 5.2))
     ax = fig.add_subplot()
     for i, kind in enumerate(KINDS):
         es = [e for e in events if e["setting"] == kind]
@@ -132,6 +132,6 @@ def replan_figure(rows: Sequence[Row]) -> bytes:
     ax.plot([lo, hi], [0.25 * lo, 0.25 * hi], "k:", lw=1, label="repair = fresh / 4")
     ax.set(xscale="log", yscale="log", xlim=(lo, hi), ylim=(lo, hi), xlabel="fresh solve [s]", ylabel="repair [s]",
            title="replan: repair vs fresh solve of the same problem, per event")
-    _plain_log_ticks(ax.xaxis, ax.yaxis)
+    plain_log_ticks(ax.xaxis, ax.yaxis)
     ax.legend(fontsize=7, loc="upper left")
-    return _png(fig)
+    return png(fig)
