@@ -43,7 +43,8 @@ def held(planner):
 
 @st.composite
 def object_changes(draw, prob, plan):
-    """1-5 objects moved (some onto the plan's path), added or removed."""
+    """1-5 objects moved (some onto the plan's path), added or removed, and up to 3 places'
+    traversable flags flipped (doors closed or opened)."""
     objs = [o for o in scene_to_dict(prob.scene)["objects"] if o["id"] not in prob.suspicious and o["id"] not in prob.movable]
     path = [xy for step in plan.motion if hasattr(step, "path") for xy in step.path]
     picked = draw(st.lists(st.sampled_from(range(len(objs))), min_size=1, max_size=5, unique=True))
@@ -60,7 +61,10 @@ def object_changes(draw, prob, plan):
         if kind == "grow":
             moved = dict(o, radius=o["radius"] + 0.3)
         (add if kind == "add" else change).append(dict(moved, id=f"NEW{n}") if kind == "add" else moved)
-    return {"objects": {"change": change, "add": add, "remove": remove}}
+    places = scene_to_dict(prob.scene)["places"]
+    flips = draw(st.lists(st.sampled_from(range(len(places))), max_size=3, unique=True))
+    flipped = [dict(places[k], traversable=not places[k]["traversable"]) for k in flips]
+    return {"objects": {"change": change, "add": add, "remove": remove}, "places": {"change": flipped}}
 
 
 def plans_equal(a, b) -> bool:
@@ -82,7 +86,10 @@ def test_plans_and_verdicts_on_an_updated_context_equal_those_on_a_fresh_one(hel
         return
     up, fresh = ctx.updated(new), SceneContext(new, prob.robot)
     assert up.index.scene is new and up.pieces.scene is new
-    assert [up.pieces.obstacles_at(i) for i in range(len(new.places))] == [fresh.pieces.obstacles_at(i) for i in range(len(new.places))]
+    n = range(len(new.places))
+    assert [up.pieces.obstacles_at(i) for i in n] == [fresh.pieces.obstacles_at(i) for i in n]
+    assert up.index.adj == fresh.index.adj and (up.index.edges == fresh.index.edges).all()
+    assert [list(up.pieces.neighbours(i)) for i in n] == [list(fresh.pieces.neighbours(i)) for i in n]
     assert verify_plan(plan, new_prob, context=up).to_dict() == verify_plan(plan, new_prob, context=fresh).to_dict()
     options = SolveOptions(time_limit=60)
     a = solve(new_prob, options, task_planner=planner, context=up).plan
@@ -95,7 +102,7 @@ def test_plans_and_verdicts_on_an_updated_context_equal_those_on_a_fresh_one(hel
         SceneContext(again, prob.robot).pieces.obstacles_at(i) for i in range(len(again.places))]
 
 
-def test_an_update_of_objects_shares_the_place_structures(held):
+def test_an_update_of_objects_or_flags_shares_the_place_structures(held):
     prob, ctx, _plan = held["office"]
     o = prob.scene.objects[3]
     new = apply_changes(prob.scene, {"objects": {"remove": [o.id]}})
@@ -103,11 +110,16 @@ def test_an_update_of_objects_shares_the_place_structures(held):
     up = ctx.updated(new)
     assert up.index.adj is ctx.index.adj and up.pieces.neighbours(0) is ctx.pieces.neighbours(0)
     assert o.id not in up.pieces.obstacle_ids and o.id in ctx.pieces.obstacle_ids  # the held one is unchanged
-    placed = apply_changes(prob.scene, {"places": {"change": [scene_to_dict(prob.scene)["places"][0]]}})
-    assert placed.places is not prob.scene.places and ctx.updated(placed)._index is None  # places changed: built afresh
+    first = scene_to_dict(prob.scene)["places"][0]
+    door = apply_changes(prob.scene, {"places": {"change": [dict(first, traversable=not first["traversable"])]}})
+    assert door.places[0].polygon is prob.scene.places[0].polygon and door.place_tree is prob.scene.place_tree
+    assert ctx.updated(door).index.adj is not ctx.index.adj  # a door: the index patched, not built afresh
+    ring = first["polygon"]
+    moved = apply_changes(prob.scene, {"places": {"change": [dict(first, polygon=[[x + 0.1, y] for x, y in ring])]}})
+    assert moved.places is not prob.scene.places and ctx.updated(moved)._index is None  # a shape changed: built afresh
 
 
-def test_a_snapshot_with_only_objects_changed_is_carried_over(held):
+def test_a_snapshot_with_only_objects_and_flags_changed_is_carried_over(held):
     prob, _ctx, _plan = held["office"]
     data = scene_to_dict(prob.scene)
     data["objects"][0]["position"][0] += 1.0
@@ -116,5 +128,8 @@ def test_a_snapshot_with_only_objects_changed_is_carried_over(held):
     assert shared.places is prob.scene.places
     assert shared.objects[0] == snap.objects[0] and shared.objects[1] is prob.scene.objects[1]
     data["places"][0]["traversable"] = not data["places"][0]["traversable"]
+    door = carried_over(prob.scene, scene_from_dict(data))  # a flag: the shapes still shared
+    assert door.places[0].polygon is prob.scene.places[0].polygon and door.places[0].traversable is not prob.scene.places[0].traversable
+    data["places"][0]["polygon"][0][0] += 0.01
     other = scene_from_dict(data)
     assert carried_over(prob.scene, other) is other

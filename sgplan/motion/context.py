@@ -63,19 +63,22 @@ class SceneContext:
         return self._kept[key]  # type: ignore[return-value]
 
     def updated(self, scene: SceneGraph) -> SceneContext:
-        """A context for `scene`, a later version of this one's. When only objects changed (the
-        places are shared: `SceneGraph.with_objects`, which `apply_changes` uses), the place
-        index, the piece graph of every place no changed object meets and the places-only kept
-        entries carry over (sgplan.motion.incremental); otherwise it is built afresh on first use."""
-        from sgplan.motion.incremental import changed_objects, same_layout, updated_pieces
+        """A context for `scene`, a later version of this one's. When only objects and places'
+        flags changed (the shapes are shared: `SceneGraph.with_objects` and `with_place_flags`,
+        which `apply_changes` uses), the place index, the piece graph of every place no change
+        touches and the places-only kept entries carry over (sgplan.motion.incremental);
+        otherwise it is built afresh on first use."""
+        from sgplan.motion.incremental import changed_objects, flipped_places, same_shapes, updated_pieces
 
         new = SceneContext(scene, self.robot)
-        if not same_layout(self.scene, scene) or self._index is None:
+        if self._index is None or not same_shapes(self.scene, scene):
             return new
-        new._index = self._index.rebased(scene)
-        if self._pieces is not None:
-            with collector_paused():
-                new._pieces = updated_pieces(self._pieces, new._index, changed_objects(self.scene, scene))
+        with collector_paused():  # lists over every place, no cycles among them
+            flipped = flipped_places(self.scene, scene)
+            new._index = self._index.with_traversable(scene, flipped)
+            if self._pieces is not None:
+                pieces = self._pieces.with_traversable(new._index, flipped)
+                new._pieces = updated_pieces(pieces, new._index, changed_objects(self.scene, scene))
         new._kept = {k: self._kept[k] for k in self._places_only}
         new._places_only = set(self._places_only)
         return new

@@ -1,10 +1,11 @@
 """A held scene context carried to a later version of its scene, computing again only what the
 change touches.
 
-When only objects changed, the new scene shares the old one's places, edges and everything
-derived of them (`SceneGraph.with_objects`): the place index is the same but for its scene, and
-the piece graph keeps its crossable neighbours and the pieces and links of every place no changed
-object meets. The obstacles of the changed objects are made again, and the places their old or
+When only objects and places' flags changed, the new scene shares the old one's polygons, edges
+and what was derived of them (`SceneGraph.with_objects`, `with_place_flags`). A place whose
+traversable flag flipped (a door closed) gets its adjacency and crossable neighbours made again,
+and so do the places next to it (`PlaceIndex.with_traversable`, `FreePieces.with_traversable`);
+the piece graph keeps the pieces and links of every place no changed object meets. The obstacles of the changed objects are made again, and the places their old or
 new grown polygons meet get their obstacle lists again (in the order a fresh build gives, so a
 plan on the updated context is the plan on a fresh one) and lose what was cached of them.
 """
@@ -17,14 +18,30 @@ import numpy as np
 
 from sgplan.motion.pieces import FreePieces
 from sgplan.motion.places import PlaceIndex
-from sgplan.scene.model import SceneGraph
+from sgplan.scene.model import SceneGraph, replaced
 from sgplan.space import Obstacle, grow_all, object_obstacles
 
 
-def same_layout(old: SceneGraph, new: SceneGraph) -> bool:
-    """Whether `new` shares `old`'s places, edges, regions and mesh (only objects differ)."""
-    return (new.places is old.places and new.edges is old.edges and new.regions is old.regions
-            and new.mesh_obstacles is old.mesh_obstacles)
+def same_shapes(old: SceneGraph, new: SceneGraph) -> bool:
+    """Whether `new` shares `old`'s edges, regions, mesh and place polygons (in the same order):
+    only objects and places' flags may differ (`SceneGraph.with_objects`, `with_place_flags`)."""
+    if not (new.edges is old.edges and new.regions is old.regions and new.mesh_obstacles is old.mesh_obstacles):
+        return False
+    return len(new.places) == len(old.places) and all(
+        old.places[k].polygon is new.places[k].polygon and old.places[k].id == new.places[k].id for k in _replaced(old, new))
+
+
+def flipped_places(old: SceneGraph, new: SceneGraph) -> list[int]:
+    """Positions of the places whose traversable flag differs (the scenes share their places' shapes)."""
+    return [k for k in _replaced(old, new) if old.places[k].traversable != new.places[k].traversable]
+
+
+def _replaced(old: SceneGraph, new: SceneGraph) -> list[int]:
+    """Positions of the places `new` holds in place of `old`'s (both of one length)."""
+    if new.places is old.places:
+        return []
+    known = new.replaced_places(old)
+    return replaced(old.places, new.places) if known is None else known
 
 
 def changed_objects(old: SceneGraph, new: SceneGraph) -> frozenset[str]:
@@ -36,6 +53,8 @@ def changed_objects(old: SceneGraph, new: SceneGraph) -> frozenset[str]:
 
 def updated_pieces(pieces: FreePieces, index: PlaceIndex, changed: frozenset[str]) -> FreePieces:
     """`pieces` for `index`'s scene, in which the objects `changed` were added, removed or changed."""
+    if not changed:
+        return pieces
     scene = index.scene
     fresh = object_obstacles([o for o in scene.objects if o.id in changed], pieces.robot)
     gone = [ob for oid in changed if (ob := pieces.obstacle(oid)) is not None]
@@ -57,9 +76,8 @@ def _obstacles(pieces: FreePieces, scene: SceneGraph, fresh: dict[str, Obstacle]
         ob = fresh.get(o.id) if o.id in changed else pieces.obstacle(o.id)
         if ob is not None:
             out[o.id] = ob
-    old_objects = pieces.scene.object_index
     for oid in pieces.obstacle_ids:
-        if oid not in old_objects:  # a mesh obstacle: the mesh is the same
+        if oid not in changed and oid not in scene.object_index:  # a mesh obstacle: the mesh is the same
             out[oid] = pieces.obstacle(oid)  # type: ignore[assignment]
     return out
 
@@ -72,4 +90,4 @@ def _meeting(scene: SceneGraph, polygons: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(k.tolist(), i.tolist()))
 
 
-__all__ = ["same_layout", "changed_objects", "updated_pieces"]
+__all__ = ["same_shapes", "flipped_places", "changed_objects", "updated_pieces"]

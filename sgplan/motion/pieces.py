@@ -27,8 +27,9 @@ import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
+from sgplan.motion.places import (LowerBounds, PlaceIndex, edge_key, exact_bounds, lower_bounds, neighbour_lists, scene_neighbours,
+                                  search)
 from sgplan.space import FORBIDDEN_PAD, Obstacle, Robot, grow_all, scene_obstacles
-from sgplan.motion.places import LowerBounds, PlaceIndex, edge_key, exact_bounds, lower_bounds, neighbour_lists, search
 from sgplan.scene import searches
 from sgplan.scene.searches import Rows
 
@@ -129,6 +130,24 @@ class FreePieces:
         new._cut_geoms = {k: v for k, v in self._cut_geoms.items() if k[0] not in per_place}
         new._links = {k: v for k, v in self._links.items() if k[0][0] not in per_place and k[1][0] not in per_place}
         new._overlapping, new._pads = dict(self._overlapping), dict(self._pads)
+        return new
+
+    def with_traversable(self, index: PlaceIndex, flipped: Sequence[int]) -> FreePieces:
+        """A copy for `index` (`PlaceIndex.with_traversable`): the crossable neighbours of the
+        places `flipped`, of their scene neighbours and of the places their boxes meet made
+        again (`_crossable`'s lists of those places alone); the pieces and links stay (they do
+        not depend on the flags)."""
+        new = copy.copy(self)
+        new.index, new.scene = index, index.scene
+        new.__dict__.pop("_rows", None)
+        if not flipped:
+            return new
+        tree = self.scene.place_tree
+        touched = {int(j) for j in tree.query(self.scene.polygons[list(flipped)])[1]}
+        touched |= {j for nbrs in scene_neighbours(self.scene, list(flipped)).values() for j in nbrs} | set(flipped)
+        new._nbrs = list(self._nbrs)
+        for i, row in _crossable_of(index, self.scene.polygons, tree, sorted(touched)).items():
+            new._nbrs[i] = row
         return new
 
     def obstacle(self, oid: str) -> Obstacle | None:
@@ -486,6 +505,33 @@ def _crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | Non
     ok = _meeting(polys, a, b)
     more = neighbour_lists(a[ok].tolist(), b[ok].tolist(), index.xy)  # after the scene edges'
     return [e + m if m else e for e, m in zip(index.adj, more)]
+
+
+def _crossable_of(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree, qs: list[int]) -> dict[int, list[tuple[int, float]]]:
+    """`_crossable`'s lists of the places `qs` alone, in its order: a place's scene edges, then
+    the places below it it meets (ascending), then those above it in the tree's order (which
+    is the order the whole query gives each place's hits)."""
+    k, other = tree.query(polys[qs])
+    q = np.asarray(qs, dtype=np.int64)[k]
+    lo, hi = np.minimum(q, other), np.maximum(q, other)
+    trav = np.asarray(index.traversable, dtype=bool)
+    bl, bh = shapely.bounds(polys[lo]), shapely.bounds(polys[hi])
+    extent = np.minimum(bl[:, 2:], bh[:, 2:]) - np.maximum(bl[:, :2], bh[:, :2])
+    pick = (lo < hi) & trav[lo] & trav[hi] & (extent.max(axis=1) > MIN_LENGTH)
+    near = scene_neighbours(index.scene, qs)  # a pick of two traversable places along an edge is an index edge
+    pick &= ~np.array([o in near[i] for i, o in zip(q.tolist(), other.tolist())], dtype=bool)
+    q, other, lo, hi = q[pick], other[pick], lo[pick], hi[pick]
+    used = np.array(sorted(set(lo.tolist()) | set(hi.tolist())), dtype=np.int64)  # np.union1d would import numpy.ma
+    ok = _meeting(polys[used], np.searchsorted(used, lo), np.searchsorted(used, hi)) if len(used) else np.zeros(0, dtype=bool)
+    xy = index.xy
+    out: dict[int, list[tuple[int, float]]] = {}
+    for i in qs:
+        mine = ok & (q == i)
+        below = sorted(other[mine & (other < i)].tolist())
+        above = other[mine & (other > i)].tolist()
+        more = [(j, math.dist(xy[min(i, j)], xy[max(i, j)])) for j in below + above]
+        out[i] = index.adj[i] + more if more else index.adj[i]
+    return out
 
 
 def _meeting(polys: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

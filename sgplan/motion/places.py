@@ -64,12 +64,24 @@ class PlaceIndex:
                                                                   list(self.pos.values()))  # the scene's ints
         self._borders: dict[Edge, BaseGeometry] = {}
 
-    def rebased(self, scene: SceneGraph) -> PlaceIndex:
-        """This index for `scene`, which shares this one's places and edges (`SceneGraph.with_objects`)."""
-        if scene.places is not self.scene.places or scene.edges is not self.scene.edges:
-            raise SceneError("a place index is rebased only onto a scene with the same places and edges")
-        new = copy.copy(self)  # the borders cache is shared: it is the places' own
+    def with_traversable(self, scene: SceneGraph, flipped: Sequence[int]) -> PlaceIndex:
+        """This index for `scene`, whose places are this one's but for the traversable flag of
+        the places `flipped` (`SceneGraph.with_place_flags`): the traversable edges and the
+        adjacency lists of those places and their neighbours made again, in a fresh build's order."""
+        new = copy.copy(self)
         new.scene = scene
+        if not flipped:
+            return new
+        new.traversable = [p.traversable for p in scene.places]
+        trav = np.asarray(new.traversable, dtype=bool)
+        ends = scene.edge_ends
+        new.edges = np.sort(ends[trav[ends].all(axis=1)], axis=1)
+        new.adj = list(self.adj)
+        near = scene_neighbours(scene, list(flipped))
+        near = scene_neighbours(scene, sorted({k for f in flipped for k in (f, *near[f])}))
+        xy = self.xy
+        for i, nbrs in near.items():
+            new.adj[i] = [(j, math.dist(xy[min(i, j)], xy[max(i, j)])) for j in nbrs if trav[j]] if trav[i] else []
         return new
 
     def index(self, place_id: str) -> int:
@@ -125,6 +137,20 @@ class PlaceIndex:
 
         src = {s: c for s, c in sources.items() if s not in banned and trav[s]}
         return search(src, targets, lambda u: math.hypot(xy[u][0] - gx, xy[u][1] - gy), expand)
+
+
+def scene_neighbours(scene: SceneGraph, places: list[int]) -> dict[int, list[int]]:
+    """Each place's neighbours along the scene's edges, in edge order (`SceneGraph.adjacency`'s
+    order, without building it for all 70,000 places), by position."""
+    ends = scene.edge_ends
+    rows = np.flatnonzero(np.isin(ends, places, kind="table").any(axis=1)) if places else np.zeros(0, dtype=np.int64)
+    out: dict[int, list[int]] = {p: [] for p in places}
+    for a, b in ends[rows].tolist():
+        if a in out:
+            out[a].append(b)
+        if b in out:
+            out[b].append(a)
+    return out
 
 
 N = TypeVar("N", bound=Hashable)

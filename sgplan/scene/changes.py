@@ -11,10 +11,13 @@ adding one it has, a malformed record, an edge to a missing place.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, TypeVar
 
+import shapely
+
 from sgplan.errors import InputError, SceneError
+from sgplan.io import collector_paused
 from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import read_object, read_place, read_region
 
@@ -37,14 +40,22 @@ class LayerChanges:
 
 def apply_changes(scene: SceneGraph, changes: Any) -> SceneGraph:
     """`scene` with `changes` applied (see the module's docstring); `scene` itself is unchanged."""
+    with collector_paused():  # lists over every place: no cycles, and the collector would walk the scene
+        return _applied(scene, changes)
+
+
+def _applied(scene: SceneGraph, changes: Any) -> SceneGraph:
     if not isinstance(changes, dict):
         raise InputError("changes: expected an object with places, objects, regions or edges")
     unknown = sorted(set(changes) - {*LAYERS, "edges"})
     if unknown:
         raise InputError(f"changes: unknown key {unknown[0]!r} (expected places, objects, regions, edges)")
     layers = {name: _read_layer(name, changes.get(name)) for name in LAYERS}
-    if layers["places"] == layers["regions"] == LayerChanges() and not changes.get("edges"):
-        return _with_objects(scene, _apply(scene.objects, layers["objects"], "object"))
+    if layers["regions"] == LayerChanges() and not changes.get("edges"):
+        flags = _flag_changes(scene, layers["places"])
+        if flags is not None:  # places and edges as they are, but for places' flags: shared
+            revised = _shared(lambda: scene.with_place_flags(flags)) if flags else scene
+            return _shared(lambda: revised.with_objects(_apply(scene.objects, layers["objects"], "object")))
     places = _apply(scene.places, layers["places"], "place")
     edges = _edges(scene, {p.id for p in places}, changes.get("edges"))
     objects = _apply(scene.objects, layers["objects"], "object")
@@ -57,9 +68,10 @@ def apply_changes(scene: SceneGraph, changes: Any) -> SceneGraph:
 
 
 def carried_over(old: SceneGraph, new: SceneGraph) -> SceneGraph:
-    """`new` itself, or when it differs from `old` in its objects only (a snapshot in which Hydra
-    left the places alone), the same content sharing `old`'s places, what was derived of them
-    and its unchanged objects: what lets a held context carry over to a new snapshot."""
+    """`new` itself, or when it differs from `old` in its objects and places' flags only (a
+    snapshot in which Hydra left the places' shapes alone), the same content sharing `old`'s
+    polygons, edges, what was derived of them and its unchanged nodes: what lets a held
+    context carry over to a new snapshot."""
     from sgplan.scene.diff import diff_scenes
 
     same = (old.name, old.metadata, old.mesh_obstacles) == (new.name, new.metadata, new.mesh_obstacles)
@@ -67,16 +79,36 @@ def carried_over(old: SceneGraph, new: SceneGraph) -> SceneGraph:
         return new
     if old.edges != new.edges or list(old.place_position) != list(new.place_position):  # the same order too
         return new
-    if not diff_scenes(old, new, 0.0, tolerance=0.0).places.empty:
+    places = diff_scenes(old, new, 0.0, tolerance=0.0).places
+    if places.added or places.removed or any("polygon" in c.what for c in places.changed):
         return new
+    pos = old.place_position
+    flags = {pos[c.id]: replace(new.place_index[c.id], polygon=old.places[pos[c.id]].polygon) for c in places.changed}
+    layout = old.with_place_flags(flags) if flags else old
     before = old.object_index
-    return old.with_objects(before[o.id] if before.get(o.id) == o else o for o in new.objects)
+    return layout.with_objects(before[o.id] if before.get(o.id) == o else o for o in new.objects)
 
 
-def _with_objects(scene: SceneGraph, objects: list[Any]) -> SceneGraph:
-    """Only objects changed: the places and all derived of them are shared (`with_objects`)."""
+def _flag_changes(scene: SceneGraph, ch: LayerChanges) -> dict[int, Any] | None:
+    """The places `ch` puts in place, by position, when it only changes places' flags
+    (traversable, terrain, region: the same polygon, each keeping its polygon object), else None."""
+    if ch.add or ch.remove:
+        return None
+    _check_known(scene.place_position, [r.id for r in ch.change], "place", "change")
+    out: dict[int, Any] = {}
+    for r in ch.change:
+        k = scene.place_position[r.id]
+        old = scene.places[k]
+        if not (isinstance(r.polygon, type(old.polygon)) and shapely.equals_exact(r.polygon, old.polygon, tolerance=0.0)):
+            return None
+        out[k] = replace(r, polygon=old.polygon)
+    return out
+
+
+def _shared(build: Callable[[], SceneGraph]) -> SceneGraph:
+    """A scene sharing another's structures (`with_objects`, `with_place_flags`), its errors prefixed."""
     try:
-        return scene.with_objects(objects)
+        return build()
     except SceneError as e:
         raise SceneError(f"changes: {e}") from None
 

@@ -18,7 +18,8 @@ import numpy as np
 import shapely
 
 from sgplan.errors import InputError
-from sgplan.scene.model import Place, Region, SceneGraph, SceneObject
+from sgplan.io import collector_paused
+from sgplan.scene.model import Place, Region, SceneGraph, SceneObject, replaced
 
 FORMAT = "sgplan-diff/1"
 DEFAULT_MOVE_THRESHOLD = 0.5  # metres
@@ -110,6 +111,11 @@ def diff_scenes(old: SceneGraph, new: SceneGraph, move_threshold: float = DEFAUL
     within `tolerance` (vertices, radii, heights) is the same."""
     if isinstance(move_threshold, bool) or not (isinstance(move_threshold, (int, float)) and 0 <= move_threshold < math.inf):
         raise InputError(f"move threshold must be a finite number >= 0, got {move_threshold!r}")
+    with collector_paused():  # lists over every place: no cycles, and the collector would walk the scenes
+        return _diff(old, new, float(move_threshold), tolerance)
+
+
+def _diff(old: SceneGraph, new: SceneGraph, move_threshold: float, tolerance: float) -> SceneDiff:
     added, removed = _edge_changes(old.edges, new.edges)
     objects, moved = _object_diff(old.objects, new.objects, float(move_threshold), tolerance)
     return SceneDiff(places=_place_diff(old, new, tolerance), edges_added=added, edges_removed=removed, objects=objects,
@@ -142,8 +148,14 @@ def _place_diff(old: SceneGraph, new: SceneGraph, tolerance: float) -> LayerDiff
     loop over kitti's 70,000 places would cost a second)."""
     if old.places is new.places:  # shared (`SceneGraph.with_objects`): nothing to compare
         return LayerDiff()
-    added, removed, both = _added_removed(old.places, new.places)
-    both = [(a, b) for a, b in both if a is not b]  # the same Place: unchanged
+    moved = new.replaced_places(old)  # known when `new` was made from `old` (`SceneGraph.with_place_flags`)
+    if moved is None and len(old.places) == len(new.places):
+        moved = replaced(old.places, new.places)
+    if moved is not None and all(old.places[k].id == new.places[k].id for k in moved):  # the same ids in the same order
+        added, removed, both = (), (), [(old.places[k], new.places[k]) for k in moved]
+    else:
+        added, removed, both = _added_removed(old.places, new.places)
+        both = [(a, b) for a, b in both if a is not b]  # the same Place: unchanged
     if not both:
         return LayerDiff(added, removed, ())
     same = _same_polygons([a for a, _b in both], [b for _a, b in both], tolerance)

@@ -7,7 +7,9 @@ first use and cached, so loading stays cheap and nothing runs at import time.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+import operator
+import weakref
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from itertools import chain, repeat
@@ -114,7 +116,7 @@ class SceneGraph(PlaceGraphViews):
     mesh_obstacles: tuple[Polygon, ...] = ()
 
     def __post_init__(self) -> None:
-        _validate(self, self.__dict__.pop("_base", None))  # `_base`: set by `with_objects`
+        _validate(self, *self.__dict__.pop("_base", (None, None)))  # `_base`: set by `_revised`
 
     def with_objects(self, objects: Iterable[SceneObject]) -> SceneGraph:
         """This scene with other objects. Its places, edges and regions are shared with what was
@@ -122,10 +124,35 @@ class SceneGraph(PlaceGraphViews):
         already are checked: an update of a few objects on kitti's 70,000 places without the
         0.6 s of checking and indexing them again. The caches go into the new instance before
         its construction runs the checks, which then read them."""
+        since = self.__dict__.get("_since", (weakref.ref(self), ()))  # the places are this scene's
+        return self._revised(self.places, tuple(objects), _LAYOUT_CACHES, since)
+
+    def with_place_flags(self, changed: Mapping[int, Place]) -> SceneGraph:
+        """This scene with the places at positions `changed` replaced by ones whose
+        `traversable`, `terrain` or `region` differ (a door closed), with the same ids and the
+        same polygon objects: the polygons' array and tree and the edges' rows are shared, and
+        only the changed places are checked."""
+        old = self.places
+        if any(not 0 <= k < len(old) or p.id != old[k].id or p.polygon is not old[k].polygon for k, p in changed.items()):
+            raise SceneError("with_place_flags keeps every place's id, order and polygon")
+        places = list(old)
+        for k, p in changed.items():
+            places[k] = p
+        return self._revised(tuple(places), self.objects, _LAYOUT_CACHES - _FLAG_CACHES, (weakref.ref(self), tuple(sorted(changed))))
+
+    def replaced_places(self, since: SceneGraph) -> list[int] | None:
+        """The positions of the places this scene holds in place of `since`'s, when it was made
+        from `since` by `with_objects` / `with_place_flags` (None: not known; compare them)."""
+        got = self.__dict__.get("_since")
+        return list(got[1]) if got is not None and got[0]() is since else None
+
+    def _revised(self, places: tuple[Place, ...], objects: tuple[SceneObject, ...], shared: frozenset[str],
+                 since: tuple[weakref.ref[SceneGraph], tuple[int, ...]]) -> SceneGraph:
         new = object.__new__(SceneGraph)
-        new.__dict__.update({k: v for k, v in self.__dict__.items() if k in _LAYOUT_CACHES})
-        new.__dict__["_base"] = self
-        SceneGraph.__init__(new, self.name, self.places, self.edges, tuple(objects), self.regions, self.metadata, self.mesh_obstacles)
+        new.__dict__.update({k: v for k, v in self.__dict__.items() if k in shared})
+        new.__dict__["_base"] = (self, since[1] if since[0]() is self else ())
+        new.__dict__["_since"] = since
+        SceneGraph.__init__(new, self.name, places, self.edges, objects, self.regions, self.metadata, self.mesh_obstacles)
         return new
 
     # --- lookups -------------------------------------------------------------------------
@@ -262,6 +289,13 @@ class SceneGraph(PlaceGraphViews):
         return replace(self, mesh_obstacles=tuple(polygons))
 
 
+def replaced(old: Sequence[object], new: Sequence[object]) -> list[int]:
+    """The positions where two sequences of the same length hold different objects (identity,
+    compared in C: 70,000 places in a millisecond)."""
+    same = np.fromiter(map(operator.is_, old, new), dtype=bool, count=len(old))
+    return np.flatnonzero(~same).tolist()
+
+
 
 def _outer_radius(radius: float) -> float:
     return radius / math.cos(math.pi / (4 * OUTLINE_QUAD_SEGS)) + 1e-9  # the polygon circumscribes the disk
@@ -294,11 +328,14 @@ def _duplicates(ids: Iterable[str]) -> list[str]:
 _LAYOUT_CACHES = frozenset({"place_index", "place_position", "edge_ends", "polygons", "region_index", "adjacency", "_walkable",
                             "traversable_mask", "_walk_rows", "place_tree", "bounds", "traversable_union", "graph", "mesh_tree",
                             "mesh_obstacle_count"})
+# What depends on the places' traversable flags (`with_place_flags` builds them again).
+_FLAG_CACHES = frozenset({"place_index", "traversable_mask", "_walkable", "_walk_rows", "traversable_union", "graph"})
 
 
-def _validate(scene: SceneGraph, base: SceneGraph | None = None) -> None:
-    """The scene model's checks; with `base` (whose places, edges and regions `scene` shares),
-    only those of the objects `base` does not hold."""
+def _validate(scene: SceneGraph, base: SceneGraph | None = None, changed: Sequence[int] | None = None) -> None:
+    """The scene model's checks; with `base` (whose edges, regions and place polygons `scene`
+    shares), only those of the places at positions `changed` and of the objects `base` does
+    not hold."""
     place_ids = scene.place_position
     others = [o.id for o in scene.objects] + [r.id for r in scene.regions]
     if len(place_ids) < len(scene.places) or len(set(others)) < len(others) or not place_ids.keys().isdisjoint(others):
@@ -306,6 +343,10 @@ def _validate(scene: SceneGraph, base: SceneGraph | None = None) -> None:
     if base is None:
         _validate_places(scene, {r.id for r in scene.regions})
         _validate_edges(scene)
+    elif changed:
+        regions = {r.id for r in scene.regions}
+        for k in changed:
+            _check_place(scene.places[k], regions)
     checked = set() if base is None else set(map(id, base.objects))  # base is alive: its objects' ids are theirs
     for o in scene.objects:
         if id(o) not in checked:
