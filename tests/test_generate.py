@@ -101,6 +101,18 @@ def test_cli_writes_identical_bytes_for_the_same_seed(tmp_path: Path) -> None:
     assert load_scene(tmp_path / "a.json").counts()["places"] == len(generate("office", 11).places)
 
 
+def test_an_office_with_no_room_for_its_objects_is_a_scene_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The generator's failure is reported as the lattice generators' are: a SceneError, exit 2
+    with one line, and no file."""
+    from sgplan.scene.generators import office
+
+    monkeypatch.setattr(office, "N_OBJECTS", 10_000)  # more than the rooms hold
+    r = CliRunner().invoke(cli, ["generate", "office", "-o", str(tmp_path / "o.json")])
+    assert r.exit_code == 2, r.output
+    assert r.output.strip().splitlines() == ["sgplan: error: office generator could not place its objects"]
+    assert not (tmp_path / "o.json").exists()
+
+
 def test_city_is_deterministic_and_matches_the_shipped_scene(city: SceneGraph) -> None:
     data = _bytes(city)
     assert data == _bytes(generate("city", seed=0))

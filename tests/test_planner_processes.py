@@ -313,8 +313,11 @@ def test_a_crashing_planner_is_exit_3_with_one_line(tmp_path):
         (b"(moverelaxed q0 q-p36)\n", "arguments"),
         (b"(moverelaxed q0 p-p36 p-p36)\n", "cannot be"),
         (b"(teleport q0)\n", "no action schema"),
+        (b"(moverelaxed q0 q-p36 p-p36)\n; cost = 1e999999 (general cost)\n", "cost"),
+        (b"(moverelaxed q0 q-p36 p-p36)\n; cost = 1.2.3 (general cost)\n", "cost"),
     ],
-    ids=["unknown-pose", "no-args", "undecodable", "missing-arg", "wrong-type", "unknown-action"],
+    ids=["unknown-pose", "no-args", "undecodable", "missing-arg", "wrong-type", "unknown-action", "infinite-cost",
+         "unreadable-cost"],
 )
 def test_malformed_planner_output_is_exit_3_with_one_line(tmp_path, plan, why):
     r = _solve_with(_driver(tmp_path, f"open(plan_file, 'wb').write({plan!r})\n"))

@@ -202,42 +202,36 @@ def keep_out(ch: Channel, k: int, dirs: Sequence[XY], starts: Sequence[float]) -
 
 def funnel(ch: Channel) -> tuple[list[XY], list[int]]:
     """The shortest path from the start through every portal in order to the goal, and for each
-    vertex the portal it lies on. Each step narrows the funnel (apex, left, right) to the next
-    portal; when one side would cross the other, that side's end becomes a vertex (the apex) and
-    the scan resumes after the portal it came from. (The cross products are written out: this
-    loop runs once per portal, 25,000 times on a long kitti route.)"""
-    left, right = ch.left, ch.right
-    n = len(left)
-    (ax, ay) = apex = lft = rgt = left[0]
-    ai = li = ri = 0
+    vertex the portal it lies on. Each step narrows the funnel (apex and its two sides) to the
+    next portal, the right side then the left, one code for both (`sign` turns the left's
+    cross products into the right's); when one side would cross the other, the other side's end
+    becomes a vertex (the apex) and the scan resumes after the portal it came from. (The cross
+    products are written out: this loop runs twice per portal, 25,000 times on a long kitti
+    route.)"""
+    sides = ((ch.right, 0, 1, 1.0), (ch.left, 1, 0, -1.0))
+    n = len(ch.left)
+    (ax, ay) = apex = ch.left[0]
+    ends, at_end = [apex, apex], [0, 0]  # the funnel's right and left ends, and their portals
     pts, at = [apex], [0]
     i = 1
     while i < n:
-        (rx, ry), (lx, ly) = r, l = right[i], left[i]
-        # cross(apex, rgt, r) >= 0: r does not widen the funnel on the right
-        if (rgt[0] - ax) * (ry - ay) - (rgt[1] - ay) * (rx - ax) >= 0:
-            if apex == rgt or (lft[0] - ax) * (ry - ay) - (lft[1] - ay) * (rx - ax) < 0:
-                rgt, ri = r, i
-            else:  # the right side crosses the left: the left end is a corner of the path
-                apex = rgt = lft
-                (ax, ay), ai, ri = apex, li, li
-                pts.append(apex)
-                at.append(ai)
-                i = ai + 1
-                continue
-        if (lft[0] - ax) * (ly - ay) - (lft[1] - ay) * (lx - ax) <= 0:
-            if apex == lft or (rgt[0] - ax) * (ly - ay) - (rgt[1] - ay) * (lx - ax) > 0:
-                lft, li = l, i
-            else:
-                apex = lft = rgt
-                (ax, ay), ai, li = apex, ri, ri
-                pts.append(apex)
-                at.append(ai)
-                i = ai + 1
-                continue
+        for side, s, o, sign in sides:
+            (px, py) = p = side[i]
+            near = ends[s]
+            if sign * ((near[0] - ax) * (py - ay) - (near[1] - ay) * (px - ax)) >= 0:  # p does not widen this side
+                far = ends[o]
+                if apex == near or sign * ((far[0] - ax) * (py - ay) - (far[1] - ay) * (px - ax)) < 0:
+                    ends[s], at_end[s] = p, i
+                else:  # this side crosses the other: the other's end is a corner of the path
+                    apex = ends[s] = ends[o]
+                    (ax, ay), at_end[s] = apex, at_end[o]
+                    pts.append(apex)
+                    at.append(at_end[o])
+                    i = at_end[o]
+                    break
         i += 1
     if at[-1] != n - 1:
-        pts.append(left[-1])
+        pts.append(ch.left[-1])
         at.append(n - 1)
     return pts, at
 

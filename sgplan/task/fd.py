@@ -13,6 +13,7 @@ from __future__ import annotations
 import ast
 import importlib.util
 import logging
+import math
 import re
 import shlex
 import signal
@@ -144,7 +145,7 @@ def parse_plan(text: str) -> tuple[tuple[GroundAction, ...], float | None]:
         if line.startswith(";"):
             m = re.match(r";\s*cost\s*=\s*([0-9.eE+-]+)", line)
             if m:
-                cost = float(m.group(1))
+                cost = _cost(m.group(1), raw)
             continue
         if not (line.startswith("(") and line.endswith(")")):
             raise PlannerError(f"unreadable plan line from Fast Downward: {raw!r}")
@@ -153,6 +154,17 @@ def parse_plan(text: str) -> tuple[tuple[GroundAction, ...], float | None]:
             raise PlannerError(f"empty action in Fast Downward plan: {raw!r}")
         steps.append(GroundAction(words[0].lower(), tuple(w.lower() for w in words[1:])))
     return tuple(steps), cost
+
+
+def _cost(text: str, raw: str) -> float:
+    """A plan's cost: a finite number, or the planner's output is unreadable."""
+    try:
+        cost = float(text)
+    except ValueError:
+        cost = math.nan
+    if not math.isfinite(cost):
+        raise PlannerError(f"unreadable plan cost from Fast Downward: {raw.strip()!r}")
+    return cost
 
 
 # Driver lines that say nothing about why FD failed.

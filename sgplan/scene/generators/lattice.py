@@ -122,7 +122,3 @@ def build_scene(
             raise SceneError(f"generator {name!r}: object {o.label} at ({o.x:g}, {o.y:g}) is outside every traversable place")
         objs.append(SceneObject(id=f"O{k}", label=o.label, position=(o.x, o.y, o.z), radius=o.radius, place=f"P{owner}"))
     return SceneGraph.assemble(name, places, edges, objs, regions, metadata or {})
-
-
-def place_of_cell(tiling: Tiling, cx: int, cy: int) -> str:
-    return f"P{int(tiling.owner[cy, cx])}"

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from sgplan.errors import SceneError
 from sgplan.scene.generators.lattice import Label, ObjectSpec, build_scene, tile
 from sgplan.scene.model import Region, SceneGraph
 
@@ -87,7 +88,7 @@ def _furniture(rng, rooms: list[Room]) -> list[ObjectSpec]:  # type: ignore[no-u
     while len(objects) < N_OBJECTS:
         tries += 1
         if tries > 100_000:  # cannot happen with these dimensions; fail loudly rather than loop
-            raise RuntimeError("office generator could not place its objects")
+            raise SceneError("office generator could not place its objects")
         x0, y0, w, h, (dx, dy) = rooms[int(rng.integers(len(rooms)))]
         label, radius = OBJECT_KINDS[int(rng.integers(len(OBJECT_KINDS)))]
         margin = 1.2  # metres from every wall, so the gap to a wall stays passable
