@@ -20,7 +20,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
-from sgplan.affects import on_scene, plan_affects
+from sgplan.affects import Touched, on_scene, plan_affects
 from sgplan.errors import EXIT_INTERNAL, InputError, SgplanError
 from sgplan.motion.context import SceneContext
 from sgplan.plan import Plan, plan_from_dict
@@ -39,10 +39,12 @@ RequestId = str | int | None
 
 @dataclass(frozen=True)
 class HeldPlan:
-    """A plan the session answered with, and the problem (on the scene of that time) it is for."""
+    """A plan the session answered with, the problem (on the scene of that time) it is for, and
+    whether it verifies on the scene in force (kept up to date by every update)."""
 
     plan: Plan
     problem: Problem
+    valid: bool = True
 
 
 @dataclass(frozen=True)
@@ -129,9 +131,21 @@ class Session:
         old = self._world().scene
         new = apply_changes(old, changes) if changes is not None else self._snapshot(scene, old)
         self._put(new)
-        broken = [rid for rid, held in self.plans.items() if not plan_affects(held.plan, held.problem, new,
-                                                                                context=self._context_for(held.problem, new)).valid]
-        return {"diff": diff_scenes(old, new).to_json(), "broken": broken, "scene": self.counts()}
+        return {"diff": diff_scenes(old, new).to_json(), "broken": self._recheck(Touched.of(old, new, diff_scenes(old, new, 0.0, tolerance=0.0))),
+                "scene": self.counts()}
+
+    def _recheck(self, touched: Touched) -> list[RequestId]:
+        """The held plans verified again where the update may have changed their verdict; the
+        ids of those it broke (valid before, not now)."""
+        scene, broken = self._world().scene, []
+        for rid, held in self.plans.items():
+            if held.plan.status != "solved" or not touched.may_break(held.plan, held.problem):
+                continue
+            valid = plan_affects(held.plan, held.problem, scene, context=self._context_for(held.problem, scene)).valid
+            if held.valid and not valid:
+                broken.append(rid)
+            self.plans[rid] = replace(held, valid=valid)  # the same key: its place in the LRU order stays
+        return broken
 
     def solve(self, request_id: RequestId, problem: str | Path | Problem | None = None, **fields: Any) -> dict[str, Any]:
         """Solve a problem (a file, read on the scene in force, or a Problem) or the loaded one
@@ -140,7 +154,7 @@ class Session:
         prob = self._request_problem(problem, fields)
         options = line_options(GoalLine(0, 0, fields), prob, self.options)
         result = solve(prob, options, task_planner=self.task_planner, context=self._context_for(prob, prob.scene))
-        self._keep(request_id, HeldPlan(result.plan, prob))
+        self._keep(request_id, HeldPlan(result.plan, prob, result.plan.status == "solved"))  # a solved plan was verified
         return {"status": result.plan.status, "plan": result.plan.to_dict()}
 
     # --- helpers ---------------------------------------------------------------------------
@@ -285,6 +299,7 @@ def _op_diff(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
 def _op_info(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
     _fields(r, set())
     return {"scene": None if s.world is None else s.counts(), "plans": list(s.plans), "max_plans": s.max_plans,
+            "invalid": [rid for rid, held in s.plans.items() if not held.valid],
             "problem": None if s.world is None or s.world.problem is None else s.world.problem.name}
 
 

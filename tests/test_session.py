@@ -49,8 +49,34 @@ def test_a_solved_plan_is_held_validated_and_broken_by_an_update_on_its_path(ses
     assert v["ok"] and v["valid"] is False and "B1" in v["verdict"]["violation"]
     again = session.handle({"id": 6, "op": "solve"})  # planned around the new object, on the scene in force
     assert again["status"] == "solved"
-    up = session.handle({"id": 7, "op": "update", "changes": {"objects": {"remove": ["B1"]}}})
+    up = session.handle({"id": 7, "op": "update", "changes": {"objects": {"add": [dict(far, id="F2")]}}})
+    assert up["broken"] == [] and session.handle({"id": 8, "op": "info"})["invalid"] == [1]  # broken once, listed once
+    up = session.handle({"id": 9, "op": "update", "changes": {"objects": {"remove": ["B1"]}}})
     assert up["broken"] == [] and up["diff"]["objects"]["removed"] == ["B1"]
+    assert session.handle({"id": 10, "op": "info"})["invalid"] == []  # valid again
+    up = session.handle({"id": 11, "op": "update", "changes": {"objects": {"add": [blocker_on(a["plan"], "B2")]}}})
+    assert up["broken"] == [1]  # 6 was planned around B1, where B2 now stands
+
+
+def test_an_update_verifies_again_only_the_plans_it_may_break(session):
+    from sgplan.affects import Touched
+    from sgplan.scene.changes import apply_changes
+    from sgplan.scene.diff import diff_scenes
+
+    a = session.handle({"id": 1, "op": "solve"})
+    held = session.plans[1]
+    old = session.world.scene
+
+    def touched(changes):
+        new = apply_changes(old, changes)
+        return Touched.of(old, new, diff_scenes(old, new, 0.0, tolerance=0.0))
+
+    far = {"id": "F1", "label": "crate", "position": [-400.0, -400.0, 0.0], "radius": 0.3, "place": None}
+    assert not touched({"objects": {"add": [far]}}).may_break(held.plan, held.problem)
+    assert touched({"objects": {"add": [blocker_on(a["plan"])]}}).may_break(held.plan, held.problem)
+    named = next(iter(held.problem.suspicious))  # a goal or hazard id: verified again wherever it went
+    moved = dict(next(o for o in json.loads(OFFICE_SCENE.read_text())["objects"] if o["id"] == named), position=[-300.0, -300.0, 0.0])
+    assert touched({"objects": {"change": [moved]}}).may_break(held.plan, held.problem)
 
 
 def test_an_update_by_snapshot_answers_its_diff(session, tmp_path):
