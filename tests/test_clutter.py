@@ -99,7 +99,7 @@ def test_a_centre_in_the_fit_region_puts_the_outline_inside_the_ground_and_off_t
                                           "footprint": [list(c) for c in outline.exterior.coords[:-1]]},
                                          {"id": "F", "position": [2.5, 0.5, 0.0], "radius": 0.1, "footprint": rect(2.3, 0.3, 2.7, 0.7)}]})
     fit = regions.fit_region(scene, "B", ground, ground)
-    region = regions.off_outlines(scene, "B", fit, [scene.object("F").outline_at()])
+    region = regions.off_outlines(scene, "B", fit, [("F", None)])
     at = affinity.translate(outline, x, y)
     fits = ground.contains(Point(x, y)) and ground.covers(at)
     apart = at.distance(scene.object("F").outline_at())

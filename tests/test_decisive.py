@@ -153,12 +153,11 @@ def test_a_plank_longer_than_the_nook_has_no_spot_there_and_that_is_a_proof() ->
     (why,) = [r for r in plan.explanation if r.kind == "no_pose"]
     assert (why.place, why.object) == ("Nook", "Plank") and "fixed obstacles" in why.message
     # a square of the plank's width fits, so the region test is what decides
-    from sgplan.motion.streams import spot_region
+    from sgplan.motion.streams import put_region_of
 
     square = {"id": "Plank", "position": [2.0, 3.0, 0.0], "radius": 0.2, "footprint": scenes.rect(1.8, 2.8, 2.2, 3.2)}
-    assert not spot_region(_nook([square]), "Plank", "Nook", frozenset({"Plank"}), boundary=True).is_empty  # type: ignore[arg-type]
-    assert spot_region(p.scene, "Plank", "Nook", frozenset({"Plank"}), boundary=True).is_empty
-    assert not spot_region(p.scene, "Plank", "Nook", frozenset({"Plank"})).is_empty  # the disk alone fits
+    region = lambda scene: put_region_of(scene, p.robot, "Plank", "Nook", hazards={}, held=frozenset({"Plank"}), placed={})  # noqa: E731
+    assert not region(_nook([square])).region.is_empty and region(p.scene).spots.is_empty
 
 
 def test_pose_streams_leave_out_objects_no_longer_where_the_scene_has_them() -> None:
@@ -238,7 +237,8 @@ def test_a_box_set_aside_where_the_goal_object_must_go_is_learnt_as_a_guess_from
     assert name == pb and cover.dead and cover.sampled and cover.objects == ("Box",)
     assert out.motion_calls == 1  # the drive to the box's grasp pose only
     (why,) = no_pose_reasons(p, task, dict(out.no_pose))
-    assert (why.place, why.object) == ("Bay", "Box") and "Crate's put pose" in why.message
+    assert (why.place, why.object, why.proved) == ("Bay", "Box", False)
+    assert "Box, Crate do not all fit in Bay: it would take the room Crate needs" in why.message
 
 
 @pytest.mark.parametrize("index", [17, 21, 22])

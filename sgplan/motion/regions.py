@@ -16,6 +16,7 @@ import math
 import random
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
@@ -106,14 +107,29 @@ def fit_region(scene: SceneGraph, object_id: str, poly: BaseGeometry, ground: Ba
     return inside.difference(swept_boundary(ground, back, poly.buffer(extent + 1e-6)))
 
 
-def off_outlines(scene: SceneGraph, object_id: str, region: BaseGeometry, outlines: Sequence[BaseGeometry]) -> BaseGeometry:
+def off_outlines(scene: SceneGraph, object_id: str, region: BaseGeometry, others: Sequence[tuple[str, XY | None]],
+                 cache: dict | None = None) -> BaseGeometry:
     """`region` without the centres at which the object's outline comes within `GAP` of one of
-    `outlines` (each grown by the reflected outline and the gap)."""
-    if region.is_empty or not outlines:
+    the `others` (object, where it stands; None: its scene position): each outline grown by the
+    reflected outline and the gap, once per pair and position (`cache`)."""
+    if region.is_empty or not others:
         return region
     _parts, back, _extent = reflected(scene, object_id)
-    grown_all = [grown(minkowski(convex_parts(o), back), 2 * GAP) for o in outlines]
-    return region.difference(shapely.union_all(grown_all))
+
+    def summed(o: str, at: XY | None) -> BaseGeometry:
+        return grown(minkowski(convex_parts(scene.object(o).outline_at(at)), back), 2 * GAP)
+
+    sums = [memo(cache, ("sum", object_id, o, at), lambda o=o, at=at: summed(o, at)) for o, at in others]  # type: ignore[misc]
+    return region.difference(shapely.union_all(sums))
+
+
+def memo(cache: dict | None, key: tuple, make: Callable[[], Any]) -> Any:
+    """`make()`, kept in `cache` under `key` (made again each time without a cache)."""
+    if cache is None:
+        return make()
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
 
 
 @dataclass(frozen=True)
@@ -159,19 +175,20 @@ class PutRegion:
 
 
 def put_region(scene: SceneGraph, robot: Robot, object_id: str, place_id: str, state: Scene, ground: BaseGeometry,
-               reserved: Sequence[BaseGeometry] = ()) -> PutRegion:
-    """The region of a put pose in one scene state; `reserved`: outlines of objects the skeleton
-    will put here later (kept off, as if they stood there)."""
+               reserved: Sequence[tuple[str, XY]] = (), cache: dict | None = None) -> PutRegion:
+    """The region of a put pose in one scene state; `reserved`: objects the skeleton will put
+    here later, and where (kept off, as if they stood there). `cache` keeps the parts that do
+    not depend on the state (the outline's fit in the ground, each other outline's sum)."""
     poly = scene.place(place_id).polygon
-    spots = fit_region(scene, object_id, poly, ground)
+    spots = memo(cache, ("fit", object_id, place_id), lambda: fit_region(scene, object_id, poly, ground))
     if spots.is_empty:
         return PutRegion(spots, spots, Polygon())
     _parts, _back, extent = reflected(scene, object_id)
     placed = state.placed_at
-    others = [o.outline_at() for o in scene.objects_intersecting(poly, margin=extent + 2 * GAP)
-              if o.id != object_id and o.id not in state.removed and o.id not in placed]
-    others += [scene.object(o).outline_at(at) for o, at in state.placed if o != object_id]
-    spots = off_outlines(scene, object_id, spots, [*others, *reserved])
+    others: list[tuple[str, XY | None]] = [(o.id, None) for o in scene.objects_intersecting(poly, margin=extent + 2 * GAP)
+                                           if o.id != object_id and o.id not in state.removed and o.id not in placed]
+    others += [(o, at) for o, at in [*state.placed, *reserved] if o != object_id]
+    spots = off_outlines(scene, object_id, spots, others, cache)
     if spots.is_empty:
         return PutRegion(spots, spots, Polygon())
     free = robot_free(scene, robot, spots.buffer(robot.reach + 1e-6), state, frozenset([object_id]))
@@ -194,6 +211,33 @@ def clear_point(region: BaseGeometry) -> XY | None:
         return None
     p = polylabel(parts[0], tolerance=max(1e-4, math.sqrt(parts[0].area) * 0.02))
     return (float(p.x), float(p.y))
+
+
+def reachable_mask(scene: SceneGraph, xy: XY, forbidden: frozenset[str], cache: dict | None = None) -> np.ndarray:
+    """The places the robot at `xy` can reach over the place graph without entering `forbidden`
+    (a mask over `scene.places`): a pose in no such place has no motion to it (the motion level
+    follows place-graph edges)."""
+    here = tuple(p.id for p in scene.places_at(*xy) if p.traversable and p.id not in forbidden)
+    key = ("reach", here, forbidden)
+    if cache is not None and key in cache:
+        return cache[key]  # type: ignore[no-any-return]
+    mask = np.zeros(len(scene.places), dtype=bool)
+    for pid in here:
+        if not mask[scene.place_position[pid]]:
+            mask |= scene.reach(pid, avoid=forbidden)
+    if cache is not None:
+        cache[key] = mask
+    return mask
+
+
+def within(scene: SceneGraph, region: BaseGeometry, mask: np.ndarray) -> BaseGeometry:
+    """The part of `region` that lies in places of `mask`."""
+    polys = [p.polygon for p in scene.places_intersecting(region) if mask[scene.place_position[p.id]]]
+    return region.intersection(shapely.union_all(polys)) if polys else Polygon()
+
+
+def in_mask(scene: SceneGraph, xy: XY, mask: np.ndarray) -> bool:
+    return any(mask[scene.place_position[p.id]] for p in scene.places_at(*xy))
 
 
 # --- drawing points from a region ----------------------------------------------------------------

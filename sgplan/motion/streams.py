@@ -12,7 +12,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import shapely
-from shapely import affinity
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -188,7 +187,9 @@ def grasp_poses(
     cache: dict | None = None,
 ) -> list[XY]:
     """Free robot positions within `reach` of the object's centre, spread over the free part of
-    the ring around it (`regions.spread`), the shortest way through them (`route_detour`) first.
+    the ring around it (`regions.spread`): those in places the robot at `from_xy` can reach over
+    the place graph first (a ring whose larger part lies where no edge leads got every sample
+    there), then the shortest way through them (`route_detour`).
 
     Drawn from the ring minus the obstacles' clearance regions (computed once per scene state,
     `cache`), so a small free part is found and a ring without one gives none at once."""
@@ -196,12 +197,13 @@ def grasp_poses(
     if n <= 0 or r_out <= r_in:
         return []
     state = regions.Scene(held, tuple(sorted(placed.items())), regions.hazards_tuple(hazards), forbidden)
-    free = _cached(cache, ("grasp", object_id, state), lambda: _grasp_free(scene, robot, object_id, r_in, r_out, state))
+    free = regions.memo(cache, ("grasp", object_id, state), lambda: _grasp_free(scene, robot, object_id, r_in, r_out, state))
     if free.is_empty:
         return []
     cands = regions.sample_points(free, rng, attempts)
+    mask = regions.reachable_mask(scene, from_xy, forbidden, cache)
     out: list[XY] = []
-    for c in regions.spread(cands, lambda p: (route_detour(p, from_xy, toward),), free):
+    for c in regions.spread(cands, lambda p: (not regions.in_mask(scene, p, mask), route_detour(p, from_xy, toward)), free):
         if len(out) == n:
             break
         if free.covers(_pt(c)) and _robot_free(scene, robot, c, hazards, held, placed, forbidden):
@@ -217,15 +219,6 @@ def _grasp_free(scene: SceneGraph, robot: Robot, object_id: str, r_in: float, r_
     free = minus(ring, obs)
     shapely.prepare(free)
     return free
-
-
-def _cached(cache: dict | None, key: tuple, make: Callable[[], BaseGeometry]) -> BaseGeometry:
-    if cache is None:
-        return make()
-    got = cache.get(key)
-    if got is None:
-        got = cache[key] = make()
-    return got
 
 
 def placements(
@@ -245,6 +238,7 @@ def placements(
     reserved: tuple[tuple[str, XY], ...] = (),
     prefer: XY | None = None,
     cache: dict | None = None,
+    from_xy: XY | None = None,
 ) -> list[tuple[XY, XY]]:
     """(robot position, object position) pairs for putting the held object into the place.
 
@@ -255,7 +249,8 @@ def placements(
     `prefer` first (a spot chosen with the other objects put here), then spread out, those whose
     outline covers less of `leave` (where objects put here later may stand) and those far from
     the place's borders with its neighbours first: paths cross a place through those borders,
-    so a spot away from them keeps the way open.
+    so a spot away from them keeps the way open. A stand is taken, where it can be, in places
+    the robot at `from_xy` can reach over the place graph.
     """
     place = scene.place(place_id)
     if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - 1e-3:
@@ -272,37 +267,57 @@ def placements(
         return (spot != prefer, round(taken, 6), -borders.distance(_pt(spot)) if not borders.is_empty else 0.0)
 
     cands = [*([prefer] if prefer is not None else []), *regions.sample_points(reg.region, rng, attempts)]
-    ground = ground_for(scene, object_id, place.polygon)
+    ground = regions.memo(cache, ("ground", object_id, place_id), lambda: ground_for(scene, object_id, place.polygon))
     keep = {**placed, **dict(reserved)}
+    free = _stand_space(scene, reg.free, from_xy, forbidden, cache)
     out: list[tuple[XY, XY]] = []
     for spot in regions.spread(cands, rank, reg.region):
         if len(out) == n:
             break
         if not _spot_free(scene, object_id, place.polygon, ground, spot, keep, held):
             continue
-        stand = _stand_for(scene, robot, object_id, spot, reg.free, hazards, held, {**placed, object_id: spot}, forbidden, rng)
+        stand = _stand_for(scene, robot, object_id, spot, free, hazards, held, {**placed, object_id: spot}, forbidden, rng)
         if stand is not None:
             out.append((stand, spot))
     return out
 
 
+def _stand_space(scene: SceneGraph, free: BaseGeometry, from_xy: XY | None, forbidden: frozenset[str], cache: dict | None) -> BaseGeometry:
+    """Where stands are taken: the part of `free` the robot at `from_xy` can reach over the
+    place graph, when there is one (else all of it: the motion then says why not)."""
+    if from_xy is None:
+        return free
+    reached = regions.within(scene, free, regions.reachable_mask(scene, from_xy, forbidden, cache))
+    return reached if not reached.is_empty else free
+
+
 def put_region_of(scene: SceneGraph, robot: Robot, object_id: str, place_id: str, *, hazards: Mapping[str, float],
                   held: frozenset[str], placed: Placed, forbidden: frozenset[str] = frozenset(),
                   reserved: tuple[tuple[str, XY], ...] = (), cache: dict | None = None) -> regions.PutRegion:
-    """The put region of `object_id` in `place_id` in this scene state (cached per state)."""
-    state = regions.Scene(held | frozenset(placed) | {object_id}, tuple(sorted(placed.items())), regions.hazards_tuple(hazards), forbidden)
+    """The put region of `object_id` in `place_id` in this scene state (cached per state: the
+    state as far as it matters, the objects, hazards and places within the region's reach)."""
+    poly = scene.place(place_id).polygon
+    obj = scene.object(object_id)
+    far = _pt(obj.xy).hausdorff_distance(obj.outline_at()) + robot.reach + robot.radius + scene.max_disk_radius + 0.1
+    area = poly.buffer(far)
+    near = {o.id for o in scene.objects_intersecting(area)}
+    hz = {o: r for o, r in hazards.items() if o in placed or shapely.distance(area, _pt(scene.object(o).xy)) <= r + 0.1}
+    state = regions.Scene(frozenset(o for o in held | frozenset(placed) if o in near) | {object_id},
+                          tuple(sorted((o, at) for o, at in placed.items() if o in near or _reaches(scene, o, at, area))),
+                          regions.hazards_tuple(hz), frozenset(f for f in forbidden if scene.place(f).polygon.intersects(area)))
     key = ("put", object_id, place_id, state, reserved)
 
     def make() -> regions.PutRegion:
-        ground = ground_for(scene, object_id, scene.place(place_id).polygon)
-        outlines = [scene.object(o).outline_at(at) for o, at in reserved]
-        return regions.put_region(scene, robot, object_id, place_id, state, ground, outlines)
+        ground = regions.memo(cache, ("ground", object_id, place_id), lambda: ground_for(scene, object_id, scene.place(place_id).polygon))
+        return regions.put_region(scene, robot, object_id, place_id, state, ground, reserved, cache)
 
-    if cache is None:
-        return make()
-    if key not in cache:
-        cache[key] = make()
-    return cache[key]  # type: ignore[no-any-return]
+    return regions.memo(cache, key, make)  # type: ignore[no-any-return]
+
+
+def _reaches(scene: SceneGraph, object_id: str, at: XY, area: BaseGeometry) -> bool:
+    """Whether the object standing at `at` may meet `area` (its outline's reach, and a margin)."""
+    obj = scene.object(object_id)
+    return bool(area.distance(_pt(at)) <= _pt(obj.xy).hausdorff_distance(obj.outline_at()) + 0.1)
 
 
 def _borders(scene: SceneGraph, place_id: str) -> BaseGeometry:
@@ -394,47 +409,6 @@ def pose_region(scene: SceneGraph, robot: Robot, kind: str, place: str | None, o
 def _on_ground(scene: SceneGraph, area: BaseGeometry) -> BaseGeometry:
     ground = [p.polygon for p in scene.places_intersecting(area) if p.traversable]
     return area.intersection(shapely.union_all(ground)) if ground else Polygon()
-
-
-def spot_region(scene: SceneGraph, object_id: str, place_id: str, removed: frozenset[str], ground: BaseGeometry | None = None,
-                boundary: bool = False) -> BaseGeometry:
-    """Centres in the place where `object_id` might be put with the objects other than `removed`
-    where they stand. Parts of the object's outline must lie in traversable space (`ground`) and
-    off every other object wherever it is put: the disk of its inscribed radius around its centre
-    and, with `boundary`, points along its boundary (`_outline_points`), so a spot where a part
-    fails surely fails: an empty region proves that no spot is free. (The disk alone left slivers
-    of "maybe" for long objects whose ends stick out, on which the sampler spent its retries; the
-    boundary points cost three times the disk's 7 ms, so sampling, which tests each spot exactly
-    anyway, does without them.)"""
-    obj = scene.object(object_id)
-    poly = scene.place(place_id).polygon
-    ground = ground_for(scene, object_id, poly) if ground is None else ground
-    outline = obj.outline_at()
-    inscribed = max(0.0, outline.exterior.distance(_pt(obj.xy))) if outline.contains(_pt(obj.xy)) else 0.0
-    inside = poly.intersection(ground.buffer(-inscribed)) if inscribed > 0 else poly
-    offsets = _outline_points(outline, obj.xy) if boundary and obj.footprint is not None else []  # a disk is its inscribed disk
-    for dx, dy in offsets:
-        inside = inside.intersection(affinity.translate(ground, -dx, -dy))
-    extent = max([inscribed, *(math.hypot(dx, dy) for dx, dy in offsets)])
-    others = [o.outline_at() for o in scene.objects_intersecting(poly, margin=extent) if o.id != object_id and o.id not in removed]
-    if not others or inside.is_empty:
-        return inside
-    near = shapely.union_all(others)
-    grown = [near.buffer(inscribed), *(affinity.translate(near, -dx, -dy) for dx, dy in offsets)]
-    return inside.difference(shapely.union_all(grown))
-
-
-def _outline_points(outline: BaseGeometry, centre: XY, spacing: float = 0.1, most: int = 64) -> list[XY]:
-    """Offsets from the centre of points on the outline's boundary: its vertices and points
-    between them, `spacing` apart, at most `most` (a subset of the outline is all a necessary
-    test needs; 32 on a 6.6 m outline left an apartment sliver no spot of which was free)."""
-    ring = getattr(outline, "exterior", None)
-    if ring is None or ring.length <= 0:
-        return []
-    n = min(most, max(16, math.ceil(ring.length / spacing)))
-    pts = list(shapely.segmentize(ring, ring.length / n).coords)[:-1]
-    step = max(1, math.ceil(len(pts) / n))
-    return [(x - centre[0], y - centre[1]) for x, y in pts[::step]]
 
 
 def pose_cover(scene: SceneGraph, robot: Robot, free_of: Callable[[frozenset[str], Mapping[str, float]], bool],

@@ -28,9 +28,10 @@ from sgplan.motion import (
     placements, sample_poses_in_place,
 )
 from sgplan.space import Obstacle, hazard_obstacles, object_obstacle
-from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, put_region_of, spot_region
+from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, put_region_of
 from sgplan.plan import FollowPath, InspectObject, MotionStep, Pick, PlaceObject, Report
 from sgplan.problem import Problem
+from sgplan.solve.together import Together
 from sgplan.task import GroundAction
 
 XY = tuple[float, float]
@@ -44,6 +45,7 @@ class RefineOptions:
     seed: int = 0
     deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
     last: bool = False  # the largest sample count: a pose stream that gives nothing now is given up
+    firm: frozenset[str] = frozenset()  # poses whose guesses were given up (they proved nothing): no more guesses on them
 
 
 @dataclass(frozen=True)
@@ -127,6 +129,7 @@ class _Refiner:
     together: dict[str, dict[str, XY]] = field(default_factory=dict)  # place -> the spots chosen together for its objects
     deadline: float = math.inf  # time.perf_counter() value; no motion query starts after it
     last: bool = False  # see RefineOptions.last
+    firm: frozenset[str] = frozenset()  # see RefineOptions.firm
     new_objects: set[str] = field(default_factory=set)
     blocks: set[tuple[str, str, str]] = field(default_factory=set)
     failed: set[tuple[str, str]] = field(default_factory=set)
@@ -140,7 +143,8 @@ class _Refiner:
     reason: str = ""
     uncertain: bool = False
     crowded: bool = False  # a pose had no candidate where objects put down earlier stand
-    clash: bool = False  # objects the skeleton puts into one place do not all fit (`_clash`): stop
+    clash: bool = False  # objects the skeleton puts into one place do not all fit (`Together.choose`): stop
+    clash_why: str = ""
 
     def run(self) -> tuple[tuple[MotionStep, ...], tuple[str, ...]] | None:
         # Depth-first over candidate poses with an explicit stack: direct-encoding skeletons
@@ -305,7 +309,8 @@ class _Refiner:
             t = self.task.poses[_arg(act, spec.target)] if spec.is_move else None
             if t is not None and t.kind == "put" and t.object not in (None, sym.object):
                 obj = p.scene.object(t.object)  # type: ignore[arg-type]
-                spots = spot_region(p.scene, obj.id, t.place, w.carried | {obj.id, sym.object})  # type: ignore[arg-type]
+                spots = put_region_of(p.scene, p.robot, obj.id, t.place, hazards={}, held=w.carried | {obj.id, sym.object},  # type: ignore[arg-type]
+                                      placed={}, cache=self.regions).spots
                 later.append(spots.buffer(Point(obj.xy).hausdorff_distance(obj.outline_at())))
         return shapely.union_all(later) if later else None
 
@@ -317,7 +322,7 @@ class _Refiner:
             return grasp_poses(p.scene, p.robot, sym.object, held=w.held_set, placed=w.placed_at, from_xy=here, toward=toward,
                                cache=self.regions, **common)  # type: ignore[arg-type]
         if sym.kind == "put":
-            return self._puts(sym, w, i, common)
+            return self._puts(sym, here, w, i, common)
         if sym.kind == "start":
             cands = [p.robot.start_xy]
         elif sym.kind == "place":
@@ -329,91 +334,40 @@ class _Refiner:
                                      toward=toward, held=w.held_set, placed=w.placed_at, **common)  # type: ignore[arg-type]
         return [c for c in cands if clear_of_placed(p.scene, p.robot, c, w.placed_at)]
 
-    def _puts(self, sym: PoseSymbol, w: _World, i: int, common: dict[str, Any]) -> list[XY]:
+    def _puts(self, sym: PoseSymbol, here: XY, w: _World, i: int, common: dict[str, Any]) -> list[XY]:
         """Stand poses for a put, the spots they serve kept in `spots`. When the skeleton puts
         several objects into one place, the first of them chooses all their spots together
-        (`_together`); each then prefers its own and keeps off those of the ones put later."""
+        (`sgplan.solve.together`); each then prefers its own and keeps off those put later."""
         p = self.problem
         assert sym.object is not None and sym.place is not None
-        group = self._group(i, sym)
+        plan = Together(p, self.task, self.skeleton, self.forbidden, self.regions, self.firm)
+        group = plan.group(i, sym.place)
         if len(group) > 1 and group[0] == sym.object:
-            self.together[sym.place] = self._together(group, sym.place, w, common)
-            if self.clash:
+            chosen = plan.choose(group, sym.place, w.held_set, w.placed_at, common)
+            if not isinstance(chosen, dict):
+                self.no_pose.setdefault(*chosen)
+                self.clash, self.clash_why = True, chosen[1].crowded
                 return []
+            self.together[sym.place] = chosen
         chosen = self.together.get(sym.place, {}) if len(group) > 1 else {}
         later = group[group.index(sym.object) + 1:]
         reserved = tuple((o, chosen[o]) for o in later if o in chosen)
+        later_near = plan.later_near(i, sym)
+        more = {**common, "n": 2 * common["n"]} if later_near else common
         pairs = placements(p.scene, p.robot, sym.object, sym.place, held=w.held_set, placed=w.placed_at, leave=self._later_spots(i, sym, w),
-                           reserved=reserved, prefer=chosen.get(sym.object), cache=self.regions, **common)
+                           reserved=reserved, prefer=chosen.get(sym.object), cache=self.regions, from_xy=here, **more)
+        if later_near:  # spots that leave the later puts nearby some room first
+            room = [plan.leaves_room(later_near, sym.object, spot, w.placed_at) for _stand, spot in pairs]
+            taken = plan.takes_room(later_near, sym, pairs, room)
+            if taken is not None:  # every spot takes a later put's room: that is the clash
+                self.no_pose.setdefault(*taken)
+                if taken[0] == plan.put_name(sym):
+                    self._guess_elsewhere(plan, i, sym, w, common)
+                self.clash, self.clash_why = True, taken[1].crowded
+                return []
+            pairs = [ps for _r, ps in sorted(zip(room, pairs), key=lambda t: not t[0])][:common["n"]]
         self.spots.update({(sym.object, stand): spot for stand, spot in pairs})
         return [stand for stand, _spot in pairs]
-
-    def _group(self, i: int, sym: PoseSymbol) -> list[str]:
-        """The objects the skeleton puts into `sym`'s place from step i on, in skeleton order
-        (those put there before step i stand there already)."""
-        out: list[str] = []
-        for _name, t in self._put_targets(i):
-            if t.place == sym.place and t.object is not None and t.object not in out:
-                out.append(t.object)
-        return out
-
-    def _put_targets(self, i: int = 0) -> list[tuple[str, PoseSymbol]]:
-        """The put poses the skeleton's moves from step i on drive to (name, symbol)."""
-        out = []
-        for act in self.skeleton[i:]:
-            spec = self.task.action(act.name)
-            if spec.is_move and self.task.poses[_arg(act, spec.target)].kind == "put":
-                out.append((_arg(act, spec.target), self.task.poses[_arg(act, spec.target)]))
-        return out
-
-    def _together(self, group: list[str], place: str, w: _World, common: dict[str, Any]) -> dict[str, XY]:
-        """Spots for every object of `group` (skeleton order) in `place`, largest footprint first,
-        each from the region the ones before leave and, of a few spread-out spots, the one that
-        leaves the next object the most room (two boxes that fit a nook side by side, not one in
-        its middle); when one finds none, the clash is learnt (`_clash`)."""
-        p = self.problem
-        order = sorted(group, key=lambda o: -p.scene.object(o).outline_at().area)
-        chosen: dict[str, XY] = {}
-        for k, o in enumerate(order):
-            pairs = placements(p.scene, p.robot, o, place, **self._state_for(group, o, w, chosen), cache=self.regions,
-                               **{**common, "n": 1 if k == len(order) - 1 else 8})
-            if not pairs:
-                self._clash(group, place, o, order)
-                return {}
-            nxt = order[k + 1] if k + 1 < len(order) else None
-            chosen[o] = pairs[0][1] if nxt is None else max(
-                (spot for _stand, spot in pairs), key=lambda spot: self._room_left(group, place, nxt, w, {**chosen, o: spot}))
-        return chosen
-
-    def _state_for(self, group: list[str], o: str, w: _World, chosen: Mapping[str, XY]) -> dict[str, Any]:
-        """The scene state in which `o` of `group` is put: those put before it in the skeleton
-        are gone from where they stood, and the spots chosen so far are reserved."""
-        before = group[:group.index(o)]
-        held = (w.held_set | frozenset(before) | {o}) - set(w.placed_at)
-        placed = {k: v for k, v in w.placed_at.items() if k not in before and k != o}
-        return {"held": held, "placed": placed, "reserved": tuple(sorted((k, v) for k, v in chosen.items() if k != o))}
-
-    def _room_left(self, group: list[str], place: str, o: str, w: _World, chosen: Mapping[str, XY]) -> float:
-        """The area of `o`'s put region with the spots `chosen` reserved."""
-        p = self.problem
-        reg = put_region_of(p.scene, p.robot, o, place, hazards={}, forbidden=self.forbidden, cache=self.regions,
-                            **self._state_for(group, o, w, chosen))
-        return float(reg.region.area)
-
-    def _clash(self, group: list[str], place: str, stuck: str, order: list[str]) -> None:
-        """The objects of `group` do not all fit into `place` as chosen: the goal's objects stay,
-        and the largest other object put there before `stuck` found room should go elsewhere (its
-        put pose into `place` is dead for the next tasks: a guess, `sampled`)."""
-        goal_puts = {a.args for a in atoms_of(self.task.goal) if a.pred == OBJECT_AT_PLACE}
-        movers = [o for o in order[:order.index(stuck) + 1] if (o, place) not in goal_puts]
-        if not movers:
-            return
-        out = movers[0]
-        q = next(name for name, t in self._put_targets() if t.object == out and t.place == place)
-        needs = ", ".join(o for o in group if o != out)
-        why = f"it would take the room object {needs}'s put pose needs ({', '.join(group)} do not all fit in {place})"
-        self.no_pose.setdefault(q, PoseCover(True, objects=(out,), sampled=True, crowded=why))
-        self.clash = True
 
     def _conclude(self, move: _Move) -> bool:
         """Learn from a move whose candidates are all spent; True when what it learnt holds
@@ -422,7 +376,7 @@ class _Refiner:
         Only a move with no successful candidate says something about its own motion.
         """
         if self.clash:
-            self.reason, self.crowded = f"step {move.index + 1} {move.action}: {self.no_pose[min(self.no_pose)].crowded}", True
+            self.reason, self.crowded = f"step {move.index + 1} {move.action}: {self.clash_why}", True
             return True
         if move.moved:
             return False
@@ -435,6 +389,11 @@ class _Refiner:
                 # The adaptive retries are spent: the pose is gone for every move into it. (Not
                 # when an object put down earlier stands there: where it went was a choice.)
                 cover = replace(cover, dead=True, sampled=True)
+            if cover is not None and cover.blockers and not cover.dead:
+                cover = self._park_elsewhere(move, q2, cover)
+                if cover.sampled:
+                    plan = Together(self.problem, self.task, self.skeleton, self.forbidden, self.regions, self.firm)
+                    self._guess_elsewhere(plan, move.index, move.target, move.world, {"rng": self.rng, "n": self.samples, "forbidden": self.forbidden, "hazards": {}})
             if cover is not None and (cover.dead or cover.blockers):
                 self.no_pose[q2] = cover
                 self.new_objects |= cover.blockers - set(self.task.objects)
@@ -451,6 +410,23 @@ class _Refiner:
             if move.candidates:
                 self.ends[(q1, q2)] = (move.here, move.candidates[-1])
         return False
+
+    def _guess_elsewhere(self, plan: Together, i: int, sym: PoseSymbol, w: _World, common: dict[str, Any]) -> None:
+        """The object's other put poses that fail the same way join the guess (`Together.elsewhere`)."""
+        for q, cover in plan.elsewhere(i, sym, w.held_set, w.placed_at, common).items():
+            self.no_pose.setdefault(q, cover)
+
+    def _park_elsewhere(self, move: _Move, q: str, cover: PoseCover) -> PoseCover:
+        """A put pose the goal does not ask for (an object set aside) that movable objects fill:
+        the object goes elsewhere rather than those objects joining the task to make room (each
+        then needed a place of its own: chains of 10 objects and Fast Downward's whole limit on
+        mp3d). A guess, given up, as the others, when it would prove the task unsolvable."""
+        sym = move.target
+        goal_puts = {a.args for a in atoms_of(self.task.goal) if a.pred == OBJECT_AT_PLACE}
+        if sym.kind != "put" or (sym.object, sym.place) in goal_puts or q in self.firm:
+            return cover
+        who = ", ".join(sorted(cover.blockers))
+        return replace(cover, dead=True, sampled=True, blockers=frozenset(), crowded=f"{who} occupy it: set {sym.object} down elsewhere")
 
     def _back_to(self, stack: list[_Move]) -> int:
         """Where to resume after the last move's candidates are spent: the move before it, or,
@@ -542,7 +518,7 @@ def refine(
     # Long skeletons (the direct encoding moves place by place) need one query per move at least.
     moves = sum(1 for a in skeleton if task.action(a.name).is_move)
     r = _Refiner(skeleton, task, problem, planner, forbidden, options.samples, options.budget + moves, random.Random(options.seed), {} if cache is None else cache,
-                 deadline=options.deadline, last=options.last, regions={} if regions is None else regions)
+                 deadline=options.deadline, last=options.last, regions={} if regions is None else regions, firm=options.firm)
     found = r.run()
     steps, places = found if found is not None else (None, ())
     return RefineOutcome(

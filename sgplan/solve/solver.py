@@ -164,6 +164,7 @@ class _Run:
     classes: Classes | None = None
     proofs: set[tuple[str, str]] = field(default_factory=set)  # moves shown impossible with only fixed obstacles
     covers: dict[str, PoseCover] = field(default_factory=dict)  # poses without a free spot, and why
+    firm: set[str] = field(default_factory=set)  # poses whose guesses were given up: refinement guesses no more on them
     ends: dict[tuple[str, str], tuple[XY, XY]] = field(default_factory=dict)  # failed moves' end points
     max_skeletons: int = 0  # per task, grown when a task's skeletons taught nothing
     doing: str = "checking the goal before planning"  # what a time-out reports
@@ -334,7 +335,7 @@ class _Run:
                 skeleton, task, self.problem, self.planner, forbidden,
                 RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
                               seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=self.deadline,
-                              last=samples * 2 > options.max_samples),
+                              last=samples * 2 > options.max_samples, firm=frozenset(self.firm)),
                 cache=self.motion_cache, regions=self.region_cache,
             )
             stats.motion_calls += outcome.motion_calls
@@ -390,6 +391,7 @@ class _Run:
             # A pose the sampler gave up on may still have a spot, so this proof is no proof:
             # the next task plans with those poses again (and samples them anew when it uses them).
             self.feedback = replace(self.feedback, dead_poses=self.feedback.dead_poses - guessed)
+            self.firm |= guessed
             ended = replace(ended, uncertain=True)
         if ended.unsolvable and not ended.uncertain:
             why = self.stats.failures[-1] if self.stats.failures and ended.tried else "the task planner proved the task unsolvable"
