@@ -27,6 +27,10 @@ start on the edge of a hazard disk (distance = hazard radius), or in the polygon
 it, is therefore bad input (exit 2, naming the object), not a problem to solve: accepting it
 would need a special first step out of the margin in the piece search, OMPL and the streams.
 
+Picking and placing keep `HAND_GAP` (1 mm) more than the rules ask: between an object put down
+and every other object, inside `reach`, and beyond the clearance from the object just put
+down (the verifier allows contact only up to its tolerance).
+
 This module is the one producer of obstacle geometry: the motion level, the pose streams and
 the verifier take their obstacles from here.
 """
@@ -53,6 +57,7 @@ QUAD_SEGS = 8  # 32-gon: coarse enough for fast unions, inflated below to stay c
 EPS = 1e-6
 CONTACT = 2 * EPS  # m: what planning keeps beyond every clearance (the margin policy above)
 FORBIDDEN_PAD = 1e-7  # keep paths off a forbidden border by a hair: "entering" is strict
+HAND_GAP = 1e-3  # m the pose streams keep between objects put down, inside reach and beyond a put object's clearance
 MESH_PREFIX = "mesh:"  # ids of mesh pieces, "mesh:0", ...; `Obstacle.fixed` tells them from objects
 
 

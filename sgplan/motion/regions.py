@@ -26,10 +26,10 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import polylabel
 
 from sgplan.scene.model import SceneGraph
-from sgplan.space import FORBIDDEN_PAD, Robot, hazard_obstacles, obstacles_near, union_of
+from sgplan.space import FORBIDDEN_PAD, HAND_GAP, Robot, hazard_obstacles, minus, obstacles_near
 
 XY = tuple[float, float]
-GAP = 1e-3  # m kept between objects and inside reach: the streams' exact tests use the same hair
+GAP = HAND_GAP  # the streams' exact tests keep the same hair (sgplan.space's margin policy)
 QUAD_SEGS = 8
 ARC = math.cos(3 * math.pi / (8 * QUAD_SEGS))  # a buffer's corner arc side spans up to 1.5 pi/(2 QUAD_SEGS)
 
@@ -159,8 +159,8 @@ def robot_free(scene: SceneGraph, robot: Robot, area: BaseGeometry, state: Scene
     gone = (state.removed | carried) - {o for o, _ in state.placed}
     obs = [*obstacles_near(scene, robot, free, gone, state.placed_at), *hazard_obstacles(scene, dict(state.hazards), state.placed_at)]
     bad = [scene.place(f).polygon.buffer(FORBIDDEN_PAD) for f in state.forbidden if scene.place(f).polygon.intersects(free)]
-    taken = shapely.union_all([union_of(obs), *bad])
-    return free.difference(taken) if not taken.is_empty else free
+    free = minus(free, obs)  # the one "region minus obstacles" (sgplan.space)
+    return free.difference(shapely.union_all(bad)) if bad else free
 
 
 @dataclass(frozen=True)

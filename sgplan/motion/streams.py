@@ -17,7 +17,7 @@ from shapely.geometry.base import BaseGeometry
 
 from sgplan.motion import regions
 from sgplan.scene.model import SceneGraph
-from sgplan.space import Obstacle, Robot, hazard_obstacles, mesh_obstacles, minus, object_obstacle, obstacles_near, point_free
+from sgplan.space import HAND_GAP, Obstacle, Robot, hazard_obstacles, mesh_obstacles, minus, object_obstacle, obstacles_near, point_free
 
 XY = tuple[float, float]
 Placed = Mapping[str, XY]  # objects moved so far -> where they stand now (held ones are absent)
@@ -167,7 +167,7 @@ def _robot_free(scene: SceneGraph, robot: Robot, xy: XY, hazards: Mapping[str, f
 def _inner(scene: SceneGraph, robot: Robot, object_id: str) -> float:
     """No robot position closer than this to the object's centre can be free."""
     obj = scene.object(object_id)
-    return obj.radius + robot.radius + 1e-3 if obj.footprint is None else robot.radius
+    return obj.radius + robot.radius + HAND_GAP if obj.footprint is None else robot.radius
 
 
 def grasp_poses(
@@ -193,7 +193,7 @@ def grasp_poses(
 
     Drawn from the ring minus the obstacles' clearance regions (computed once per scene state,
     `cache`), so a small free part is found and a ring without one gives none at once."""
-    r_in, r_out = _inner(scene, robot, object_id), robot.reach - 1e-3
+    r_in, r_out = _inner(scene, robot, object_id), robot.reach - HAND_GAP
     if n <= 0 or r_out <= r_in:
         return []
     state = regions.Scene(held, tuple(sorted(placed.items())), regions.hazards_tuple(hazards), forbidden)
@@ -253,7 +253,7 @@ def placements(
     the robot at `from_xy` can reach over the place graph.
     """
     place = scene.place(place_id)
-    if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - 1e-3:
+    if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - HAND_GAP:
         return []
     reg = put_region_of(scene, robot, object_id, place_id, hazards=hazards, held=held, placed=placed, forbidden=forbidden,
                         reserved=reserved, cache=cache)
@@ -347,7 +347,7 @@ def _spot_free(scene: SceneGraph, object_id: str, poly: Polygon, ground: BaseGeo
     shape = scene.object(object_id).outline_at(spot)
     if not ground.covers(shape):
         return False
-    margin = 1e-3  # keep a hair between objects: the verifier allows contact only up to its tolerance
+    margin = HAND_GAP
     others = [o for o in scene.objects_intersecting(shape, margin=margin) if o.id != object_id and o.id not in placed and o.id not in gone]
     if any(o.outline_at().distance(shape) <= margin for o in others):
         return False
@@ -365,10 +365,10 @@ def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, free: 
     obj = scene.object(object_id)
     # An object above the robot's height is no obstacle, but the robot may not stand inside it
     # when it puts it down (the verifier's rule for Place).
-    shape, clearance = obj.shape_at(spot), obj.clearance(robot.radius) + 1e-3
+    shape, clearance = obj.shape_at(spot), obj.clearance(robot.radius) + HAND_GAP
     pole = regions.clear_point(stand)
     for cand in [*([pole] if pole is not None else []), *regions.uniform_points(stand, rng, tries)]:
-        if (math.dist(cand, spot) <= robot.reach - 1e-3 and shapely.distance(shape, _pt(cand)) >= clearance
+        if (math.dist(cand, spot) <= robot.reach - HAND_GAP and shapely.distance(shape, _pt(cand)) >= clearance
                 and _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden)):
             return cand
     return None
