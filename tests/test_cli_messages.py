@@ -147,7 +147,7 @@ def test_an_infeasible_solve_says_its_reason_once_and_names_both_files(tmp_path:
     r = sgplan(shipped, "solve", B45, "--start", "P3095", "--goal", "(ObjectAtPlace O27 P1424)", "-o", str(out), "--png", str(png))
     assert r.returncode == 5
     assert r.stderr.count("O27 cannot be moved") == 1, r.stderr
-    assert f"wrote {out} and {png}" in " ".join(r.stderr.split())
+    assert any(line.endswith(f"; wrote {out} and {png}") for line in r.stderr.splitlines()), r.stderr
     assert error_lines(r) == [r.stderr.splitlines()[-1]] and out.is_file() and png.is_file()
 
 

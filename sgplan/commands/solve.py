@@ -202,7 +202,8 @@ def _summary(console, plan, written: str) -> None:  # type: ignore[no-untyped-de
         f"(task {st.get('time_task', 0):.2f} s, mid {st.get('time_mid', 0):.3f} s, low {st.get('time_low', 0):.3f} s); "
         f"{st.get('planner_calls', 0)} planner calls, {st.get('skeletons_tried', 0)} skeletons, "
         f"objects added: {', '.join(st.get('objects_added', [])) or 'none'}"
-        + escape(written)  # a "[...]" in a file name is no markup
+        + escape(written),  # a "[...]" in a file name is no markup
+        soft_wrap=True,  # one line, however narrow the terminal: the file names stay whole
     )
 
 
