@@ -189,6 +189,13 @@ def test_a_mistyped_name_gets_the_nearest_ones(shipped: Path, goal: str, expecte
     assert error_lines(r)[0].endswith(expected), r.stderr
 
 
+def test_a_mistyped_label_among_many_gets_the_nearest_labels(shipped: Path) -> None:
+    mp3d = str(ROOT / "tests" / "data" / "real" / "mp3d_x8F5xyUWy9e_places3d.json")  # 16 object labels
+    r = sgplan(shipped, "solve", mp3d, "--start", "0,0", "--goal", "(exists (?o - clas_3) (Safe ?o))")
+    assert r.returncode == 2
+    assert error_lines(r)[0].endswith("(16 object labels; nearest: class_3, class_23, class_30)"), r.stderr
+
+
 def test_a_mistyped_start_id_gets_the_nearest_ids(shipped: Path) -> None:
     r = sgplan(shipped, "solve", "problems/alley.problem.json", "--start", "P666")
     assert r.returncode == 2

@@ -45,11 +45,13 @@ def label_hint(scene: SceneGraph, kind: str, label: str) -> str:
     labels = sorted({lb for _, lb in layer_labels(scene, kind) if lb})
     if not labels:
         return f" (no {kind} has a label)"
-    if len(labels) <= _SHOWN_LABELS:
-        return f" ({kind} labels: {', '.join(labels)})"
-    from sgplan.suggest import hint
+    from sgplan.suggest import nearest
 
-    return f" ({len(labels)} {kind} labels{hint(label, labels, f'{kind} labels')})"
+    near = nearest(label, labels) if len(labels) > _SHOWN_LABELS else []
+    if near:
+        return f" ({len(labels)} {kind} labels; nearest: {', '.join(near)})"
+    more = ", ..." if len(labels) > _SHOWN_LABELS else ""
+    return f" ({kind} labels: {', '.join(labels[:_SHOWN_LABELS])}{more})"
 
 
 def id_hint(scene: SceneGraph, kind: str, ident: str) -> str:
