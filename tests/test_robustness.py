@@ -176,11 +176,12 @@ def test_help_ends_with_an_example_on_shipped_files(name: str) -> None:
     lines = r.output.rstrip().splitlines()
     i = max(k for k, line in enumerate(lines) if line.strip() == "Example:")
     examples = [line.strip() for line in lines[i + 1:]]
-    assert examples and all(e.startswith("sgplan ") for e in examples)
+    assert examples and all(e.startswith("sgplan ") or " | sgplan " in e for e in examples)  # a pipeline into sgplan too
     for e in examples:
-        for word in shlex.split(e.split("|")[0]):
-            if "/" in word and not word.startswith("("):
-                assert (ROOT / word).is_file(), f"{name}: {word} is not shipped"
+        for part in e.split(" | "):
+            for word in shlex.split(part):
+                if "/" in word and not word.startswith(("(", "{")):
+                    assert (ROOT / word).is_file(), f"{name}: {word} is not shipped"
 
 
 @pytest.mark.parametrize("attr,value", [("distance", 1e300), ("position", [1e308, 1e308, 0.0])])
