@@ -24,7 +24,6 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-from sgplan.collector import collector_paused, long_lived  # noqa: F401 (their earlier home)
 from sgplan.errors import InputError
 
 T = TypeVar("T")
@@ -125,8 +124,7 @@ def _no_constant(name: str) -> Any:
 def parse_json(text: str, name: str, error: type[InputError] = InputError) -> Any:
     """Parse JSON text; nesting past Python's recursion limit, non-finite or overlong numbers
     and NaN/Infinity are bad input (`error`) with a one-line message naming `name`."""
-    with collector_paused():
-        return _parse_json(text, name, error)
+    return _parse_json(text, name, error)
 
 
 def _parse_json(text: str, name: str, error: type[InputError]) -> Any:

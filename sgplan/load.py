@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from sgplan.errors import InputError
-from sgplan.collector import collector_paused
 from sgplan.io import read_json
 from sgplan.problem import Problem, is_problem_document, load_problem
 from sgplan.scene.load import load_scene
@@ -14,11 +13,7 @@ from sgplan.scene.model import SceneGraph
 
 def load_any(path: str | Path) -> tuple[SceneGraph, Problem | None]:
     """Return the scene and, if the file is a problem, the problem."""
-    with collector_paused():  # see collector_paused: no cycles to find in a scene being built
-        return _load_any(Path(path))
-
-
-def _load_any(path: Path) -> tuple[SceneGraph, Problem | None]:
+    path = Path(path)
     if path.suffix == ".sparkdsg":
         return load_scene(path), None
     data = read_json(path, InputError)  # read once: `-` (standard input) cannot be read twice

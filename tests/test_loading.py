@@ -4,9 +4,11 @@ and the collector is left as it was found."""
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -15,11 +17,14 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from sgplan.collector import kept_build, long_lived, paused
 from sgplan.errors import SceneError
-from sgplan.collector import collector_paused, long_lived
+from sgplan.motion.context import SceneContext
+from sgplan.problem import load_problem
 from sgplan.scene.load import load_scene
 from sgplan.scene.model import Place, SceneGraph, _check_edges
 from sgplan.scene.native import _place, _r, _rounded, scene_from_dict
+from sgplan.space import Robot
 
 
 def _places(n: int) -> tuple[Place, ...]:
@@ -99,23 +104,65 @@ def test_rounding_all_coordinates_at_once_is_round_bit_for_bit(values: list[floa
     assert [v.hex() for v in got] == [_r(v).hex() for v in values]  # hex tells -0.0 from 0.0
 
 
-def test_loading_leaves_the_collector_as_it_was(tmp_path: Path) -> None:
+@contextlib.contextmanager
+def _host_collector(enabled: bool) -> Iterator[int]:
+    """A program that imports sgplan with its own collector state: some objects frozen, the
+    collector on or off; yields its frozen count, and puts the test process back after."""
+    host = [[i] for i in range(100)]
+    gc.freeze()
+    (gc.enable if enabled else gc.disable)()
+    try:
+        yield gc.get_freeze_count()
+    finally:
+        gc.unfreeze()
+        gc.enable()
+        del host
+
+
+def _as_found(enabled: bool, frozen: int) -> bool:
+    """The collector on or off as it was, and what was frozen still frozen and nothing more: a
+    frozen object that dies (a temporary of the test's own frames) leaves the count by one, a
+    freeze would add every new object and an unfreeze leave none."""
+    return gc.isenabled() == enabled and frozen - 50 <= gc.get_freeze_count() <= frozen
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_load_scene_and_scene_context_leave_the_collector_as_they_found_it(enabled: bool) -> None:
+    """Library calls change no process-wide state: a host's collector stays on or off, and
+    what it froze stays frozen, no more (the collector policy is the command line's)."""
+    path = Path(__file__).resolve().parent.parent / "problems" / "scenes" / "city.scene.json"
+    with _host_collector(enabled) as frozen:
+        scene = load_scene(path)
+        assert _as_found(enabled, frozen)
+        context = SceneContext(scene, Robot(start=(0.0, 0.0, 0.0)))
+        assert len(context.pieces.index.ids) == len(scene.places)
+        assert _as_found(enabled, frozen)
+        problem = load_problem(Path(__file__).resolve().parent.parent / "problems" / "alley.problem.json")
+        assert problem.scene.places and _as_found(enabled, frozen)
+
+
+def test_the_command_lines_policy_restores_exactly_the_state_it_found(tmp_path: Path) -> None:
     path = tmp_path / "s.json"
     places = [{"id": f"P{i}", "polygon": [[i, 0], [i + 1, 0], [i + 1, 1], [i, 1]]} for i in range(3)]
     path.write_text(json.dumps({"format": "sgplan-scene/1", "places": places, "edges": [["P0", "P1"]]}))
-    assert gc.isenabled()
-    assert len(load_scene(path).places) == 3 and gc.isenabled()
-    with collector_paused():
-        load_scene(path)
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    with paused():
+        with paused():
+            assert not gc.isenabled()
         assert not gc.isenabled()  # a pause inside a pause does not switch it back on
     assert gc.isenabled()
     with long_lived(lambda: load_scene(path)) as scene:
         assert gc.get_freeze_count() > 0 and gc.isenabled() and math.isclose(scene.traversable_area(), 3.0)
         frozen = gc.get_freeze_count()
-        with collector_paused():  # what a command builds paused (its scene's context) is frozen too
-            kept = [[i] for i in range(1000)]
-        assert gc.get_freeze_count() >= frozen + len(kept) and gc.isenabled()
+        context = SceneContext(scene, Robot(start=(0.5, 0.5, 0.0)), around=kept_build)
+        assert context.pieces is not None  # built paused, then frozen with the scene
+        assert gc.get_freeze_count() > frozen and gc.isenabled()
     assert gc.get_freeze_count() == 0  # unfrozen: what the command leaves behind is collected
+    with _host_collector(True) as frozen:
+        with long_lived(lambda: load_scene(path)):
+            assert _as_found(True, frozen)  # a host's frozen objects: nothing more frozen
+        assert _as_found(True, frozen)  # nor thawed after
+    assert gc.isenabled()
 
 
 def test_a_scene_loaded_from_its_parsed_file_consumes_only_the_vertex_lists() -> None:

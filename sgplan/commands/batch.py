@@ -9,6 +9,7 @@ soon as it and the lines before it are done, so a stopped batch leaves only comp
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import signal
 import sys
@@ -18,7 +19,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from sgplan.collector import long_lived
+from sgplan.collector import kept_build, long_lived
 from sgplan.commands.inputs import SceneInputs, hazards, movable_fields, override, start_xyz
 from sgplan.errors import BatchUnsolved, InputError
 from sgplan.io import STDIO, check_input_file, check_outputs, output_target
@@ -167,6 +168,7 @@ def run_batch(file: str, goals: str, output: str | None, workers: int, scene_inp
             task_planner = stack.enter_context(TaskPlanner())
             task_planner.prestart()
         defaults = stack.enter_context(long_lived(lambda: scene_defaults(file, scene_inputs, options())))
+        defaults = dataclasses.replace(defaults, around=kept_build)
         outcomes = _outcomes(stack, defaults, source, workers, task_planner)
         writer = LineWriter(output)
         stack.callback(writer.close)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from sgplan.collector import paused_command
 from sgplan.commands._options import PATH, example
 from sgplan.errors import InputError
 
@@ -16,6 +17,7 @@ from sgplan.errors import InputError
 @click.option("--goal", "goal_text", default=None, help="Override the problem's goal formula.")
 @click.option("-o", "--output", required=True,
               help="Directory for domain.pddl, problem.pddl, symbols.json; '-' prints problem.pddl.")
+@paused_command
 def command(problem_file: str, encoding: str, objects: str, goal_text: str | None, output: str) -> None:
     """Compile PROBLEM with the direct or relaxed encoding."""
     import dataclasses

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from sgplan.collector import paused_command
 from sgplan.commands._options import PATH, example
 
 
@@ -11,6 +12,7 @@ from sgplan.commands._options import PATH, example
 @click.argument("src", type=PATH)
 @click.option("-o", "--output", required=True, type=PATH, help="Output scene JSON; '-' for stdout.")
 @click.option("--traversable", default=None, help="Comma-separated terrain classes to treat as traversable (Hydra input).")
+@paused_command
 def command(src: str, output: str, traversable: str | None) -> None:
     """Convert SRC (native or Hydra / Spark-DSG; `-`: stdin) to the native scene format."""
     from sgplan.io import check_outputs

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
+from sgplan.collector import paused_command
 from sgplan.commands._options import PATH, FiniteFloat, example
 from sgplan.errors import InputError
 
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
               help="An object counts as moved when it moved farther than this (metres).")
 @click.option("--plan", "plan_file", type=PATH, default=None, help="Also say whether this plan still verifies on NEW.")
 @click.option("--problem", "problem_file", type=PATH, default=None, help="With --plan: the plan's problem (on OLD).")
+@paused_command
 def command(old: str, new: str, as_json: bool, move_threshold: float, plan_file: str | None, problem_file: str | None) -> None:
     """Places, edges, objects and regions added, removed or changed from OLD to NEW (any scene
     format sgplan reads; a problem file stands for its scene). Exit 0 whether or not anything

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from sgplan.collector import paused_command
 from sgplan.commands._options import PATH, SEED, example
 from sgplan.errors import InputError
 from sgplan.goals import SAFE, VISITED_PLACE
@@ -18,6 +19,7 @@ from sgplan.goals import SAFE, VISITED_PLACE
 @click.option("--problem", "problem_file", type=PATH, default=None,
               help="Take the start place and suspicious objects from this problem (default: SCENE if it is a problem).")
 @click.option("--start", "start_place", default=None, help="Start place id when no problem is given (default: first traversable place).")
+@paused_command
 def command(scene_file: str, clauses: int, literals: int, seed: int, visit_avoid_only: bool,
             problem_file: str | None, start_place: str | None) -> None:
     """Print a goal: an Or of CLAUSES Ands of LITERALS visit/avoid/inspect literals each."""

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import click
 
+from sgplan.collector import paused_command
 from sgplan.commands._options import PATH, POINT, FiniteFloat, example
 from sgplan.errors import InputError
 
@@ -29,6 +30,7 @@ LISTS = {"places": "place", "objects": "object", "regions": "region"}
 @click.option("--label", default=None, help="With --list: only nodes with this label (whole label, case-insensitive).")
 @click.option("--near", type=POINT, default=None, help="With --list: sort by distance from X,Y.")
 @click.option("--within", type=FiniteFloat(0.0, 1e7), default=None, help="With --near: only nodes at most this many metres away.")
+@paused_command
 def command(file: str, as_json: bool, layer: str | None, label: str | None, near: tuple[float, float] | None,
             within: float | None) -> None:
     """Print places, edges, objects, regions, components and traversable area of FILE (`-`: stdin;

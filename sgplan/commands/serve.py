@@ -28,13 +28,16 @@ def command(file: str | None, max_plans: int, max_line_bytes: int) -> None:
     `shutdown`, the end of the input, or SIGTERM. FILE (a problem or scene) is loaded first; a
     bad request gets an error answer and the session goes on. Requests and answers:
     docs/changing-world.md."""
+    from sgplan.collector import paused
     from sgplan.session import Session
 
     with Session(max_plans=max_plans) as session:
         if file is not None:
-            _load_first(session, file)
+            with paused():
+                _load_first(session, file)
         for line in _lines(sys.stdin.buffer, max_line_bytes):
-            answer = session.handle(line) if isinstance(line, dict) else line.answer
+            with paused():  # each request's scenes built without collections; its garbage collected after
+                answer = session.handle(line) if isinstance(line, dict) else line.answer
             _write(answer)
             if session.closed:
                 return

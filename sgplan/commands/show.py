@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import click
 
+from sgplan.collector import paused_command
 from sgplan.commands._options import PATH, example
 
 
@@ -19,6 +20,7 @@ from sgplan.commands._options import PATH, example
 @click.option("--bbox", help="Frame this box of the scene, in metres: X0,Y0,X1,Y1.")
 @click.option("--title", help="Figure title (default: the scene name).")
 @click.option("--dpi", type=click.IntRange(30, 600), default=150, show_default=True)
+@paused_command
 def command(file: str, output: str, plan_file: str | None, focus: str | None, bbox: str | None, title: str | None,
             dpi: int) -> None:
     """Draw FILE (a scene or a problem): places by terrain, the place graph, objects, hazards,

@@ -89,7 +89,7 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
 
     from rich.console import Console
 
-    from sgplan.collector import long_lived
+    from sgplan.collector import kept_build, long_lived
     from sgplan.io import check_outputs
     from sgplan.solve import solve
 
@@ -107,9 +107,12 @@ def command(file: str, output: str | None, png: str | None, encoding: str, objec
 
             near = hint(missing[0], list(problem.suspicious), "suspicious objects") or f"; its suspicious objects: {', '.join(problem.suspicious) or 'none'}"
             raise InputError(f"--objects: {missing[0]!r} is not a suspicious object of {file}{near}")
+    from sgplan.motion.context import SceneContext
+
+    context = SceneContext(problem.scene, problem.robot, around=kept_build)
     console = Console(stderr=True)
     with _status(console) as progress:
-        result = solve(problem, opts, progress=progress, task_planner=task_planner)
+        result = solve(problem, opts, progress=progress, task_planner=task_planner, context=context)
     plan = result.plan
     _write(output, png, problem, result)
     _summary(console, plan, _written(output, png))

@@ -6,6 +6,7 @@ import json
 
 import click
 
+from sgplan.collector import paused_command
 from sgplan.commands._options import PATH, FiniteFloat, example
 from sgplan.errors import InvalidPlan
 from sgplan.plan import MAX_TOLERANCE
@@ -18,6 +19,7 @@ from sgplan.plan import MAX_TOLERANCE
 @click.option("--json", "as_json", is_flag=True, help="Print the verdict as one JSON object.")
 @click.option("--tolerance", type=FiniteFloat(0.0, MAX_TOLERANCE), default=1e-6, show_default=True,
               help="Geometric tolerance in metres, 0 to 0.01.")
+@paused_command
 def command(plan_file: str, problem_file: str, as_json: bool, tolerance: float) -> None:
     """Exit 0 if PLAN is a valid solution of PROBLEM, 1 naming the first violation otherwise
     (`-` reads one of them from stdin)."""

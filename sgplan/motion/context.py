@@ -9,11 +9,11 @@ crossings it computes for one goal's queries serve the next goal's too.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from typing import TypeVar
 
 from sgplan.errors import InputError
-from sgplan.collector import collector_paused
 from sgplan.motion.pieces import FreePieces
 from sgplan.motion.places import PlaceIndex
 from sgplan.space import Robot
@@ -26,12 +26,16 @@ class SceneContext:
     """PlaceIndex and FreePieces of one scene for one robot body, each built on first use.
 
     Only the robot's radius and height shape these structures, so problems that differ in the
-    robot's start (or ranges) share a context.
+    robot's start (or ranges) share a context. `around`: what each of them is built inside; the
+    library touches no process-wide state, the command line passes its collector policy
+    (`sgplan.collector.kept_build`).
     """
 
-    def __init__(self, scene: SceneGraph, robot: Robot) -> None:
+    def __init__(self, scene: SceneGraph, robot: Robot,
+                 around: Callable[[], contextlib.AbstractContextManager[object]] = contextlib.nullcontext) -> None:
         self.scene = scene
         self.robot = robot
+        self.around = around
         self._index: PlaceIndex | None = None
         self._pieces: FreePieces | None = None
         self._kept: dict[str, object] = {}
@@ -40,15 +44,16 @@ class SceneContext:
     @property
     def index(self) -> PlaceIndex:
         if self._index is None:
-            with collector_paused():  # lists and tuples for every place, no cycles among them
+            with self.around():
                 self._index = PlaceIndex(self.scene)
         return self._index
 
     @property
     def pieces(self) -> FreePieces:
         if self._pieces is None:
-            with collector_paused():
-                self._pieces = FreePieces(self.index, self.robot)
+            index = self.index
+            with self.around():
+                self._pieces = FreePieces(index, self.robot)
         return self._pieces
 
     def kept(self, key: str, build: Callable[[], T], *, places_only: bool = False) -> T:
@@ -70,15 +75,14 @@ class SceneContext:
         otherwise it is built afresh on first use."""
         from sgplan.motion.incremental import changed_objects, flipped_places, same_shapes, updated_pieces
 
-        new = SceneContext(scene, self.robot)
+        new = SceneContext(scene, self.robot, self.around)
         if self._index is None or not same_shapes(self.scene, scene):
             return new
-        with collector_paused():  # lists over every place, no cycles among them
-            flipped = flipped_places(self.scene, scene)
-            new._index = self._index.with_traversable(scene, flipped)
-            if self._pieces is not None:
-                pieces = self._pieces.with_traversable(new._index, flipped)
-                new._pieces = updated_pieces(pieces, new._index, changed_objects(self.scene, scene))
+        flipped = flipped_places(self.scene, scene)
+        new._index = self._index.with_traversable(scene, flipped)
+        if self._pieces is not None:
+            pieces = self._pieces.with_traversable(new._index, flipped)
+            new._pieces = updated_pieces(pieces, new._index, changed_objects(self.scene, scene))
         new._kept = {k: self._kept[k] for k in self._places_only}
         new._places_only = set(self._places_only)
         return new

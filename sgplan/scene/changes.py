@@ -17,7 +17,6 @@ from typing import Any, TypeVar
 import shapely
 
 from sgplan.errors import InputError, SceneError
-from sgplan.io import collector_paused
 from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import read_object, read_place, read_region
 
@@ -40,8 +39,7 @@ class LayerChanges:
 
 def apply_changes(scene: SceneGraph, changes: Any) -> SceneGraph:
     """`scene` with `changes` applied (see the module's docstring); `scene` itself is unchanged."""
-    with collector_paused():  # lists over every place: no cycles, and the collector would walk the scene
-        return _applied(scene, changes)
+    return _applied(scene, changes)
 
 
 def _applied(scene: SceneGraph, changes: Any) -> SceneGraph:

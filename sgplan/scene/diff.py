@@ -18,7 +18,6 @@ import numpy as np
 import shapely
 
 from sgplan.errors import InputError
-from sgplan.io import collector_paused
 from sgplan.scene.model import Place, Region, SceneGraph, SceneObject, replaced
 
 FORMAT = "sgplan-diff/1"
@@ -111,8 +110,7 @@ def diff_scenes(old: SceneGraph, new: SceneGraph, move_threshold: float = DEFAUL
     within `tolerance` (vertices, radii, heights) is the same."""
     if isinstance(move_threshold, bool) or not (isinstance(move_threshold, (int, float)) and 0 <= move_threshold < math.inf):
         raise InputError(f"move threshold must be a finite number >= 0, got {move_threshold!r}")
-    with collector_paused():  # lists over every place: no cycles, and the collector would walk the scenes
-        return _diff(old, new, float(move_threshold), tolerance)
+    return _diff(old, new, float(move_threshold), tolerance)
 
 
 def _diff(old: SceneGraph, new: SceneGraph, move_threshold: float, tolerance: float) -> SceneDiff:

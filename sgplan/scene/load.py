@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from sgplan.errors import SceneError
-from sgplan.collector import collector_paused
 from sgplan.io import check_input_file, is_stdio, read_json
 from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import FORMAT, scene_from_dict
@@ -30,8 +29,7 @@ def load_scene(path: str | Path, traversable: Collection[str] | None = None, dat
     `traversable` names the terrain classes the robot may drive on (Hydra files only; the
     native format stores the flag per place).
     """
-    with collector_paused():  # see collector_paused: no cycles to find in a scene being built
-        return _load_scene(Path(path), traversable, data)
+    return _load_scene(Path(path), traversable, data)
 
 
 def _load_scene(path: Path, traversable: Collection[str] | None, data: Any) -> SceneGraph:

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
@@ -49,6 +50,8 @@ class BatchDefaults:
     robot: Mapping[str, Any]
     options: SolveOptions = SolveOptions()
     hazard_radius: float = 1.0  # for suspicious objects a line lists without one
+    # what the lines' motion context is built inside (`SceneContext`): the command line's collector policy
+    around: Callable[[], AbstractContextManager[object]] = field(default=nullcontext, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "problem", MappingProxyType(dict(self.problem)))
@@ -269,7 +272,7 @@ class BatchSolver:
 
     def _context(self, problem: Problem) -> SceneContext:
         if self.context is None or not self.context.fits(problem.scene, problem.robot):
-            self.context = SceneContext(problem.scene, problem.robot)
+            self.context = SceneContext(problem.scene, problem.robot, around=self.defaults.around)
         return self.context
 
     def solve(self, line: GoalLine) -> BatchItem:
