@@ -174,6 +174,18 @@ def test_dask_local_cluster_gives_the_rows_of_two_local_workers(tmp_path: Path) 
     assert a == b and len(a) == 2
 
 
+def test_a_scheduler_without_dask_installed_is_exit_2_naming_the_extra(tmp_path: Path) -> None:
+    """Dask is the optional extra `sgplan[dask]`: an install without it (here `distributed`
+    made unimportable before sgplan starts) says so in one line, before any file is made."""
+    db = tmp_path / "x.sqlite"
+    argv = ["sgplan", "bench", "run", "real", "--quick", "--db", str(db), "--scheduler", "tcp://127.0.0.1:1"]
+    code = f"import sys; sys.modules['distributed'] = None; sys.argv = {argv!r}; from sgplan.cli import main; main()"
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == "sgplan: error: --scheduler needs Dask's distributed, not installed: pip install 'sgplan[dask]'"
+    assert not db.exists()
+
+
 def test_bad_input_is_one_line_with_exit_2(tmp_path: Path) -> None:
     missing = bench("report", "--db", str(tmp_path / "none.sqlite"))
     assert missing.returncode == 2 and missing.stderr.strip().count("\n") == 0 and "sgplan: error:" in missing.stderr

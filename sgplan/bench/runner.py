@@ -64,7 +64,16 @@ def _local(trials: Sequence[Trial], workers: int, memory_mb: float | None) -> It
                 yield fut.result()
 
 
+def check_dask() -> None:
+    """`--scheduler` needs Dask's distributed, the optional extra `sgplan[dask]`."""
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise InputError("--scheduler needs Dask's distributed, not installed: pip install 'sgplan[dask]'")
+
+
 def _dask(trials: Sequence[Trial], address: str, memory_mb: float | None) -> Iterator[dict[str, Any]]:
+    check_dask()
     from distributed import Client, as_completed
 
     try:

@@ -40,11 +40,12 @@ def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, t
 
     from sgplan.bench.db import ResultsDB
     from sgplan.bench.report import print_summary
-    from sgplan.bench.runner import plan_run, run_trials
+    from sgplan.bench.runner import check_dask, plan_run, run_trials
     from sgplan.bench.suites import Context, trials_of
-
     from sgplan.io import check_output_parent, output_directory
 
+    if scheduler is not None:
+        check_dask()  # before any file is made
     check_output_parent(db)
     if maps_dir:
         output_directory(maps_dir)
