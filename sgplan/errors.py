@@ -90,3 +90,12 @@ EXIT_CODES = {
     5: "problem infeasible: no plan exists within the search budget",
     EXIT_INTERNAL: "internal error (a bug in sgplan; -vv shows the traceback)",
 }
+
+#: The exit code of each plan status, as `sgplan solve` exits on it: a batch line's and a bench
+#: trial's code come from here.
+STATUS_EXIT_CODES = {"solved": 0, "timeout": PlannerTimeout.exit_code, "infeasible": Infeasible.exit_code}
+
+
+def status_exit_code(status: str) -> int:
+    """The exit code of a plan status; a status outside the table (a solve makes none) is a bug."""
+    return STATUS_EXIT_CODES.get(status, EXIT_INTERNAL)

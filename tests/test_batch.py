@@ -267,3 +267,12 @@ def test_the_shipped_goals_file_solves_and_each_plan_validates(tmp_path: Path) -
     (tmp_path / "plan.json").write_text(json.dumps({k: v for k, v in plans[1].items() if k != "id"}))
     v = _sgplan("validate", str(tmp_path / "plan.json"), str(tmp_path / "p.json"))
     assert v.returncode == 0, v.stdout + v.stderr
+
+
+def test_plan_statuses_have_the_exit_codes_docs_cli_md_gives() -> None:
+    """One table (sgplan.errors) for the batch's lines and the bench's trials: solved 0,
+    timeout 4, infeasible 5; a status no solve makes is an internal error, in both (the two
+    tables it replaced said 0 and 1)."""
+    from sgplan.errors import EXIT_INTERNAL, status_exit_code
+
+    assert [status_exit_code(s) for s in ("solved", "timeout", "infeasible", "error")] == [0, 4, 5, EXIT_INTERNAL]

@@ -9,10 +9,7 @@ from typing import Any
 
 from sgplan.bench.db import trial_key
 from sgplan.bench.fresh import OK, Limits, Measured, run_fresh
-
-# status of the plan -> sgplan's exit code for it (the README's table)
-EXIT = {"solved": 0, "timeout": 4, "infeasible": 5}
-
+from sgplan.errors import status_exit_code
 
 @dataclass(frozen=True)
 class Trial:
@@ -65,7 +62,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         return {"status": "error", "exit_code": e.exit_code, "message": str(e)}
     plan = res.plan
     return {
-        "status": plan.status, "exit_code": EXIT.get(plan.status, 1), "message": plan.message, "stats": dict(plan.stats),
+        "status": plan.status, "exit_code": status_exit_code(plan.status), "message": plan.message, "stats": dict(plan.stats),
         "plan": plan.to_json(), "inspections": sum(isinstance(m, InspectObject) for m in plan.motion),
         "places": len(prob.scene.places),
     }

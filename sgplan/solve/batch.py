@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
-from sgplan.errors import InputError, SgplanError
+from sgplan.errors import InputError, SgplanError, status_exit_code
 from sgplan.io import parse_json
 from sgplan.motion import SceneContext
 from sgplan.plan import Plan
@@ -35,8 +35,6 @@ OPTION_RANGES: Mapping[str, tuple[float, float]] = {
 OPTION_CHOICES: Mapping[str, tuple[str, ...]] = {
     "encoding": ("relaxed", "direct", "auto"), "state_space": ("rv2", "dubins", "reedsshepp")}
 OPTION_FIELDS = (*OPTION_RANGES, *OPTION_CHOICES, "objects", "search")
-#: Exit code of each plan status (`sgplan.errors.EXIT_CODES`); an error item carries its own.
-STATUS_CODES = {"solved": 0, "timeout": 4, "infeasible": 5}
 
 LineId = str | int
 
@@ -85,7 +83,7 @@ class BatchItem:
         if self.error is not None:
             return self.error.exit_code
         assert self.result is not None
-        return STATUS_CODES.get(self.result.plan.status, 0)
+        return status_exit_code(self.result.plan.status)  # an error item carries its own
 
     def to_dict(self) -> dict[str, Any]:
         """The output line: the `sgplan-plan/1` object with `id`, or the error object."""
