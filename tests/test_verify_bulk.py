@@ -135,7 +135,7 @@ _mixed = st.sampled_from(["cell", "split", "hole", "wall", "over", "tri", "ell",
 
 @settings(max_examples=150, deadline=None)
 @given(st.lists(_mixed, min_size=18, max_size=18), st.sampled_from(TOLERANCES), st.data())
-def test_random_paths_get_the_old_verdicts(kind: list[str], tol: float, data) -> None:
+def test_random_paths_get_the_geos_verdicts(kind: list[str], tol: float, data) -> None:
     """On grids of whole, split, overlapping, slanted, non-convex and missing places, with
     vertices on the places' lines or a few tolerances (or other small steps) off them."""
     scene = _scene(kind)
@@ -210,7 +210,7 @@ def real_plans() -> list[tuple[Problem, Plan]]:
     return cases
 
 
-def test_real_plans_get_the_old_verdicts(real_plans) -> None:
+def test_real_plans_get_the_geos_verdicts(real_plans) -> None:
     from sgplan.motion import SceneContext
 
     for prob, plan in real_plans:
@@ -254,7 +254,7 @@ def _mutant(path: list[tuple[float, float]], kind: str, rng: random.Random, tol:
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.data())
-def test_mutants_of_real_plans_get_the_old_verdicts(real_plans, data) -> None:
+def test_mutants_of_real_plans_get_the_geos_verdicts(real_plans, data) -> None:
     prob, plan = data.draw(st.sampled_from(real_plans))
     tol = data.draw(st.sampled_from(TOLERANCES))
     kind = data.draw(st.sampled_from(["shift", "snap", "border", "jitter", "far", "reverse", "repeat", "cut"]))
