@@ -33,10 +33,10 @@ with open(out, "w") as f:
 """
 
 # What a help text never needs: numerics, geometry, the solver, rich's renderer, the planners.
-HELP_FREE = ("numpy", "shapely", "networkx", "scipy", "rich", "ompl", "matplotlib", "spark_dsg", "trimesh", "dask",
+HELP_FREE = ("numpy", "shapely", "networkx", "scipy", "rich", "ompl", "matplotlib", "bokeh", "spark_dsg", "trimesh", "dask",
              "fast_downward", "importlib.metadata", "sgplan.scene.model", "sgplan.solve", "sgplan.verify")
 # What solving the shipped problem never needs: graph algorithms, plots, meshes, Hydra scenes.
-SOLVE_FREE = ("networkx", "scipy", "matplotlib", "trimesh", "spark_dsg", "dask", "importlib.metadata", "sgplan.scene.hydra")
+SOLVE_FREE = ("networkx", "scipy", "matplotlib", "bokeh", "trimesh", "spark_dsg", "dask", "importlib.metadata", "sgplan.scene.hydra")
 
 
 def _imported(tmp_path: Path, *args: str) -> tuple[int, set[str]]:
