@@ -7,6 +7,8 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
 from sgplan.bench import Limits, ResultsDB, record_component, run_fresh, trial_key
 
 
@@ -65,3 +67,15 @@ def test_component_measurements_share_the_database(tmp_path: Path) -> None:
     record_component(path, "scene", {"map": "grid"}, {"load_s": 0.4}, peak_mb=61.0)  # replaces
     (row,) = ResultsDB(path).rows("components")
     assert row["setting"] == "scene" and row["map"] == "grid" and '"load_s": 0.4' in row["metrics"]
+
+
+def test_a_refused_parent_death_signal_is_an_error_not_ignored() -> None:
+    """prctl's return is checked: an invalid signal number is refused by the kernel (EINVAL),
+    and that reaches the caller (the fresh child then relies on its own time limit)."""
+    import errno
+
+    from sgplan.procs import die_with_parent
+
+    with pytest.raises(OSError) as refused:
+        die_with_parent(1000)
+    assert refused.value.errno == errno.EINVAL

@@ -15,7 +15,6 @@ time-out kills it together with every planner it started, and it dies with its p
 
 from __future__ import annotations
 
-import ctypes
 import importlib
 import importlib.util
 import os
@@ -31,6 +30,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from sgplan.procs import die_with_parent, limit_address_space
 
 GRACE_S = 30.0  # start-up, imports and clean-up on top of a trial's own time limit
 OK, TIMEOUT, MEMOUT, CRASH, ERROR = "ok", "timeout", "memout", "crash", "error"
@@ -118,9 +119,9 @@ def _die_with_parent(workdir: Path, parent: int) -> None:
 
     signal.signal(signal.SIGTERM, orphaned)
     try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        die_with_parent(signal.SIGTERM)
     except OSError:
-        pass  # not Linux: an orphan still ends at its own time limit
+        pass  # not Linux, or refused: an orphan still ends at its own time limit
     if os.getppid() != parent:  # the bench died before the signal was armed
         orphaned(signal.SIGTERM, None)
 
@@ -163,8 +164,7 @@ def _child(inp: Path, out: Path, parent: int) -> int:
     sys.path[:] = path  # the caller's import path: its own modules (tests, scripts) import here too
     kwargs = pickle.loads(kwargs_pickle)
     if memory_mb:
-        limit = int(memory_mb * 2**20)
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        limit_address_space(memory_mb)
     try:
         value = _load(target)(**kwargs)
         result = (OK, value, peak_mb(), "")

@@ -35,7 +35,7 @@ from typing import Any
 if __name__ == "__main__":  # a script run with -S: find sgplan and fast_downward, not this dir
     sys.path[0:1] = sys.argv[1:]
 
-from sgplan.task import procs  # noqa: E402
+from sgplan import procs  # noqa: E402
 from sgplan.task.translate import OUT_OF_TIME, translate  # noqa: E402
 
 _TAIL = 4000  # bytes of each log sent back for diagnostics

@@ -1,12 +1,14 @@
-"""Process control for planner processes on Linux: limits, parent-death signals, reaping orphans.
+"""Process control on Linux: limits, parent-death signals, spawning, reaping orphans.
 
 Used inside the planner worker (``sgplan.task.worker``), which is the parent of every translator
-and search process sgplan starts. Standard library only: the worker must start fast.
+and search process sgplan starts, and by the bench's fresh processes (``sgplan.bench.fresh``).
+Standard library only: the worker must start fast.
 """
 
 from __future__ import annotations
 
 import ctypes
+import errno
 import math
 import os
 import resource
@@ -17,14 +19,29 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+_PR_SET_PDEATHSIG = 1
 _PR_SET_CHILD_SUBREAPER = 36
 
 
 def _prctl(option: int, value: int) -> None:
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.prctl(option, value, 0, 0, 0) != 0:
+    """prctl(2), its return checked: OSError where it fails or the C library has none."""
+    prctl = getattr(ctypes.CDLL(None, use_errno=True), "prctl", None)
+    if prctl is None:
+        raise OSError(errno.ENOSYS, "prctl is Linux's")
+    if prctl(option, value, 0, 0, 0) != 0:
         err = ctypes.get_errno()
         raise OSError(err, f"prctl({option}) failed: {os.strerror(err)}")
+
+
+def die_with_parent(sig: int) -> None:
+    """This process is sent `sig` when its parent dies (even by SIGKILL)."""
+    _prctl(_PR_SET_PDEATHSIG, sig)
+
+
+def limit_address_space(memory_mb: float) -> None:
+    """This process (and what it starts) may map at most `memory_mb` MiB (RLIMIT_AS)."""
+    limit = int(memory_mb * 2**20)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
 def become_subreaper() -> None:
