@@ -27,6 +27,8 @@ COMMANDS = {
     "compile": ("compile_cmd", "Write domain.pddl, problem.pddl and symbols.json."),
     "solve": ("solve", "Plan for a problem (or a scene with --start/--goal)."),
     "validate": ("validate", "Check a plan against the execution semantics."),
+    "progress": ("progress", "The problem after a plan's first K motion steps."),
+    "repair": ("repair", "Repair a plan part done for a changed scene."),
     "diff": ("diff", "What changed between two scene graphs, by node id."),
     "serve": ("serve", "A warm session: JSON requests on stdin, answers on stdout."),
     "bench": ("bench", "Benchmark suites (run) and their report with figures (report)."),

@@ -102,8 +102,20 @@ class Timeout(_About):
     kind: ClassVar[str] = "timeout"
 
 
-Reason = Union[Cut, Covered, NoPose, Blocked, UnsolvableTask, Timeout]
-KINDS: dict[str, type] = {c.kind: c for c in (Cut, Covered, NoPose, Blocked, UnsolvableTask, Timeout)}
+@dataclass(frozen=True)
+class Violated:
+    """Goal clause `clause` (index into the goal's DNF; None when it is too large to number)
+    requires `place` never to be visited, and the progress already visited it: the clause is
+    false for good."""
+
+    clause: int | None
+    place: str
+    message: str = ""
+    kind: ClassVar[str] = "violated"
+
+
+Reason = Union[Cut, Covered, NoPose, Blocked, UnsolvableTask, Timeout, Violated]
+KINDS: dict[str, type] = {c.kind: c for c in (Cut, Covered, NoPose, Blocked, UnsolvableTask, Timeout, Violated)}
 
 
 def reason_to_dict(r: Reason) -> dict[str, Any]:

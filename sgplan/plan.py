@@ -81,11 +81,14 @@ class Plan:
     stats: dict[str, Any] = field(default_factory=dict)
     message: str = ""
     explanation: tuple[Reason, ...] = ()  # why not solved: never empty when status != "solved"
+    repair: dict[str, Any] | None = None  # a repaired plan's account (sgplan.repair): done, kept, refined, ...
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"format": FORMAT, "status": self.status, "message": self.message}
         if self.explanation or self.status != "solved":
             out["explanation"] = [reason_to_dict(r) for r in self.explanation]
+        if self.repair is not None:
+            out["repair"] = dict(self.repair)
         out["actions"] = [{"name": a.name, "args": list(a.args)} for a in self.actions]
         out["motion"] = [_step_to_dict(s) for s in self.motion]
         out["stats"] = self.stats
@@ -185,8 +188,11 @@ def plan_from_dict(d: Any) -> Plan:
     stats = d.get("stats", {})
     # Plans written before the field existed have none: read as an empty explanation.
     why = tuple(reason_from_dict(r, f"explanation[{i}]") for i, r in enumerate(_list(d, "explanation")))
+    repair = d.get("repair")
+    if repair is not None and not isinstance(repair, dict):
+        raise InputError(f"'repair' must be an object, got {str(repair)[:40]}")
     return Plan(status=status, actions=tuple(actions), motion=tuple(steps), stats=stats if isinstance(stats, dict) else {},
-                message=str(d.get("message", "")), explanation=why)
+                message=str(d.get("message", "")), explanation=why, repair=repair)
 
 
 def load_plan(path: str | Path) -> Plan:

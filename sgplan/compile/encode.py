@@ -15,7 +15,7 @@ from sgplan.compile.pddl import ENCODINGS, domain_requirements, domain_text, for
 from sgplan.compile.prune import PlaceSelection, direct_places, relaxed_places, with_places
 from sgplan.compile.task import CompiledTask, Feedback, PoseSymbol
 from sgplan.errors import InputError
-from sgplan.goals import OBJECT_AT_PLACE, PREDICATES, VISITED_PLACE, Atom, Formula, Imply, Not, atoms_of, objects_of, read_goal, visited
+from sgplan.goals import OBJECT_AT_PLACE, PREDICATES, SAFE, VISITED_PLACE, Atom, Formula, Imply, Not, atoms_of, objects_of, read_goal, visited
 from sgplan.problem import Problem
 from sgplan.scene.model import Place
 
@@ -45,6 +45,8 @@ def _kept_objects(problem: Problem, goal: Formula, objects: str | Sequence[str],
     else:
         chosen = [*goal_objs, *objects]  # the goal's Safe objects must exist in the PDDL
     chosen += sorted(feedback.objects) + sorted({b[0] for b in feedback.blocks} | {o for o, _q in feedback.pose_blockers})
+    if problem.progress.holding is not None:  # the hand starts full: the task must know with what
+        chosen.append(problem.progress.holding)
     out: dict[str, None] = {}
     for o in chosen:
         if o not in scene.object_index:
@@ -81,13 +83,17 @@ def _hand(problem: Problem, goal: Formula, objs: Sequence[str], dropped: Mapping
     if problem.domain != "retrieval":
         return _Hand(start, targets)
     wanted = [a.args for a in atoms_of(goal) if a.pred == OBJECT_AT_PLACE]
+    held = problem.progress.holding
     for o in objs:
-        if o not in problem.movable:
+        if o not in problem.movable or o in problem.progress.placed:  # put down: the domain picks an object once
             continue
-        home = scene.place_at(*scene.object_index[o].xy) or _stand_in(problem, o, {p for oo, p in wanted if oo == o}, dropped)
-        if home is None:  # no place within reach: the object cannot be picked
-            continue
-        start[o] = home.id
+        if o == held:  # in the hand: put down near where the robot is, unless the goal says where
+            home = problem.start_place
+        else:
+            home = scene.place_at(*scene.object_index[o].xy) or _stand_in(problem, o, {p for oo, p in wanted if oo == o}, dropped)
+            if home is None:  # no place within reach: the object cannot be picked
+                continue
+            start[o] = home.id
         cand = [p for oo, p in wanted if oo == o] or [home.id, *scene.neighbors(home.id)]
         targets[o] = tuple(p for p in dict.fromkeys(cand) if scene.place_index[p].traversable and p not in dropped)
     return _Hand(start, targets)
@@ -201,6 +207,8 @@ def _symbols_and_init(
         O(o)
         if o in problem.suspicious:
             init.append(("Suspicious", O(o)))
+            if o in problem.progress.inspected:
+                init.append((SAFE, O(o)))
         if o in problem.suspicious or problem.domain == "inspection":
             q = syms.pose("inspect-pose", o, "inspect", None, o)
             init.append(("InspectPose", O(o), q))
@@ -222,16 +230,20 @@ def _move_costs(problem: Problem, syms: _Symbols, init: Sequence[tuple[str, ...]
 
 
 def _hand_facts(problem: Problem, hand: _Hand, syms: _Symbols, special: dict[str, _Near]) -> list[tuple[str, ...]]:
-    """The hand starts empty; each movable object has a grasp pose and one pose per target."""
+    """The hand starts empty, or holding the progress's object (picked already: moved); each
+    movable object not in the hand has a grasp pose, and each one pose per target."""
     if problem.domain != "retrieval":
         return []
-    facts: list[tuple[str, ...]] = [("HandEmpty",)]
+    held = problem.progress.holding
+    facts: list[tuple[str, ...]] = [("Holding", syms.add("object", held)), ("Moved", syms.add("object", held))] if held else [("HandEmpty",)]
     reach = problem.robot.reach
-    for o, home in hand.start.items():
+    for o in hand.targets:
         ob = syms.add("object", o)
-        qg = syms.pose("grasp-pose", o, "grasp", None, o)
-        special[qg] = (Point(problem.scene.object_index[o].xy), reach)
-        facts += [("Movable", ob), ("GraspPose", ob, qg), (OBJECT_AT_PLACE, ob, syms.add("place", home))]
+        facts.append(("Movable", ob))
+        if o in hand.start:
+            qg = syms.pose("grasp-pose", o, "grasp", None, o)
+            special[qg] = (Point(problem.scene.object_index[o].xy), reach)
+            facts += [("GraspPose", ob, qg), (OBJECT_AT_PLACE, ob, syms.add("place", hand.start[o]))]
         for p in hand.targets[o]:
             qp = syms.pose("put-pose", f"{o}@{p}", "put", p, o)
             special[qp] = (problem.scene.place_index[p].polygon, reach)

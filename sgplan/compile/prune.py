@@ -51,14 +51,15 @@ def with_places(sel: PlaceSelection, extra: Mapping[str, str]) -> PlaceSelection
 
 def static_goal_values(goal: Formula, problem: Problem, *, initially: bool = False) -> dict[Atom, bool]:
     """ObjectAtPlace atoms of objects nothing moves (every object in the inspection domain, the
-    fixed ones in retrieval) are static: their value is whether the object's position lies in the
-    place's polygon. `initially`: the values at time 0 of the movable objects' atoms instead."""
-    scene = problem.scene
+    fixed ones in retrieval, those the progress put down) are static: their value is whether the
+    object's position lies in the place's polygon. `initially`: the values at time 0 of the movable objects' atoms instead."""
+    scene, pr = problem.scene, problem.progress
     out: dict[Atom, bool] = {}
     for a in atoms_of(goal):
-        if a.pred == OBJECT_AT_PLACE and (a.args[0] in problem.movable) == initially:
+        # an object the progress put down stays there: the domain picks each object once
+        if a.pred == OBJECT_AT_PLACE and (a.args[0] in problem.movable and a.args[0] not in pr.placed) == initially:
             o, p = a.args
-            out[a] = bool(scene.place_index[p].polygon.contains(Point(scene.object_index[o].xy)))
+            out[a] = o != pr.holding and bool(scene.place_index[p].polygon.contains(Point(problem.object_xy(o))))
     return out
 
 

@@ -44,6 +44,8 @@ def _marks(r: Any) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
         return r.places, (r.place,) if r.place else (), ()
     if kind == "blocked":
         return r.places, (r.source, r.target), ()
+    if kind == "violated":  # the avoided place the robot has already visited
+        return (r.place,), (), ()
     return (), r.places, r.objects
 
 

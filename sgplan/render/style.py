@@ -30,7 +30,7 @@ BLOCKED = _BLOCKED[0]
 
 # Explanation kind -> colour of what it marks: cut places, covering objects, the failing move.
 EXPLAIN_COLOURS = {"cut": "#e0005a", "covered": "#ff00c8", "no_pose": "#ff00c8", "blocked": "#00b4d8",
-                   "unsolvable_task": "#6a00f4", "timeout": "#8a8a00"}
+                   "unsolvable_task": "#6a00f4", "timeout": "#8a8a00", "violated": "#b00000"}
 # Explanation kind -> legend words for (the places it blames, the places it is about, its objects).
 EXPLAIN_LABELS = {
     "cut": ("cut: avoided places", "cut: goal place", "cut: objects"),
@@ -39,6 +39,7 @@ EXPLAIN_LABELS = {
     "blocked": ("blocked: free space ends", "blocked: move ends", "blocked: objects"),
     "unsolvable_task": ("unsolvable task: places", "unsolvable task: places", "unsolvable task: objects"),
     "timeout": ("timed out on: places", "timed out on: places", "timed out on: objects"),
+    "violated": ("violated: avoided place already visited", "violated: places", "violated: objects"),
 }
 
 GOAL_COLOUR = "#007a3d"  # what the goal names: green, apart from the explanation's magentas

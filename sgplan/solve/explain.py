@@ -18,6 +18,7 @@ from sgplan.explanation import (
     Reason,
     Timeout,
     UnsolvableTask,
+    Violated,
 )
 from sgplan.goals import (
     Atom,
@@ -35,7 +36,7 @@ from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
 from sgplan.solve.consistency import DNF_LIMIT
 
-__all__ = ["Blocked", "Covered", "Cut", "NoPose", "Reason", "Timeout", "UnsolvableTask",
+__all__ = ["Blocked", "Covered", "Cut", "NoPose", "Reason", "Timeout", "UnsolvableTask", "Violated",
            "clause_of", "clause_places", "covered_places", "cut_between", "dnf", "learnt_facts", "unreachable_reasons"]
 
 
@@ -107,12 +108,18 @@ def cut_between(scene: SceneGraph, start: str, target: str, avoid: Collection[st
 
 def unreachable_reasons(terms: Clauses, problem: Problem, covered: Mapping[str, Covered],
                         at_start: Collection[str]) -> tuple[Reason, ...]:
-    """Why each DNF term cannot hold: an avoided place the robot starts in, a goal place that is
-    covered, or a goal place the avoided places cut off (terms that can hold give no reason)."""
+    """Why each DNF term cannot hold: an avoided place the progress visited (`violated`) or the
+    robot starts in, a goal place that is covered, or a goal place the avoided places cut off
+    (terms that can hold give no reason)."""
     scene, start = problem.scene, problem.start_place.id
     out: dict[Reason, None] = {}
+    before = set(problem.progress.visited)
     for i, term in enumerate(terms):
         visit, avoid = clause_places(term)
+        if avoid & before:
+            for p in sorted(avoid & before):
+                out[Violated(i, p, f"clause {i} avoids {p}, which the robot has already visited")] = None
+            continue
         if avoid & set(at_start):
             places = tuple(sorted(avoid & set(at_start)))
             out[Cut(i, None, places, f"clause {i}: the robot starts in the avoided {', '.join(places)}")] = None

@@ -15,7 +15,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from sgplan.compile.prune import static_goal_values
-from sgplan.goals import And, Atom, Clauses, Formula, Lit, Not, Or, format_goal, substitute, visited
+from sgplan.explanation import Violated
+from sgplan.goals import And, Atom, Clauses, Formula, Lit, Not, Or, format_goal, places_of, reported, safe, substitute, visited
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
 from sgplan.solve.explain import (
@@ -78,11 +79,12 @@ def fixed_object_reasons(terms: Clauses, problem: Problem, fixed: dict[Atom, boo
             if fixed.get(lit.atom, lit.positive) == lit.positive:
                 continue
             obj, place = lit.atom.args
-            where = scene.place_at(*scene.object_index[obj].xy)
+            where = scene.place_at(*problem.object_xy(obj))
             stands = f"it stands in {where.id}" if where is not None else "it stands outside every place"
+            why = "the robot has put it down there" if obj in problem.progress.placed else "it is not a movable object of the problem"
             text = format_goal(lit.atom if lit.positive else Not(lit.atom))
             out[UnsolvableTask(objects=(obj,), places=(place,), facts=(text,),
-                               message=f"{obj} cannot be moved ({stands}; it is not a movable object of the problem), so {text} never holds")] = None
+                               message=f"{obj} cannot be moved ({stands}; {why}), so {text} never holds")] = None
     return tuple(out)
 
 
@@ -96,22 +98,40 @@ def refusal(reasons: tuple[Reason, ...]) -> str:
     return f"no goal clause can hold: {texts[0]}; {more} more reason{'s' if more > 1 else ''} in the explanation"
 
 
+def progress_values(problem: Problem) -> dict[Atom, bool]:
+    """The goal atoms the problem's progress already made true: a visit, an inspection, a report
+    stays true whatever the plan does."""
+    pr = problem.progress
+    return {**{visited(p): True for p in pr.visited}, **{safe(o): True for o in pr.inspected}, **({reported(): True} if pr.reported else {})}
+
+
+def _undivided(goal: Formula, problem: Problem, starts: list[str]) -> tuple[Reason, ...]:
+    """Why a goal too large for its DNF holds nowhere: an avoided place already visited (by the
+    progress or at the start)."""
+    visits = [p for p in problem.progress.visited if p in places_of(goal)]
+    if visits:
+        return tuple(Violated(None, p, f"the goal avoids {p}, which the robot has already visited") for p in visits)
+    return (Cut(None, None, tuple(starts), "the goal avoids a place where the robot starts"),)
+
+
 def check_goal(problem: Problem, goal: Formula) -> GoalCheck:
     """Simplify `goal` with what holds before planning: the places visited at time 0 (those the
-    verifier counts, overlapping places and a start on a shared boundary included), the covered
-    goal places, and place-graph reachability."""
+    verifier counts, overlapping places and a start on a shared boundary included), what the
+    progress did (visits, inspections, a report, objects put down or held), the covered goal
+    places, and place-graph reachability."""
     covered = covered_places(problem, goal)
     starts = start_visits(problem.scene, problem.robot.start_xy)
     fixed = static_goal_values(goal, problem)  # objects nothing moves stay where they stand
-    at_start = substitute(goal, {**{visited(p): False for p in covered}, **fixed, **{visited(p): True for p in starts}})
+    done = progress_values(problem)
+    at_start = substitute(goal, {**{visited(p): False for p in covered}, **fixed, **done, **{visited(p): True for p in starts}})
     if at_start is True:
         return GoalCheck(reachable_goal(goal, problem.scene, problem.start_place.id) or goal, at_start=True)
     reachable = None if at_start is False else reachable_goal(at_start, problem.scene, problem.start_place.id)
-    if reachable is at_start and not covered and not fixed:
+    if reachable is at_start and not covered and not fixed and not done:
         return GoalCheck(at_start)  # nothing dropped
     terms = dnf(goal)
     reasons = (*unreachable_reasons(terms, problem, covered, starts), *fixed_object_reasons(terms, problem, fixed)) if terms is not None else (
-        (*covered.values(),) or (Cut(None, None, tuple(starts), "the goal avoids a place where the robot starts"),))
+        (*covered.values(),) or _undivided(goal, problem, starts))
     if at_start is False or reachable is None:
         return GoalCheck(None, reasons=reasons, message=refusal(reasons))
     return GoalCheck(reachable, reasons=reasons)

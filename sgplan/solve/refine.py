@@ -149,7 +149,9 @@ class _Refiner:
     def run(self) -> tuple[tuple[MotionStep, ...], tuple[str, ...]] | None:
         # Depth-first over candidate poses with an explicit stack: direct-encoding skeletons
         # can have more moves than Python's recursion limit.
-        first = self._enter(0, self.problem.robot.start_xy, _World(), (), ())
+        pr = self.problem.progress  # the world as the progress left it
+        start = _World(safe=frozenset(pr.inspected), held=pr.holding, placed=tuple(pr.placed.items()))
+        first = self._enter(0, self.problem.robot.start_xy, start, (), ())
         if not isinstance(first, _Move):
             return first
         stack = [first]

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from sgplan.compile import CompiledTask, Feedback, compile_problem
+from sgplan.compile.names import decode
 from sgplan.compile.actions import apply_goal_effect
 from sgplan.compile.costs import RouteCosts
 from sgplan.compile.prune import static_goal_values
@@ -28,7 +29,7 @@ from sgplan.solve.explain import Reason, Timeout, clause_of, dnf, learnt_facts
 from sgplan.solve.narrow import Narrowed, narrow
 from sgplan.solve.options import OBJECT_MODES, SolveOptions
 from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, learn, no_pose_reasons
-from sgplan.solve.reachability import check_goal
+from sgplan.solve.reachability import check_goal, progress_values
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
 from sgplan.task import GroundAction, PlannerConfig, PlannerResult, PlannerStatus, TaskPlanner, iter_skeletons
 from sgplan.task.search import search_plan
@@ -93,6 +94,7 @@ def _symbolic_final_state(skeleton: Sequence[GroundAction], task: CompiledTask, 
     # ObjectAtPlace of a fixed object keeps its scene value; a movable one's changes with pick/place
     true |= {a for a, v in static_goal_values(task.goal, problem).items() if v}
     true |= {a for a, v in static_goal_values(task.goal, problem, initially=True).items() if v}
+    true |= set(progress_values(problem))  # what is already done holds whatever the plan does
     params: set[str] = set()
     for act in skeleton:
         spec = task.action(act.name)
@@ -117,7 +119,7 @@ def _actions(skeleton: Sequence[GroundAction], task: CompiledTask) -> tuple[Acti
 
 def solve(
     problem: Problem, options: SolveOptions = SolveOptions(), progress: Progress | None = None,
-    task_planner: TaskPlanner | None = None, context: SceneContext | None = None,
+    task_planner: TaskPlanner | None = None, context: SceneContext | None = None, first: Sequence[Action] = (),
 ) -> SolveResult:
     """Solve `problem`; the returned plan's status is solved, infeasible or timeout.
 
@@ -125,11 +127,40 @@ def solve(
     without it the solve starts its own and closes it before returning. ``context``: the motion
     level's structures of the problem's scene (`SceneContext`), kept by a caller that solves
     several goals on one scene; without it the solve builds what it needs and drops it after.
+    ``first``: a skeleton (PDDL actions, e.g. what an earlier plan had left to do) refined before
+    the task planner's own, so that a plan close to it is found first (`sgplan.repair`).
     """
     if task_planner is None:
         with TaskPlanner() as own:
             own.prestart()  # the worker starts up while the goal is checked and the task compiled
-            return solve(problem, options, progress, own, context)
+            return solve(problem, options, progress, own, context, first)
+    run = _run(problem, options, progress, task_planner, context, first)
+    return run.before_planning() or run.search()
+
+
+def refine_skeleton(problem: Problem, actions: Sequence[Action], options: SolveOptions = SolveOptions(),
+                    context: SceneContext | None = None) -> SolveResult | None:
+    """`actions` (a skeleton of an earlier task of the same domain and encoding) refined and
+    verified on `problem`, with no task planner call: the solved result, or None when the skeleton
+    does not fit the task compiled for `problem`, does not refine or does not verify."""
+    run = _run(problem, replace(options, encoding=_encoding_of(actions, options.encoding)), None, None, context, actions)
+    done = run.before_planning()
+    if done is not None:
+        return done if done.plan.status == "solved" else None
+    got = run.first_skeleton(run.compiled())
+    return got if isinstance(got, SolveResult) and got.plan.status == "solved" else None
+
+
+def _encoding_of(actions: Sequence[Action], default: str) -> str:
+    """The encoding whose move actions a skeleton uses (relaxed moves are named moveRelaxed*)."""
+    moves = [a.name for a in actions if a.name.lower().startswith("move")]
+    if not moves:
+        return "relaxed" if default == "auto" else default
+    return "relaxed" if moves[0].lower().startswith("moverelaxed") else "direct"
+
+
+def _run(problem: Problem, options: SolveOptions, progress: Progress | None, task_planner: TaskPlanner | None,
+         context: SceneContext | None, first: Sequence[Action]) -> _Run:
     t0 = time.perf_counter()
     original = read_goal(problem.goal, problem.scene, problem.suspicious)
     if options.encoding == "auto":
@@ -140,8 +171,7 @@ def solve(
         raise InputError(f"objects must be one of {', '.join(OBJECT_MODES)} or a list of object ids, got {options.objects!r}")
     planner = MotionPlanner(problem.scene, problem.robot, seed=options.seed, ompl_time=options.ompl_time,
                             state_space=options.state_space, context=context)
-    run = _Run(problem, options, progress or (lambda _msg: None), task_planner, planner, t0, original)
-    return run.before_planning() or run.search()
+    return _Run(problem, options, progress or (lambda _msg: None), task_planner, planner, t0, original, first=tuple(first))
 
 
 @dataclass
@@ -151,7 +181,7 @@ class _Run:
     problem: Problem
     options: SolveOptions
     say: Progress
-    task_planner: TaskPlanner
+    task_planner: TaskPlanner | None  # None: no planner call (`refine_skeleton`)
     planner: MotionPlanner
     t0: float
     original: Formula
@@ -174,8 +204,12 @@ class _Run:
     terms: Clauses | None = None  # the goal's DNF, which numbers the clauses reasons name
     samples: int = 0
     narrowed: Narrowed | None = None  # the goal clauses the task level plans for (set by search)
+    first: tuple[Action, ...] = ()  # a skeleton to refine before the task planner's (`solve`'s `first`)
 
     def __post_init__(self) -> None:
+        if self.first:  # the objects it acts on join the first task, so that its symbols exist there
+            named = {_object_of(a) for act in self.first for a in act.args}
+            self.feedback = Feedback(objects=frozenset(o for o in named if o in self.problem.scene.object_index))
         self.deadline = self.t0 + self.options.time_limit
         self.mode = self.options.objects if isinstance(self.options.objects, str) else "explicit"
         self.stats.encoding = self.options.encoding
@@ -220,7 +254,7 @@ class _Run:
 
     def search(self) -> SolveResult:
         """Compile, plan, refine, learn, until a plan verifies, the task is proved unsolvable or time runs out."""
-        base_objects = {"incremental": "goal", "goal": "goal", "all": "all"}.get(self.mode, self.options.objects)
+        base_objects = self.base_objects
         self.narrowed = narrow(self.goal, self.problem, self.options.width)
         while True:
             planned = self.planned()
@@ -229,16 +263,11 @@ class _Run:
             self.clause, self.places = (0 if self.terms is not None and len(self.terms) == 1 else None), ()
             if time.perf_counter() >= self.deadline:
                 return self.timeout(f"time limit of {self.options.time_limit:g} s reached")
-            tc = time.perf_counter()
             try:
-                self.task = compile_problem(planned, self.options.encoding, objects=base_objects, feedback=self.feedback,  # type: ignore[arg-type]
-                                         route=self.route)
+                task = self.compiled(planned, base_objects)
             except PlannerTimeout as e:  # the drive estimates of a huge task outlasted the limit
                 return self.timeout(str(e))
-            self.stats.time_compile += time.perf_counter() - tc
-            self.stats.tasks_compiled += 1
-            self.say(f"task {self.stats.tasks_compiled}: {len(self.task.places)} places, {len(self.task.objects)} objects ({self.options.encoding})")
-            got = self.one_task(self.task)
+            got = self.one_task(task)
             if isinstance(got, SolveResult):
                 return got
             if isinstance(got, Learnt):
@@ -247,6 +276,29 @@ class _Run:
             done = self.stuck(self.task, got)
             if done is not None:
                 return done
+
+    @property
+    def base_objects(self) -> Any:
+        """The objects every task of this solve has (the feedback adds the others)."""
+        return {"incremental": "goal", "goal": "goal", "all": "all"}.get(self.mode, self.options.objects)
+
+    def compiled(self, planned: Problem | None = None, objects: Any = None) -> CompiledTask:
+        """Compile the next task (of `planned`, by default the goal as `planned()` says)."""
+        tc = time.perf_counter()
+        self.task = compile_problem(planned or self.planned(), self.options.encoding, objects=objects or self.base_objects, feedback=self.feedback,
+                                    route=self.route)
+        self.stats.time_compile += time.perf_counter() - tc
+        self.stats.tasks_compiled += 1
+        self.say(f"task {self.stats.tasks_compiled}: {len(self.task.places)} places, {len(self.task.objects)} objects ({self.options.encoding})")
+        return self.task
+
+    def first_skeleton(self, task: CompiledTask) -> SolveResult | Learnt | bool | None:
+        """Refine `first` on the first task (once): what `skeleton` says, or None when it does
+        not fit the task (a name the task lacks, another encoding)."""
+        found, self.first = _fitted(self.first, task), ()
+        if found is None:
+            return None
+        return self.skeleton(PlannerResult(PlannerStatus.SOLVED, found, None, 0.0, (), None, "the earlier plan's skeleton"), task)
 
     def planned(self) -> Problem:
         """What the task level plans for: the reachable clauses, the nearest of them when there are
@@ -271,7 +323,13 @@ class _Run:
                                    planner=self.task_planner, budget=lambda: self.deadline - time.perf_counter(),
                                    distinct=self.options.distinct)
         ended = _Exhausted()
+        if self.first:
+            got = self.first_skeleton(task)
+            if isinstance(got, (SolveResult, Learnt)):
+                return got
+            ended = ended if got is None else replace(ended, tried=1, uncertain=got)
         self.doing = f"planning task {self.stats.tasks_compiled} ({len(task.places)} places, {len(task.objects)} objects) with Fast Downward"
+        assert self.task_planner is not None
         for res in skeletons:
             if res.commands:  # a call was made (not "no time left")
                 self.stats.planner_calls += 1
@@ -406,6 +464,29 @@ class _Run:
         self.samples = min(self.samples * 2, self.options.max_samples)
         self.say(f"no progress: {self.max_skeletons} skeletons per task, {self.samples} samples per pose")
         return None
+
+
+def _object_of(name: str) -> str | None:
+    """The scene id of an object's PDDL name; None for any other name."""
+    try:
+        kind, scene_id = decode(name)
+    except InputError:
+        return None
+    return scene_id if kind == "object" else None
+
+
+def _fitted(actions: Sequence[Action], task: CompiledTask) -> tuple[GroundAction, ...] | None:
+    """`actions` as ground actions of `task`, or None when one names an action or symbol it lacks."""
+    out = []
+    for a in actions:
+        try:
+            spec = task.action(a.name.lower())
+        except InputError:
+            return None
+        if spec.arity != len(a.args) or not all(x in task.symbols or x.lower() == task.start_pose for x in a.args):
+            return None
+        out.append(GroundAction(a.name.lower(), tuple(x.lower() for x in a.args)))
+    return tuple(out)
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,8 @@ clip walls and hazards.
 the problem's `home` places; the action list is the planner's account and proves nothing.
 """
 
-from sgplan.verify.check import Verdict, verify_plan
+from sgplan.verify.check import History, Verdict, replay_steps, verify_plan
 from sgplan.verify.index import SceneIndex
 from sgplan.verify.visits import start_visits, visited_places
 
-__all__ = ["SceneIndex", "Verdict", "start_visits", "verify_plan", "visited_places"]
+__all__ = ["History", "SceneIndex", "Verdict", "replay_steps", "start_visits", "verify_plan", "visited_places"]

@@ -3,20 +3,24 @@ state; the outcome is a `Verdict`."""
 
 from __future__ import annotations
 
-from collections.abc import Set
+from collections.abc import Collection, Mapping, Sequence, Set
 from dataclasses import dataclass
+from types import MappingProxyType
 from operator import attrgetter
 from typing import Any
 
 import numpy as np
 import shapely
 
-from sgplan.errors import InputError
-from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, Pick, Plan, PlaceObject, Report
+from sgplan.errors import InputError, InvalidPlan
+from sgplan.plan import MAX_TOLERANCE, FollowPath, InspectObject, MotionStep, Pick, Plan, PlaceObject, Report
 from sgplan.problem import Problem
 from sgplan.verify.index import Keeper, SceneIndex
 from sgplan.verify.replay import Replay, Violation
 from sgplan.verify.visits import start_visits
+
+
+XY = tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -57,8 +61,8 @@ def _true_atoms(rep: Replay, wanted: Set[Any]) -> set[Any]:
     at = scene.place_position
     atoms: set[Any] = {a for a in wanted if a.pred == VISITED_PLACE and at.get(a.args[0], -1) in st.visited_set}
     atoms |= {safe(o) for o in st.safe}
-    final = rep.final_positions()
-    if final and any(a.pred == OBJECT_AT_PLACE for a in wanted):
+    final = rep.final_positions() if any(a.pred == OBJECT_AT_PLACE for a in wanted) else {}
+    if final:
         objs = list(final)
         pts = shapely.points(np.array([final[o] for o in objs], dtype=float))
         oi, pi = rep.geo.tree.query(pts, predicate="intersects")
@@ -67,6 +71,72 @@ def _true_atoms(rep: Replay, wanted: Set[Any]) -> set[Any]:
     if rep.reported:
         atoms.add(reported())
     return atoms
+
+
+def _started(problem: Problem, tolerance: float, context: Keeper | None) -> Replay:
+    """A replay at time 0: the progress's visits, in their order, then the start place(s) whose
+    interior holds the start; on a shared boundary, the places covering it (the compiler treats
+    the start place as visited in any case)."""
+    rep = Replay(problem, tolerance, SceneIndex.of(problem.scene, problem.robot, context))
+    st = rep.state
+    at0 = set(start_visits(rep.scene, st.pos, tolerance=tolerance))
+    before = [rep.index.pos[p] for p in problem.progress.visited]
+    done = set(before)
+    for i in [*before, *sorted(rep.index.pos[p] for p in at0 if rep.index.pos[p] not in done)]:
+        st.visited_set.add(i)
+        st.visited.append(i)
+    return rep
+
+
+def _execute(rep: Replay, motion: Sequence[MotionStep]) -> None:
+    """Replay the motion steps in order; a `Violation` at the first one that breaks a rule."""
+    for k, m in enumerate(motion):
+        if isinstance(m, FollowPath):
+            rep.follow(k, m)
+        elif isinstance(m, InspectObject):
+            rep.inspect(k, m)
+        elif isinstance(m, Pick):
+            rep.pick(k, m)
+        elif isinstance(m, PlaceObject):
+            rep.place(k, m)
+        elif isinstance(m, Report):
+            rep.report(k)
+        else:  # pragma: no cover - plan.py only builds the four kinds
+            raise Violation(k, f"step {k}: unknown motion step {m!r}")
+
+
+@dataclass(frozen=True)
+class History:
+    """The world after a plan's first steps, replayed: where the robot stands and what is done
+    (`placed`: objects standing somewhere else than the scene says, the held one not among them)."""
+
+    position: XY
+    visited: tuple[str, ...]
+    safe: tuple[str, ...]
+    holding: str | None
+    placed: Mapping[str, XY]
+    reported: bool
+
+
+def replay_steps(plan: Plan, problem: Problem, steps: int, *, tolerance: float = 1e-6, context: Keeper | None = None,
+                 judge: bool = True, places: Collection[str] | None = None) -> History:
+    """Replay the first `steps` motion steps of `plan` from `problem`'s progress; InvalidPlan
+    naming the first violation among them. The goal is not checked. `judge` False: the steps
+    are history (the robot drove them): free space is not checked again, only what they did is
+    recorded (every other rule still holds), which needs none of the obstacles; `places` then
+    limits the visits recorded to those places (the ones a goal names: no other changes it)."""
+    rep = _started(problem, float(tolerance), context)
+    rep.judge = judge
+    if places is not None and not judge:
+        rep.only = {rep.index.pos[p] for p in places if p in rep.index.pos}
+    try:
+        _execute(rep, plan.motion[:steps])
+    except Violation as v:
+        raise InvalidPlan(f"the plan's first {steps} steps do not replay on the problem: {v.message}") from None
+    st = rep.state
+    return History(position=st.pos, visited=tuple(rep.scene.places[i].id for i in st.visited), safe=tuple(st.safe_order),
+                   holding=st.held, placed=MappingProxyType({o: st.positions[o] for o in sorted(rep.moved) if o != st.held}),
+                   reported=rep.reported)
 
 
 def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, context: Keeper | None = None) -> Verdict:
@@ -78,16 +148,9 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, contex
         raise InputError(f"tolerance must be a finite number in [0, {MAX_TOLERANCE:g}] m, got {tolerance!r}")
     # a bad goal is bad input (GoalError), not an invalid plan
     formula = read_goal(problem.goal, problem.scene, problem.suspicious)
-    rep = Replay(problem, float(tolerance), SceneIndex.of(problem.scene, problem.robot, context))
+    rep = _started(problem, float(tolerance), context)
     st = rep.state
     notes: list[str] = []
-
-    # Time 0: the start place(s) whose interior holds the start; on a shared boundary, the
-    # places covering it (the compiler treats the start place as visited in any case).
-    at0 = set(start_visits(rep.scene, st.pos, tolerance=float(tolerance)))
-    for i in sorted(rep.index.pos[p] for p in at0):
-        st.visited_set.add(i)
-        st.visited.append(i)
 
     def verdict(violation: str | None, step: int | None, goal_ok: bool) -> Verdict:
         return Verdict(
@@ -105,19 +168,7 @@ def verify_plan(plan: Plan, problem: Problem, *, tolerance: float = 1e-6, contex
     if plan.status != "solved":
         return verdict(f"plan status is {plan.status!r}", None, False)
     try:
-        for k, m in enumerate(plan.motion):
-            if isinstance(m, FollowPath):
-                rep.follow(k, m)
-            elif isinstance(m, InspectObject):
-                rep.inspect(k, m)
-            elif isinstance(m, Pick):
-                rep.pick(k, m)
-            elif isinstance(m, PlaceObject):
-                rep.place(k, m)
-            elif isinstance(m, Report):
-                rep.report(k)
-            else:  # pragma: no cover - plan.py only builds the four kinds
-                raise Violation(k, f"step {k}: unknown motion step {m!r}")
+        _execute(rep, plan.motion)
     except Violation as v:
         return verdict(v.message, v.step, False)
 

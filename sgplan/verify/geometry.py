@@ -72,16 +72,27 @@ class Segments:
         return np.where(self.convex, np.maximum(ends, self.edges.extent[self.at]), ends)
 
 
-def bulk(geo: Geometry, path: Sequence[XY]) -> Segments:
+def _ends(path: Sequence[XY]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each segment's ends, and whether it has a length (a one-point path: one segment of none)."""
     pts = np.asarray(path, dtype=float).reshape(-1, 2)
     a, b = (pts, pts) if len(pts) == 1 else (pts[:-1], pts[1:])
-    line = (a[:, 0] != b[:, 0]) | (a[:, 1] != b[:, 1])
+    return a, b, (a[:, 0] != b[:, 0]) | (a[:, 1] != b[:, 1])
+
+
+def segment_geoms(path: Sequence[XY]) -> np.ndarray:
+    """A path's segments as geometries: a Point where a segment has no length."""
+    a, b, line = _ends(path)
     if line.all():
-        geoms = shapely.linestrings(np.stack([a, b], axis=1))
-    else:
-        geoms = np.empty(len(a), dtype=object)
-        geoms[line] = shapely.linestrings(np.stack([a[line], b[line]], axis=1))
-        geoms[~line] = shapely.points(a[~line])
+        return shapely.linestrings(np.stack([a, b], axis=1))
+    geoms = np.empty(len(a), dtype=object)
+    geoms[line] = shapely.linestrings(np.stack([a[line], b[line]], axis=1))
+    geoms[~line] = shapely.points(a[~line])
+    return geoms
+
+
+def bulk(geo: Geometry, path: Sequence[XY]) -> Segments:
+    a, b, line = _ends(path)
+    geoms = segment_geoms(path)
     si, pi = geo.tree.query(geoms)  # boxes only: the clipping decides the convex places' pairs
     if len(si) < FEW_PAIRS:  # GEOS's own predicates cost less than setting the clipping up
         si, pi = geo.tree.query(geoms, predicate="intersects")

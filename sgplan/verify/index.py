@@ -36,7 +36,7 @@ class SceneIndex:
     def __init__(self, scene: SceneGraph, robot: Robot | None) -> None:
         self.scene, self.robot = scene, robot
         self.polys = scene.polygons  # the scene's own array and tree: built once per scene
-        self.trav = np.array([p.traversable for p in scene.places], dtype=bool)
+        self.trav = scene.traversable_mask  # the scene's own, read-only: built once per scene
         self.tree = scene.place_tree
         # per place, learnt on first use: 1 convex (clipped in numpy), 0 not (GEOS), -1 unknown
         self.convex = np.full(len(scene.places), -1, dtype=np.int8)

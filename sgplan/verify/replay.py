@@ -4,6 +4,7 @@ one method per kind of step, each raising `Violation` at the first rule it break
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, MutableMapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -13,11 +14,11 @@ from shapely.geometry.base import BaseGeometry
 
 from sgplan.plan import FollowPath, InspectObject, Pick, PlaceObject
 from sgplan.problem import Problem
-from sgplan.scene.model import SceneObject
+from sgplan.scene.model import SceneGraph, SceneObject
 from sgplan.space import MESH_PREFIX, object_obstacle, too_close
-from sgplan.verify.geometry import Geometry, Segments, bulk
+from sgplan.verify.geometry import Geometry, Segments, bulk, segment_geoms
 from sgplan.verify.index import SceneIndex
-from sgplan.verify.visits import visit_order
+from sgplan.verify.visits import by_entry, visit_order
 
 XY = tuple[float, float]
 
@@ -33,11 +34,38 @@ def fmt(p: XY) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f})"
 
 
+class Positions(MutableMapping[str, XY]):
+    """Object id -> where it stands: the scene's position unless the replay moved it, read on use
+    (a dict of kitti's 17k objects took 5 ms of a 20 ms replay)."""
+
+    def __init__(self, scene: SceneGraph) -> None:
+        self.scene, self.moved = scene, {}
+
+    def __getitem__(self, oid: str) -> XY:
+        xy = self.moved.get(oid)
+        return xy if xy is not None else self.scene.object_index[oid].xy
+
+    def __setitem__(self, oid: str, xy: XY) -> None:
+        self.moved[oid] = xy
+
+    def __delitem__(self, oid: str) -> None:
+        raise TypeError("objects are never removed from a replay")
+
+    def __iter__(self) -> Iterator[str]:
+        return (o.id for o in self.scene.objects)
+
+    def __len__(self) -> int:
+        return len(self.scene.objects)
+
+    def __contains__(self, oid: object) -> bool:
+        return oid in self.scene.object_index
+
+
 @dataclass
 class State:
     pos: XY
+    positions: MutableMapping[str, XY]
     held: str | None = None
-    positions: dict[str, XY] = field(default_factory=dict)
     safe: set[str] = field(default_factory=set)
     safe_order: list[str] = field(default_factory=list)
     visited: list[int] = field(default_factory=list)
@@ -52,14 +80,15 @@ class Replay:
         self.R = problem.robot.radius
         self.index = index
         self.geo = Geometry(self.scene, tolerance, index)
-        objs = self.scene.objects
         self.robot = problem.robot
-        # Static obstacles at the scene's positions (objects below the robot's height, mesh).
-        st = index.obstacles
-        self.static, self.shapes, self.clear, self.max_clear, self.obj_tree = st.obstacles, st.shapes, st.clear, st.max_clear, st.tree
-        self.state = State(pos=problem.robot.start_xy, positions={o.id: o.xy for o in objs})
-        self.moved: set[str] = set()  # objects whose position differs from the scene's
-        self.reported = False
+        self.judge = True  # check free space; False: a history, replayed for what it did (`replay_steps`)
+        self.only: set[int] | None = None  # without judging: the places whose visits count (None: all)
+        pr = problem.progress  # the replay starts where the progress left the world
+        self.state = State(pos=problem.robot.start_xy, positions=Positions(self.scene), held=pr.holding,
+                           safe=set(pr.inspected), safe_order=list(pr.inspected))
+        self.state.positions.update(pr.placed)
+        self.moved: set[str] = set(pr.carried)  # objects whose position differs from the scene's
+        self.reported = pr.reported
 
     # --- free space ----------------------------------------------------------------------
     def _object_hits(self, segs: list[BaseGeometry]) -> dict[int, tuple[str, float, float]]:
@@ -67,13 +96,14 @@ class Replay:
         st = self.state
         hits: dict[int, tuple[str, float, float]] = {}
         arr = np.array(segs, dtype=object)
-        if self.obj_tree is not None:
-            si, oi = self.obj_tree.query(arr, predicate="dwithin", distance=self.max_clear)
+        static = self.index.obstacles  # objects at their scene positions below the robot's height, the mesh
+        if static.tree is not None:
+            si, oi = static.tree.query(arr, predicate="dwithin", distance=static.max_clear)
             if len(si):
-                d = shapely.distance(arr[si], self.shapes[oi])
-                bad = too_close(d, self.clear[oi], -self.tol)
+                d = shapely.distance(arr[si], static.shapes[oi])
+                bad = too_close(d, static.clear[oi], -self.tol)
                 for s, o, dd in zip(si[bad].tolist(), oi[bad].tolist(), d[bad].tolist()):
-                    ob = self.static[o]
+                    ob = static.obstacles[o]
                     if ob.id in self.moved or ob.id == st.held:
                         continue
                     if s not in hits or dd < hits[s][1]:
@@ -135,6 +165,8 @@ class Replay:
 
     def _check_free(self, step: int, sg: Segments, what: str) -> None:
         """Raise at the first segment (lowest index) that leaves free space."""
+        if not self.judge:
+            return
         segs = sg.geoms
         problems = self._off_places(sg)
         for s, (oid, d, need) in self._object_hits(segs).items():
@@ -158,15 +190,33 @@ class Replay:
         first = m.path[0]
         if math.dist(first, st.pos) > self.tol:
             raise Violation(step, f"step {step} (FollowPath): path starts at {fmt(first)} but the robot is at {fmt(st.pos)}")
-        for v in m.path:
-            if not all(math.isfinite(c) for c in v):
-                raise Violation(step, f"step {step} (FollowPath): non-finite vertex {v!r}")
-        sg = bulk(self.geo, m.path)
-        self._check_free(step, sg, "FollowPath")
-        for p in visit_order(self.geo, sg, st.visited_set):
+        if not np.isfinite(np.asarray(m.path, dtype=float)).all():
+            v = next(v for v in m.path if not all(math.isfinite(c) for c in v))
+            raise Violation(step, f"step {step} (FollowPath): non-finite vertex {v!r}")
+        if self.judge or self.only is None:
+            sg = bulk(self.geo, m.path)
+            self._check_free(step, sg, "FollowPath")
+            new = visit_order(self.geo, sg, st.visited_set)
+        else:
+            new = self._visits_among(m.path, [i for i in self.only if i not in st.visited_set])
+        for p in new:
             st.visited_set.add(p)
             st.visited.append(p)
         st.pos = m.path[-1]
+
+    def _visits_among(self, path: Sequence[XY], places: list[int]) -> list[int]:
+        """The places of `places` the path enters, in order of first entry, by the same test as
+        every visit (`Geometry.entries`), asked only of the segments that meet each place."""
+        if not places:
+            return []
+        geoms = segment_geoms(path)
+        whole = shapely.linestrings(path) if len(path) > 1 else Point(path[0])
+        hit = [i for i, ok in zip(places, shapely.intersects(self.geo.polys[places], whole).tolist()) if ok]
+        pairs = [(s, i) for i in hit for s in np.nonzero(shapely.intersects(geoms, self.geo.polys[i]))[0].tolist()]
+        if not pairs:
+            return []
+        si, pi = (np.array(v, dtype=np.int64) for v in zip(*pairs))
+        return by_entry(*self.geo.entries(geoms, si, pi))
 
     def _object(self, step: int, kind: str, oid: str) -> None:
         if oid not in self.state.positions:

@@ -44,7 +44,7 @@ def visit_order(geo: Geometry, sg: Segments, already: set[int]) -> list[int]:
     k = np.nonzero(~np.isin(sg.pi, np.fromiter(already, dtype=np.int64, count=len(already))))[0]
     si, pi = sg.si[k], sg.pi[k]
     if not sg.convex[k].any():  # nothing to clip: GEOS measures every pair
-        return _by_entry(*geo.entries(sg.geoms, si, pi))
+        return by_entry(*geo.entries(sg.geoms, si, pi))
     status, lo, hi = geo.entry_spans(sg, k)
     places, inv = np.unique(pi, return_inverse=True)
     first = np.full(len(places), np.iinfo(np.int64).max)
@@ -61,7 +61,7 @@ def visit_order(geo: Geometry, sg: Segments, already: set[int]) -> list[int]:
     return _ordered(geo, sg, seg[o], place[o], lo[o], hi[o])
 
 
-def _by_entry(seg: np.ndarray, place: np.ndarray, d: np.ndarray) -> list[int]:
+def by_entry(seg: np.ndarray, place: np.ndarray, d: np.ndarray) -> list[int]:
     """Places in order of first entry, from every entering pair's exact distance."""
     order: list[int] = []
     seen: set[int] = set()
