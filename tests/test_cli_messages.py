@@ -41,17 +41,12 @@ def error_lines(r: subprocess.CompletedProcess[str]) -> list[str]:
 
 
 # --- outputs in a directory that does not exist ------------------------------------------------
+# Every help example's outputs are moved into a missing directory by tests/test_help_examples.py;
+# these are the outputs no help example names.
 MISSING = {
-    "solve -o": ["solve", "problems/alley.problem.json", "-o", "nodir/plan.json"],
-    "solve --png": ["solve", "problems/alley.problem.json", "-o", "plan.json", "--png", "nodir/plan.png"],
-    "solve --goals -o": ["solve", "problems/alley.problem.json", "--goals", "problems/alley.goals.jsonl", "-o", "nodir/out.jsonl"],
-    "show": ["show", "problems/alley.problem.json", "-o", "nodir/alley.png"],
-    "convert": ["convert", "problems/scenes/alley.scene.json", "-o", "nodir/alley.json"],
-    "generate": ["generate", "grid", "-o", "nodir/grid.json"],
     "generate --mesh": ["generate", "office", "-o", "office.json", "--mesh", "nodir/walls.ply"],
-    "compile -o DIR/SUB": ["compile", "problems/alley.problem.json", "-o", "nodir/pddl"],
-    "bench run --db": ["bench", "run", "scale", "--quick", "--db", "nodir/bench.sqlite"],
     "bench run --maps-dir": ["bench", "run", "scale", "--quick", "--db", "b.sqlite", "--maps-dir", "nodir/maps"],
+    "solve --goals -o": ["solve", "problems/alley.problem.json", "--goals", "problems/alley.goals.jsonl", "-o", "nodir/out.jsonl"],
 }
 
 
