@@ -122,3 +122,14 @@ def test_bench_decided_says_which_target_a_scene_missed() -> None:
     missed = {"decided_pct": 96.7, "invalid": 0, "infeasible_unexplained": 1, "infeasible_solved_direct": 0}
     assert bench_decided.shortfalls(missed) == ["96.7% decided (target 97%)", "1 infeasible unexplained"]
     assert bench_decided.shortfalls({**missed, "decided_pct": 100.0, "infeasible_unexplained": 0}) == []
+
+
+def test_bench_decided_below_its_target_exits_1_with_a_line_saying_why() -> None:
+    import subprocess
+
+    # 1 ms per solve: every goal times out (a planner call alone takes longer), so mp3d decides 0% of its 3
+    r = subprocess.run([sys.executable, "scripts/bench_decided.py", "--goals", "3", "--scenes", "mp3d", "--direct-limit", "0",
+                        "--time-limit", "0.001"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 1
+    assert r.stderr.splitlines() == ["bench_decided: below target: mp3d: 0.0% decided (target 97%)"]
+
