@@ -224,3 +224,11 @@ def test_edit_distances_are_the_levenshtein_distances(word: str, candidates: lis
 
     got = edit_distances(word, candidates).tolist()
     assert got == [_levenshtein(word.casefold(), c.casefold()) for c in candidates]
+
+
+def test_every_command_has_its_row_in_the_readme_and_in_cli_md() -> None:
+    from sgplan.cli import COMMANDS
+
+    for page in (ROOT / "README.md", ROOT / "docs" / "cli.md"):
+        text = page.read_text()
+        assert [c for c in COMMANDS if f"| `sgplan {c}" not in text] == [], page.name
