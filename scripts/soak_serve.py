@@ -133,6 +133,8 @@ def soak(n: int, seed: int, sigterm_at: int | None) -> dict:
         _check(answer, want_id, want_ok, stats, mix, k)
         if k + 1 == min(1000, n):
             stats["rss_kib_at_1000"] = rss_kib(proc.pid)
+        if (k + 1) % 1000 == 0:
+            stats.setdefault("rss_kib_every_1000", []).append(rss_kib(proc.pid))
     stats["rss_kib_end"] = rss_kib(proc.pid)
     stats["seconds"] = round(time.perf_counter() - t0, 1)
     proc.stdin.write(_line({"id": "end", "op": "shutdown"}))

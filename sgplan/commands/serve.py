@@ -61,28 +61,46 @@ def _load_first(session: Any, file: str) -> None:
         session.load_scene(file)
 
 
+PIECE_BYTES = 1 << 16  # lines are read in pieces of this size: a refused line's memory is small blocks, returned
+
+
 def _lines(stream: IO[bytes], limit: int) -> Iterator[dict[str, Any] | _Refused]:
     """Each non-blank line parsed, or refused with its answer; a line past `limit` bytes is
-    read past in pieces of at most `limit` bytes, never held whole."""
+    read past piece by piece, never held whole."""
     from sgplan.session import error_answer
 
     number = 0
     while True:
-        raw = stream.readline(limit + 1)
-        if not raw:
+        raw = _line(stream, limit)
+        if raw is None:
             return
         number += 1
-        if len(raw) > limit and not raw.endswith(b"\n"):
-            _skip_rest(stream, limit)
+        if raw is _TOO_LONG:
             yield _Refused(error_answer(None, 2, f"line {number}: longer than {limit} bytes: refused"))
-            continue
-        if raw.strip():
+        elif raw.strip():
             yield _parse(raw, number)
 
 
-def _skip_rest(stream: IO[bytes], limit: int) -> None:
-    while (chunk := stream.readline(limit)) and not chunk.endswith(b"\n"):
-        pass
+_TOO_LONG = b"\0too long"  # a marker: no line read can be this object
+
+
+def _line(stream: IO[bytes], limit: int) -> bytes | None:
+    """The next line (None at the end of the input), or `_TOO_LONG` once a line longer than
+    `limit` has been read past."""
+    pieces, size = [], 0
+    while True:
+        piece = stream.readline(PIECE_BYTES)
+        if not piece:
+            return b"".join(pieces) if pieces else None
+        size += len(piece)
+        if size > limit:
+            del pieces[:]
+            while not piece.endswith(b"\n") and (piece := stream.readline(PIECE_BYTES)):
+                pass
+            return _TOO_LONG
+        pieces.append(piece)
+        if piece.endswith(b"\n"):
+            return b"".join(pieces)
 
 
 def _parse(raw: bytes, number: int) -> dict[str, Any] | _Refused:
