@@ -15,17 +15,17 @@ from sgplan.commands._options import PATH, example
 MAX_LINE_BYTES = 16 << 20  # a request line longer than this is refused, read past in pieces of this size
 
 
-@click.command(epilog=example(
-    "printf '%s\\n' '{\"id\": 1, \"op\": \"solve\"}' '{\"id\": 2, \"op\": \"validate\", \"plan\": 1}' "
-    "| sgplan serve problems/office.problem.json"))
+@click.command(epilog=example("sgplan serve problems/office.problem.json",
+                              "sgplan serve problems/office.problem.json < requests.jsonl > answers.jsonl"))
 @click.argument("file", type=PATH, required=False)
 @click.option("--max-plans", type=click.IntRange(1, 100_000), default=64, show_default=True,
               help="Plans kept for later repair, validate and update answers (the least recently used go first).")
 @click.option("--max-line-bytes", type=click.IntRange(1024, 1 << 30), default=MAX_LINE_BYTES, show_default=True,
               help="A longer request line is answered with an error (and read past without being held whole).")
 def command(file: str | None, max_plans: int, max_line_bytes: int) -> None:
-    """Answer requests (ops load, update, solve, repair, validate, diff, info, shutdown) until
-    `shutdown`, the end of the input, or SIGTERM. FILE (a problem or scene) is loaded first; a
+    """Answer requests (ops load, update, solve, repair, validate, diff, info, shutdown), one JSON
+    object per line such as {"id": 1, "op": "solve"}, until `shutdown`, the end of the input, or
+    SIGTERM. FILE (a problem or scene) is loaded first; a
     bad request gets an error answer and the session goes on. Requests and answers:
     docs/changing-world.md."""
     from sgplan.collector import paused
