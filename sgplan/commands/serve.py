@@ -15,8 +15,9 @@ from sgplan.commands._options import PATH, example
 MAX_LINE_BYTES = 16 << 20  # a request line longer than this is refused, read past in pieces of this size
 
 
-@click.command(epilog=example("sgplan serve problems/office.problem.json",
-                              "sgplan serve problems/office.problem.json < requests.jsonl > answers.jsonl"))
+@click.command(epilog=example(
+    "printf '%s\\n' '{\"id\": 1, \"op\": \"solve\"}' '{\"id\": 2, \"op\": \"validate\", \"plan\": 1}' "
+    "| sgplan serve problems/office.problem.json"))
 @click.argument("file", type=PATH, required=False)
 @click.option("--max-plans", type=click.IntRange(1, 100_000), default=64, show_default=True,
               help="Plans kept for later repair, validate and update answers (the least recently used go first).")
