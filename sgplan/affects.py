@@ -51,6 +51,18 @@ def on_scene(problem: Problem, scene: SceneGraph) -> Problem:
     return replace(problem, scene=scene)
 
 
+def remaining_affects(plan: Plan, problem: Problem, done: int, scene: SceneGraph) -> Affects:
+    """Whether what remains of `plan` after its first `done` motion steps (executed on
+    `problem`'s scene: `sgplan.progress.advance`) verifies on `scene`; steps counted in the whole plan."""
+    if done == 0:
+        return plan_affects(plan, problem, scene)
+    from sgplan.progress import advance
+
+    after = advance(problem, plan, done)
+    a = plan_affects(replace(plan, motion=plan.motion[done:]), after, scene)
+    return a if a.first_broken is None else replace(a, first_broken=a.first_broken + done)
+
+
 def plan_affects(plan: Plan, problem: Problem, scene: SceneGraph, *, context: SceneContext | None = None) -> Affects:
     """Whether `plan` (what remains of it, from `problem`'s state) verifies on `scene`."""
     from sgplan.verify import verify_plan
@@ -120,4 +132,4 @@ def _trace(plan: Plan, problem: Problem) -> LineString | Point:
     return LineString(pts) if len(pts) > 1 else Point(pts[0])
 
 
-__all__ = ["Affects", "Touched", "on_scene", "plan_affects"]
+__all__ = ["Affects", "Touched", "on_scene", "plan_affects", "remaining_affects"]

@@ -157,6 +157,21 @@ class Session:
         self._keep(request_id, HeldPlan(result.plan, prob, result.plan.status == "solved"))  # a solved plan was verified
         return {"status": result.plan.status, "plan": result.plan.to_dict()}
 
+    def repair(self, request_id: RequestId, held: HeldPlan, done: int, *, at: tuple[float, float] | None = None,
+               **fields: Any) -> dict[str, Any]:
+        """Repair a plan whose first `done` motion steps were executed (on its problem's scene)
+        for the scene in force, warm (`sgplan.repair.repair` with the held context and planner
+        worker); the repaired plan is kept under `request_id` with its new problem."""
+        from sgplan.repair import repair
+
+        scene = self._world().scene
+        options = line_options(GoalLine(0, 0, fields), held.problem, self.options)
+        self._context_for(held.problem, scene)  # the context of the scene in force, built for this body
+        r = repair(held.problem, held.plan, done, scene=scene, at=at, options=options, context=self.context,
+                   task_planner=self.task_planner)
+        self._keep(request_id, HeldPlan(r.plan, r.problem, r.plan.status == "solved"))
+        return {"status": r.plan.status, "plan": r.plan.to_dict()}
+
     # --- helpers ---------------------------------------------------------------------------
     def _world(self) -> World:
         if self.world is None:
@@ -277,6 +292,15 @@ def _op_solve(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
     return s.solve(r.get("id"), problem, **fields)
 
 
+def _op_repair(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
+    _fields(r, {"plan", "done", "at", *OPTION_FIELDS})
+    if "done" not in r:
+        raise InputError("repair: missing field 'done' (the motion steps executed)")
+    at = None if r.get("at") is None else _xy(r["at"], "repair: at")
+    fields = {k: v for k, v in r.items() if k in OPTION_FIELDS}
+    return s.repair(r.get("id"), s.plan_of(r), r["done"], at=at, **fields)
+
+
 def _op_validate(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
     _fields(r, {"plan", "problem"})
     held = s.plan_of(r)
@@ -317,7 +341,7 @@ def _dispatch(session: Session, request: Mapping[str, Any]) -> dict[str, Any]:
 
 
 OPS: dict[str, Callable[[Session, Mapping[str, Any]], dict[str, Any]]] = {
-    "load": _op_load, "update": _op_update, "solve": _op_solve, "validate": _op_validate, "diff": _op_diff, "info": _op_info,
+    "load": _op_load, "update": _op_update, "solve": _op_solve, "repair": _op_repair, "validate": _op_validate, "diff": _op_diff, "info": _op_info,
     "shutdown": _op_shutdown}
 
 
@@ -337,6 +361,15 @@ def _fields(r: Mapping[str, Any], allowed: set[str]) -> None:
     unknown = sorted(set(r) - allowed - {"id", "op"})
     if unknown:
         raise InputError(f"{r.get('op')}: unknown field {unknown[0]!r}" + (f" (known: {', '.join(sorted(allowed))})" if allowed else ""))
+
+
+def _xy(v: Any, what: str) -> tuple[float, float]:
+    from sgplan.scene.native import MAX_COORD
+
+    if not (isinstance(v, list) and len(v) == 2 and all(
+            isinstance(c, (int, float)) and not isinstance(c, bool) and abs(c) <= MAX_COORD for c in v)):  # NaN fails too
+        raise InputError(f"{what} must be [x, y], two finite numbers, got {str(v)[:40]}")
+    return (float(v[0]), float(v[1]))
 
 
 def _path(r: Mapping[str, Any], key: str) -> str:

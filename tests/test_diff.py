@@ -7,10 +7,12 @@ import copy
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from shapely.geometry import LineString, MultiLineString
 
 from sgplan.cli import cli
 from sgplan.errors import InputError, SceneError
@@ -96,6 +98,19 @@ def test_plan_affects_says_whether_the_plan_still_verifies(tmp_path):
     assert ok["objects"]["added"] == ["NEW2"] and ok["affects"]["valid"] is True
     broken = diff_json(str(OFFICE), str(tmp_path / "blocked.json"), *args)["affects"]
     assert broken["valid"] is False and broken["first_broken"] == 0 and "NEW1" in broken["reason"]
+    paths = [k for k, s in enumerate(steps) if s["type"] == "FollowPath"]
+    for k, name in ((paths[0], "first.json"), (paths[-1], "last.json")):  # a blocker on one path only, far from the others
+        others = MultiLineString([steps[j]["path"] for j in paths if j != k])
+        line = LineString(steps[k]["path"])
+        spot = max((line.interpolate(t, normalized=True) for t in np.linspace(0.05, 0.95, 40)), key=others.distance)
+        assert others.distance(spot) > 1.6
+        write_scene(apply_changes(office, {"objects": {"add": [dict(blocker, id="NEW3", position=[spot.x, spot.y, 0.0])]}}), tmp_path / name)
+    done = diff_json(str(OFFICE), str(tmp_path / "first.json"), *args, "--done", str(paths[0] + 1))["affects"]
+    assert done["valid"] is True  # the blocker stands on the first path, already driven
+    got = diff_json(str(OFFICE), str(tmp_path / "last.json"), *args, "--done", str(paths[0] + 1))["affects"]
+    assert got["valid"] is False and got["first_broken"] == paths[-1] and "NEW3" in got["reason"]  # counted in the whole plan
+    r = run("diff", str(OFFICE), str(OFFICE), "--done", "1")
+    assert r.exit_code == 2 and "--plan" in r.output
 
 
 def test_diff_errors_are_one_line(tmp_path):

@@ -173,3 +173,30 @@ def test_mesh_obstacles_stay_with_the_scene_across_updates(tmp_path):
         assert s.world.scene.mesh_obstacles is mesh
         assert s.handle({"id": 3, "op": "update", "scene": str(tmp_path / "o.json")})["ok"]
         assert s.world.scene.mesh_obstacles is mesh and s.world.problem is not None
+
+
+def test_repair_keeps_a_plan_an_update_left_valid_and_refines_one_it_broke(session):
+    a = session.handle({"id": 1, "op": "solve"})
+    kept = session.handle({"id": 2, "op": "repair", "plan": 1, "done": 1})
+    assert kept["ok"] and kept["status"] == "solved" and kept["plan"]["repair"]["kept"] == len(a["plan"]["motion"]) - 1
+    path = a["plan"]["motion"][2]["path"]
+    x, y = path[len(path) // 2]
+    blocker = {"id": "B1", "label": "pallet", "position": [x, y, 0.0], "radius": 0.6, "place": None}
+    up = session.handle({"id": 3, "op": "update", "changes": {"objects": {"add": [blocker]}}})
+    assert 1 in up["broken"]
+    fixed = session.handle({"id": 4, "op": "repair", "plan": 1, "done": 2})
+    assert fixed["ok"] and fixed["status"] == "solved" and fixed["plan"]["repair"]["first_broken"] == 2
+    assert session.handle({"id": 5, "op": "validate", "plan": 4})["valid"] is True  # against its new problem, on the scene in force
+    assert 4 in session.handle({"id": 6, "op": "info"})["plans"]
+
+
+@pytest.mark.parametrize("request_, needle", [
+    ({"id": 1, "op": "repair", "plan": "s", "done": 99}, "--done"),
+    ({"id": 1, "op": "repair", "plan": "s", "done": 1, "at": [1, "x"]}, "at must be"),
+    ({"id": 1, "op": "repair", "plan": "s"}, "missing field 'done'"),
+    ({"id": 1, "op": "repair", "plan": "nope", "done": 0}, "'nope'"),
+])
+def test_a_bad_repair_is_an_error_answer(session, request_, needle):
+    assert session.handle({"id": "s", "op": "solve"})["ok"]
+    a = session.handle(request_)
+    assert a["ok"] is False and a["exit_code"] == 2 and needle in a["message"]

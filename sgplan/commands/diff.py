@@ -21,7 +21,7 @@ if TYPE_CHECKING:
                               "sgplan diff a.json b.json --move-threshold 0.2",
                               "sgplan solve problems/office.problem.json -o plan.json",
                               "sgplan diff problems/scenes/office.scene.json problems/office.problem.json "
-                              "--plan plan.json --problem problems/office.problem.json --json"))
+                              "--plan plan.json --problem problems/office.problem.json --done 1 --json"))
 @click.argument("old", type=PATH)
 @click.argument("new", type=PATH)
 @click.option("--json", "as_json", is_flag=True, help="Print the sgplan-diff/1 document.")
@@ -29,8 +29,11 @@ if TYPE_CHECKING:
               help="An object counts as moved when it moved farther than this (metres).")
 @click.option("--plan", "plan_file", type=PATH, default=None, help="Also say whether this plan still verifies on NEW.")
 @click.option("--problem", "problem_file", type=PATH, default=None, help="With --plan: the plan's problem (on OLD).")
+@click.option("--done", type=click.IntRange(0, 1_000_000), default=0, show_default=True,
+              help="With --plan: motion steps already executed (on OLD); the rest is checked on NEW.")
 @paused_command
-def command(old: str, new: str, as_json: bool, move_threshold: float, plan_file: str | None, problem_file: str | None) -> None:
+def command(old: str, new: str, as_json: bool, move_threshold: float, plan_file: str | None, problem_file: str | None,
+            done: int) -> None:
     """Places, edges, objects and regions added, removed or changed from OLD to NEW (any scene
     format sgplan reads; a problem file stands for its scene). Exit 0 whether or not anything
     changed."""
@@ -39,9 +42,11 @@ def command(old: str, new: str, as_json: bool, move_threshold: float, plan_file:
 
     if (plan_file is None) != (problem_file is None):
         raise InputError("--plan and --problem go together")
+    if done and plan_file is None:
+        raise InputError("--done needs --plan and --problem")
     old_scene, new_scene = load_any(old)[0], load_any(new)[0]
     d = diff_scenes(old_scene, new_scene, move_threshold)
-    affects = None if plan_file is None else _affects(plan_file, problem_file, new_scene)  # type: ignore[arg-type]
+    affects = None if plan_file is None else _affects(plan_file, problem_file, new_scene, done)  # type: ignore[arg-type]
     if as_json:
         out: dict[str, Any] = d.to_json()
         if affects is not None:
@@ -51,12 +56,12 @@ def command(old: str, new: str, as_json: bool, move_threshold: float, plan_file:
     _print(d, f"{old} -> {new}", affects)
 
 
-def _affects(plan_file: str, problem_file: str, new_scene: SceneGraph) -> Affects:
-    from sgplan.affects import plan_affects
+def _affects(plan_file: str, problem_file: str, new_scene: SceneGraph, done: int) -> Affects:
+    from sgplan.affects import remaining_affects
     from sgplan.plan import load_plan
     from sgplan.problem import load_problem
 
-    return plan_affects(load_plan(plan_file), load_problem(problem_file), new_scene)
+    return remaining_affects(load_plan(plan_file), load_problem(problem_file), done, new_scene)
 
 
 def rows(d: SceneDiff) -> list[list[str]]:
