@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from hypothesis import given
+from hypothesis import strategies as st
 
 from sgplan.cli import cli
 from sgplan.load import load_any
@@ -113,6 +115,19 @@ def test_every_terrain_has_its_own_colour() -> None:
     assert len(set(colours.values())) == len(colours)
 
 
+@given(st.lists(st.tuples(st.text(min_size=1, max_size=12), st.booleans()), min_size=1, max_size=14, unique=True))
+def test_any_set_of_terrains_gets_distinct_colours(kinds: list[tuple[str, bool]]) -> None:
+    from sgplan.render.style import TERRAIN_COLOURS, terrain_colours
+
+    colours = terrain_colours(kinds)
+    assert set(colours) == set(kinds)
+    assert len(set(colours.values())) == len(kinds)
+    # a known terrain keeps its own colour unless another known terrain took it first
+    for (t, _), c in colours.items():
+        if t.lower() in TERRAIN_COLOURS and sum(1 for k, _ in kinds if TERRAIN_COLOURS.get(k.lower()) == TERRAIN_COLOURS[t.lower()]) == 1:
+            assert c == TERRAIN_COLOURS[t.lower()]
+
+
 def test_a_plan_labels_what_it_inspects(tmp_path: Path) -> None:
     prob = load_any(REPO / "problems" / "office.problem.json")[1]
     plan = solve(prob, SolveOptions(time_limit=60.0)).plan
@@ -181,11 +196,36 @@ def test_a_put_with_no_pose_gets_an_inset_with_the_place_and_the_objects(tmp_pat
     assert _count(legend, "no pose: objects") == 2
 
 
+def test_a_solved_city_plan_gets_an_inset_around_its_pick_and_put(tmp_path: Path) -> None:
+    problem = REPO / "problems" / "city-retrieval.problem.json"
+    r = CliRunner().invoke(cli, ["solve", str(problem), "-o", str(tmp_path / "plan.json"), "--png", str(tmp_path / "p.png")])
+    assert r.exit_code == 0, r.output
+    plan = load_plan(tmp_path / "plan.json")
+    _, prob = load_any(problem)
+    texts, legend, insets = _artists(prob, plan)
+    ((title, inset),) = insets  # the pick and the put are a few metres apart: one inset
+    assert title == "1: pick O419, put O419"
+    assert {"O419", "P14804"} <= inset and {"O419", "P14804", "P15526", "P15580"} <= texts
+    assert _count(legend, "picked from") == 1 and _count(legend, "put down") == 1
+
+
 # --- framing -----------------------------------------------------------------------------------
 def test_focus_frames_the_ids_and_an_unknown_id_is_exit_2(tmp_path: Path) -> None:
     office = REPO / "problems" / "office.problem.json"
     r = _show(office, "--focus", "P559,O6", "-o", tmp_path / "f.png")
     assert r.exit_code == 0, r.output
+    from sgplan.render.focus import focus_box
+
+    _, prob = load_any(office)
+    s = subject(prob.scene, prob, None)
+    for ids in (("P559", "O6"), ("P559",)):
+        _fig, main, _ = figure(s, focus_box(prob.scene, s.pos, ids), None, 80)
+        (x0, x1), (y0, y1) = main.get_xlim(), main.get_ylim()
+        for i in ids:
+            x, y = prob.scene.place(i).centroid if i.startswith("P") else prob.scene.object(i).xy
+            assert x0 < x < x1 and y0 < y < y1
+        assert set(ids) <= {t.get_text() for t in main.texts}
+    assert x1 - x0 < 10  # one place: a few metres around it, not the 50 m office
     r = _show(office, "--focus", "P559,nope", "-o", tmp_path / "g.png")
     assert r.exit_code == 2 and "'nope'" in r.output and not (tmp_path / "g.png").exists()
 

@@ -93,14 +93,14 @@ def figure(s: Subject, frame: Box | None, title: str | None, dpi: int) -> tuple[
     legend = terrain_legend(s.scene, colours) + draw(c, s, colours)
     write_ids(c, s.labels)
     for i, (ax, w) in enumerate(zip(insets, found), 1):
-        _inset(canvas(ax, s.scene, s.pos, w.box, inset=True), s, w, colours)
+        _inset(canvas(ax, s.scene, s.pos, w.box, inset=True), s, w, i, colours)
         _outline_window(main, w.box, i)
     _frame(main, s.scene, frame, title, legend)
     fig.tight_layout()
     return fig, main, found
 
 
-def _inset(c: Canvas, s: Subject, w: Window, colours: dict[tuple[str, bool], str]) -> None:
+def _inset(c: Canvas, s: Subject, w: Window, number: int, colours: dict[tuple[str, bool], str]) -> None:
     draw(c, s, colours)
     reason_ids = [(xy, i, EXPLAIN_COLOURS[r.kind]) for r in s.reasons for i, xy in positions(s.scene, s.pos, r.ids)]
     write_ids(c, [*reason_ids, *s.labels])
@@ -108,7 +108,7 @@ def _inset(c: Canvas, s: Subject, w: Window, colours: dict[tuple[str, bool], str
     c.ax.set_xlim(x0, x1)
     c.ax.set_ylim(y0, y1)
     c.ax.tick_params(labelsize=6)
-    c.ax.set_title(w.title, fontsize=8, parse_math=False)
+    c.ax.set_title(f"{number}: {w.title}", fontsize=8, parse_math=False)
 
 
 def _outline_window(ax: Any, box: Box, number: int) -> None:

@@ -44,13 +44,13 @@ def reason_windows(reasons: Sequence[Named], start: XY | None) -> list[Window]:
     """One window per reason around what it names: for a cut, the cut places and the start
     (the goal place it separates may be anywhere), else all its points."""
     out = []
-    for i, r in enumerate(reasons, 1):
+    for r in reasons:
         pts = list(r.focus)
         if r.kind == "cut" and start is not None and r.filled:
             pts.append(start)
         box = around(pts)
         if box is not None:
-            out.append(Window(box, f"{i}: {r.kind} {', '.join(r.ids[:4])}{' ...' if len(r.ids) > 4 else ''}", r.ids))
+            out.append(Window(box, f"{r.kind} {', '.join(r.ids[:4])}{' ...' if len(r.ids) > 4 else ''}", r.ids))
     return out
 
 

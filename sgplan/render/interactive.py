@@ -280,7 +280,7 @@ def _goal(plot: Any, s: Subject) -> list:
     out = []
     for ids, colour, dash, what in ((s.goal.visit, GOAL_COLOUR, "solid", "goal: visit"),
                                     (s.goal.avoid, AVOID_COLOUR, "solid", "goal: avoid"),
-                                    (s.goal.targets, GOAL_COLOUR, "dashed", "goal: put an object at")):
+                                    (s.goal.targets, GOAL_COLOUR, "dashed", "goal: put at")):
         xs, ys = data.outlines_of(s.scene, ids)
         if len(xs):
             out.append(plot.line(xs, ys, line_color=colour, line_width=3, line_dash=dash, legend_label=f"{what} ({len(ids)})"))

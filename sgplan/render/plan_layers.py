@@ -105,7 +105,7 @@ def draw_goal(c: Canvas, goal: GoalIds) -> list:
     legend: list = []
     for ids, colour, ls, hatch, what in ((goal.visit, GOAL_COLOUR, "-", None, "goal: visit"),
                                          (goal.avoid, AVOID_COLOUR, "-", "///", "goal: avoid"),
-                                         (goal.targets, GOAL_COLOUR, "--", None, "goal: put an object at")):
+                                         (goal.targets, GOAL_COLOUR, "--", None, "goal: put at")):
         idx = [index[p] for p in ids if p in index]
         if idx:
             legend += _outline(c, idx, colour, ls, f"{what} ({len(idx)})", 2.0, hatch)

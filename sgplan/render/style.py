@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import zlib
 from collections.abc import Iterable
 
@@ -67,6 +68,17 @@ def terrain_colours(kinds: Iterable[tuple[str, bool]]) -> dict[tuple[str, bool],
         pool = (*_PALETTE, *_MORE) if traversable else _BLOCKED
         if wanted in out.values():
             start = pool.index(wanted) if wanted in pool else 0
-            wanted = next((c for c in (*pool[start:], *pool[:start]) if c not in out.values()), wanted)
+            wanted = next(c for c in itertools.chain(pool[start:], pool[:start], _more(traversable)) if c not in out.values())
         out[(terrain, traversable)] = wanted
     return out
+
+
+def _more(traversable: bool) -> Iterable[str]:
+    """Colours beyond the palettes, for scenes with many terrains: hues a golden angle apart,
+    light for the ground, dark for what blocks (never ending, so every terrain gets one)."""
+    import colorsys
+
+    for k in itertools.count():
+        r, g, b = colorsys.hsv_to_rgb((k * 0.618034) % 1.0, 0.45 if traversable else 0.5,
+                                      0.9 - 0.1 * (k // 16 % 4) if traversable else 0.45 - 0.05 * (k // 16 % 4))
+        yield f"#{round(r * 255):02x}{round(g * 255):02x}{round(b * 255):02x}"
