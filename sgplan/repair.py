@@ -98,7 +98,7 @@ def carried_over(problem: Problem, scene: SceneGraph, h: History, at: XY | None)
     objs, places = scene.object_index, scene.place_index
     if h.holding is not None and h.holding not in objs:
         raise InputError(f"the robot holds object {h.holding!r}, which the new scene does not have")
-    placed = {o: xy for o, xy in h.placed.items() if o in objs and not _moved_since(problem.scene, scene, o)}
+    placed = {o: xy for o, xy in h.placed.items() if o in objs and not _seen(problem.scene, scene, o, xy)}
     progress = Progress(visited=tuple(p for p in h.visited if p in places), inspected=tuple(o for o in h.safe if o in objs),
                         holding=h.holding, placed=placed, reported=h.reported)
     return replace(problem, scene=scene, robot=moved_robot(problem.robot, at if at is not None else h.position), progress=progress,
@@ -106,10 +106,15 @@ def carried_over(problem: Problem, scene: SceneGraph, h: History, at: XY | None)
                    movable=tuple(o for o in problem.movable if o in objs), home=tuple(p for p in problem.home if p in places))
 
 
-def _moved_since(old: SceneGraph, new: SceneGraph, oid: str) -> bool:
-    """Whether the new scene shows object `oid` moved since the old one (a person moved what the
-    robot put down, or perception saw it again): then the new scene says where it is."""
-    return oid in old.object_index and math.dist(old.object_index[oid].xy, new.object_index[oid].xy) > MOVE_THRESHOLD
+def _seen(old: SceneGraph, new: SceneGraph, oid: str, put: XY) -> bool:
+    """Whether the new scene knows where object `oid`, put down at `put`, is now: the old scene
+    already showed it there (perception tracks it, so the new one is right even after a loop
+    closure moved every position), or the new one shows it moved since (a person moved it, or
+    perception saw it again). Else the new scene still has it where it was picked: `put` holds."""
+    if oid not in old.object_index:
+        return True
+    was = old.object_index[oid].xy
+    return math.dist(was, put) <= MOVE_THRESHOLD or math.dist(was, new.object_index[oid].xy) > MOVE_THRESHOLD
 
 
 def _check_goal_ids(problem: Problem, scene: SceneGraph) -> None:

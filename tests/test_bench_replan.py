@@ -161,8 +161,9 @@ def test_new_places_open_a_shorter_way(tmp_path_factory: pytest.TempPathFactory)
     from sgplan.bench.maps import prepare
 
     base = load_problem(prepare("city", tmp_path_factory.mktemp("maps"), REAL))
-    start = episode_start("city", base, 0)
-    assert start is not None and start.reserve.withheld
+    starts = [s for s in (episode_start("city", base, seed) for seed in range(8)) if s is not None and s.reserve.withheld]
+    assert len(starts) >= 2  # most city episodes hold a stretch back
+    start = starts[0]
     scene, full = start.problem.scene, start.reserve.full
     here = scene.place_at(*start.problem.robot.start_xy)
     targets = [a for a in start.problem.goal.replace("(", " ").replace(")", " ").split() if a.startswith("P")]
@@ -199,3 +200,81 @@ def test_every_generator_gives_nothing_without_a_route(office: SceneGraph) -> No
     for kind in ("obstacle", "suspicious", "door"):
         assert GENERATORS[kind](sit, np.random.default_rng(0)) is None
 
+
+
+# --- the suite through the CLI ---------------------------------------------------------------
+def bench(*args: str) -> "subprocess.CompletedProcess[str]":
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "sgplan.cli", "bench", *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=900)
+
+
+def test_bench_run_replan_quick_writes_event_and_episode_rows_and_resumes(tmp_path: Path) -> None:
+    import json
+    import sqlite3
+
+    db = tmp_path / "replan.sqlite"
+    r = bench("run", "replan", "--quick", "--db", str(db), "--episodes", "3", "--maps", "office,b45")
+    assert r.returncode == 0, r.stderr
+    con = sqlite3.connect(db)
+    con.row_factory = sqlite3.Row
+    rows = [dict(x) for x in con.execute("SELECT * FROM trials WHERE suite = 'replan'")]
+    episodes = [x for x in rows if x["setting"] == "episode"]
+    events = [x for x in rows if x["setting"] != "episode"]
+    assert sorted((e["map"], e["seed"]) for e in episodes) == [(m, s) for m in ("b45", "office") for s in range(3)]
+    assert events, "no event in six episodes"
+    for e in episodes:
+        m = json.loads(e["metrics"] or "{}")
+        if e["status"] in ("goal-met", "goal-missed", "stopped"):
+            assert m["invalid_steps"] == 0 and m["invalid_plans"] == 0, e["message"]
+            assert m["events"] == sum(1 for x in events if (x["map"], x["seed"]) == (e["map"], e["seed"]))
+            if m["fresh_solved_every_event"]:
+                assert e["status"] == "goal-met", e["message"]
+    for x in events:
+        m = json.loads(x["metrics"])
+        assert x["setting"] in ("obstacle", "suspicious", "door", "moved", "drift", "gone", "new-places")
+        assert m["repair_s"] > 0 and m["fresh_s"] > 0 and m["repair_status"] == x["status"]
+        assert (m["repair_status"] == "solved") == m["repair_valid"] and (m["fresh_status"] == "solved") == m["fresh_valid"]
+        if m["repair_status"] == "solved":
+            assert (m["kept"] or 0) + (m["refined"] or 0) <= m["remaining_actions"]
+    again = bench("run", "replan", "--quick", "--db", str(db), "--episodes", "3", "--maps", "office,b45")
+    assert again.returncode == 0 and "0 batches" in again.stderr, again.stderr
+    assert con.execute("SELECT COUNT(*) FROM trials").fetchone()[0] == len(rows)
+    rep = bench("report", "--db", str(db), "--plots", str(tmp_path / "fig"), "--format", "markdown")
+    assert rep.returncode == 0, rep.stderr
+    assert "### replan: episodes" in rep.stdout and "### replan: events" in rep.stdout
+    assert "replan: goal met in" in rep.stdout
+    assert (tmp_path / "fig" / "replan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_run_replan_rejects_an_unknown_map_and_a_cluster(tmp_path: Path) -> None:
+    r = bench("run", "replan", "--db", str(tmp_path / "x.sqlite"), "--maps", "office,atlantis")
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1].startswith("sgplan: error: --maps: unknown map 'atlantis'")
+    r = bench("run", "replan", "--db", str(tmp_path / "x.sqlite"), "--scheduler", "tcp://127.0.0.1:1")
+    assert r.returncode == 2 and "runs on this machine only" in r.stderr.strip().splitlines()[-1]
+
+
+def test_report_counts_kept_plans_stability_and_lost_repairs() -> None:
+    """The acceptance lines from rows as the runner writes them (two events, one episode)."""
+    from sgplan.bench.replan_report import acceptance, event_table, split
+
+    def event(kind: str, rep: str, fresh: str, kept: int, refined: int, remaining: int, rs: float, fs: float) -> dict:
+        m = {"repair_s": rs, "fresh_s": fs, "repair_status": rep, "fresh_status": fresh, "kept": kept, "refined": refined,
+             "replanned": False, "remaining_actions": remaining, "update_s": 0.01, "fresh_calls": 1}
+        return {"suite": "replan", "map": "city", "setting": kind, "status": rep, "planner_calls": 0, "metrics": m}
+
+    rows = [event("gone", "solved", "solved", 3, 0, 3, 0.010, 0.200), event("drift", "solved", "solved", 1, 2, 4, 0.050, 0.300),
+            event("door", "infeasible", "solved", 0, 0, 2, 0.400, 0.100),
+            {"suite": "replan", "map": "city", "setting": "episode", "status": "goal-met",
+             "metrics": {"events": 3, "steps": 5, "invalid_steps": 0, "invalid_plans": 0, "fresh_solved_every_event": True}}]
+    events, episodes = split(rows)
+    lines = acceptance(events, episodes)
+    assert "goal met in 1 of the 1 episodes" in lines[1]
+    assert "repair not solved where the fresh solve solved: 1 of 3 events" in lines[2]
+    assert "median repair 50.0 ms against fresh 200.0 ms" in lines[3] and "ratio 0.250" in lines[3]
+    assert "city: repair that keeps the plan (no planner call), median 10.0 ms over 1 events" in lines[4]
+    assert lines[-1].endswith("kept or refined 75.0% over 1 events")  # drift: 3 of 4 remaining actions
+    (gone,) = [t for t in event_table(events) if t["event"] == "gone"]
+    assert gone["kept_plan"] == 1 and gone["repair/fresh"] == pytest.approx(0.05)

@@ -277,3 +277,26 @@ def test_the_untouched_shortcut_keeps_a_far_change_without_replaying(grid_plan: 
     got = repair(problem, plan, 1, scene=near, verified=True)
     assert not got.plan.repair["reason"].startswith("no change meets")
     assert verify_plan(got.plan, got.problem).valid
+
+
+def test_a_put_down_object_the_scene_already_tracks_takes_the_new_scenes_position() -> None:
+    from sgplan.repair import carried_over
+    from sgplan.scene.model import SceneObject
+    from sgplan.problem import Problem, Robot
+    from sgplan.scene.native import scene_from_dict
+    from sgplan.verify import History
+
+    scene = grid()
+    scene["objects"] = [{"id": "M", "label": "box", "position": [4.5, 1.5, 0], "radius": 0.2}]
+    old = scene_from_dict(scene)
+    problem = Problem(scene=old, robot=Robot(start=(1.5, 1.5, 0.0)), goal="(VisitedPlace P5_2)", domain="retrieval", movable=("M",))
+    put = (10.5, 7.5)
+    h = History(position=(1.5, 1.5), visited=(), safe=(), holding=None, placed={"M": put}, reported=False)
+    drifted = old.with_objects([SceneObject("M", "box", (4.7, 1.6, 0.0), 0.2)])  # not seen again: put holds
+    assert dict(carried_over(problem, drifted, h, None).progress.placed) == {"M": put}
+    seen = old.with_objects([SceneObject("M", "box", (10.7, 7.6, 0.0), 0.2)])  # seen where it was put
+    assert dict(carried_over(problem, seen, h, None).progress.placed) == {}
+    tracked = old.with_objects([SceneObject("M", "box", put + (0.0,), 0.2)])  # the old scene saw it there
+    problem2 = Problem(scene=tracked, robot=problem.robot, goal=problem.goal, domain="retrieval", movable=("M",))
+    after = tracked.with_objects([SceneObject("M", "box", (10.7, 7.6, 0.0), 0.2)])  # a loop closure moved it 0.22 m
+    assert dict(carried_over(problem2, after, h, None).progress.placed) == {}

@@ -39,8 +39,10 @@ def split(rows: Sequence[Row]) -> tuple[list[dict[str, Any]], list[dict[str, Any
 
 
 def kept_plan(e: Mapping[str, Any]) -> bool:
-    """A repair that kept the remaining steps as they were: no planner call, nothing refined."""
-    return e["repair_status"] == "solved" and not e.get("replanned") and not e.get("refined") and not e.get("planner_calls")
+    """A repair that kept the remaining steps as they were: every remaining action kept, none
+    refined, no planner call."""
+    return e["repair_status"] == "solved" and not e.get("replanned") and not e.get("refined") and not e.get("planner_calls") \
+        and e.get("kept") == e.get("remaining_actions")
 
 
 def _stable(es: Sequence[Mapping[str, Any]]) -> float | None:
@@ -93,7 +95,11 @@ def acceptance(events: Sequence[Mapping[str, Any]], episodes: Sequence[Mapping[s
     fair = [e for e in ran if e.get("fresh_solved_every_event")]
     lost = [e for e in events if e["repair_status"] != "solved" and e["fresh_status"] == "solved"]
     rep, fresh = _median(e["repair_s"] for e in events), _median(e["fresh_s"] for e in events)
-    out = [f"episodes: {len(ran)} run ({len(episodes) - len(ran)} without a start, goal or first plan); "
+    skipped = defaultdict(int)
+    for e in episodes:
+        if e not in ran:
+            skipped[e["status"]] += 1
+    out = [f"episodes: {len(ran)} run (not run: {', '.join(f'{k} {v}' for k, v in sorted(skipped.items())) or 'none'}); "
            f"executed steps invalid: {sum(e.get('invalid_steps') or 0 for e in ran)} of {sum(e.get('steps') or 0 for e in ran)}",
            f"goal met in {sum(e['status'] == 'goal-met' for e in fair)} of the {len(fair)} episodes whose fresh solve solved at every event",
            f"repair not solved where the fresh solve solved: {len(lost)} of {len(events)} events; "

@@ -30,7 +30,8 @@ XY = tuple[float, float]
 SENSOR_RANGE_M = 2.0  # mp3d: places whose centre lies this close to a pose so far are known
 POSES_PER_EVENT = 250
 TRAJECTORY_MAP = "mp3d"
-RETRIEVAL_EVERY = 3  # every third seed (not on kitti) asks to move an object
+RETRIEVAL_EVERY = 3  # every third seed asks to move an object, on these maps:
+RETRIEVAL_MAPS = ("office", "city", "b45")  # (mp3d's standing objects mostly cover their places)
 
 
 @dataclass(frozen=True)
@@ -65,9 +66,10 @@ def _compose(first: Rigid, then: Rigid) -> Rigid:
     return Rigid(first.theta + then.theta, (moved[0] - c0[0], moved[1] - c0[1]), c0)
 
 
-def reveal(res: Reserve, scene: SceneGraph, gone: Iterable[str] = ()) -> tuple[Event, Reserve] | None:
+def reveal(res: Reserve, scene: SceneGraph, gone: Iterable[str] = (), robot: tuple[XY, float] | None = None) -> tuple[Event, Reserve] | None:
     """The `new-places` event: the next places of `res` added to `scene` with their edges to
-    what is known and their objects (none the episode saw disappear), in the scene's frame."""
+    what is known and their objects (none the episode saw disappear, none on the robot: `robot`
+    is where it stands and its radius), in the scene's frame."""
     new = [p for p in res.next_places() if p not in scene.place_index]
     if not new:
         return None
@@ -75,9 +77,20 @@ def reveal(res: Reserve, scene: SceneGraph, gone: Iterable[str] = ()) -> tuple[E
     places = [_place_rec(full.place_index[p], res.frame) for p in new]
     edges = [[a, b] for a, b in full.edges if (a in added or b in added) and a in have and b in have]
     skip = set(gone) | set(scene.object_index)
+    if robot is not None:  # perception does not see an object where the robot stands
+        here = Point(robot[0])
+        skip |= {o.id for o in full.objects if o.place in added and _on(o, res.frame, here, robot[1])}
     objects = [_object_rec(o, res.frame) for o in full.objects if o.place in added and o.id not in skip]
     changes = {"places": {"add": places}, "edges": {"add": edges}, **({"objects": {"add": objects}} if objects else {})}
     return Event("new-places", changes=changes, note=f"{len(new)} places"), res.moved_on(new)
+
+
+def _on(o: Any, t: Rigid | None, here: Point, radius: float) -> bool:
+    """Whether object `o` (moved by `t`) may reach within the robot's clearance of `here`
+    (its footprint's farthest corner counted from its position), plus 0.3 m."""
+    xy = o.xy if t is None else t.apply(o.xy)
+    extent = 0.0 if o.footprint is None else max(math.dist(o.xy, c) for c in o.footprint)
+    return Point(xy).distance(here) < o.clearance(radius) + extent + 0.3
 
 
 def _place_rec(p: Any, t: Rigid | None) -> dict[str, Any]:
@@ -200,7 +213,7 @@ def episode_start(map_name: str, base: Problem, seed: int, poses: tuple[XY, ...]
     start = _start_point(scene, base, rng, poses[index - 1] if poses else None)
     if start is None:
         return None
-    retrieval = seed % RETRIEVAL_EVERY == 1 and not map_name.startswith("kitti")
+    retrieval = seed % RETRIEVAL_EVERY == 1 and map_name in RETRIEVAL_MAPS
     made = _goal(scene, base, start, rng, retrieval)
     if made is None:
         return None
@@ -231,21 +244,21 @@ def _problem(base: Problem, scene: SceneGraph, start: XY, goal: str, retrieval: 
 
 
 def _start_point(scene: SceneGraph, base: Problem, rng: np.random.Generator, pose: XY | None) -> XY | None:
-    from sgplan.space import point_free
+    """A place centroid clear of every object and hazard (by 0.5 m more): on mp3d one of the ten
+    nearest the pose the robot has reached, else a random place's (tried one by one: testing
+    all 70,192 of kitti 100 cost 15 s)."""
+    from sgplan.motion.freespace import point_free
 
-    import networkx as nx
-
-    big = max(nx.connected_components(scene.graph), key=len)
-    free = [p for p in scene.places if p.id in big and p.traversable and scene.place_at(*p.centroid) is p]
+    places = [p for p in scene.places if p.traversable]
     if pose is not None:  # mp3d: where the robot is on its trajectory, when it is clear
-        free.sort(key=lambda p: math.dist(p.centroid, pose))
-        free = free[:10]
+        order = sorted(range(len(places)), key=lambda k: math.dist(places[k].centroid, pose))[:10]
     else:
-        free.sort(key=lambda p: p.id)
-    for k in (rng.permutation(len(free)).tolist() if pose is None else range(len(free)))[:50]:
-        xy = free[k].centroid
-        if point_free(scene, base.robot, xy, hazards={o: h + 0.5 for o, h in base.suspicious.items() if o in scene.object_index}):
-            return xy
+        order = rng.permutation(len(places)).tolist()[:200]
+    hazards = {o: h + 0.5 for o, h in base.suspicious.items() if o in scene.object_index}
+    for k in order:
+        p = places[k]
+        if scene.place_at(*p.centroid) is p and point_free(scene, base.robot, p.centroid, hazards=hazards):
+            return p.centroid
     return None
 
 

@@ -9,15 +9,16 @@ import click
 from sgplan.commands._options import PATH, FiniteFloat, example
 from sgplan.errors import InputError
 
-SUITE_NAMES = ("scale", "complexity", "obstruction", "real", "scale-xl")
+SUITE_NAMES = ("scale", "complexity", "obstruction", "real", "scale-xl", "replan")
+ALL = SUITE_NAMES[:-1]  # `all`: the paper's suites and scale-xl; replan (half an hour) runs on its own
 # seconds per trial unless --time-limit says otherwise: the obstruction suite's `all` setting
-# mostly times out (as in the paper), so its limit bounds the suite's length
-TIME_LIMITS = {"scale": 60.0, "complexity": 60.0, "obstruction": 30.0, "real": 60.0, "scale-xl": 120.0}
+# mostly times out (as in the paper), so its limit bounds the suite's length; replan: per solve
+TIME_LIMITS = {"scale": 60.0, "complexity": 60.0, "obstruction": 30.0, "real": 60.0, "scale-xl": 120.0, "replan": 30.0}
 
 
 @click.group(epilog=example("sgplan bench run scale --quick --db bench.sqlite", "sgplan bench report --db bench.sqlite"))
 def command() -> None:
-    """Benchmark suites (scale, complexity, obstruction, real, scale-xl) and their report."""
+    """Benchmark suites (scale, complexity, obstruction, real, scale-xl, replan) and their report."""
 
 
 @command.command("run", epilog=example("sgplan bench run scale --quick --db bench.sqlite --workers 2"))
@@ -27,15 +28,18 @@ def command() -> None:
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True, help="Trials at once, each in its own process, 1-1024.")
 @click.option("--scheduler", default=None, help="Dask scheduler address (tcp://HOST:PORT): run the trials on that cluster.")
 @click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=None,
-              help="Seconds per trial, (0, 86400]; default 60, obstruction 30, scale-xl 120.")
+              help="Seconds per trial, (0, 86400]; default 60, obstruction 30, scale-xl 120; replan: per solve, 30.")
 @click.option("--memory-limit", type=FiniteFloat(64.0, 2.0**20), default=4096.0, show_default=True,
               help="MiB of address space per trial, [64, 1048576].")
 @click.option("--maps-dir", default=None, type=PATH, help="Where map files are written (default: beside the database).")
 @click.option("--real-dir", default="tests/data/real", show_default=True, type=PATH, help="The real scene graphs.")
+@click.option("--episodes", type=click.IntRange(1, 10_000), default=None,
+              help="replan: episodes per map (default 52, city and kitti100 30; --quick 2).")
+@click.option("--maps", "map_names", default=None, help="replan: comma-separated maps (default office,city,kitti100,b45,mp3d; --quick office,b45).")
 def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, time_limit: float | None, memory_limit: float,
-        maps_dir: str | None, real_dir: str) -> None:
+        maps_dir: str | None, real_dir: str, episodes: int | None, map_names: str | None) -> None:
     """Run SUITE's trials that have no row in the database yet (a re-run resumes); `all` runs
-    every suite in turn."""
+    every suite but replan in turn. `replan` runs episodes in a changing world (docs/changing-world.md)."""
     from rich.console import Console
 
     from sgplan.bench.db import ResultsDB
@@ -52,7 +56,15 @@ def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, t
     results = ResultsDB(db)
     maps = Path(maps_dir) if maps_dir else results.path.parent / f"{results.path.stem}-maps"
     console = Console(stderr=True)
-    for name in SUITE_NAMES if suite == "all" else (suite,):
+    for name in ALL if suite == "all" else (suite,):
+        if name == "replan":
+            from sgplan.commands.bench_replan import run_replan
+
+            if scheduler:
+                raise InputError("--scheduler: the replan suite runs on this machine only (its episodes hold a warm session)")
+            run_replan(console, results, maps, Path(real_dir), quick, workers, time_limit or TIME_LIMITS[name], memory_limit,
+                       episodes, map_names)
+            continue
         ctx = Context(maps, Path(real_dir), time_limit or TIME_LIMITS[name], quick)
         with console.status(f"{name}: preparing maps and goals"):
             plan = plan_run(trials_of(name, ctx), results)
