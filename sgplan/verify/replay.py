@@ -133,42 +133,12 @@ class Replay:
                     hits[s] = (oid, float(d[s]), hz)
         return hits
 
-    def _off_places(self, sg: Segments) -> dict[int, str]:
-        """The segments that leave traversable space, with what to say of each: those the
-        clipping does not clear are measured by GEOS, against the places they intersect."""
-        sure = self.geo.sure_free(sg)
-        todo = np.nonzero(~sure)[0]
-        if not len(todo):
-            return {}
-        arr, geo = sg.geoms, self.geo
-        m = ~sure[sg.si]
-        seg_i, place_i, boxed = sg.si[m], sg.pi[m], sg.convex[m]
-        hit = ~boxed  # the other pairs intersect (`_bulk`)
-        if boxed.any():
-            hit[boxed] = shapely.intersects(geo.polys[place_i[boxed]], arr[seg_i[boxed]])
-        seg_i, place_i = seg_i[hit], place_i[hit]
-        cand: dict[int, list[int]] = {}
-        for s, p in zip(seg_i.tolist(), place_i.tolist()):
-            cand.setdefault(s, []).append(p)
-        # The common case, a segment inside one traversable place, for all segments in one call.
-        inside = geo.trav[place_i]
-        inside[inside] = shapely.covers(geo.polys[place_i[inside]], arr[seg_i[inside]])
-        whole = set(seg_i[inside].tolist())
-        whole |= geo.in_unions(arr, [(s, cand.get(s, [])) for s in todo.tolist() if s not in whole])
-        problems: dict[int, str] = {}
-        for s in todo.tolist():
-            out = 0.0 if s in whole else geo.outside_length(arr[s], cand.get(s, []))
-            if out > self.tol:
-                extra = "" if math.isinf(out) else f" ({out:.3g} m outside)"
-                problems[s] = f"leaves traversable space{extra}"
-        return problems
-
     def _check_free(self, step: int, sg: Segments, what: str) -> None:
         """Raise at the first segment (lowest index) that leaves free space."""
         if not self.judge:
             return
         segs = sg.geoms
-        problems = self._off_places(sg)
+        problems = self.geo.off_places(sg)
         for s, (oid, d, need) in self._object_hits(segs).items():
             what_hit = "the mesh" if oid.startswith(MESH_PREFIX) else f"object {oid!r}"
             problems.setdefault(s, f"collides with {what_hit} (clearance {d:.3f} < {need:.3f})")
