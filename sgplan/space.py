@@ -178,7 +178,7 @@ def _mesh_obstacle(scene: SceneGraph, k: int, robot: Robot) -> Obstacle:
 def scene_obstacles(scene: SceneGraph, robot: Robot) -> list[Obstacle]:
     """Every static obstacle of the scene for this robot: objects at their positions, mesh.
     What `object_obstacle` makes of each object, the footprint polygons built in one call (one
-    at a time they cost 7 ms on the city's 1,336 objects, paid by every cold solve)."""
+    at a time they cost every cold solve)."""
     return object_obstacles(scene.objects, robot) + mesh_obstacles(scene, robot)
 
 

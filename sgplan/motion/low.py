@@ -116,7 +116,7 @@ class LowLevel:
         """The trajectory along the chain: the funnel's shortest path through its places where
         they are convex and tile (`_fast`), else built window by window: a window's corridor holds
         WINDOW pieces of the chain and their neighbours, so a route's geometry work grows with
-        its length (one corridor of all 4,600 places of a kitti 100x100 route took 14 s)."""
+        its length (one corridor of a whole long route is slow)."""
         # Curves of SE2 spaces come from the windows' OMPL repairs. (Not `self._unions.tiles`:
         # what earlier goals learnt must not change a plan; places that overlap fail on their own.)
         fast = self._fast(q, chain) if self.state_space == "rv2" else None

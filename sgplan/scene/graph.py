@@ -152,7 +152,7 @@ class PlaceGraphViews:
     def components(self) -> int:
         """Connected components of the place graph (every place and edge, traversable or not):
         networkx's count, or csgraph's on a large scene, where building the networkx graph
-        alone took 3 s (kitti 160)."""
+        alone takes seconds."""
         if not self.places:
             return 0
         if searches.compiled(len(self.places)):

@@ -12,7 +12,7 @@ candidate places. Where these are convex, the segments are clipped against them 
 traversable space, a place surely entered or surely not, and bounds on where it is first
 entered come out of that; only what its error margins leave open (and non-convex places, and
 small steps) is asked of GEOS, by the same predicates as before, so the verdicts do not depend
-on the arithmetic. A 100 km kitti route (3,000 segments, 25,000 places) takes about 0.1 s.
+on the arithmetic (its speed: docs/performance.md, *Figures the code's comments used to carry*).
 
 Tolerance policy (one number, `tolerance`): contact is allowed (a segment may touch a disk or run
 along a boundary), a path may leave traversable space by at most `tolerance` of length (float

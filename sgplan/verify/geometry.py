@@ -144,7 +144,7 @@ class Geometry:
         if isinstance(geom, Point):
             return float(self.union(cand).distance(geom))
         # Cut the places out of the segment one by one: line-polygon overlays, not a union of
-        # the polygons (1,100 such unions took 1.7 s on a kitti 100x100 route).
+        # the polygons (a union per segment is what made long routes slow).
         rest = geom
         for g in self.polys[cand].tolist():
             rest = rest.difference(g)

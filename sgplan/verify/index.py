@@ -31,7 +31,7 @@ class SceneIndex:
     """What verification reads of a scene for one robot body and never changes: the places'
     spatial tree and (on first use) the static obstacles' (objects at their scene positions,
     the mesh). Built per verification, or kept in a `SceneContext` by a caller that verifies
-    many plans on one scene (about 0.06 s of a city verification)."""
+    many plans on one scene (most of a cold verification's set-up)."""
 
     def __init__(self, scene: SceneGraph, robot: Robot | None) -> None:
         self.scene, self.robot = scene, robot
@@ -64,7 +64,7 @@ class SceneIndex:
 
 def _shapes(static: list[Obstacle]) -> np.ndarray:
     """Each obstacle's `shape`: its footprint, or the Point at its position, made in one call
-    (one Point at a time took 0.13 s of kitti 160's 8,559 barrels)."""
+    (one Point at a time is slow on thousands of objects)."""
     shapes = np.array([ob.footprint for ob in static] + [None], dtype=object)[:-1]  # never 2D
     bare = np.array([ob.footprint is None for ob in static], dtype=bool)
     if bare.any():
