@@ -237,3 +237,35 @@ def test_bbox_frames_a_box(tmp_path: Path, bbox: str, ok: bool) -> None:
     assert (tmp_path / "b.png").exists() == ok
     if not ok:
         assert r.exit_code == 2 and r.output.startswith("sgplan: error: --bbox")
+
+
+# --- a repair drawn ------------------------------------------------------------------------------
+def test_a_repair_shows_the_old_route_what_changed_and_the_new_route(tmp_path: Path) -> None:
+    """The alley after the robot inspected the barrel (two steps): a crate appears on the route
+    and a person moved O2; `sgplan repair` refines the rest, and the picture shows both."""
+    from sgplan.render.change import change_of
+
+    alley = REPO / "problems" / "alley.problem.json"
+    old_scene = REPO / "problems" / "scenes" / "alley.scene.json"
+    assert CliRunner().invoke(cli, ["solve", str(alley), "-o", str(tmp_path / "plan.json")]).exit_code == 0
+    s = json.loads(old_scene.read_text())
+    s["objects"].append({"id": "O9", "label": "crate", "position": [21.5, 5.9, 0.0], "radius": 0.4})
+    next(o for o in s["objects"] if o["id"] == "O2")["position"] = [23.0, 2.0, 0.0]
+    (tmp_path / "new.scene.json").write_text(json.dumps(s))
+    r = CliRunner().invoke(cli, ["repair", str(tmp_path / "plan.json"), str(alley), "--done", "2", "--scene",
+                                 str(tmp_path / "new.scene.json"), "-o", str(tmp_path / "new.plan.json"),
+                                 "--problem-out", str(tmp_path / "new.problem.json")])
+    assert r.exit_code == 0, r.output
+    new_plan = load_plan(tmp_path / "new.plan.json")
+    assert new_plan.repair["refined"] == 1
+    show = ["show", tmp_path / "new.problem.json", "--plan", tmp_path / "new.plan.json", "-o", tmp_path / "r.png"]
+    assert _show(*show[1:], "--old-plan", tmp_path / "plan.json", "--old-scene", old_scene).exit_code == 0
+    _, prob = load_any(tmp_path / "new.problem.json")
+    change = change_of(load_any(old_scene)[0], prob.scene, load_plan(tmp_path / "plan.json"), new_plan)
+    fig, main, _ = figure(subject(prob.scene, prob, new_plan, change=change), None, None, 80)
+    legend = [t.get_text() for t in main.get_legend().get_texts()]
+    assert _count(legend, "objects added") == 1 and _count(legend, "objects moved") == 1
+    assert any(e.startswith("old route, from step 2") for e in legend) and any(e.startswith("trajectory") for e in legend)
+    assert {"O9", "O2"} <= {t.get_text() for t in main.texts}
+    r = _show(*show[1:], "--old-plan", tmp_path / "plan.json")  # the old scene missing
+    assert r.exit_code == 2 and "--old-scene" in r.output and not (tmp_path / "r2.png").exists()

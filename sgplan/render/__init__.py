@@ -68,13 +68,15 @@ def render_bytes(
     title: str | None = None,
     dpi: int = 150,
     frame: Box | None = None,
+    change: Any = None,
 ) -> tuple[bytes, Drawing]:
     """`scene` (and the problem's start, goal and hazards, the plan's trajectory and steps, the
     reasons it is not solved) as the bytes of a `fmt` file, and what was drawn beyond the scene.
-    `frame`: show only this box (x0, y0, x1, y1) of the scene."""
+    `frame`: show only this box (x0, y0, x1, y1) of the scene; `change`: a repair's old route and
+    what changed (`sgplan.render.change.change_of`)."""
     from sgplan.render.figure import subject
 
-    s = subject(scene, problem, plan, tuple(highlight_places), tuple(place_path))
+    s = subject(scene, problem, plan, tuple(highlight_places), tuple(place_path), change)
     if fmt == "html":
         from sgplan.render.interactive import view_html
 

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from sgplan.render.canvas import XY, Box, Canvas, canvas, positions, write_ids
+from sgplan.render.change import CHANGED, Change, change_windows, draw_change
 from sgplan.render.explain import Named, draw_explanation, named
-from sgplan.render.focus import MAX_INSETS, Window, reason_windows, step_windows
+from sgplan.render.focus import MAX_INSETS, Window, merged, reason_windows, step_windows
 from sgplan.render.goal import GoalIds, goal_ids
 from sgplan.render.layers import (draw_hazards, draw_mesh, draw_objects, draw_place_graph, draw_places,
                                   scene_colours, terrain_legend)
@@ -42,22 +43,24 @@ class Subject:
     reasons: tuple[Named, ...]
     highlight_places: tuple[str, ...] = ()
     place_path: tuple[str, ...] = ()
+    change: Change | None = None  # a repaired plan's old route and what changed
 
     @property
     def labels(self) -> list[tuple[XY, str, str]]:
         """(where, id, colour) of what the goal and the plan name."""
         goal = [*self.goal.places, *self.goal.objects, *self.goal.regions]
         plan = [*sorted(self.steps.inspected), *(o for _h, o in self.steps.picks)]
+        changed = [(xy, i, CHANGED) for i, xy in self.change.points(self.scene)] if self.change is not None else []
         return [(xy, i, colour) for ids, colour in ((goal, GOAL_COLOUR), (plan, LABEL_COLOUR))
-                for i, xy in positions(self.scene, self.pos, ids)]
+                for i, xy in positions(self.scene, self.pos, ids)] + changed
 
 
 def subject(scene: SceneGraph, problem: Problem | None, plan: Plan | None,
-            highlight_places: Sequence[str] = (), place_path: Sequence[str] = ()) -> Subject:
+            highlight_places: Sequence[str] = (), place_path: Sequence[str] = (), change: Change | None = None) -> Subject:
     pos = {p.id: p.centroid for p in scene.places}
     reasons = named(scene, plan.explanation, pos) if plan is not None else ()
     return Subject(scene, problem, plan, pos, goal_ids(problem), plan_steps(plan, problem), reasons,
-                   tuple(highlight_places), tuple(place_path))
+                   tuple(highlight_places), tuple(place_path), change)
 
 
 def windows(s: Subject) -> list[Window]:
@@ -66,7 +69,7 @@ def windows(s: Subject) -> list[Window]:
         return []
     start = s.problem.robot.start_xy if s.problem is not None else None
     found = reason_windows(s.reasons, start) if s.plan.status != "solved" else step_windows(s.scene, s.steps)
-    return found[:MAX_INSETS]
+    return merged(found + change_windows(s.change, s.scene))[:MAX_INSETS]
 
 
 def draw(c: Canvas, s: Subject, colours: dict[tuple[str, bool], str]) -> list:
@@ -81,6 +84,7 @@ def draw(c: Canvas, s: Subject, colours: dict[tuple[str, bool], str]) -> list:
     legend += draw_hazards(c, s.problem, set(s.steps.inspected))
     legend += draw_manipulation(c, s.steps)
     legend += draw_trajectory(c, s.steps, s.problem)
+    legend += draw_change(c, s.change) if s.change is not None else []
     return legend + draw_explanation(c, s.reasons)
 
 

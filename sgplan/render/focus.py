@@ -65,10 +65,11 @@ def step_windows(scene: SceneGraph, steps: Steps) -> list[Window]:
     events += [([here, objects[o].xy], f"pick {o}", (o,)) for here, o in steps.picks if o in objects]
     events += [([here, put], f"put {o}", (o,)) for here, o, put in steps.puts]
     windows = [Window(b, title, ids) for pts, title, ids in events if (b := around(pts, 2 * MIN_SPAN)) is not None]
-    return _merged(windows)
+    return merged(windows)
 
 
-def _merged(windows: list[Window]) -> list[Window]:
+def merged(windows: list[Window]) -> list[Window]:
+    """The windows, those that overlap one (in order)."""
     out: list[Window] = []
     for w in windows:
         hit = next((i for i, o in enumerate(out) if _overlap(o.box, w.box)), None)
