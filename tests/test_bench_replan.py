@@ -195,6 +195,21 @@ def test_mp3d_grows_along_its_real_trajectory() -> None:
     assert res.pose_index == 3 * POSES_PER_EVENT
 
 
+def test_mp3d_episodes_start_on_the_trajectory(tmp_path: Path) -> None:
+    """Every drawn mp3d episode starts near a pose of the trajectory, in the part already seen."""
+    from sgplan.bench.maps import prepare
+
+    poses = trajectory(MP3D)
+    base = load_problem(prepare("mp3d", tmp_path, REAL))
+    starts = [episode_start("mp3d", base, seed, poses) for seed in range(12)]
+    assert sum(s is not None for s in starts) >= 11
+    for s in starts:
+        if s is not None:
+            seen = poses[: s.reserve.pose_index]
+            assert min(math.dist(s.problem.robot.start_xy, q) for q in seen) < 3.0
+            assert s.reserve.known == frozenset(p.id for p in s.problem.scene.places) and len(s.reserve.known) < len(base.scene.places)
+
+
 def test_every_generator_gives_nothing_without_a_route(office: SceneGraph) -> None:
     sit = Situation(office, office.places[0].centroid, 0.3, (), ())
     for kind in ("obstacle", "suspicious", "door"):

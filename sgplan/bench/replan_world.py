@@ -244,14 +244,14 @@ def _problem(base: Problem, scene: SceneGraph, start: XY, goal: str, retrieval: 
 
 
 def _start_point(scene: SceneGraph, base: Problem, rng: np.random.Generator, pose: XY | None) -> XY | None:
-    """A place centroid clear of every object and hazard (by 0.5 m more): on mp3d one of the ten
-    nearest the pose the robot has reached, else a random place's (tried one by one: testing
+    """A place centroid clear of every object and hazard (by 0.5 m more): on mp3d the nearest
+    such to the pose the robot has reached, else a random place's (tried one by one: testing
     all 70,192 of kitti 100 cost 15 s)."""
     from sgplan.motion.freespace import point_free
 
     places = [p for p in scene.places if p.traversable]
     if pose is not None:  # mp3d: where the robot is on its trajectory, when it is clear
-        order = sorted(range(len(places)), key=lambda k: math.dist(places[k].centroid, pose))[:10]
+        order = sorted(range(len(places)), key=lambda k: math.dist(places[k].centroid, pose))[:200]
     else:
         order = rng.permutation(len(places)).tolist()[:200]
     hazards = {o: h + 0.5 for o, h in base.suspicious.items() if o in scene.object_index}
