@@ -2,7 +2,7 @@
 
     python scripts/soak_serve.py --requests 10000 [--sigterm-at 5000] [--seed 0] [--json]
 
-The mix: solves of random place goals, validations of held and unknown plan ids, updates that add
+The mix: solves of random place goals, validations and repairs of held plans, unknown plan ids, updates that add
 and remove an object far from the routes (and a new snapshot now and then), infos, diffs,
 malformed lines, unknown ops, a missing file, and one 50 MB line. Requests go one at a time
 (each answer read before the next request is sent), so an answer out of order or missing shows
@@ -78,10 +78,14 @@ class Mix:
         if r < 0.15:
             goal = f"(VisitedPlace {self.rng.choice(self.places)})"
             return _line({"id": k, "op": "solve", "goal": goal, "start": [1.0, 1.0], "time_limit": 30}), k, True
-        if r < 0.28 and self.held:
+        if r < 0.27 and self.held:
             ref = self.rng.choice(list(self.held))
             self.held.move_to_end(ref)
             return _line({"id": k, "op": "validate", "plan": ref}), k, True
+        if r < 0.29 and self.held:  # done 0: the plan for the scene in force, kept, refined or replanned
+            ref = self.rng.choice(list(self.held))
+            self.held.move_to_end(ref)
+            return _line({"id": k, "op": "repair", "plan": ref, "done": 0}), k, None
         if r < 0.30 and self.evicted:
             return _line({"id": k, "op": "validate", "plan": self.rng.choice(self.evicted)}), k, False
         if r < 0.40:
@@ -151,8 +155,9 @@ def _check(answer: dict, want_id: object, want_ok: bool | None, stats: dict, mix
             print(f"request {k}: expected id {want_id!r} ok {want_ok}, got {json.dumps(answer)[:300]}", file=sys.stderr)
     if answer.get("ok") is False:
         stats["errors"] += 1
-    if answer.get("ok") and "plan" in answer:  # a solve: the session holds its plan
+    if answer.get("ok") and "plan" in answer:  # a solve or a repair: the session holds its plan
         stats["solved"] += answer.get("status") == "solved"
+        stats["repaired"] = stats.get("repaired", 0) + ("repair" in answer["plan"])
         mix.held[k] = None
         while len(mix.held) > MAX_PLANS:
             mix.evicted.append(mix.held.popitem(last=False)[0])
