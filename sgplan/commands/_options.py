@@ -7,6 +7,8 @@ from typing import Any
 
 import click
 
+from sgplan.choices import SEED_RANGE
+
 
 class FiniteFloat(click.ParamType):
     """A finite float in [low, high] (or (low, high] with `low_open`); NaN and inf are rejected,
@@ -80,7 +82,7 @@ def parse_xy(text: str) -> tuple[float, float] | None:
 
 PATH = FilePath()
 POINT = Point2()
-SEED = click.IntRange(0, 2**32 - 1)  # what every random generator sgplan uses accepts
+SEED = click.IntRange(*SEED_RANGE)  # what every random generator sgplan uses accepts
 
 
 def example(*lines: str) -> str:

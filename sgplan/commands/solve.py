@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import click
 
 from sgplan.commands import batch
+from sgplan.choices import CHOICES, RANGES
 from sgplan.commands._options import PATH, SEED, FiniteFloat, example
 from sgplan.commands.inputs import SceneInputs, build_problem
 from sgplan.errors import InputError, Infeasible, PlannerTimeout
@@ -25,7 +26,6 @@ if TYPE_CHECKING:
     from sgplan.problem import Problem
     from sgplan.solve import SolveOptions, SolveResult
 
-MAX_TIME = 86_400.0  # seconds: one day
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json --png plan.png",
@@ -34,19 +34,19 @@ MAX_TIME = 86_400.0  # seconds: one day
 @click.argument("file", type=PATH)
 @click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
 @click.option("--png", default=None, type=PATH, help="Also draw the plan on the scene: .png, .svg, .pdf or .html by extension.")
-@click.option("--encoding", type=click.Choice(["relaxed", "direct", "auto"]), default="relaxed", show_default=True,
+@click.option("--encoding", type=click.Choice(list(CHOICES["encoding"])), default="relaxed", show_default=True,
               help="auto: direct or relaxed, chosen from the goal and the scene before planning.")
 @click.option("--objects", default="incremental", show_default=True, help="incremental | all | goal | O1,O2,...")
-@click.option("--time-limit", type=FiniteFloat(0.0, MAX_TIME, low_open=True), default=60.0, show_default=True,
+@click.option("--time-limit", type=FiniteFloat(*RANGES["time_limit"], low_open=True), default=60.0, show_default=True,
               help="Overall limit in seconds, (0, 86400].")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1.")
 @click.option("--search", default="cost", show_default=True,
               help="cost: shortest drive (optimal A* on relaxed tasks, capped, then weighted A*); fast: lama-first, "
                    "ignores costs; or a Fast Downward alias or --search string.")
-@click.option("--max-skeletons", type=click.IntRange(1, 1000), default=5, show_default=True,
+@click.option("--max-skeletons", type=click.IntRange(*RANGES["max_skeletons"]), default=5, show_default=True,
               help="Skeletons per task before new facts are required, 1-1000.")
-@click.option("--samples", type=click.IntRange(1, 100), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")
-@click.option("--state-space", type=click.Choice(["rv2", "dubins", "reedsshepp"]), default="rv2", show_default=True, help="OMPL state space for repairs.")
+@click.option("--samples", type=click.IntRange(*RANGES["samples"]), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")
+@click.option("--state-space", type=click.Choice(list(CHOICES["state_space"])), default="rv2", show_default=True, help="OMPL state space for repairs.")
 @click.option("--planner", "driver", default=None, type=PATH, help="Fast Downward driver (fast-downward.py); default: the one up-fast-downward installs.")
 @click.option("--start", default=None, help="Robot start X,Y, or a place or object id (a clear point in the place, or beside the object); for a problem file, in place of its start.")
 @click.option("--goal", default=None, help="Goal formula in PDDL syntax over scene ids and labels; for a problem file, in place of its goal.")

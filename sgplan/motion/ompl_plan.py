@@ -11,10 +11,11 @@ import math
 import shapely
 from shapely.geometry.base import BaseGeometry
 
+from sgplan.choices import CHOICES
 from sgplan.errors import InputError
 
 XY = tuple[float, float]
-STATE_SPACES = ("rv2", "dubins", "reedsshepp")
+STATE_SPACES = CHOICES["state_space"]
 
 
 def _ompl(seed: int):  # -> (ou, ob, og)

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
+from sgplan.choices import CHOICES, RANGES
 from sgplan.errors import InputError, SgplanError, status_exit_code
 from sgplan.io import parse_json
 from sgplan.motion import SceneContext
@@ -30,10 +31,8 @@ from sgplan.task import TaskPlanner
 #: The problem fields a line may give.
 PROBLEM_FIELDS = ("goal", "start", "suspicious", "movable", "home")
 #: The solve options a line may give, with the values each accepts (as `sgplan solve`'s options).
-OPTION_RANGES: Mapping[str, tuple[float, float]] = {
-    "time_limit": (0.0, 86_400.0), "seed": (0, 2**32 - 1), "max_skeletons": (1, 1000), "samples": (1, 100)}
-OPTION_CHOICES: Mapping[str, tuple[str, ...]] = {
-    "encoding": ("relaxed", "direct", "auto"), "state_space": ("rv2", "dubins", "reedsshepp")}
+OPTION_RANGES: Mapping[str, tuple[float, float]] = RANGES
+OPTION_CHOICES: Mapping[str, tuple[str, ...]] = CHOICES
 OPTION_FIELDS = (*OPTION_RANGES, *OPTION_CHOICES, "objects", "search")
 
 LineId = str | int

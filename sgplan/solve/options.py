@@ -6,7 +6,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-OBJECT_MODES = ("incremental", "all", "goal")
+from sgplan.choices import OBJECT_MODES
+
+__all__ = ["OBJECT_MODES", "SolveOptions"]
 
 
 @dataclass(frozen=True)
