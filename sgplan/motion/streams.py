@@ -203,7 +203,7 @@ def grasp_poses(
     cands = regions.sample_points(free, rng, attempts)
     mask = regions.reachable_mask(scene, from_xy, forbidden, cache)
     out: list[XY] = []
-    for c in regions.spread(cands, lambda p: (not regions.in_mask(scene, p, mask), route_detour(p, from_xy, toward)), free):
+    for c in regions.spread(cands, lambda p: (not regions.in_mask(scene, p, mask), route_detour(p, from_xy, toward))):
         if len(out) == n:
             break
         if free.covers(_pt(c)) and _robot_free(scene, robot, c, hazards, held, placed, forbidden):
