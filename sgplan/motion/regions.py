@@ -23,7 +23,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
-from shapely.ops import polylabel
+from shapely.ops import nearest_points, polylabel
 
 from sgplan.scene.model import SceneGraph
 from sgplan.space import FORBIDDEN_PAD, HAND_GAP, Robot, hazard_obstacles, minus, obstacles_near
@@ -202,6 +202,15 @@ def stand_region(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, free
     near = Point(spot).buffer(robot.reach - GAP, quad_segs=4 * QUAD_SEGS)  # inscribed: every point within reach
     own = grown(obj.shape_at(spot), obj.clearance(robot.radius) + GAP)
     return free.intersection(near).difference(own)
+
+
+def nearest_inside(region: BaseGeometry, xy: XY, inset: float) -> XY | None:
+    """The point of `region` shrunk by `inset` nearest `xy` (None where it shrinks away)."""
+    inner = region.buffer(-inset)
+    if inner.is_empty:
+        return None
+    p = nearest_points(inner, Point(xy))[0] if not inner.covers(Point(xy)) else Point(xy)
+    return (float(p.x), float(p.y))
 
 
 def clear_point(region: BaseGeometry) -> XY | None:

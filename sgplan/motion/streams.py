@@ -276,7 +276,7 @@ def placements(
             break
         if not _spot_free(scene, object_id, place.polygon, ground, spot, keep, held):
             continue
-        stand = _stand_for(scene, robot, object_id, spot, free, hazards, held, {**placed, object_id: spot}, forbidden, rng)
+        stand = _stand_for(scene, robot, object_id, spot, free, hazards, held, {**placed, object_id: spot}, forbidden, rng, from_xy=from_xy)
         if stand is not None:
             out.append((stand, spot))
     return out
@@ -355,19 +355,23 @@ def _spot_free(scene: SceneGraph, object_id: str, poly: Polygon, ground: BaseGeo
 
 
 def _stand_for(scene: SceneGraph, robot: Robot, object_id: str, spot: XY, free: BaseGeometry, hazards: Mapping[str, float],
-               held: frozenset[str], placed: Placed, forbidden: frozenset[str], rng: random.Random, tries: int = 6) -> XY | None:
+               held: frozenset[str], placed: Placed, forbidden: frozenset[str], rng: random.Random, tries: int = 6,
+               from_xy: XY | None = None) -> XY | None:
     """A free robot position within reach of `spot` and clear of the object put there
-    (`placed` already holds it at `spot`; the hand no longer does): the clearest point of the
-    free space around the spot (`regions.stand_region`), else points drawn from it."""
+    (`placed` already holds it at `spot`; the hand no longer does), in the free space around the
+    spot (`regions.stand_region`): its point nearest `from_xy` (where the robot comes from), a
+    few centimetres inside it (the drive there is short: the clearest point cost b45's crowded
+    goals a third more motion planning), else its clearest point, else points drawn from it."""
     stand = regions.stand_region(scene, robot, object_id, spot, free)
     if stand.is_empty:
         return None
+    near = regions.nearest_inside(stand, from_xy, min(0.05, robot.radius / 4)) if from_xy is not None else None
     obj = scene.object(object_id)
     # An object above the robot's height is no obstacle, but the robot may not stand inside it
     # when it puts it down (the verifier's rule for Place).
     shape, clearance = obj.shape_at(spot), obj.clearance(robot.radius) + HAND_GAP
     pole = regions.clear_point(stand)
-    for cand in [*([pole] if pole is not None else []), *regions.uniform_points(stand, rng, tries)]:
+    for cand in [*(p for p in (near, pole) if p is not None), *regions.uniform_points(stand, rng, tries)]:
         if (math.dist(cand, spot) <= robot.reach - HAND_GAP and shapely.distance(shape, _pt(cand)) >= clearance
                 and _robot_free(scene, robot, cand, hazards, held - {object_id}, placed, forbidden)):
             return cand
