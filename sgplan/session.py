@@ -45,6 +45,7 @@ class HeldPlan:
     plan: Plan
     problem: Problem
     valid: bool = True
+    verified: bool = False  # the session solved or repaired it and the verifier passed it on `problem`
 
 
 @dataclass(frozen=True)
@@ -154,7 +155,8 @@ class Session:
         prob = self._request_problem(problem, fields)
         options = line_options(GoalLine(0, 0, fields), prob, self.options)
         result = solve(prob, options, task_planner=self.task_planner, context=self._context_for(prob, prob.scene))
-        self._keep(request_id, HeldPlan(result.plan, prob, result.plan.status == "solved"))  # a solved plan was verified
+        solved = result.plan.status == "solved"  # a solved plan was verified
+        self._keep(request_id, HeldPlan(result.plan, prob, solved, verified=solved))
         return {"status": result.plan.status, "plan": result.plan.to_dict()}
 
     def repair(self, request_id: RequestId, held: HeldPlan, done: int, *, at: tuple[float, float] | None = None,
@@ -168,8 +170,9 @@ class Session:
         options = line_options(GoalLine(0, 0, fields), held.problem, self.options)
         self._context_for(held.problem, scene)  # the context of the scene in force, built for this body
         r = repair(held.problem, held.plan, done, scene=scene, at=at, options=options, context=self.context,
-                   task_planner=self.task_planner)
-        self._keep(request_id, HeldPlan(r.plan, r.problem, r.plan.status == "solved"))
+                   task_planner=self.task_planner, verified=held.verified)
+        solved = r.plan.status == "solved"
+        self._keep(request_id, HeldPlan(r.plan, r.problem, solved, verified=solved))
         return {"status": r.plan.status, "plan": r.plan.to_dict()}
 
     # --- helpers ---------------------------------------------------------------------------
@@ -260,8 +263,8 @@ class Session:
             self.plans.popitem(last=False)
 
     def counts(self) -> dict[str, Any]:
-        s = self._world().scene
         """The sizes of the scene in force."""
+        s = self._world().scene
         return {"name": s.name, "places": len(s.places), "edges": len(s.edges), "objects": len(s.objects), "regions": len(s.regions)}
 
 

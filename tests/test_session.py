@@ -200,3 +200,17 @@ def test_a_bad_repair_is_an_error_answer(session, request_, needle):
     assert session.handle({"id": "s", "op": "solve"})["ok"]
     a = session.handle(request_)
     assert a["ok"] is False and a["exit_code"] == 2 and needle in a["message"]
+
+
+def test_repair_trusts_only_the_plans_the_session_verified(session):
+    """A held plan the session solved keeps its remaining steps without a replay when no change
+    comes near them; a plan object sent by the client is replayed by the verifier first."""
+    a = session.handle({"id": 1, "op": "solve"})
+    far = {"id": "F1", "label": "crate", "position": [-400.0, -400.0, 0.0], "radius": 0.3, "place": None}
+    assert session.handle({"id": 2, "op": "update", "changes": {"objects": {"add": [far]}}})["broken"] == []
+    held = session.handle({"id": 3, "op": "repair", "plan": 1, "done": 1})["plan"]["repair"]
+    sent = session.handle({"id": 4, "op": "repair", "plan": a["plan"], "done": 1})["plan"]["repair"]
+    assert held["kept"] == sent["kept"] == len(a["plan"]["motion"]) - 1
+    assert "no change meets" in held["reason"] and "no change meets" not in sent["reason"]
+    again = session.handle({"id": 5, "op": "repair", "plan": 3, "done": 0})["plan"]["repair"]  # a repaired plan is verified too
+    assert "no change meets" in again["reason"]
