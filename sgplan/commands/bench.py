@@ -34,7 +34,7 @@ def command() -> None:
 @click.option("--maps-dir", default=None, type=PATH, help="Where map files are written (default: beside the database).")
 @click.option("--real-dir", default="tests/data/real", show_default=True, type=PATH, help="The real scene graphs.")
 @click.option("--episodes", type=click.IntRange(1, 10_000), default=None,
-              help="replan: episodes per map (default 52, city and kitti100 30; --quick 2).")
+              help="replan: episodes per map (default office and b45 64, mp3d 52, city and kitti100 30; --quick 2).")
 @click.option("--maps", "map_names", default=None, help="replan: comma-separated maps (default office,city,kitti100,b45,mp3d; --quick office,b45).")
 def run(suite: str, quick: bool, db: str, workers: int, scheduler: str | None, time_limit: float | None, memory_limit: float,
         maps_dir: str | None, real_dir: str, episodes: int | None, map_names: str | None) -> None:

@@ -9,9 +9,9 @@ from typing import Any
 
 from sgplan.errors import InputError
 
-# per map: 216 in all (a few draw no start, goal or first plan); fewer on the two large maps,
+# per map: 240 in all (a few draw no start, goal or first plan); fewer on the two large maps,
 # whose episodes take ten times as long
-FULL_EPISODES = {"office": 52, "city": 30, "kitti100": 30, "b45": 52, "mp3d": 52}
+FULL_EPISODES = {"office": 64, "city": 30, "kitti100": 30, "b45": 64, "mp3d": 52}
 QUICK_EPISODES = 2
 QUICK_MAPS = ("office", "b45")
 PER_BATCH = 4  # episodes per process: the map loads once, the planner worker stays warm
