@@ -267,5 +267,9 @@ def test_a_repair_shows_the_old_route_what_changed_and_the_new_route(tmp_path: P
     assert _count(legend, "objects added") == 1 and _count(legend, "objects moved") == 1
     assert any(e.startswith("old route, from step 2") for e in legend) and any(e.startswith("trajectory") for e in legend)
     assert {"O9", "O2"} <= {t.get_text() for t in main.texts}
+    view = tmp_path / "r.html"  # the interactive view has the change as a layer of its own
+    assert _show(*show[1:-1], view, "--old-plan", tmp_path / "plan.json", "--old-scene", old_scene).exit_code == 0
+    html = view.read_text()
+    assert '"change"' in html and "objects added (1)" in html and "objects moved (1)" in html
     r = _show(*show[1:], "--old-plan", tmp_path / "plan.json")  # the old scene missing
     assert r.exit_code == 2 and "--old-scene" in r.output and not (tmp_path / "r2.png").exists()

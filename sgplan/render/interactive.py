@@ -165,7 +165,7 @@ def _layers(plot: Any, s: Subject) -> _Layers:
     layers.add("hazards", _hazards(plot, s))
     regions, region_src = _regions(plot, s)
     layers.add("regions", detail=regions) if len(s.scene.regions) >= MANY_REGIONS else layers.add("regions", regions)
-    for name, draw in (("goal", _goal), ("plan", _plan), ("reasons", _reasons)):
+    for name, draw in (("goal", _goal), ("plan", _plan), ("reasons", _reasons), ("change", _change)):
         layers.add(name, draw(plot, s))
     _place_hover(plot, *hover)
     _hover(plot, objects[-1:], [("object", "@id"), ("label", "@label"), ("place", "@place"), ("terrain", "@terrain"),
@@ -345,3 +345,35 @@ def _where(s: Subject, ids: tuple[str, ...]) -> list:
     from sgplan.render.canvas import positions
 
     return positions(s.scene, s.pos, ids)
+
+
+def _change(plot: Any, s: Subject) -> list:
+    """A repair: the old plan's remaining route dashed, what changed outlined (sgplan.render.change)."""
+    from sgplan.render.change import ADDED, CHANGED, OLD_ROUTE, REMOVED
+
+    ch = s.change
+    if ch is None:
+        return []
+    out = []
+    paths = [p for p in ch.route if len(p) >= 2]
+    if paths:
+        out.append(plot.multi_line([[x for x, _ in p] for p in paths], [[y for _, y in p] for p in paths], line_color=OLD_ROUTE,
+                                   line_width=2.5, line_dash="dashed", legend_label=f"old route, from step {ch.done}"))
+    d = ch.diff
+    for scene, ids, colour, dash, what in ((s.scene, d.places.added, ADDED, "solid", "places added"),
+                                           (ch.old, d.places.removed, REMOVED, "dashed", "places removed"),
+                                           (s.scene, [c.id for c in d.places.changed], CHANGED, "solid", "places changed")):
+        xs, ys = data.outlines_of(scene, ids)
+        if len(xs):
+            out.append(plot.line(xs, ys, line_color=colour, line_width=3, line_dash=dash, legend_label=f"{what} ({len(ids)})"))
+    for scene, ids, colour, what in ((s.scene, d.objects.added, ADDED, "objects added"), (ch.old, d.objects.removed, REMOVED, "objects removed"),
+                                     (s.scene, [c.id for c in d.objects.changed], CHANGED, "objects changed"),
+                                     (s.scene, [m.id for m in d.moved], CHANGED, "objects moved")):
+        xy = [scene.object(i).xy for i in ids if i in scene.object_index]
+        if xy:
+            out.append(plot.scatter([x for x, _ in xy], [y for _, y in xy], marker="circle", size=16, fill_color=None,
+                                    line_color=colour, line_width=3, legend_label=f"{what} ({len(xy)})"))
+    if d.moved:
+        out.append(plot.segment([m.from_xy[0] for m in d.moved], [m.from_xy[1] for m in d.moved], [m.to_xy[0] for m in d.moved],
+                                [m.to_xy[1] for m in d.moved], line_color=CHANGED, line_width=2.5))
+    return out + _labels(plot, [(xy, i, CHANGED) for i, xy in ch.points(s.scene)])
