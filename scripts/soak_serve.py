@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import random
 import signal
 import subprocess
@@ -35,14 +34,9 @@ FAR_OBJECT = {"id": "SOAK1", "label": "crate", "position": [-300.0, -300.0, 0.0]
 
 def descendants(pid: int) -> list[int]:
     """Every live process below `pid`, read from /proc."""
-    parent: dict[int, int] = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                stat = Path(f"/proc/{entry}/stat").read_text()
-            except OSError:
-                continue
-            parent[int(entry)] = int(stat.rsplit(")", 1)[1].split()[1])
+    from sgplan.procs import parent_pids
+
+    parent = parent_pids()
     out, todo = [], [pid]
     while todo:
         p = todo.pop()

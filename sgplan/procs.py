@@ -108,16 +108,21 @@ def children() -> list[int]:
 
 
 def _children_by_scan() -> list[int]:
-    me, found = os.getpid(), []
+    me = os.getpid()
+    return [pid for pid, parent in parent_pids().items() if parent == me]
+
+
+def parent_pids() -> dict[int, int]:
+    """Every live process's parent, read from /proc (a process that ends meanwhile is left out)."""
+    parents: dict[int, int] = {}
     for entry in os.listdir("/proc"):
         if entry.isdigit():
             try:
                 stat = Path(f"/proc/{entry}/stat").read_text()
             except OSError:
                 continue
-            if int(stat.rsplit(")", 1)[1].split()[1]) == me:
-                found.append(int(entry))
-    return found
+            parents[int(entry)] = int(stat.rsplit(")", 1)[1].split()[1])  # the field after the name
+    return parents
 
 
 def _kill(pid: int, group: bool) -> None:

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import click
 
 from sgplan.choices import SEED_RANGE
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 class FiniteFloat(click.ParamType):
@@ -83,6 +86,17 @@ def parse_xy(text: str) -> tuple[float, float] | None:
 PATH = FilePath()
 POINT = Point2()
 SEED = click.IntRange(*SEED_RANGE)  # what every random generator sgplan uses accepts
+
+
+def plan_done(at_help: str) -> Callable[[F], F]:
+    """PLAN, PROBLEM, --done K and --at X,Y: the arguments of the commands that start from a plan
+    part way through its execution (`progress`, `repair`)."""
+    def apply(f: F) -> F:
+        f = click.option("--at", "at", type=POINT, default=None, metavar="X,Y", help=at_help)(f)
+        f = click.option("--done", "done", type=int, required=True, help="Whole motion steps of PLAN done, 0 to all.")(f)
+        f = click.argument("problem_file", metavar="PROBLEM", type=PATH)(f)
+        return click.argument("plan_file", metavar="PLAN", type=PATH)(f)
+    return apply
 
 
 def example(*lines: str) -> str:

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import click
 
-from sgplan.commands._options import PATH, POINT, example
+from sgplan.commands._options import PATH, example, plan_done
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json",
                               "sgplan progress plan.json problems/alley.problem.json --done 2 -o rest.problem.json",
                               "sgplan solve rest.problem.json -o rest.plan.json"))
-@click.argument("plan_file", metavar="PLAN", type=PATH)
-@click.argument("problem_file", metavar="PROBLEM", type=PATH)
-@click.option("--done", "done", type=int, required=True, help="Whole motion steps of PLAN done, 0 to all.")
-@click.option("--at", "at", type=POINT, default=None, metavar="X,Y",
-              help="Where the robot stands now (default: where step K ends).")
+@plan_done("Where the robot stands now (default: where step K ends).")
 @click.option("-o", "--output", "output", type=PATH, required=True, help="The new problem file (`-`: stdout).")
 def command(plan_file: str, problem_file: str, done: int, at: tuple[float, float] | None, output: str) -> None:
     """Write PROBLEM with `progress` and `robot.start` after PLAN's first K whole motion steps,

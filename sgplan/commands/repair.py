@@ -6,17 +6,13 @@ from pathlib import Path
 
 import click
 
-from sgplan.commands._options import PATH, POINT, example
+from sgplan.commands._options import PATH, example, plan_done
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json",
                               "sgplan repair plan.json problems/alley.problem.json --done 1 -o new.plan.json --problem-out new.problem.json",
                               "sgplan validate new.plan.json new.problem.json"))
-@click.argument("plan_file", metavar="PLAN", type=PATH)
-@click.argument("problem_file", metavar="PROBLEM", type=PATH)
-@click.option("--done", "done", type=int, required=True, help="Whole motion steps of PLAN done, 0 to all.")
-@click.option("--at", "at", type=POINT, default=None, metavar="X,Y",
-              help="Where the robot stands now, in the new scene's frame (default: where step K ends).")
+@plan_done("Where the robot stands now, in the new scene's frame (default: where step K ends).")
 @click.option("--scene", "scene_file", type=PATH, default=None, help="The new scene (default: PROBLEM's scene file read again).")
 @click.option("-o", "--output", "output", type=PATH, required=True, help="The repaired plan (`-`: stdout).")
 @click.option("--problem-out", "problem_out", type=PATH, default=None, help="Write the new problem here too.")
