@@ -12,11 +12,13 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from sgplan.bench.db import ResultsDB
 from sgplan.bench.trial import Trial, execute
 from sgplan.errors import InputError
+
+R = TypeVar("R")
 
 OnRow = Callable[[dict[str, Any]], None]
 
@@ -52,13 +54,18 @@ def run_trials(trials: Sequence[Trial], db: ResultsDB, workers: int = 1, schedul
 def _local(trials: Sequence[Trial], workers: int, memory_mb: float | None) -> Iterator[dict[str, Any]]:
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
-    pending = list(reversed(trials))
+    yield from in_threads(execute, trials, workers, memory_mb)
+
+
+def in_threads(fn: Callable[..., R], items: Sequence[Any], workers: int, *args: Any) -> Iterator[R]:
+    """`fn(item, *args)` for each item on `workers` threads, results as they finish; submitted as
+    slots free up, so an interrupt leaves nothing queued behind it."""
+    pending = list(reversed(items))
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        running: set[Future[dict[str, Any]]] = set()
-        # submitted as slots free up, so an interrupt leaves nothing queued behind it
+        running: set[Future[R]] = set()
         while pending or running:
             while pending and len(running) < workers:
-                running.add(pool.submit(execute, pending.pop(), memory_mb))
+                running.add(pool.submit(fn, pending.pop(), *args))
             done, running = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
                 yield fut.result()

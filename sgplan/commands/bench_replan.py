@@ -3,7 +3,6 @@ their rows written as each batch ends (a re-run skips the episodes that have the
 
 from __future__ import annotations
 
-from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -55,13 +54,6 @@ def run_replan(console: Any, results: Any, maps_dir: Path, real_dir: Path, quick
 
 def _run(todo: list[Any], workers: int, memory_mb: float) -> Any:
     from sgplan.bench.replan_run import execute_batch
+    from sgplan.bench.runner import in_threads
 
-    pending = list(reversed(todo))
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        running: set[Future[list[dict[str, Any]]]] = set()
-        while pending or running:
-            while pending and len(running) < workers:
-                running.add(pool.submit(execute_batch, pending.pop(), memory_mb))
-            finished, running = wait(running, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                yield fut.result()
+    return in_threads(execute_batch, todo, workers, memory_mb)
