@@ -375,3 +375,63 @@ def test_in_process_translation_matches_a_fresh_translator_after_other_tasks(tmp
     finally:
         os.close(read_end)
         os.close(write_end)
+
+
+_ABANDONED = """
+import os, sys, threading
+from pathlib import Path
+from sgplan.task.translate import translate
+work = Path(sys.argv[1])
+
+def make_files():  # as the translator does while it runs (its logs, then output.sas), but more
+    for i in range(5000):
+        try:
+            (work / f"made-{i}").touch()
+        except OSError:
+            return
+
+sys.setswitchinterval(1e-6)  # interleave the threads finely, so that the race shows
+read_end, write_end = os.pipe()
+os.close(write_end)  # the client is gone before the translation starts
+threading.Thread(target=make_files, daemon=True).start()
+while not (work / "made-100").exists():
+    pass
+translate(work, 30, 60, 2000, read_end)
+sys.exit(3)  # not reached: the watchdog ends the process
+"""
+
+
+def test_a_translation_whose_client_is_gone_leaves_no_directory(tmp_path):
+    # The watchdog removes the call's directory while files are still being made in it; a file
+    # made between rmtree's listing and its rmdir kept the directory (2 runs in 100 did so).
+    for run in range(4):
+        work = tmp_path / f"call-{run}"
+        work.mkdir()
+        (work / "domain.pddl").write_text(VISIT)
+        (work / "problem.pddl").write_text(visit_all(40))
+        done = subprocess.run([sys.executable, "-c", _ABANDONED, str(work)], cwd=ROOT, capture_output=True, text=True,
+                              timeout=60)
+        assert done.returncode == 0, done.stderr
+        assert not work.exists(), len(list(work.iterdir()))
+
+
+def test_the_watchdog_removes_a_directory_that_gained_a_file_during_removal(tmp_path, monkeypatch):
+    # The race above, made certain: the translator makes its file just after rmtree's listing.
+    import shutil
+
+    from sgplan.task import translate
+
+    work, real_rmtree, passes = tmp_path / "call", shutil.rmtree, []
+    work.mkdir()
+    (work / "domain.pddl").write_text(VISIT)
+
+    def rmtree_as_raced(path, ignore_errors=False):  # type: ignore[no-untyped-def]
+        passes.append(path)
+        real_rmtree(path, ignore_errors=ignore_errors)
+        if len(passes) == 1:
+            work.mkdir()
+            (work / "output.sas").write_text("made while the first pass ran")
+
+    monkeypatch.setattr(translate.shutil, "rmtree", rmtree_as_raced)
+    translate._remove(work)
+    assert not work.exists() and len(passes) == 2

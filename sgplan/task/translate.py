@@ -90,7 +90,7 @@ def _abandon_on_eof(watch_fd: int, work: Path) -> Iterator[None]:
     def watch() -> None:
         ready, _, _ = select.select([watch_fd, stop_r], [], [])
         if watch_fd in ready:
-            shutil.rmtree(work, ignore_errors=True)
+            _remove(work)
             os._exit(0)
 
     thread = threading.Thread(target=watch, name="sgplan-watchdog", daemon=True)
@@ -102,6 +102,16 @@ def _abandon_on_eof(watch_fd: int, work: Path) -> Iterator[None]:
         thread.join()
         os.close(stop_r)
         os.close(stop_w)
+
+
+def _remove(work: Path) -> None:
+    """Remove ``work`` while the translator may still make files in it: a file made between
+    rmtree's listing and its rmdir would keep the directory, so remove again until it is gone
+    (once it is, nothing can be made in it)."""
+    for _ in range(100):
+        shutil.rmtree(work, ignore_errors=True)
+        if not os.path.lexists(work):
+            return
 
 
 def _rss_mb() -> float:
@@ -138,7 +148,7 @@ def translate(work: Path, limit: float, wall: float, memory_mb: int, watch_fd: i
     armed = _Armed()
     cwd = os.getcwd()
     cpu = sum(os.times()[:2])
-    with _abandon_on_eof(watch_fd, work), open(work / "translate.out", "w") as out, open(work / "translate.err", "w") as err:
+    with open(work / "translate.out", "w") as out, open(work / "translate.err", "w") as err, _abandon_on_eof(watch_fd, work):
         os.chdir(work)
         try:
             with redirect_stdout(out), redirect_stderr(err):
