@@ -82,6 +82,44 @@ def test_two_objects_that_fit_a_nook_only_side_by_side_both_go_in(tmp_path: Path
     assert _run(tmp_path, "validate", "plan.json", "p.problem.json").returncode == 0
 
 
+def test_a_crate_too_large_to_pick_that_fills_the_place_proves_it_full_after_one_skeleton(tmp_path: Path) -> None:
+    # The crate is movable, but its footprint covers every robot position within reach of its
+    # centre, so nothing ever picks it: the shelf it covers is full for good. Before the relaxed
+    # test a second skeleton tried to pick the crate to learn that (one per such object on mp3d).
+    places = {"Room": rect(0, -3, 12, 0), "Shelf": rect(10, 0, 12, 1)}
+    crate = {"id": "Crate", "label": "crate", "position": [10.75, -0.25, 0.0], "radius": 1.25, "footprint": rect(9.5, -1.5, 12, 1)}
+    _write(tmp_path, places, [crate, _box("Box", 3.0, -1.5, 0.6)], "(ObjectAtPlace Box Shelf)", ["Box", "Crate"])
+    r = _run(tmp_path, "solve", "p.problem.json", "-o", "plan.json")
+    assert r.returncode == 5, r.stderr
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    assert plan["status"] == "infeasible" and plan["stats"]["skeletons_tried"] == 1
+    no_pose = [(e["place"], e["object"], e["objects"], e["proved"]) for e in plan["explanation"] if e["kind"] == "no_pose"]
+    assert ("Shelf", "Box", ["Crate"], True) in no_pose
+    assert plan["stats"]["facts_learnt"].get("no_pose_guessed", 0) == 0
+
+
+def test_mp3d_an_enclosed_object_into_a_place_with_no_room_for_it_is_infeasible_at_once(tmp_path: Path) -> None:
+    # O264 stands enclosed by O0, O195 and O199; p7 has no room for it even with every movable
+    # object gone. Skeletons used to fail at setting the three down, one after the other (6
+    # skeletons and 16 s, or the 30 s limit); the relaxed test proves the put pose dead after the first.
+    from sgplan.bench.realcases import retrieval_cases, retrieval_problem
+    from sgplan.load import load_any
+    from sgplan.problem import problem_to_dict
+
+    real = Path(__file__).resolve().parent / "data" / "real" / "mp3d_x8F5xyUWy9e_places3d.json"
+    scene = load_any(real)[0]
+    prob = retrieval_problem(scene, retrieval_cases(scene, 30, 1, crowded=True)[29])
+    assert prob.goal == "(and (ObjectAtPlace O264 p7) (VisitedPlace p1564))"
+    data = {**problem_to_dict(prob), "scene": str(real)}
+    (tmp_path / "p.problem.json").write_text(json.dumps(data))
+    r = _run(tmp_path, "solve", "p.problem.json", "--time-limit", "30", "-o", "plan.json")
+    assert r.returncode == 5, r.stderr
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    assert plan["status"] == "infeasible" and plan["stats"]["skeletons_tried"] <= 2
+    no_pose = {(e["place"], e["object"]): e for e in plan["explanation"] if e["kind"] == "no_pose"}
+    assert no_pose[("p7", "O264")]["proved"] and "fixed obstacles" in no_pose[("p7", "O264")]["message"]
+
+
 # --- the region itself: exact against a direct test of the outline ------------------------------
 @settings(max_examples=60, deadline=None)
 @given(st.floats(0.2, 1.2), st.floats(0.2, 1.2), st.floats(0.0, 1.5), st.floats(-1.0, 3.0), st.floats(-1.0, 3.0))

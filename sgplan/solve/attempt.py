@@ -18,6 +18,7 @@ from sgplan.solve.explain import clause_of
 from sgplan.solve.learn import Learnt, learn
 from sgplan.solve.reachability import progress_values
 from sgplan.solve.refine import RefineOptions, RefineOutcome, refine
+from sgplan.solve.relaxation import never_free, with_never_free
 from sgplan.solve.state import Doing, Effort, Knowledge, Setting, Stats
 from sgplan.task import GroundAction, PlannerResult
 from sgplan.verify import verify_plan
@@ -59,6 +60,7 @@ class Attempt:
         if outcome.motion is not None:
             return self._verified(skeleton, task, outcome, found)
         stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")
+        outcome = with_never_free(outcome, never_free(self.run.problem, task, self.run.region_cache, outcome))
         known = self.known
         known.covers.update(outcome.no_pose)
         known.ends.update(outcome.failed_ends)
