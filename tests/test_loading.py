@@ -183,9 +183,9 @@ _DISKS = st.lists(st.tuples(st.integers(0, 12), st.integers(0, 12), st.integers(
 @given(disks=_DISKS)
 def test_which_places_meet_is_the_overlay_definition(disks: list[tuple[int, int, int, int]]) -> None:
     """The piece graph's cheap tests (inner disks, a vertex inside the other polygon) before the
-    GEOS predicates: crossable exactly when the common part is an area or a line (`_crossable`'s
+    GEOS predicates: crossable exactly when the common part is an area or a line (`crossable`'s
     definition), on disks with a corridor stub (as converted 3D places), squares and spikes."""
-    from sgplan.motion.pieces import MIN_LENGTH, _crossable
+    from sgplan.motion.crossable import MIN_LENGTH, crossable
     from sgplan.motion.places import PlaceIndex
 
     polys = []
@@ -199,7 +199,7 @@ def test_which_places_meet_is_the_overlay_definition(disks: list[tuple[int, int,
             polys.append(shapely.box(x, y, x + r / 4, y + r / 4))
     scene = SceneGraph("m", places=tuple(Place(f"P{i}", g) for i, g in enumerate(polys)), edges=())
     index = PlaceIndex(scene)
-    got = [{j for j, _w in nb} for nb in _crossable(index, scene.polygons)]
+    got = [{j for j, _w in nb} for nb in crossable(index, scene.polygons)]
     want = [{j for j in range(len(polys)) if j != i and ((g := polys[i].intersection(polys[j])).area > 0 or g.length > MIN_LENGTH)}
             for i in range(len(polys))]
     assert got == want

@@ -13,7 +13,7 @@ import shapely
 from shapely.geometry import Point
 
 from sgplan.space import point_free
-from sgplan.motion.pieces import MIN_LENGTH, _crossable
+from sgplan.motion.crossable import MIN_LENGTH, crossable
 from sgplan.motion.places import PlaceIndex
 from sgplan.motion.streams import sample_poses_in_place
 from sgplan.plan import Plan, PlaceObject
@@ -45,13 +45,13 @@ def test_crossable_places_match_the_overlay_definition() -> None:
     scene = load_scene(REAL / "uhumans_apartment_places3d.json")
     index = PlaceIndex(scene)
     polys = np.array([p.polygon for p in scene.places], dtype=object)
-    got = [{j for j, _w in nb} for nb in _crossable(index, polys)]
+    got = [{j for j, _w in nb} for nb in crossable(index, polys)]
     assert got == _overlay_crossable(index, polys)
 
 
 def test_crossable_places_of_overlapping_disks_skip_the_overlay() -> None:
     """Stress defect: every uhumans2 solve spent ~4 s CPU (20 s wall on a shared machine) in
-    `_crossable`, which overlaid all 83,000 pairs of overlapping 3D-place disks only to learn
+    `crossable`, which overlaid all 83,000 pairs of overlapping 3D-place disks only to learn
     that they share area. Overlapping interiors are now told by a relate test; the cost must
     stay well under that of the overlay it replaced (measured on the same pairs, same machine;
     mp3d's 3D places are such disks too, and load in a fraction of a second)."""
@@ -64,7 +64,7 @@ def test_crossable_places_of_overlapping_disks_skip_the_overlay() -> None:
     shapely.intersection(polys[a], polys[b])
     overlay = time.process_time() - t0
     t0 = time.process_time()
-    _crossable(index, polys)
+    crossable(index, polys)
     took = time.process_time() - t0
     assert took < 0.6 * overlay, (took, overlay)
 
