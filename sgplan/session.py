@@ -22,13 +22,13 @@ from typing import TYPE_CHECKING, Any
 
 from sgplan.affects import Touched, on_scene, plan_affects
 from sgplan.errors import EXIT_INTERNAL, InputError, SgplanError
-from sgplan.motion.context import SceneContext
 from sgplan.plan import Plan, plan_from_dict
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
-from sgplan.solve.batch import OPTION_FIELDS, PROBLEM_FIELDS, BatchDefaults, GoalLine, line_options, line_problem
+from sgplan.solve.batch import OPTION_FIELDS, PROBLEM_FIELDS, GoalLine, line_options
 from sgplan.solve import SolveOptions, solve
 from sgplan.task import TaskPlanner
+from sgplan.world import SceneInForce, World
 
 if TYPE_CHECKING:
     from sgplan.verify import Verdict
@@ -48,19 +48,44 @@ class HeldPlan:
     verified: bool = False  # the session solved or repaired it and the verifier passed it on `problem`
 
 
-@dataclass(frozen=True)
-class World:
-    """The scene in force and what a request leaves out (the loaded problem's fields, or a bare
-    scene's: then a solve must give its start and goal)."""
+class HeldPlans(OrderedDict[RequestId, HeldPlan]):
+    """The plans a session holds by request id: the newest `max_plans`, least recently used first out."""
 
-    scene: SceneGraph
-    defaults: BatchDefaults
-    problem: Problem | None = None  # the loaded problem, on `scene`, while it still fits it
+    def __init__(self, max_plans: int) -> None:
+        super().__init__()
+        self.max_plans = max_plans
+
+    def keep(self, rid: RequestId, held: HeldPlan) -> None:
+        self[rid] = held
+        self.move_to_end(rid)
+        while len(self) > self.max_plans:
+            self.popitem(last=False)
+
+    def used(self, ref: Any, op: Any) -> HeldPlan:
+        """The held plan `ref` names, now the most recently used."""
+        if isinstance(ref, bool) or not isinstance(ref, (str, int)) or ref not in self:
+            raise InputError(f"{op}: no held plan {str(ref)[:40]!r} (held: {len(self)}, the newest {self.max_plans} are kept)")
+        self.move_to_end(ref)
+        return self[ref]
+
+    def recheck(self, touched: Touched, scene: SceneGraph, in_force: SceneInForce) -> list[RequestId]:
+        """The held plans verified again where an update may have changed their verdict; the
+        ids of those it broke (valid before, not now)."""
+        broken = []
+        for rid, held in self.items():
+            if held.plan.status != "solved" or not touched.may_break(held.plan, held.problem):
+                continue
+            valid = plan_affects(held.plan, held.problem, scene, context=in_force.context_for(held.problem, scene)).valid
+            if held.valid and not valid:
+                broken.append(rid)
+            self[rid] = replace(held, valid=valid)  # the same key: its place in the LRU order stays
+        return broken
 
 
 class Session:
     """See the module docstring. Use as a context manager, or call `close()`: it ends the planner
-    worker, so no process outlives the session."""
+    worker, so no process outlives the session. The scene in force is `in_force`
+    (`sgplan.world.SceneInForce`), the held plans `plans`."""
 
     def __init__(self, *, max_plans: int = DEFAULT_MAX_PLANS, options: SolveOptions = SolveOptions(),
                  task_planner: TaskPlanner | None = None) -> None:
@@ -69,9 +94,8 @@ class Session:
         self.max_plans, self.options = max_plans, options
         self._own_planner = task_planner is None
         self.task_planner = TaskPlanner() if task_planner is None else task_planner
-        self.world: World | None = None
-        self.context: SceneContext | None = None
-        self.plans: OrderedDict[RequestId, HeldPlan] = OrderedDict()
+        self.in_force = SceneInForce(options)
+        self.plans = HeldPlans(max_plans)
         self.closed = False
 
     def __enter__(self) -> Session:
@@ -84,6 +108,11 @@ class Session:
         if self._own_planner:
             self.task_planner.close()
         self.closed = True
+
+    @property
+    def world(self) -> World | None:
+        """The scene in force and what requests leave out (None before a load)."""
+        return self.in_force.world
 
     # --- requests --------------------------------------------------------------------------
     def handle(self, request: Any) -> dict[str, Any]:
@@ -106,57 +135,31 @@ class Session:
     # --- the Python API --------------------------------------------------------------------
     def load_problem(self, path: str | Path) -> Problem:
         """Hold this problem's scene; its fields become what later solves leave out."""
-        from sgplan.problem import load_problem
-
-        problem = load_problem(path)
-        self.world = World(problem.scene, BatchDefaults.of_problem(problem, self.options), problem)
-        self.context = None
-        return problem
+        return self.in_force.load_problem(path)
 
     def load_scene(self, path: str | Path) -> SceneGraph:
         """Hold this scene; later solves must give their start and goal."""
-        from sgplan.scene.load import load_scene
-
-        scene = load_scene(path)
-        fields = {"scene": scene, "scene_path": Path(path).resolve(), "name": Path(path).stem}
-        self.world = World(scene, BatchDefaults(fields, {}, self.options))
-        self.context = None
-        return scene
+        return self.in_force.load_scene(path)
 
     def update(self, *, scene: str | Path | SceneGraph | None = None, changes: Any = None) -> dict[str, Any]:
         """Put a new snapshot (a path or a scene) or `changes` in force; the answer has the
         `sgplan-diff/1` of what changed and the ids of the held plans it breaks."""
-        from sgplan.scene.changes import apply_changes
         from sgplan.scene.diff import diff_scenes
 
-        old = self._world().scene
-        new = apply_changes(old, changes) if changes is not None else self._snapshot(scene, old)
-        self._put(new)
-        return {"diff": diff_scenes(old, new).to_json(), "broken": self._recheck(Touched.of(old, new, diff_scenes(old, new, 0.0, tolerance=0.0))),
-                "scene": self.counts()}
-
-    def _recheck(self, touched: Touched) -> list[RequestId]:
-        """The held plans verified again where the update may have changed their verdict; the
-        ids of those it broke (valid before, not now)."""
-        scene, broken = self._world().scene, []
-        for rid, held in self.plans.items():
-            if held.plan.status != "solved" or not touched.may_break(held.plan, held.problem):
-                continue
-            valid = plan_affects(held.plan, held.problem, scene, context=self._context_for(held.problem, scene)).valid
-            if held.valid and not valid:
-                broken.append(rid)
-            self.plans[rid] = replace(held, valid=valid)  # the same key: its place in the LRU order stays
-        return broken
+        old, new = self.in_force.update(scene, changes)
+        diff = diff_scenes(old, new).to_json()
+        touched = Touched.of(old, new, diff_scenes(old, new, 0.0, tolerance=0.0))
+        return {"diff": diff, "broken": self.plans.recheck(touched, new, self.in_force), "scene": self.in_force.counts()}
 
     def solve(self, request_id: RequestId, problem: str | Path | Problem | None = None, **fields: Any) -> dict[str, Any]:
         """Solve a problem (a file, read on the scene in force, or a Problem) or the loaded one
         with `fields` (goal, start, suspicious, movable, home, solve options) over it; the plan
         is kept under `request_id`."""
-        prob = self._request_problem(problem, fields)
+        prob = self.in_force.request_problem(problem, fields)
         options = line_options(GoalLine(0, 0, fields), prob, self.options)
-        result = solve(prob, options, task_planner=self.task_planner, context=self._context_for(prob, prob.scene))
+        result = solve(prob, options, task_planner=self.task_planner, context=self.in_force.context_for(prob, prob.scene))
         solved = result.plan.status == "solved"  # a solved plan was verified
-        self._keep(request_id, HeldPlan(result.plan, prob, solved, verified=solved))
+        self.plans.keep(request_id, HeldPlan(result.plan, prob, solved, verified=solved))
         return {"status": result.plan.status, "plan": result.plan.to_dict()}
 
     def repair(self, request_id: RequestId, held: HeldPlan, done: int, *, at: tuple[float, float] | None = None,
@@ -166,80 +169,21 @@ class Session:
         worker); the repaired plan is kept under `request_id` with its new problem."""
         from sgplan.repair import repair
 
-        scene = self._world().scene
+        scene = self.in_force.current().scene
         options = line_options(GoalLine(0, 0, fields), held.problem, self.options)
-        self._context_for(held.problem, scene)  # the context of the scene in force, built for this body
-        r = repair(held.problem, held.plan, done, scene=scene, at=at, options=options, context=self.context,
+        self.in_force.context_for(held.problem, scene)  # the context of the scene in force, built for this body
+        r = repair(held.problem, held.plan, done, scene=scene, at=at, options=options, context=self.in_force.context,
                    task_planner=self.task_planner, verified=held.verified)
         solved = r.plan.status == "solved"
-        self._keep(request_id, HeldPlan(r.plan, r.problem, solved, verified=solved))
+        self.plans.keep(request_id, HeldPlan(r.plan, r.problem, solved, verified=solved))
         return {"status": r.plan.status, "plan": r.plan.to_dict()}
-
-    # --- helpers ---------------------------------------------------------------------------
-    def _world(self) -> World:
-        if self.world is None:
-            raise InputError("no scene loaded: send a load request first")
-        return self.world
-
-    def _snapshot(self, scene: str | Path | SceneGraph | None, old: SceneGraph) -> SceneGraph:
-        from sgplan.scene.load import load_scene
-
-        from sgplan.scene.changes import carried_over
-
-        new = scene if isinstance(scene, SceneGraph) else load_scene(scene)  # type: ignore[arg-type]
-        if old.mesh_obstacles and not new.mesh_obstacles:
-            new = new.with_mesh_obstacles(old.mesh_obstacles)
-        return carried_over(old, new)  # only objects changed: the held context carries over
-
-    def _put(self, new: SceneGraph) -> None:
-        """`new` in force: the defaults and the loaded problem moved onto it."""
-        w = self._world()
-        defaults = replace(w.defaults, problem={**w.defaults.problem, "scene": new})
-        try:
-            problem = None if w.problem is None else on_scene(w.problem, new)
-        except InputError:  # the loaded problem no longer fits (its start is blocked): requests must say more
-            problem = None
-        self.world = World(new, defaults, problem)
-        self.context = None if self.context is None else self.context.updated(new)
-
-    def _request_problem(self, problem: str | Path | Problem | None, fields: Mapping[str, Any]) -> Problem:
-        if isinstance(problem, Problem):
-            return problem
-        if problem is not None:
-            return self.problem_file(problem)
-        w = self._world()
-        problem_fields = {k: v for k, v in fields.items() if k in PROBLEM_FIELDS}
-        if not problem_fields and w.problem is not None:
-            return w.problem
-        return line_problem(GoalLine(0, 0, problem_fields), w.defaults)
-
-    def problem_file(self, path: str | Path) -> Problem:
-        """A problem file read on the scene in force (its own scene, loaded and held, if none is)."""
-        from sgplan.problem import load_problem
-
-        if self.world is None:
-            return self.load_problem(path)
-        return load_problem(path, scene=self.world.scene)
-
-    def _context_for(self, problem: Problem, scene: SceneGraph) -> SceneContext | None:
-        """The held context for `problem` on `scene` when the scene is the one in force (built, or
-        rebuilt for another robot body, on first use); None for another scene."""
-        try:
-            on = on_scene(problem, scene) if scene is not problem.scene else problem
-        except InputError:  # the problem no longer fits the scene: its verdict needs no context
-            return None
-        if self.world is None or on.scene is not self.world.scene:
-            return None
-        if self.context is None or not self.context.fits(on.scene, on.robot):
-            self.context = SceneContext(on.scene, on.robot)
-        return self.context
 
     def verify(self, held: HeldPlan) -> Verdict:
         """The held plan's verdict on the scene in force."""
         from sgplan.verify import verify_plan
 
-        problem = on_scene(held.problem, self._world().scene)
-        return verify_plan(held.plan, problem, context=self._context_for(problem, problem.scene))
+        problem = on_scene(held.problem, self.in_force.current().scene)
+        return verify_plan(held.plan, problem, context=self.in_force.context_for(problem, problem.scene))
 
     def plan_of(self, r: Mapping[str, Any]) -> HeldPlan:
         """The request's `plan`: a held plan's id, or a plan object for the loaded problem."""
@@ -247,25 +191,11 @@ class Session:
             raise InputError(f"{r.get('op')}: missing field 'plan' (a held plan's id or a plan object)")
         ref = r["plan"]
         if isinstance(ref, Mapping):
-            w = self._world()
+            w = self.in_force.current()
             if w.problem is None:
                 raise InputError(f"{r.get('op')}: a plan object needs a loaded problem (or 'problem')")
             return HeldPlan(plan_from_dict(dict(ref)), w.problem)
-        if isinstance(ref, bool) or not isinstance(ref, (str, int)) or ref not in self.plans:
-            raise InputError(f"{r.get('op')}: no held plan {str(ref)[:40]!r} (held: {len(self.plans)}, the newest {self.max_plans} are kept)")
-        self.plans.move_to_end(ref)
-        return self.plans[ref]
-
-    def _keep(self, rid: RequestId, held: HeldPlan) -> None:
-        self.plans[rid] = held
-        self.plans.move_to_end(rid)
-        while len(self.plans) > self.max_plans:
-            self.plans.popitem(last=False)
-
-    def counts(self) -> dict[str, Any]:
-        """The sizes of the scene in force."""
-        s = self._world().scene
-        return {"name": s.name, "places": len(s.places), "edges": len(s.edges), "objects": len(s.objects), "regions": len(s.regions)}
+        return self.plans.used(ref, r.get("op"))
 
 
 def _op_load(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
@@ -276,7 +206,7 @@ def _op_load(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
         s.load_problem(_path(r, "problem"))
     else:
         s.load_scene(_path(r, "scene"))
-    return {"scene": s.counts()}
+    return {"scene": s.in_force.counts()}
 
 
 def _op_update(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
@@ -308,7 +238,7 @@ def _op_validate(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
     _fields(r, {"plan", "problem"})
     held = s.plan_of(r)
     if "problem" in r:
-        held = HeldPlan(held.plan, s.problem_file(_path(r, "problem")))
+        held = HeldPlan(held.plan, s.in_force.problem_file(_path(r, "problem")))
     v = s.verify(held)
     return {"valid": v.valid, "verdict": v.to_dict()}
 
@@ -319,13 +249,13 @@ def _op_diff(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
 
     _fields(r, {"scene", "old", "move_threshold"})
     new = load_scene(_path(r, "scene"))
-    old = s._world().scene if "old" not in r else load_scene(_path(r, "old"))
+    old = s.in_force.current().scene if "old" not in r else load_scene(_path(r, "old"))
     return {"diff": diff_scenes(old, new, r.get("move_threshold", DEFAULT_MOVE_THRESHOLD)).to_json()}
 
 
 def _op_info(s: Session, r: Mapping[str, Any]) -> dict[str, Any]:
     _fields(r, set())
-    return {"scene": None if s.world is None else s.counts(), "plans": list(s.plans), "max_plans": s.max_plans,
+    return {"scene": None if s.world is None else s.in_force.counts(), "plans": list(s.plans), "max_plans": s.max_plans,
             "invalid": [rid for rid, held in s.plans.items() if not held.valid],
             "problem": None if s.world is None or s.world.problem is None else s.world.problem.name}
 
@@ -382,4 +312,4 @@ def _path(r: Mapping[str, Any], key: str) -> str:
     return v
 
 
-__all__ = ["Session", "HeldPlan", "World", "OPS", "error_answer"]
+__all__ = ["Session", "HeldPlan", "HeldPlans", "World", "OPS", "error_answer"]

@@ -39,7 +39,7 @@ class WarmWorld:
 
     @property
     def context(self) -> Any:
-        return self.session.context
+        return self.session.in_force.context
 
     def held(self, problem: Problem) -> Problem:
         """`problem` on the scene object the session holds (its context serves only that one)."""
