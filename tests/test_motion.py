@@ -358,7 +358,7 @@ def test_place_search_lower_bounds_are_consistent_and_exact_between_the_ends(dat
     """The A* heuristic of the piece search: never above the true cost to the seeds, consistent
     on every edge (so A* stays optimal), and exact at the sources it was asked for, with a
     shortest path from each of them."""
-    from sgplan.motion.places import lower_bounds
+    from sgplan.scene.searches import lower_bounds
 
     n = data.draw(st.integers(2, 14))
     xy = [(data.draw(st.floats(0, 50)), data.draw(st.floats(0, 50))) for _ in range(n)]

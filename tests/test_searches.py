@@ -17,13 +17,13 @@ from hypothesis import strategies as st
 
 from sgplan.motion import MotionPlanner
 from sgplan.motion.pieces import FreePieces
-from sgplan.motion.places import PlaceIndex, exact_bounds, lower_bounds
+from sgplan.motion.places import PlaceIndex
 from sgplan.problem import Robot
 from sgplan.scene import searches
 from sgplan.scene.generators import generate
 from sgplan.scene.model import SceneGraph
 from sgplan.scene.native import scene_from_dict
-from sgplan.scene.searches import Rows
+from sgplan.scene.searches import Rows, exact_bounds, lower_bounds
 from sgplan.solve.explain import cut_between
 from scenes import grid_scene, rect
 
@@ -123,12 +123,12 @@ def test_real_scene_reach_and_bounds_agree_with_networkx() -> None:
 
 
 def test_compiled_breadth_first_order_is_the_python_order() -> None:
-    """The rows keep `_walkable`'s neighbour order, so csgraph's breadth-first order is the
+    """The rows keep `walk`'s neighbour order, so csgraph's breadth-first order is the
     Python search's, place for place."""
     from scipy.sparse.csgraph import breadth_first_order
 
     scene = generate("kitti", seed=2, size=10)
-    order = breadth_first_order(scene._walk_rows.matrix(), 5, directed=True, return_predecessors=False)
+    order = breadth_first_order(scene.place_graph.walk_rows.matrix(), 5, directed=True, return_predecessors=False)
     assert [scene.places[k].id for k in order] == scene.reachable(scene.places[5].id)
 
 

@@ -18,7 +18,6 @@ other action costs ``ACTION_COST``.
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -32,6 +31,7 @@ from sgplan.errors import NormalFormTooLarge, PlannerTimeout
 from sgplan.goals import Formula, places_of, to_dnf
 from sgplan.problem import Problem
 from sgplan.scene.model import SceneGraph
+from sgplan.scene.searches import Settled, dijkstra
 
 XY = tuple[float, float]
 
@@ -42,33 +42,13 @@ SETTLE = 600  # places one estimate's search settles before it bounds the rest
 DNF_TERMS = 2_000  # beyond this many DNF terms every pair of poses counts as related
 
 
-class PlaceGraph(Protocol):
-    """The integer place graph an estimate searches (the motion level's PlaceIndex is one)."""
+class RouteGraph(Protocol):
+    """The integer place graph an estimate searches: the scene's (`SceneGraph.place_graph`), or
+    the motion level's PlaceIndex, which reads the same lists."""
 
-    pos: dict[str, int]
+    pos: Mapping[str, int]
     xy: list[XY]
     adj: list[list[tuple[int, float]]]  # traversable neighbours, with centroid distances
-
-
-@dataclass(frozen=True)
-class _Graph:
-    pos: dict[str, int]
-    xy: list[XY]
-    adj: list[list[tuple[int, float]]]
-
-
-def place_graph(scene: SceneGraph) -> PlaceGraph:
-    """The traversable place graph with centroid-distance edges, for a caller without one."""
-    pos = {p.id: i for i, p in enumerate(scene.places)}
-    xy = [p.centroid for p in scene.places]
-    adj: list[list[tuple[int, float]]] = [[] for _ in scene.places]
-    for a, b in scene.edges:
-        i, j = pos[a], pos[b]
-        if scene.places[i].traversable and scene.places[j].traversable:
-            w = math.dist(xy[i], xy[j])
-            adj[i].append((j, w))
-            adj[j].append((i, w))
-    return _Graph(pos, xy, adj)
 
 
 @dataclass(frozen=True)
@@ -89,7 +69,7 @@ def move_cost(metres: float) -> int:
     return int(metres * UNITS_PER_M) + MOVE_STOP
 
 
-Found = tuple[dict[int, float], list[tuple[float, int]]]  # settled distances, open frontier
+Found = Settled  # settled distances, open frontier
 
 
 def _complete(found: Found) -> bool:
@@ -100,9 +80,9 @@ def _complete(found: Found) -> bool:
 class RouteCosts:
     """Drive estimates over one scene's place graph."""
 
-    def __init__(self, scene: SceneGraph, graph: PlaceGraph | None = None, deadline: float | None = None) -> None:
+    def __init__(self, scene: SceneGraph, graph: RouteGraph | None = None, deadline: float | None = None) -> None:
         self.scene = scene
-        self.graph = graph if graph is not None else place_graph(scene)
+        self.graph: RouteGraph = graph if graph is not None else scene.place_graph
         self.deadline = deadline  # perf_counter time past which an estimate gives up (PlannerTimeout)
         self._found: dict[Anchor, tuple[frozenset[int], Found]] = {}  # a source's last search, and its goal
 
@@ -185,29 +165,11 @@ class RouteCosts:
         return max(ab, ba) if max(ab, ba) < math.inf else math.dist(a.xy, b.xy)
 
 
-def _dijkstra(g: PlaceGraph, source: Anchor, goal: set[int]) -> Found:
+def _dijkstra(g: RouteGraph, source: Anchor, goal: set[int]) -> Found:
     """Dijkstra from the source point until every goal place is settled or SETTLE places are
-    (a heuristic towards several goals cost more per place than it saved). Settled distances
-    are exact; (open distance, place) pairs bound the rest from below."""
-    heap = [(math.dist(source.xy, g.xy[g.pos[p]]), g.pos[p]) for p in source.places if p in g.pos]
-    heapq.heapify(heap)
-    dist: dict[int, float] = {}
-    todo = set(goal)
-    adj, pop, push = g.adj, heapq.heappop, heapq.heappush
-    while heap and todo and len(dist) < SETTLE:
-        d, u = pop(heap)
-        if u in dist:
-            continue
-        dist[u] = d
-        todo.discard(u)
-        for v, w in adj[u]:
-            if v not in dist:
-                push(heap, (d + w, v))
-    frontier: dict[int, float] = {}
-    for d, u in heap:
-        if u not in dist and d < frontier.get(u, math.inf):
-            frontier[u] = d
-    return dist, [(d, u) for u, d in frontier.items()]
+    (a heuristic towards several goals cost more per place than it saved)."""
+    seeds = [(g.pos[p], math.dist(source.xy, g.xy[g.pos[p]])) for p in source.places if p in g.pos]
+    return dijkstra(g.adj, seeds, goal, SETTLE)
 
 
 def pose_anchors(problem: Problem, poses: Mapping[str, PoseSymbol]) -> dict[str, Anchor]:

@@ -9,7 +9,8 @@ import math
 import numpy as np
 import shapely
 
-from sgplan.motion.places import PlaceIndex, neighbour_lists, scene_neighbours
+from sgplan.motion.places import PlaceIndex
+from sgplan.scene.placegraph import neighbour_lists
 
 MIN_LENGTH = 1e-9  # a free border piece shorter than this (and without area) is no crossing
 VERTEX_TRIES = 8  # vertices per polygon tried inside the other (_vertex_inside)
@@ -52,7 +53,7 @@ def crossable_of(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree, qs
     bl, bh = shapely.bounds(polys[lo]), shapely.bounds(polys[hi])
     extent = np.minimum(bl[:, 2:], bh[:, 2:]) - np.maximum(bl[:, :2], bh[:, :2])
     pick = (lo < hi) & trav[lo] & trav[hi] & (extent.max(axis=1) > MIN_LENGTH)
-    near = scene_neighbours(index.scene, qs)  # a pick of two traversable places along an edge is an index edge
+    near = index.graph.neighbours(qs)  # a pick of two traversable places along an edge is an index edge
     pick &= ~np.array([o in near[i] for i, o in zip(q.tolist(), other.tolist())], dtype=bool)
     q, other, lo, hi = q[pick], other[pick], lo[pick], hi[pick]
     used = np.array(sorted(set(lo.tolist()) | set(hi.tolist())), dtype=np.int64)  # np.union1d would import numpy.ma

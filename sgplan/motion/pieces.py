@@ -26,7 +26,10 @@ from shapely.geometry import Point
 
 from sgplan.motion.crossable import MIN_LENGTH, crossable, crossable_of
 from sgplan.motion.cuts import Cuts, CutPieces, touching
-from sgplan.motion.places import LowerBounds, PlaceIndex, edge_key, exact_bounds, lower_bounds, scene_neighbours, search
+from sgplan.motion.places import PlaceIndex
+from sgplan.scene.placegraph import edge_key
+from sgplan.scene.searches import LowerBounds, exact_bounds, lower_bounds
+from sgplan.scene.searches import astar as search
 from sgplan.space import Robot
 from sgplan.scene import searches
 from sgplan.scene.searches import Rows
@@ -58,7 +61,7 @@ class FreePieces(CutPieces):
             return new
         tree = self.scene.place_tree
         touched = {int(j) for j in tree.query(self.scene.polygons[list(flipped)])[1]}
-        touched |= {j for nbrs in scene_neighbours(self.scene, list(flipped)).values() for j in nbrs} | set(flipped)
+        touched |= {j for nbrs in self.scene.place_graph.neighbours(list(flipped)).values() for j in nbrs} | set(flipped)
         new._nbrs = list(self._nbrs)
         for i, row in crossable_of(index, self.scene.polygons, tree, sorted(touched)).items():
             new._nbrs[i] = row

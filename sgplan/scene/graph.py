@@ -1,25 +1,23 @@
-"""The place graph's views of a scene (`PlaceGraphViews`, a base of `SceneGraph`): neighbours,
-the networkx graph, the integer steps and compressed rows, and the reachability searches over
-them (the Python ones here, the compiled ones in `sgplan.scene.searches`)."""
+"""The place graph's views of a scene (`PlaceGraphViews`, a base of `SceneGraph`): neighbours by
+id, the networkx graph, the integer place graph (`sgplan.scene.placegraph`, built once per
+scene) and reachability by id over it (the searches themselves in `sgplan.scene.searches`)."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Collection
 from functools import cached_property
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sgplan.scene import searches
-from sgplan.scene.searches import Rows
+from sgplan.scene.placegraph import PlaceGraph
 
 if TYPE_CHECKING:
     import networkx as nx
 
     from sgplan.scene.model import Place
-
-T = TypeVar("T")
 
 
 class PlaceGraphViews:
@@ -29,6 +27,7 @@ class PlaceGraphViews:
     edges: tuple[tuple[str, str], ...]
     place_position: dict[str, int]
     edge_ends: np.ndarray
+    polygons: np.ndarray
 
     @cached_property
     def adjacency(self) -> dict[str, tuple[str, ...]]:
@@ -58,30 +57,21 @@ class PlaceGraphViews:
         return list(self.adjacency[place_id])
 
     @cached_property
-    def _walkable(self) -> tuple[dict[str, int], list[list[int]]]:
-        """Each place's position in `places`, and per position its traversable neighbours'
-        positions: the steps `reachable` may take, as integers because a breadth-first search
-        over a city of ~18,000 places is several times faster on lists than on id strings."""
-        owner, other = self._steps()
-        return self.place_position, lists_by(owner, other.tolist(), len(self.places))
+    def place_graph(self) -> PlaceGraph:
+        """The integer place graph, built once per scene (`sgplan.scene.placegraph`). A scene
+        made of another by `with_objects` / `with_place_flags` (`_since`: that scene and the
+        positions whose places differ) derives it from that one's, when that one was built:
+        a door changed on kitti remakes a few adjacency lists, not 70,000."""
+        since = self.__dict__.get("_since")
+        base = since[0]() if since is not None else None
+        if base is not None and "place_graph" in base.__dict__ and base.edges is self.edges:
+            return base.place_graph.with_traversable([p.traversable for p in self.places], since[1])
+        return PlaceGraph.of(self.place_position, self.edge_ends, [p.traversable for p in self.places], self.polygons)
 
-    @cached_property
+    @property
     def traversable_mask(self) -> np.ndarray:
         """Per position in `places`, whether the place is traversable (read-only)."""
-        return read_only(np.array([p.traversable for p in self.places], dtype=bool))
-
-    def _steps(self) -> tuple[np.ndarray, np.ndarray]:
-        """The steps of `reachable` as (from, to) position arrays: i -> j and j -> i per edge,
-        into traversable places only (not kept: 6 MB on kitti 160)."""
-        ends = self.edge_ends
-        owner, other = ends.reshape(-1), ends[:, ::-1].reshape(-1)  # i -> j, then j -> i, per edge
-        keep = self.traversable_mask[other]
-        return owner[keep], other[keep]
-
-    @cached_property
-    def _walk_rows(self) -> Rows:
-        """`_walkable`'s lists as compressed rows (the same order), for the compiled searches."""
-        return Rows.of_steps(*self._steps(), len(self.places))
+        return self.place_graph.traversable_mask
 
     def reachable(self, start: str, *, avoid: Collection[str] = frozenset(), until: Collection[str] | None = None) -> list[str]:
         """Places the robot can reach from `start` through traversable places not in `avoid`,
@@ -90,28 +80,23 @@ class PlaceGraphViews:
         `until`: stop as soon as every one of these places is reached."""
         if start in avoid:
             return []
+        g = self.place_graph
+        order = searches.breadth_first(g.walk, g.pos[start], g.banned(avoid), self._positions(until))
         names = self.places
-        return [names[i].id for i in self._search(self.place_position[start], self._banned(avoid), until)]
+        return [names[i].id for i in order or ()]
 
     def reach(self, start: str, *, avoid: Collection[str] | np.ndarray = frozenset(), until: Collection[str] | None = None,
               compiled: bool | None = None) -> np.ndarray:
         """`reachable` as a mask over `places` (True: reached); `avoid` may be such a mask too.
         `until` may stop the search early (the mask holds at least those of them it reaches).
-        A large scene is searched by csgraph whole (`sgplan.scene.searches`; `compiled` forces
-        either way), a few milliseconds where the Python search took a quarter of a second."""
-        banned = avoid if isinstance(avoid, np.ndarray) else self._banned(avoid)
-        start_pos = self.place_position[start]
-        out = np.zeros(len(self.places), dtype=bool)
-        if banned[start_pos]:
-            return out
-        budget = searches.python_budget(len(self.places), compiled)
-        # Python's search: a small scene's only one; a large one's first try, for near targets
-        python = budget is None or (budget > 0 and until is not None)
-        order = self._search(start_pos, banned, until, budget) if python else None
-        if order is None:  # a large scene's whole search, or targets farther than the budget
-            return searches.reached(self._walk_rows, start_pos, banned.astype(bool, copy=False))
-        out[order] = True
-        return out
+        A large scene is searched by csgraph (`PlaceGraph.reach`; `compiled` forces either way)."""
+        g = self.place_graph
+        banned = avoid if isinstance(avoid, np.ndarray) else g.banned(avoid)
+        return g.reach(g.pos[start], banned, self._positions(until), compiled)
+
+    def _positions(self, ids: Collection[str] | None) -> list[int] | None:
+        pos = self.place_position
+        return None if ids is None else [pos[p] for p in ids if p in pos]
 
     def next_to(self, mask: np.ndarray) -> np.ndarray:
         """The traversable places one step from a place of `mask` (masks over `places`), in one
@@ -122,33 +107,6 @@ class PlaceGraphViews:
         out[a[mask[b] & trav[a]]] = True
         return out
 
-    def _banned(self, avoid: Collection[str]) -> np.ndarray:
-        pos = self.place_position
-        banned = np.zeros(len(self.places), dtype=bool)
-        banned[[pos[p] for p in avoid if p in pos]] = True
-        return banned
-
-    def _search(self, start: int, banned: np.ndarray, until: Collection[str] | None, budget: int | None = None) -> list[int] | None:
-        """The breadth-first order from position `start` (not banned) over `_walkable`; None
-        when `budget` places were expanded with some of `until` still unreached."""
-        pos, walk = self._walkable
-        seen = bytearray(banned.astype(np.uint8).tobytes())
-        order = [start]
-        seen[start] = 1
-        todo = {pos[p] for p in until if p in pos and not seen[pos[p]]} if until is not None else None
-        k = 0
-        while k < len(order) and (todo is None or todo):
-            if k == budget:
-                return None
-            for nb in walk[order[k]]:
-                if not seen[nb]:
-                    seen[nb] = 1
-                    order.append(nb)
-                    if todo is not None:
-                        todo.discard(nb)
-            k += 1
-        return order
-
     def components(self) -> int:
         """Connected components of the place graph (every place and edge, traversable or not):
         networkx's count, or csgraph's on a large scene, where building the networkx graph
@@ -156,22 +114,7 @@ class PlaceGraphViews:
         if not self.places:
             return 0
         if searches.compiled(len(self.places)):
-            ends = self.edge_ends
-            return searches.components(Rows.of_steps(ends[:, 0], ends[:, 1], len(self.places)))
+            return self.place_graph.components()
         import networkx as nx
 
         return nx.number_connected_components(self.graph)
-
-
-def lists_by(owner: np.ndarray, items: list[T], n: int) -> list[list[T]]:
-    """For each of n owners, the items it owns (owner[k] owns items[k]), in their order: the
-    adjacency lists of 180,000 places built edge by edge in Python cost half a second."""
-    order = np.argsort(owner, kind="stable")
-    ends = np.cumsum(np.bincount(owner, minlength=n)).tolist()
-    flat = list(map(items.__getitem__, order.tolist()))
-    return [flat[s:e] for s, e in zip([0, *ends[:-1]], ends)]
-
-
-def read_only(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False  # shared by every index of the scene
-    return a

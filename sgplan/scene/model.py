@@ -22,7 +22,8 @@ from shapely.geometry.base import BaseGeometry
 from shapely.strtree import STRtree
 
 from sgplan.errors import SceneError
-from sgplan.scene.graph import PlaceGraphViews, read_only
+from sgplan.scene.graph import PlaceGraphViews
+from sgplan.scene.placegraph import read_only
 
 XY = tuple[float, float]
 OUTLINE_QUAD_SEGS = 16  # an object disk's outline: a 64-gon
@@ -325,11 +326,11 @@ def _duplicates(ids: Iterable[str]) -> list[str]:
 
 
 # What `with_objects` shares: derived from the places, edges, regions and mesh only.
-_LAYOUT_CACHES = frozenset({"place_index", "place_position", "edge_ends", "polygons", "region_index", "adjacency", "_walkable",
-                            "traversable_mask", "_walk_rows", "place_tree", "bounds", "traversable_union", "graph", "mesh_tree",
-                            "mesh_obstacle_count"})
+_LAYOUT_CACHES = frozenset({"place_index", "place_position", "edge_ends", "polygons", "region_index", "adjacency", "place_graph",
+                            "place_tree", "bounds", "traversable_union", "graph", "mesh_tree", "mesh_obstacle_count"})
 # What depends on the places' traversable flags (`with_place_flags` builds them again).
-_FLAG_CACHES = frozenset({"place_index", "traversable_mask", "_walkable", "_walk_rows", "traversable_union", "graph"})
+# (`place_graph` is derived from this scene's: see `PlaceGraphViews.place_graph`.)
+_FLAG_CACHES = frozenset({"place_index", "place_graph", "traversable_union", "graph"})
 
 
 def _validate(scene: SceneGraph, base: SceneGraph | None = None, changed: Sequence[int] | None = None) -> None:

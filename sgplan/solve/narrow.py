@@ -13,7 +13,6 @@ out: the solver widens (doubles `width`) and plans again; only the whole goal ca
 
 from __future__ import annotations
 
-import heapq
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -71,19 +70,9 @@ def _visits(f: Formula) -> list[str]:
 
 
 def _distances(problem: Problem) -> dict[str, float]:
-    """Place-graph distance (centroid to centroid over traversable places) from the start place."""
-    scene = problem.scene
-    start = problem.start_place.id
-    out: dict[str, float] = {}
-    heap = [(0.0, start)]
-    while heap:
-        d, p = heapq.heappop(heap)
-        if p in out:
-            continue
-        out[p] = d
-        here = scene.place_index[p].centroid
-        for q in scene.adjacency[p]:
-            place = scene.place_index[q]
-            if q not in out and place.traversable:
-                heapq.heappush(heap, (d + math.dist(here, place.centroid), q))
-    return out
+    """Place-graph distance (centroid to centroid over traversable places) from the start place
+    (traversable: the problem checks it)."""
+    g = problem.scene.place_graph
+    dist, _open = g.distances({g.pos[problem.start_place.id]: 0.0})
+    ids = g.ids
+    return {ids[i]: d for i, d in dist.items()}
