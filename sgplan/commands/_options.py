@@ -8,7 +8,7 @@ from typing import Any, TypeVar
 
 import click
 
-from sgplan.choices import SEED_RANGE
+from sgplan.choices import DEFAULTS, SEED_RANGE, SPECS, Spec
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -86,6 +86,23 @@ def parse_xy(text: str) -> tuple[float, float] | None:
 PATH = FilePath()
 POINT = Point2()
 SEED = click.IntRange(*SEED_RANGE)  # what every random generator sgplan uses accepts
+
+
+def solve_option(name: str, help: str) -> Callable[[F], F]:
+    """`--NAME` for the solve option NAME (a `SolveOptions` field): its default and the values
+    it accepts come from `sgplan.choices`, as a batch line's and a session's checks do."""
+    return click.option(f"--{name.replace('_', '-')}", type=_param_type(SPECS.get(name)), default=DEFAULTS[name],
+                        show_default=True, help=help)
+
+
+def _param_type(spec: Spec | None) -> click.ParamType | None:
+    if spec is None:
+        return None  # a string, checked where it is used (--objects, --search)
+    if spec.choices:
+        return click.Choice(list(spec.choices))
+    if spec.integer:
+        return click.IntRange(int(spec.low), int(spec.high))
+    return FiniteFloat(spec.low, spec.high, low_open=spec.low_open)
 
 
 def plan_done(at_help: str) -> Callable[[F], F]:

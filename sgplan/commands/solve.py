@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 import click
 
 from sgplan.commands import batch
-from sgplan.choices import CHOICES, RANGES
-from sgplan.commands._options import PATH, SEED, FiniteFloat, example
+from sgplan.choices import OBJECT_MODES, SPECS, SolveOptions
+from sgplan.commands._options import PATH, FiniteFloat, example, solve_option
 from sgplan.commands.inputs import SceneInputs, build_problem
 from sgplan.errors import InputError, Infeasible, PlannerTimeout
 from sgplan.goals import VISITED_PLACE
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from sgplan.problem import Problem
-    from sgplan.solve import SolveOptions, SolveResult
+    from sgplan.solve import SolveResult
 
 
 
@@ -34,19 +34,16 @@ if TYPE_CHECKING:
 @click.argument("file", type=PATH)
 @click.option("-o", "--output", default=None, help="Plan JSON to write; '-' for stdout (nothing else goes there).")
 @click.option("--png", default=None, type=PATH, help="Also draw the plan on the scene: .png, .svg, .pdf or .html by extension.")
-@click.option("--encoding", type=click.Choice(list(CHOICES["encoding"])), default="relaxed", show_default=True,
-              help="auto: direct or relaxed, chosen from the goal and the scene before planning.")
-@click.option("--objects", default="incremental", show_default=True, help="incremental | all | goal | O1,O2,...")
-@click.option("--time-limit", type=FiniteFloat(*RANGES["time_limit"], low_open=True), default=60.0, show_default=True,
-              help="Overall limit in seconds, (0, 86400].")
-@click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed, 0 to 2^32-1.")
-@click.option("--search", default="cost", show_default=True,
+@solve_option("encoding", help="auto: direct or relaxed, chosen from the goal and the scene before planning.")
+@solve_option("objects", help="incremental | all | goal | O1,O2,...")
+@solve_option("time_limit", help=f"Overall limit in seconds, {SPECS['time_limit'].bounds()}.")
+@solve_option("seed", help="Random seed, 0 to 2^32-1.")
+@solve_option("search",
               help="cost: shortest drive (optimal A* on relaxed tasks, capped, then weighted A*); fast: lama-first, "
                    "ignores costs; or a Fast Downward alias or --search string.")
-@click.option("--max-skeletons", type=click.IntRange(*RANGES["max_skeletons"]), default=5, show_default=True,
-              help="Skeletons per task before new facts are required, 1-1000.")
-@click.option("--samples", type=click.IntRange(*RANGES["samples"]), default=3, show_default=True, help="Samples per optimistic pose, 1-100.")
-@click.option("--state-space", type=click.Choice(list(CHOICES["state_space"])), default="rv2", show_default=True, help="OMPL state space for repairs.")
+@solve_option("max_skeletons", help=f"Skeletons per task before new facts are required, {SPECS['max_skeletons'].span()}.")
+@solve_option("samples", help=f"Samples per optimistic pose, {SPECS['samples'].span()}.")
+@solve_option("state_space", help="OMPL state space for repairs.")
 @click.option("--planner", "driver", default=None, type=PATH, help="Fast Downward driver (fast-downward.py); default: the one up-fast-downward installs.")
 @click.option("--start", default=None, help="Robot start X,Y, or a place or object id (a clear point in the place, or beside the object); for a problem file, in place of its start.")
 @click.option("--goal", default=None, help="Goal formula in PDDL syntax over scene ids and labels; for a problem file, in place of its goal.")
@@ -148,8 +145,6 @@ def _write(output: str | None, png: str | None, problem: Problem, result: SolveR
 
 def _solve_options(encoding: str, objects: str, time_limit: float, seed: int, search: str, max_skeletons: int,
                    samples: int, state_space: str, driver: str | None) -> SolveOptions:
-    from sgplan.solve import OBJECT_MODES, SolveOptions
-
     obj_sel: str | tuple[str, ...] = objects if objects in OBJECT_MODES else tuple(o.strip() for o in objects.split(",") if o.strip())
     return SolveOptions(encoding=encoding, objects=obj_sel, time_limit=time_limit, seed=seed, search=search,
                         max_skeletons=max_skeletons, samples=samples, state_space=state_space,

@@ -18,22 +18,20 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
-from sgplan.choices import CHOICES, RANGES
+from sgplan.choices import CHOICES, RANGES, SPECS, USER_FIELDS
 from sgplan.errors import InputError, SgplanError, status_exit_code
 from sgplan.io import parse_json
 from sgplan.motion import SceneContext
 from sgplan.plan import Plan
 from sgplan.problem import Problem, Robot, read_goal, read_ids, read_start, read_suspicious
-from sgplan.solve.options import OBJECT_MODES, SolveOptions
+from sgplan.choices import OBJECT_MODES, SolveOptions
 from sgplan.solve.solver import SolveResult, solve
 from sgplan.task import TaskPlanner
 
 #: The problem fields a line may give.
 PROBLEM_FIELDS = ("goal", "start", "suspicious", "movable", "home")
-#: The solve options a line may give, with the values each accepts (as `sgplan solve`'s options).
-OPTION_RANGES: Mapping[str, tuple[float, float]] = RANGES
-OPTION_CHOICES: Mapping[str, tuple[str, ...]] = CHOICES
-OPTION_FIELDS = (*OPTION_RANGES, *OPTION_CHOICES, "objects", "search")
+#: The solve options a line may give (those `sgplan solve` takes, `sgplan.choices`).
+OPTION_FIELDS = USER_FIELDS
 
 LineId = str | int
 
@@ -213,13 +211,7 @@ def _robot(start: Any, defaults: BatchDefaults, hazards: Mapping[str, float]) ->
 def line_options(line: GoalLine, problem: Problem, defaults: SolveOptions) -> SolveOptions:
     """The solve options of one line: its own over the defaults, each in the range the command
     line accepts."""
-    changes: dict[str, Any] = {}
-    for name, (low, high) in OPTION_RANGES.items():
-        if name in line.fields:
-            changes[name] = _number(line.fields[name], name, low, high, integer=name != "time_limit")
-    for name, choices in OPTION_CHOICES.items():
-        if name in line.fields:
-            changes[name] = _choice(line.fields[name], name, choices)
+    changes = {name: SPECS[name].check(name, line.fields[name]) for name in (*RANGES, *CHOICES) if name in line.fields}
     if "search" in line.fields:
         if not isinstance(line.fields["search"], str):
             raise InputError(f"search must be a Fast Downward alias or search string, got {str(line.fields['search'])[:40]}")
@@ -229,22 +221,6 @@ def line_options(line: GoalLine, problem: Problem, defaults: SolveOptions) -> So
         changes["search"] = line.fields["search"]
     objects = _objects(line.fields.get("objects", defaults.objects), problem)  # the default's ids too
     return replace(defaults, **changes, objects=objects)
-
-
-def _number(v: Any, name: str, low: float, high: float, *, integer: bool) -> float:
-    ok = not isinstance(v, bool) and isinstance(v, int if integer else (int, float))
-    # (0, 86400] for the time limit, [low, high] for the counts and the seed
-    if not ok or not (low < v <= high if name == "time_limit" else low <= v <= high):
-        kind = "an integer" if integer else "a number"
-        bounds = f"({low:g}, {high:g}]" if name == "time_limit" else f"[{low:g}, {high:g}]"
-        raise InputError(f"{name} must be {kind} in {bounds}, got {str(v)[:40]}")
-    return v
-
-
-def _choice(v: Any, name: str, choices: tuple[str, ...]) -> str:
-    if v not in choices:
-        raise InputError(f"{name} must be one of {', '.join(choices)}, got {str(v)[:40]}")
-    return str(v)
 
 
 def _objects(v: Any, problem: Problem) -> str | tuple[str, ...]:

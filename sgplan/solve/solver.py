@@ -23,7 +23,7 @@ from sgplan.problem import Problem
 from sgplan.solve.attempt import Attempt, Verified, plan_actions
 from sgplan.solve.explain import Reason, Timeout, dnf, learnt_facts
 from sgplan.solve.narrow import Narrowed, narrow
-from sgplan.solve.options import OBJECT_MODES, SolveOptions
+from sgplan.choices import OBJECT_MODES, SolveOptions
 from sgplan.solve.learn import Classes, Learnt
 from sgplan.solve.reachability import check_goal
 from sgplan.solve.state import Doing, Effort, Knowledge, Progress, Setting, Stats

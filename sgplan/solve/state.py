@@ -17,7 +17,7 @@ from sgplan.motion.streams import PoseCover
 from sgplan.problem import Problem
 from sgplan.solve.explain import Reason
 from sgplan.solve.learn import Classes, Learnt, add_counts, blocked_reasons, no_pose_reasons
-from sgplan.solve.options import SolveOptions
+from sgplan.choices import SolveOptions
 from sgplan.task import TaskPlanner
 
 XY = tuple[float, float]
