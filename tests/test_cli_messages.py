@@ -112,8 +112,10 @@ def test_info_help_near_example_lists_objects(shipped: Path) -> None:
 
 # --- one error-line format, Ctrl-C included ------------------------------------------------------
 def test_ctrl_c_is_one_error_line_and_exit_130(shipped: Path) -> None:
+    # Ctrl-C as at a terminal, also when the tests run in the background (which ignores SIGINT)
     proc = subprocess.Popen([sys.executable, "-m", "sgplan.cli", "solve", "problems/alley.problem.json", "--goals", "-", "-o", "-"],
-                            cwd=shipped, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=shipped, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert proc.stdin is not None and proc.stdout is not None
         proc.stdin.write('{"goal": "(VisitedPlace P6)"}\n')
