@@ -101,7 +101,8 @@ def test_a_task_too_large_to_compile_in_time_ends_in_a_timeout_that_says_so() ->
 
     problem = replace(load_problem("problems/city.problem.json"), goal="(forall (?p - road) (VisitedPlace ?p))")
     t0 = time.perf_counter()
-    plan = solve(problem, SolveOptions(time_limit=5)).plan
+    # 10 s: loading the city and narrowing end well before it, also on a loaded machine
+    plan = solve(problem, SolveOptions(time_limit=10)).plan
     assert plan.status == "timeout"
     assert "estimating the drives between 7,887 poses" in plan.message
     assert plan.explanation[0].kind == "timeout" and "compiling" in plan.explanation[0].doing
