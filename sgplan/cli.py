@@ -16,23 +16,24 @@ from sgplan.errors import EXIT_CODES, EXIT_INTERNAL, SgplanError
 EXIT_SIGINT = 128 + signal.SIGINT  # 130, as a shell reports a command Ctrl-C ended
 INTERRUPTED = "interrupted by SIGINT (Ctrl-C)"
 
-# name -> (module under sgplan.commands exporting `command`, one-line help). The help lives here
-# so that `sgplan --help` lists the commands without importing them.
+# name -> one-line help. The help lives here so that `sgplan --help` lists the commands without
+# importing them; each is `command` in the sgplan.commands module of its name (or `_MODULES`').
 COMMANDS = {
-    "info": ("info", "Counts of a scene or problem file."),
-    "convert": ("convert", "Convert any readable scene to sgplan-scene/1."),
-    "show": ("show", "Draw a scene, problem or plan: PNG, SVG, PDF or HTML."),
-    "generate": ("generate", "Generate a map: alley, grid, office, city, kitti."),
-    "goal": ("goal", "Sample a DNF goal of N clauses with K literals."),
-    "compile": ("compile_cmd", "Write domain.pddl, problem.pddl and symbols.json."),
-    "solve": ("solve", "Plan for a problem (or a scene with --start/--goal)."),
-    "validate": ("validate", "Check a plan against the execution semantics."),
-    "progress": ("progress", "The problem after a plan's first K motion steps."),
-    "repair": ("repair", "Repair a plan part done for a changed scene."),
-    "diff": ("diff", "What changed between two scene graphs, by node id."),
-    "serve": ("serve", "A warm session: JSON requests on stdin, answers on stdout."),
-    "bench": ("bench", "Benchmark suites (run) and their report with figures (report)."),
+    "info": "Counts of a scene or problem file.",
+    "convert": "Convert any readable scene to sgplan-scene/1.",
+    "show": "Draw a scene, problem or plan: PNG, SVG, PDF or HTML.",
+    "generate": "Generate a map: alley, grid, office, city, kitti.",
+    "goal": "Sample a DNF goal of N clauses with K literals.",
+    "compile": "Write domain.pddl, problem.pddl and symbols.json.",
+    "solve": "Plan for a problem (or a scene with --start/--goal).",
+    "validate": "Check a plan against the execution semantics.",
+    "progress": "The problem after a plan's first K motion steps.",
+    "repair": "Repair a plan part done for a changed scene.",
+    "diff": "What changed between two scene graphs, by node id.",
+    "serve": "A warm session: JSON requests on stdin, answers on stdout.",
+    "bench": "Benchmark suites (run) and their report with figures (report).",
 }
+_MODULES = {"compile": "compile_cmd"}  # not `compile`, the builtin's name
 
 
 class LazyGroup(click.Group):
@@ -42,11 +43,11 @@ class LazyGroup(click.Group):
     def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
         if name not in COMMANDS:
             return None
-        return importlib.import_module(f"sgplan.commands.{COMMANDS[name][0]}").command
+        return importlib.import_module(f"sgplan.commands.{_MODULES.get(name, name)}").command
 
     def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         with formatter.section("Commands"):
-            formatter.write_dl([(name, text) for name, (_mod, text) in COMMANDS.items()])
+            formatter.write_dl(list(COMMANDS.items()))
 
     def main(self, args: Any = None, prog_name: str | None = None, **extra: Any) -> NoReturn:
         """Click's main, except that usage errors are one line in sgplan's form and library

@@ -12,6 +12,7 @@ out, so memory stays flat) with the problem it answers, for later `repair`, `val
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
@@ -82,7 +83,7 @@ class HeldPlans(OrderedDict[RequestId, HeldPlan]):
         return broken
 
 
-class Session:
+class Session(contextlib.AbstractContextManager["Session"]):
     """See the module docstring. Use as a context manager, or call `close()`: it ends the planner
     worker, so no process outlives the session. The scene in force is `in_force`
     (`sgplan.world.SceneInForce`), the held plans `plans`."""
@@ -97,9 +98,6 @@ class Session:
         self.in_force = SceneInForce(options)
         self.plans = HeldPlans(max_plans)
         self.closed = False
-
-    def __enter__(self) -> Session:
-        return self
 
     def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
         self.close()

@@ -9,6 +9,7 @@ removes its directory before it exits.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import os
@@ -123,7 +124,7 @@ class _Conn:
             self.proc.stdout.close()
 
 
-class TaskPlanner:
+class TaskPlanner(contextlib.AbstractContextManager["TaskPlanner"]):
     """A pool of planner workers; thread-safe. Use as a context manager, or call ``close()``."""
 
     def __init__(self) -> None:
@@ -131,9 +132,6 @@ class TaskPlanner:
         self._idle: list[_Conn] = []
         self._busy: set[_Conn] = set()
         self._closed = False
-
-    def __enter__(self) -> TaskPlanner:
-        return self
 
     def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
