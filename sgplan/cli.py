@@ -143,7 +143,7 @@ def _exit_on_signal(signum: int, _frame: object) -> None:
 def main() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _exit_on_signal)
-    # No gc.freeze() before exit here, although it would save the final collections' 20-40 ms:
+    # No gc.freeze() before exit here, although it would spare the final collections:
     # OMPL's objects must be collected, or nanobind prints a leak report on stderr at exit.
     cli(prog_name="sgplan")
 

@@ -106,7 +106,7 @@ def _short_int(text: str) -> int:
 
 # Only a number with more than MAX_INT_DIGITS digits in a row or a positive exponent of three
 # digits can be out of range. A text without one is parsed without the Python hooks above
-# (uhumans2's 199k vertices called them 400k times: 1.1 s); the scan maps every digit to 0
+# (a large scene file calls them for every number); the scan maps every digit to 0
 # and E to e, then looks for those shapes (a string that merely looks so takes the slow path).
 _SHAPES = bytes.maketrans(b"123456789E", b"000000000e")
 _RISKY = (b"0" * (MAX_INT_DIGITS + 1), b"e000", b"e+000")

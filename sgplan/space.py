@@ -202,7 +202,7 @@ def _footprints(objs: list[SceneObject]) -> list[Polygon]:
 
 def grow_all(obstacles: list[Obstacle]) -> np.ndarray:
     """Every obstacle's `polygon`, made in vectorised buffers and kept as its cached value: the
-    same GEOS buffers as one at a time, which cost a second on kitti 160's 8,559 barrels."""
+    same GEOS buffers as one at a time, without a Python call per obstacle."""
     for kind in (False, True):
         group = [ob for ob in obstacles if (ob.footprint is not None) is kind]
         if not group:

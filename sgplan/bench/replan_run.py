@@ -17,7 +17,7 @@ from sgplan.plan import FollowPath, Plan
 from sgplan.problem import Problem
 
 MAPS = ("office", "city", "kitti100", "b45", "mp3d")
-EPISODE_SETUP_S = 120.0  # an episode's start on a shared machine, at most (kitti 100x100: ~10 s at load 10)
+EPISODE_SETUP_S = 120.0  # an episode's start on a shared machine, at most (docs/performance.md)
 
 
 class WarmWorld:
@@ -210,7 +210,7 @@ def run_batch(batch: Batch) -> list[dict[str, Any]]:
 
 
 def _warm_imports() -> None:
-    """OMPL's modules (1.3 s to import on this machine): a robot stack has them loaded before
+    """OMPL's modules (slow to import): a robot stack has them loaded before
     the first event, so the first answer that needs them must not pay for the process."""
     import ompl.base  # noqa: F401
     import ompl.geometric  # noqa: F401

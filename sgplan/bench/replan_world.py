@@ -245,8 +245,8 @@ def _problem(base: Problem, scene: SceneGraph, start: XY, goal: str, retrieval: 
 
 def _start_point(scene: SceneGraph, base: Problem, rng: np.random.Generator, pose: XY | None) -> XY | None:
     """A place centroid clear of every object and hazard (by 0.5 m more): on mp3d the nearest
-    such to the pose the robot has reached, else a random place's (tried one by one: testing
-    all 70,192 of kitti 100 cost 15 s)."""
+    such to the pose the robot has reached, else a random place's (tried one by one, not all
+    of them tested first)."""
     from sgplan.motion.freespace import point_free
 
     places = [p for p in scene.places if p.traversable]

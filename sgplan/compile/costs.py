@@ -63,8 +63,8 @@ class Anchor:
 
 def move_cost(metres: float) -> int:
     """A drive's estimate in cost units: rounded down, plus `MOVE_STOP`. Rounding down alone let
-    two moves through a place on the way cost less than the one move past it (b45: 952 + 1684 <
-    2637), so optimal plans stopped there for nothing; with the stop each extra move costs more
+    two moves through a place on the way cost less than the one move past it, so optimal plans
+    stopped there for nothing; with the stop each extra move costs more
     than the rounding can save whenever the estimates obey the triangle inequality."""
     return int(metres * UNITS_PER_M) + MOVE_STOP
 
@@ -219,7 +219,7 @@ def _related(names: Sequence[str], poses: Mapping[str, PoseSymbol], goal: Formul
         return lambda i, j: True
     named = set() if isinstance(goal, bool) else set(places_of(goal))
     # Each goal place's terms as the bits of one int: a test per pair is one `&`, not a scan of
-    # the terms (an `exists` over the office's 560 places has 560 terms: 66 s of compile before).
+    # the terms (an `exists` over the office's 560 places has 560 terms).
     terms: dict[str, int] = {}
     for k, g in enumerate(groups):
         for p in g:

@@ -38,7 +38,7 @@ def to_nnf(f: Formula, positive: bool = True) -> Formula:
 
 
 Clauses = tuple[frozenset[Lit], ...]
-WORK_LIMIT = 500_000  # set operations per normal form (a fraction of a second); past it, NormalFormTooLarge
+WORK_LIMIT = 500_000  # set operations per normal form; past it, NormalFormTooLarge
 
 
 class _Budget:
@@ -77,7 +77,7 @@ def _product(parts: list[Clauses], limit: int | None, budget: _Budget) -> Clause
     """The unions of one set from each part (an Or in CNF, an And in DNF), minimised part by
     part. A union is tested for complementary literals from its smaller side only, and a run of
     one-set parts met while there is one set grows that set in place: re-testing and copying
-    every literal of every union made an (or ...) of n atoms cost n² (50 s for 2,000 city places).
+    every literal of every union made an (or ...) of n atoms cost n².
     The result is the same, in the same order."""
     acc: Clauses = (frozenset(),)
     i = 0

@@ -1,7 +1,7 @@
 """The motion level's per-scene structures, owned by the caller and reused across solves.
 
 Building the integer place graph and the piece graph's scene part (which places meet, which
-objects cut which places) costs about 0.3 s on the city map, more than a whole solve should.
+objects cut which places) costs more than a whole solve on a large map should.
 None of it depends on the goal, so a caller that solves many goals on one scene (a benchmark,
 a robot that replans) builds one `SceneContext` and passes it to every solve; the pieces and
 crossings it computes for one goal's queries serve the next goal's too.

@@ -34,7 +34,7 @@ def crossable(index: PlaceIndex, polys: np.ndarray, tree: shapely.STRtree | None
     # skips np.unique, whose check for masked arrays imports numpy.ma (tens of milliseconds).
     new = ~np.isin(a.astype(np.int64) * n + b, known, assume_unique=True)
     a, b = a[new], b[new]
-    # The index's own lists where nothing is added: a tuple per place cost 11 MB on kitti 160.
+    # The index's own lists where nothing is added, not a copy per place.
     if not len(a):
         return index.adj
     ok = _meeting(polys, a, b)
@@ -83,8 +83,8 @@ def _meeting(polys: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _meeting_slowly(polys: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """`_meeting` by GEOS predicates on prepared polygons (prepared only meanwhile: 40 MiB on
-    uhumans2)."""
+    """`_meeting` by GEOS predicates on prepared polygons (prepared only meanwhile: they are
+    large)."""
     used = polys[np.union1d(a, b)]
     shapely.prepare(used)
     ok = shapely.contains_properly(polys[a], centre[b]) | shapely.contains_properly(polys[b], centre[a])
@@ -105,8 +105,8 @@ def _vertex_inside(polys: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.n
     """Whether a vertex of polygon a[k] lies strictly inside b[k] or one of b[k]'s inside a[k]:
     then the interiors meet (around a boundary point lie interior points of its own polygon).
     The vertex tried is, of 8 spread along the rings, the nearest to the other polygon's inner
-    point: it settles 9 in 10 of uhumans2's overlapping pairs, a prepared point test each where
-    relate_pattern took 30 microseconds a pair."""
+    point: it settles most overlapping pairs, a prepared point test each, far cheaper than
+    relate_pattern."""
     used = np.union1d(a, b)
     coords, owner = shapely.get_coordinates(polys[used], return_index=True)
     counts = np.bincount(owner, minlength=len(used))

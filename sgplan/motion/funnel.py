@@ -4,8 +4,8 @@ A route over tiling convex places (kitti's road cells, the city's blocks) crosse
 place through straight borders, the *portals*. Inside a convex place the segment between two of
 its points stays in it, so the shortest path through the chain's places comes out of the funnel
 algorithm (Lee and Preparata; Mononen's "simple stupid funnel") in one pass of arithmetic over
-the portals, with no corridor geometry: on kitti 160 a 24,000-place route took about 1 s of GEOS
-work in 500 corridor windows. An obstacle that cuts a place is kept out by a half-plane (the
+the portals, with no corridor geometry (the corridor windows' GEOS work was most of a long
+route's). An obstacle that cuts a place is kept out by a half-plane (the
 place's region stays convex, a little smaller): the portals of that place are clipped to it.
 
 The path that comes out is checked independently of how it was built: every segment meets each

@@ -4,9 +4,10 @@ change touches.
 When only objects and places' flags changed, the new scene shares the old one's polygons, edges
 and what was derived of them (`SceneGraph.with_objects`, `with_place_flags`). A place whose
 traversable flag flipped (a door closed) gets its adjacency and crossable neighbours made again,
-and so do the places next to it (`PlaceIndex.with_traversable`, `FreePieces.with_traversable`);
-the piece graph keeps the pieces and links of every place no changed object meets. The obstacles of the changed objects are made again, and the places their old or
-new grown polygons meet get their obstacle lists again (in the order a fresh build gives, so a
+and so do the places next to it (the scene's `PlaceGraph.with_traversable`, which
+`PlaceIndex.with_traversable` takes up; `FreePieces.with_traversable`); the piece graph keeps the
+pieces and links of every place no changed object meets. The obstacles of the changed objects
+are made again, and the places their old or new grown polygons meet get their obstacle lists again (in the order a fresh build gives, so a
 plan on the updated context is the plan on a fresh one) and lose what was cached of them.
 """
 

@@ -57,8 +57,7 @@ def place_shapes(scene: SceneGraph, colours: dict[tuple[str, bool], str]) -> lis
 def place_picture(scene: SceneGraph, colours: dict[tuple[str, bool], str], pixels: int = 1024) -> tuple[Any, tuple]:
     """The places as one RGBA picture, `pixels` on the longer side, transparent where there is no
     place, its first row the bottom one (as Bokeh wants it); and where it goes (x, y, width,
-    height in metres). Rectangles are painted with numpy (kitti 160: 179,512 of them in a
-    fraction of a second), other shapes by matplotlib's Agg."""
+    height in metres). Rectangles are painted with numpy, other shapes by matplotlib's Agg."""
     import numpy as np
 
     x0, y0, x1, y1 = scene.bounds

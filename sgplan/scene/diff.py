@@ -142,8 +142,8 @@ def _region_fields(a: Region, b: Region) -> tuple[str, ...]:
 
 
 def _place_diff(old: SceneGraph, new: SceneGraph, tolerance: float) -> LayerDiff:
-    """The places' fields compared one by one, the polygons in one vectorised GEOS call (a
-    loop over kitti's 70,000 places would cost a second)."""
+    """The places' fields compared one by one, the polygons in one vectorised GEOS call (not a
+    Python loop over the places)."""
     if old.places is new.places:  # shared (`SceneGraph.with_objects`): nothing to compare
         return LayerDiff()
     moved = new.replaced_places(old)  # known when `new` was made from `old` (`SceneGraph.with_place_flags`)

@@ -32,7 +32,7 @@ class PlaceGraphViews:
     @cached_property
     def adjacency(self) -> dict[str, tuple[str, ...]]:
         """Each place's neighbours, in the order of `graph`'s adjacency: what breadth-first
-        searches need, without importing networkx (a tenth of a second of `sgplan solve`)."""
+        searches need, without importing networkx."""
         adj: dict[str, dict[str, None]] = {p.id: {} for p in self.places}
         for a, b in self.edges:
             adj[a][b] = None

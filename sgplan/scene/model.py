@@ -122,8 +122,8 @@ class SceneGraph(PlaceGraphViews):
     def with_objects(self, objects: Iterable[SceneObject]) -> SceneGraph:
         """This scene with other objects. Its places, edges and regions are shared with what was
         derived of them (indexes, trees, the searches' rows), and only objects it does not hold
-        already are checked: an update of a few objects on kitti's 70,000 places without the
-        0.6 s of checking and indexing them again. The caches go into the new instance before
+        already are checked: an update of a few objects on kitti's 70,000 places without
+        checking and indexing them again. The caches go into the new instance before
         its construction runs the checks, which then read them."""
         since = self.__dict__.get("_since", (weakref.ref(self), ()))  # the places are this scene's
         return self._revised(self.places, tuple(objects), _LAYOUT_CACHES, since)
@@ -304,7 +304,7 @@ def _outer_radius(radius: float) -> float:
 
 def _outlines(objects: tuple[SceneObject, ...]) -> list[BaseGeometry]:
     """`outline_at()` of every object, the disks in one vectorised buffer (the same GEOS calls
-    as one at a time, which cost half a second on kitti 160's 8,559 barrels)."""
+    as one at a time, without a Python call per object)."""
     out: list[BaseGeometry | None] = [o.footprint_at() for o in objects]
     disks = [k for k, g in enumerate(out) if g is None]
     if disks:
@@ -366,7 +366,7 @@ def _validate_object(o: SceneObject, place_ids: Mapping[str, int]) -> None:
 
 def _validate_places(scene: SceneGraph, region_ids: set[str]) -> None:
     """The checks of `_check_place` on every place: GEOS's validity test on all polygons in one
-    call (one by one it cost 0.6 s on 70,000 places), then the named error of the first bad one."""
+    call (not one by one), then the named error of the first bad one."""
     places, polys = scene.places, scene.polygons
     ok = np.array([isinstance(g, Polygon) for g in polys.tolist()], dtype=bool)
     idx = np.flatnonzero(ok)
@@ -387,8 +387,8 @@ def _check_place(p: Place, region_ids: set[str]) -> None:
 
 
 def _validate_edges(scene: SceneGraph) -> None:
-    """The checks of `_check_edges` on all edges at once by their ends' positions (edge by edge
-    they cost 0.4 s on kitti 160's 179,564), then its named error when one of them fails."""
+    """The checks of `_check_edges` on all edges at once by their ends' positions (not edge by
+    edge), then its named error when one of them fails."""
     edges, place_ids = scene.edges, scene.place_position
     if set(map(type, edges)) - {tuple} or set(map(len, edges)) - {2}:  # C maps: 180,000 edges
         _check_edges(edges, place_ids)

@@ -133,13 +133,13 @@ def _places(items: Any, consume: bool = False) -> list[Place]:
 
 
 def _plain_places(items: list[dict[str, Any]], polygons: list[Polygon]) -> list[Place] | None:
-    """The places field by field over all items (a call of `_place` per place cost a second on
-    kitti 160's 179,512); None when an id is missing or a flag is not a boolean."""
+    """The places field by field over all items (not a call of `_place` per place); None when
+    an id is missing or a flag is not a boolean."""
     trav = [p.get("traversable", True) for p in items]
     if not all(map(operator.contains, items, repeat("id"))) or set(map(type, trav)) - {bool}:
         return None
     ids = [str(p["id"]) for p in items]
-    # One string per kind of terrain, not one per place (10 MB on kitti 160).
+    # One string per kind of terrain, not one per place.
     terrain = list(map(sys.intern, [str(p.get("terrain", "floor")) for p in items]))
     region = [None if (r := p.get("region")) is None else str(r) for p in items]
     return list(map(Place, ids, polygons, terrain, trav, region))
@@ -147,11 +147,10 @@ def _plain_places(items: list[dict[str, Any]], polygons: list[Polygon]) -> list[
 
 def _plain_polygons(items: Any, consume: bool = False) -> list[Polygon] | None:
     """The polygons of places without holes whose vertices are all [x, y] pairs of numbers in
-    range, built in one vectorised call (per-vertex checks in Python cost 1 s on uhumans2's
-    199k vertices); None when any place is not like that. `consume`: drop each item's vertex
-    list once its numbers are in the array (they are most of a parsed file: 200 MB of kitti
-    160's peak, reused by what the scene builds next)."""
-    # The checks map C functions over the items: generator expressions cost 0.3 s on kitti 160.
+    range, built in one vectorised call (not checked vertex by vertex in Python); None when any
+    place is not like that. `consume`: drop each item's vertex list once its numbers are in the
+    array (they are most of a parsed file, reused by what the scene builds next)."""
+    # The checks map C functions over the items: generator expressions cost more than the parse.
     if type(items) is not list or set(map(type, items)) - {dict} or any(map(operator.contains, items, repeat("holes"))):
         return None
     rings = [p.get("polygon") for p in items]
@@ -176,9 +175,8 @@ def _plain_polygons(items: Any, consume: bool = False) -> list[Polygon] | None:
 
 def _edges(items: Any, ids: Mapping[str, str]) -> list[tuple[str, str]]:
     """The edges as pairs of id strings; a list of two-item lists (what files hold) is read
-    without a Python step per edge (0.2 s on kitti 160's 179,564), anything else edge by edge.
-    An end that names a place is that place's own id string (`ids`): the parsed copies cost 19
-    MB on kitti 160."""
+    without a Python step per edge, anything else edge by edge. An end that names a place is that
+    place's own id string (`ids`), not a parsed copy."""
     if type(items) is list and not set(map(type, items)) - {list} and set(map(len, items)) <= {2}:
         a, b = (list(map(str, map(operator.itemgetter(k), items))) for k in (0, 1))
         return list(zip(map(ids.get, a, a), map(ids.get, b, b)))
@@ -233,8 +231,7 @@ def _object_dict(o: SceneObject) -> dict[str, Any]:
 def _rounded(a: np.ndarray) -> np.ndarray:
     """`_r` of every element, bit for bit: scaled, `rint` and scaled back, the nearest float to
     the same multiple of 1e-6 that `round` picks, unless the scaled value lies within a few ulps
-    of a half (where the scaling's own rounding could tip it): those go through `_r` itself.
-    One by one, `_r` cost 0.5 s of uhumans2's conversion."""
+    of a half (where the scaling's own rounding could tip it): those go through `_r` itself."""
     scaled = a * 1e6
     out = np.rint(scaled) / 1e6 + 0.0  # + 0.0 turns -0.0 into 0.0, as `_r` does
     near_half = np.abs(scaled - np.floor(scaled) - 0.5) <= 4 * np.spacing(np.abs(scaled))

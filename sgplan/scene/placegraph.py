@@ -62,8 +62,7 @@ class PlaceGraph:
 
     @cached_property
     def xy_array(self) -> np.ndarray:
-        """The centroids, one row per place (Place.centroid one polygon at a time costs 46 ms on
-        the city; the same GEOS call on all of them)."""
+        """The centroids, one row per place (the GEOS call of Place.centroid, on all of them)."""
         return shapely.get_coordinates(shapely.centroid(self.polygons)).reshape(-1, 2)
 
     @cached_property
@@ -84,7 +83,7 @@ class PlaceGraph:
     def adj(self) -> list[list[tuple[int, float]]]:
         """Per place, (traversable neighbour, centroid distance) in edge order; [] for an
         untraversable place. The pairs hold the scene's own ints (`pos`'s values: one int
-        object per place, not one per pair, 10 MB less on kitti 160)."""
+        object per place, not one per pair)."""
         e = self.edges
         return neighbour_lists(e[:, 0].tolist(), e[:, 1].tolist(), self.xy, list(self.pos.values()))
 
@@ -101,7 +100,7 @@ class PlaceGraph:
 
     def _steps(self) -> tuple[np.ndarray, np.ndarray]:
         """The steps of `walk` as (from, to) position arrays: i -> j and j -> i per edge, into
-        traversable places only (not kept: 6 MB on kitti 160)."""
+        traversable places only (not kept)."""
         ends = self.ends
         owner, other = ends.reshape(-1), ends[:, ::-1].reshape(-1)  # i -> j, then j -> i, per edge
         keep = self.traversable_mask[other]
@@ -203,8 +202,8 @@ def neighbour_lists(a: list[int], b: list[int], xy: list[XY], ints: Sequence[int
 
 
 def lists_by(owner: np.ndarray, items: list[T], n: int) -> list[list[T]]:
-    """For each of n owners, the items it owns (owner[k] owns items[k]), in their order: the
-    adjacency lists of 180,000 places built edge by edge in Python cost half a second."""
+    """For each of n owners, the items it owns (owner[k] owns items[k]), in their order, by one
+    stable sort rather than an append per item."""
     order = np.argsort(owner, kind="stable")
     ends = np.cumsum(np.bincount(owner, minlength=n)).tolist()
     flat = list(map(items.__getitem__, order.tolist()))

@@ -50,7 +50,7 @@ class Rows:
 
     indptr: np.ndarray
     indices: np.ndarray
-    weights: np.ndarray | None  # None: every step 1 (made per search: 3 MB kept less on kitti 160)
+    weights: np.ndarray | None  # None: every step 1 (made per search, not kept)
 
     @property
     def size(self) -> int:
@@ -311,7 +311,7 @@ def exact_bounds(seeds: Mapping[int, float], rows: Rows, banned: AbstractSet[int
     mask = np.zeros(rows.size, dtype=bool)
     mask[list(banned)] = True
     dist, pred = distances(rows, seeds, mask)
-    # Read node by node (`item`: Python numbers); whole lists would be 11 MB more on kitti 160.
+    # Read node by node (`item`: Python numbers), not converted to whole lists.
     return LowerBounds(dist.item, lambda v: None if (u := pred.item(v)) < 0 else u, lambda v: dist.item(v) < math.inf)
 
 

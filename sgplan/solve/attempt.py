@@ -96,7 +96,7 @@ class Attempt:
             )
             self._count(outcome)
             # A skeleton whose own put-down objects took a pose's room gets no more samples: the
-            # next skeleton puts them elsewhere sooner (the retries cost a goal's 30 s on the apartment).
+            # next skeleton puts them elsewhere sooner (more samples only repeat the clash).
             done = (outcome.motion is not None or outcome.new_objects or outcome.blocks or outcome.no_pose
                     or not outcome.uncertain or outcome.crowded)
             if done or samples * 2 > options.max_samples or time.perf_counter() >= run.deadline:

@@ -3,7 +3,7 @@
 A plan needs one alternative of a disjunction, but the relaxed task keeps a pose for every goal
 place and a move between every two: "visit any road place" on the city (an `or` of 7,885 visits)
 would be 62 million moves, and "visit every room" of the office (43 `or`s of 10-25 places) 289,000,
-which Fast Downward's translator did not get through in 90 s. So when the goal's `or`s (outside a
+more than Fast Downward's translator gets through in a solve's time. So when the goal's `or`s (outside a
 negation) have more than `width` alternatives in all, each keeps its `width // n` nearest the
 start (n: how many `or`s; at least one each), by the place-graph distance to the farthest place
 an alternative asks to visit. The narrowed goal entails the goal, and the plan is verified on the

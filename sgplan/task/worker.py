@@ -287,7 +287,7 @@ def main() -> None:
     Worker().serve()
     procs.kill_all_children()
     # sgplan waits for this exit: spare it the full collections over the translator's objects
-    # that the interpreter's exit would run (about 20 ms); nothing is left open to finalize.
+    # that the interpreter's exit would run; nothing is left open to finalize.
     gc.freeze()
 
 

@@ -36,7 +36,7 @@ def fmt(p: XY) -> str:
 
 class Positions(MutableMapping[str, XY]):
     """Object id -> where it stands: the scene's position unless the replay moved it, read on use
-    (a dict of kitti's 17k objects took 5 ms of a 20 ms replay)."""
+    (not a dict of every object made per replay)."""
 
     def __init__(self, scene: SceneGraph) -> None:
         self.scene, self.moved = scene, {}
