@@ -273,3 +273,25 @@ def test_a_repair_shows_the_old_route_what_changed_and_the_new_route(tmp_path: P
     assert '"change"' in html and "objects added (1)" in html and "objects moved (1)" in html
     r = _show(*show[1:], "--old-plan", tmp_path / "plan.json")  # the old scene missing
     assert r.exit_code == 2 and "--old-scene" in r.output and not (tmp_path / "r2.png").exists()
+
+
+# --- a problem with progress -------------------------------------------------------------------
+@pytest.mark.parametrize("done, held", [(2, True), (4, False)], ids=["holding", "placed"])
+def test_a_problem_with_progress_is_drawn_as_the_robot_left_it(tmp_path: Path, done: int, held: bool) -> None:
+    # The city retrieval's pick then put, cut after the pick (O419 in the hand) or after the
+    # put (O419 where it was put): the picture draws it there, not where the scene file has it,
+    # and the places visited before the cut apart from those the rest of the plan visits.
+    base = REPO / "problems" / "city-retrieval.problem.json"
+    runner = CliRunner()
+    assert runner.invoke(cli, ["solve", str(base), "-o", str(tmp_path / "plan.json")]).exit_code == 0
+    rest = tmp_path / "rest.problem.json"
+    cut = runner.invoke(cli, ["progress", str(tmp_path / "plan.json"), str(base), "--done", str(done), "-o", str(rest)])
+    assert cut.exit_code == 0, cut.output
+    assert _show(rest, "-o", tmp_path / "rest.png").exit_code == 0
+    prob = load_any(rest)[1]
+    drawn = subject(prob.scene, prob, None)
+    o419 = drawn.scene.object_index["O419"].xy
+    assert o419 == (prob.robot.start_xy if held else prob.progress.placed["O419"])
+    assert o419 != prob.scene.object_index["O419"].xy
+    _texts, legend, _ = _artists(prob, None)
+    assert _count(legend, "visited before") == len(prob.progress.visited) > 0

@@ -17,7 +17,7 @@ from sgplan.render.focus import MAX_INSETS, Window, merged, reason_windows, step
 from sgplan.render.goal import GoalIds, goal_ids
 from sgplan.render.layers import (draw_hazards, draw_mesh, draw_objects, draw_place_graph, draw_places,
                                   scene_colours, terrain_legend)
-from sgplan.render.plan_layers import (Steps, draw_goal, draw_highlights, draw_manipulation, draw_trajectory,
+from sgplan.render.plan_layers import (Steps, as_progressed, draw_goal, draw_highlights, draw_manipulation, draw_trajectory,
                                        draw_visits, plan_steps)
 from sgplan.render.style import EXPLAIN_COLOURS, GOAL_COLOUR, LABEL_COLOUR
 from sgplan.scene.model import SceneGraph
@@ -49,7 +49,8 @@ class Subject:
     def labels(self) -> list[tuple[XY, str, str]]:
         """(where, id, colour) of what the goal and the plan name."""
         goal = [*self.goal.places, *self.goal.objects, *self.goal.regions]
-        plan = [*sorted(self.steps.inspected), *(o for _h, o in self.steps.picks)]
+        held = [self.problem.progress.holding] if self.problem is not None and self.problem.progress.holding else []
+        plan = [*sorted(self.steps.inspected), *(o for _h, o in self.steps.picks), *held]
         changed = [(xy, i, CHANGED) for i, xy in self.change.points(self.scene)] if self.change is not None else []
         return [(xy, i, colour) for ids, colour in ((goal, GOAL_COLOUR), (plan, LABEL_COLOUR))
                 for i, xy in positions(self.scene, self.pos, ids)] + changed
@@ -57,6 +58,7 @@ class Subject:
 
 def subject(scene: SceneGraph, problem: Problem | None, plan: Plan | None,
             highlight_places: Sequence[str] = (), place_path: Sequence[str] = (), change: Change | None = None) -> Subject:
+    scene = as_progressed(scene, problem)
     pos = {p.id: p.centroid for p in scene.places}
     reasons = named(scene, plan.explanation, pos) if plan is not None else ()
     return Subject(scene, problem, plan, pos, goal_ids(problem), plan_steps(plan, problem), reasons,
@@ -81,7 +83,7 @@ def draw(c: Canvas, s: Subject, colours: dict[tuple[str, bool], str]) -> list:
     legend += draw_goal(c, s.goal)
     legend += draw_objects(c, s.problem.robot.height if s.problem is not None else 1.0)
     legend += draw_mesh(c)
-    legend += draw_hazards(c, s.problem, set(s.steps.inspected))
+    legend += draw_hazards(c, s.problem, set(s.steps.inspected), s.steps.inspected_before)
     legend += draw_manipulation(c, s.steps)
     legend += draw_trajectory(c, s.steps, s.problem)
     legend += draw_change(c, s.change) if s.change is not None else []

@@ -270,7 +270,9 @@ def _hazards(plot: Any, s: Subject) -> list:
         return []
     objs = [s.scene.object(o) for o in susp]
     xs, ys = [o.xy[0] for o in objs], [o.xy[1] for o in objs]
-    disks = plot.circle(xs, ys, radius=[susp[o.id] for o in objs], fill_color="#e61a1a", fill_alpha=0.25,
+    done = s.steps.inspected | s.steps.inspected_before  # a hazard inspected is gone: faint
+    disks = plot.circle(xs, ys, radius=[susp[o.id] for o in objs], fill_color="#e61a1a",
+                        fill_alpha=[0.07 if o.id in done else 0.25 for o in objs],
                         line_color="#cc0000", legend_label=f"hazards ({len(objs)})")
     cross = plot.scatter(xs, ys, marker="x", size=10, line_color="#d00000", line_width=2, legend_label=f"hazards ({len(objs)})")
     return [disks, cross]

@@ -116,9 +116,9 @@ def draw_mesh(c: Canvas) -> list:
     return [Patch(facecolor="#303040", label=f"mesh obstacles ({scene.mesh_obstacle_count})")]
 
 
-def draw_hazards(c: Canvas, problem: Problem | None, inspected: set[str]) -> list:
-    """Hazard disks of the suspicious objects (faint once inspected), each with a × (at city
-    scale a 2 m disk is smaller than a pixel), and the inspected ones ringed."""
+def draw_hazards(c: Canvas, problem: Problem | None, inspected: set[str], before: frozenset[str] = frozenset()) -> list:
+    """Hazard disks of the suspicious objects (faint once inspected, by the plan or `before` it),
+    each with a × (at city scale a 2 m disk is smaller than a pixel), the inspected ones ringed."""
     import numpy as np
     from matplotlib.collections import EllipseCollection
     from matplotlib.lines import Line2D
@@ -131,18 +131,19 @@ def draw_hazards(c: Canvas, problem: Problem | None, inspected: set[str]) -> lis
     xy = np.array([o.xy for o in objs])
     d = np.array([2 * susp[o.id] for o in objs])
     # an inspected object's hazard is gone: drawn faint so the picture still shows where it was
-    fc = [(0.9, 0.1, 0.1, 0.07 if o.id in inspected else 0.25) for o in objs]
+    fc = [(0.9, 0.1, 0.1, 0.07 if o.id in inspected or o.id in before else 0.25) for o in objs]
     c.ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=xy,
                                           offset_transform=c.ax.transData, facecolors=fc,
                                           edgecolors=(0.8, 0.0, 0.0, 0.8), linewidths=0.8, zorder=6))
     c.ax.scatter(xy[:, 0], xy[:, 1], marker="x", s=28, c="#d00000", linewidths=1.2, zorder=6.5)
     legend: list = [(Patch(facecolor=(0.9, 0.1, 0.1, 0.25), edgecolor=(0.8, 0, 0, 0.8), label=f"hazards ({len(objs)})"),
                      Line2D([], [], marker="x", ls="", color="#d00000", mew=1.2))]
-    done = [o.xy for o in objs if o.id in inspected]
-    if done:
-        a = np.array(done)
-        c.ax.scatter(a[:, 0], a[:, 1], marker="o", s=60, facecolors="none", edgecolors="#00a000", linewidths=1.8, zorder=8)
-        legend.append(Line2D([], [], marker="o", ls="", mfc="none", mec="#00a000", mew=1.8, label=f"inspected ({len(done)})"))
+    for ids, colour, what in ((inspected, "#00a000", "inspected"), (before - inspected, "#707070", "inspected before")):
+        done = [o.xy for o in objs if o.id in ids]
+        if done:
+            a = np.array(done)
+            c.ax.scatter(a[:, 0], a[:, 1], marker="o", s=60, facecolors="none", edgecolors=colour, linewidths=1.8, zorder=8)
+            legend.append(Line2D([], [], marker="o", ls="", mfc="none", mec=colour, mew=1.8, label=f"{what} ({len(done)})"))
     return legend
 
 

@@ -1,11 +1,12 @@
 """What a problem and a plan name, on one canvas: the goal's places and objects, the visited
-places, the kept places and place path, the trajectory, the start, picks and puts."""
+places (those of the problem's progress apart), the kept places and place path, the trajectory,
+the start, picks and puts."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 from sgplan.render.canvas import XY, Canvas
 from sgplan.render.goal import GoalIds
@@ -15,6 +16,7 @@ from sgplan.render.style import AVOID_COLOUR, GOAL_COLOUR
 if TYPE_CHECKING:
     from sgplan.plan import Plan
     from sgplan.problem import Problem
+    from sgplan.scene.model import SceneGraph
 
 HAND = "#1f4fd1"
 
@@ -22,18 +24,44 @@ HAND = "#1f4fd1"
 @dataclass(frozen=True)
 class Steps:
     """A plan's motion as drawn: the paths driven, the places they visit, the objects inspected,
-    (robot xy, object) of each pick and (robot xy, object, put xy) of each put, in order."""
+    (robot xy, object) of each pick and (robot xy, object, put xy) of each put, in order; and
+    what the problem's progress says was visited and inspected before it."""
 
     trajectory: tuple[tuple[XY, ...], ...] = ()
     visited: tuple[str, ...] = ()
     inspected: frozenset[str] = frozenset()
     picks: tuple[tuple[XY, str], ...] = ()
     puts: tuple[tuple[XY, str, XY], ...] = ()
+    visited_before: tuple[str, ...] = ()  # the problem's progress: done before the plan starts
+    inspected_before: frozenset[str] = frozenset()
+
+
+def as_progressed(scene: SceneGraph, problem: Problem | None) -> SceneGraph:
+    """`scene` as the problem's progress leaves it: each object put down where it was put, the
+    one in the hand at the robot's start (what the planner starts from, not the scene file)."""
+    if problem is None or not (problem.progress.placed or problem.progress.holding):
+        return scene
+    now = dict(problem.progress.placed)
+    if problem.progress.holding is not None:
+        now[problem.progress.holding] = problem.robot.start_xy
+    return scene.with_objects(_moved(o, now[o.id]) if o.id in now else o for o in scene.objects)
+
+
+def _moved(o: Any, xy: XY) -> Any:
+    dx, dy = xy[0] - o.position[0], xy[1] - o.position[1]
+    footprint = None if o.footprint is None else tuple((x + dx, y + dy) for x, y in o.footprint)
+    return replace(o, position=(xy[0], xy[1], o.position[2]), footprint=footprint)
 
 
 def plan_steps(plan: Plan | None, problem: Problem | None) -> Steps:
-    if plan is None or problem is None:
+    if problem is None:
         return Steps()
+    before = Steps(visited_before=problem.progress.visited, inspected_before=frozenset(problem.progress.inspected))
+    return before if plan is None else replace(_plan_steps(plan, problem), visited_before=before.visited_before,
+                                               inspected_before=before.inspected_before)
+
+
+def _plan_steps(plan: Plan, problem: Problem) -> Steps:
     from sgplan.plan import FollowPath, InspectObject, Pick, PlaceObject
     from sgplan.verify import visited_places
 
@@ -52,16 +80,22 @@ def plan_steps(plan: Plan | None, problem: Problem | None) -> Steps:
 
 
 def draw_visits(c: Canvas, steps: Steps) -> list:
-    """The places the trajectory visits, tinted."""
+    """The places the trajectory visits, tinted; those the progress visited before, hatched."""
     from matplotlib.collections import PolyCollection
     from matplotlib.patches import Patch
 
-    if not steps.visited:
-        return []
     index = c.scene.place_position
-    c.ax.add_collection(PolyCollection(rings(c.scene, (index[v] for v in sorted(steps.visited))), facecolors="#ffb000",
-                                       edgecolors="none", alpha=0.35, zorder=1.5))
-    return [Patch(facecolor="#ffb000", alpha=0.35, label=f"visited places ({len(steps.visited)})")]
+    legend = []
+    before = [index[v] for v in dict.fromkeys(steps.visited_before) if v in index]
+    if before:
+        c.ax.add_collection(PolyCollection(rings(c.scene, sorted(before)), facecolors="none", edgecolors="#c07800",
+                                           hatch="....", linewidths=0, zorder=1.45))
+        legend.append(Patch(facecolor="none", edgecolor="#c07800", hatch="....", label=f"visited before ({len(before)})"))
+    if steps.visited:
+        c.ax.add_collection(PolyCollection(rings(c.scene, (index[v] for v in sorted(steps.visited))), facecolors="#ffb000",
+                                           edgecolors="none", alpha=0.35, zorder=1.5))
+        legend.append(Patch(facecolor="#ffb000", alpha=0.35, label=f"visited places ({len(steps.visited)})"))
+    return legend
 
 
 def draw_highlights(c: Canvas, highlight_places: Sequence[str], place_path: Sequence[str]) -> list:
