@@ -65,7 +65,9 @@ class Point2(click.ParamType):
             return value
         xy = parse_xy(str(value))
         if xy is None:
-            self.fail(f"expected X,Y (two finite numbers), got {value!r}", param, ctx)
+            from sgplan.scene.native import MAX_COORD
+
+            self.fail(f"expected X,Y (two numbers, each within ±{MAX_COORD:,.0f} m), got {value!r}", param, ctx)
         return xy
 
 
