@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 from sgplan.compile.actions import spec_of
 from sgplan.compile.names import START_POSE
 from sgplan.errors import InputError
-from sgplan.goals import PREDICATES, atoms_of, ground_goal, places_of, read_goal
+from sgplan.goals import PREDICATES, atoms_of, ground_goal
 from sgplan.plan import Action, FollowPath, MotionStep, Plan, path_length
 from sgplan.problem import Problem, Progress, scene_as_seen, with_obstacles_of
 from sgplan.progress import history, moved_robot
@@ -69,8 +69,9 @@ def repair(problem: Problem, plan: Plan, done: int, *, scene: SceneGraph | None 
     (`sgplan.untouched`)."""
     t0 = time.perf_counter()
     old_ctx = context if context is not None and context.fits(problem.scene, problem.robot) else None
-    # executed: what it did counts, not whether it may; of its visits, those the goal can see
-    h = history(problem, plan, done, old_ctx, judge=False, places=goal_places(problem))
+    # executed: what it did counts, not whether it may; every visit is recorded (the new problem's
+    # progress is the replay's, as `sgplan progress` writes it), not only those the goal sees
+    h = history(problem, plan, done, old_ctx, judge=False)
     new_scene = scene_as_seen(problem) if scene is None else with_obstacles_of(problem, scene)
     new = carried_over(problem, new_scene, h, at)
     rest = remaining(plan, done, problem.domain)
@@ -83,11 +84,6 @@ def repair(problem: Problem, plan: Plan, done: int, *, scene: SceneGraph | None 
         return Repaired(_kept(rest, done, t0), new)
     broken = _broken(verdict, rest, done)
     return Repaired(_anew(new, rest, done, broken, t0, options, ctx, task_planner), new)
-
-
-def goal_places(problem: Problem) -> frozenset[str]:
-    """The places the goal names, regions expanded: the only visits that can change its value."""
-    return frozenset(places_of(read_goal(problem.goal, problem.scene, problem.suspicious)))
 
 
 def carried_over(problem: Problem, scene: SceneGraph, h: History, at: XY | None) -> Problem:

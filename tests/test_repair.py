@@ -88,6 +88,18 @@ def test_an_object_off_the_route_keeps_the_plan(world: World) -> None:
     assert plan["stats"]["planner_calls"] == 0 and plan["motion"] == world.plan["motion"][2:]
 
 
+def test_the_new_problem_records_the_same_progress_as_sgplan_progress(world: World) -> None:
+    # Every visit of the done steps, not only those the goal names: the new problem is a record
+    # a later goal (or another tool) reads, and `sgplan progress` writes the same one.
+    new = world.changed()
+    new["objects"].append({"id": "O9", "label": "crate", "position": [16.5, 1.5, 0], "radius": 0.3})
+    world.repair(new, 1)
+    cut = world.tmp / "cut.problem.json"
+    assert sgplan("progress", world.tmp / "plan.json", world.tmp / "problem.json", "--done", 1, "-o", cut).exit_code == 0
+    repaired, progressed = (json.loads(p.read_text())["progress"] for p in (world.tmp / "new.problem.json", cut))
+    assert repaired == progressed and len(repaired["visited"]) > 1
+
+
 def test_new_places_keep_the_plan(world: World) -> None:
     new = world.changed()
     new["places"].append({"id": "P6_2", "polygon": rect(18, 6, 21, 9), "terrain": "floor"})
