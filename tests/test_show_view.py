@@ -102,6 +102,36 @@ def test_a_plan_and_its_reasons_are_layers(tmp_path: Path) -> None:
         assert "cut: avoided places (3)" in legend and "covered goal place (1)" in legend
 
 
+def test_a_repair_is_a_layer_with_the_old_route_and_what_changed(tmp_path: Path) -> None:
+    # The alley's plan, a crate dropped on its route after two steps, repaired through the CLI:
+    # the view of the repaired plan has a "change" layer with the old route and the new object,
+    # and switching the layer off hides them.
+    def sgplan(*args: str) -> None:
+        run = subprocess.run([sys.executable, "-m", "sgplan.cli", *args], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert run.returncode == 0, run.stderr
+
+    old_scene = REPO / "problems" / "scenes" / "alley.scene.json"
+    scene = json.loads(old_scene.read_text())
+    scene["objects"].append({"id": "O9", "label": "crate", "position": [21.5, 5.9, 0.0], "radius": 0.4})
+    (tmp_path / "new.scene.json").write_text(json.dumps(scene))
+    problem = str(REPO / "problems" / "alley.problem.json")
+    sgplan("solve", problem, "-o", "plan.json")
+    sgplan("repair", "plan.json", problem, "--done", "2", "--scene", "new.scene.json", "-o", "new.plan.json",
+           "--problem-out", "new.problem.json")
+    view = _view(tmp_path / "new.problem.json", tmp_path / "repair.html", "--plan", str(tmp_path / "new.plan.json"),
+                 "--old-plan", str(tmp_path / "plan.json"), "--old-scene", str(old_scene))
+    legend_js = "return sg_model('map').right.find(r => r.items).items.filter(i => i.renderers.some(r => r.visible)).map(i => i.label.value)"
+    with browser.chromium() as d:
+        browser.open_view(d, view)
+        names = d.execute_script("return sg_model('layers').labels")
+        assert "change" in names
+        legend = d.execute_script(legend_js)
+        assert "old route, from step 2" in legend and "objects added (1)" in legend
+        browser.click(d, *browser.element_centre(d, "layers", "input", names.index("change")))
+        _wait(lambda: "objects added (1)" not in d.execute_script(legend_js))
+        assert "old route, from step 2" not in d.execute_script(legend_js)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("size", [100, 160])
 def test_a_large_kitti_view_paints_a_picture_and_draws_detail_when_zoomed(tmp_path: Path, size: int) -> None:
