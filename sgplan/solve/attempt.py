@@ -37,7 +37,7 @@ class Verified:
 class Attempt:
     """The parts of a solve one skeleton reads and adds to."""
 
-    run: Setting
+    setting: Setting
     stats: Stats
     known: Knowledge
     effort: Effort
@@ -48,9 +48,9 @@ class Attempt:
         stats = self.stats
         skeleton = tuple(found.plan or ())
         stats.skeletons_tried += 1
-        self.run.say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")
+        self.setting.say(f"skeleton {stats.skeletons_tried}: {len(skeleton)} actions; refining")
         self.doing.what = f"refining skeleton {stats.skeletons_tried} of task {stats.tasks_compiled} ({len(skeleton)} actions)"
-        true, params = _symbolic_final_state(skeleton, task, self.run.problem)
+        true, params = _symbolic_final_state(skeleton, task, self.setting.problem)
         self.doing.clause, self.doing.places = clause_of(terms, true), tuple(sorted(params))
         forbidden = forbidden_places(goal, true, params)
         if forbidden is None:
@@ -60,7 +60,7 @@ class Attempt:
         if outcome.motion is not None:
             return self._verified(skeleton, task, outcome, found)
         stats.failures.append(f"skeleton {stats.skeletons_tried}: {outcome.reason}")
-        outcome = with_never_free(outcome, never_free(self.run.problem, task, self.run.region_cache, outcome))
+        outcome = with_never_free(outcome, never_free(self.setting.problem, task, self.setting.region_cache, outcome))
         known = self.known
         known.covers.update(outcome.no_pose)
         known.ends.update(outcome.failed_ends)
@@ -73,7 +73,7 @@ class Attempt:
         assert outcome.motion is not None
         tv = time.perf_counter()
         candidate = Plan(status="solved", actions=plan_actions(skeleton, task), motion=outcome.motion)
-        verdict = verify_plan(candidate, self.run.problem, context=self.run.planner.context)  # its scene index kept across goals
+        verdict = verify_plan(candidate, self.setting.problem, context=self.setting.planner.context)  # its scene index kept across goals
         self.stats.time_verify += time.perf_counter() - tv
         if verdict.valid:
             return Verified(skeleton, outcome, found)
@@ -84,25 +84,25 @@ class Attempt:
         """Refine one skeleton, as PDDLStream's adaptive algorithm: a failure with nothing to blame
         that came from sampling or planning time (not geometry) is retried with more samples before
         the skeleton's motions are given up."""
-        run, options, stats = self.run, self.run.options, self.stats
+        setting, options, stats = self.setting, self.setting.options, self.stats
         samples = self.effort.samples
         while True:
             outcome = refine(
-                skeleton, task, run.problem, run.planner, forbidden,
+                skeleton, task, setting.problem, setting.planner, forbidden,
                 RefineOptions(samples=samples, budget=options.motion_budget * samples // options.samples,
-                              seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=run.deadline,
+                              seed=options.seed + 7919 * stats.skeletons_tried + samples, deadline=setting.deadline,
                               last=samples * 2 > options.max_samples, firm=frozenset(self.known.firm)),
-                cache=run.motion_cache, regions=run.region_cache,
+                cache=setting.motion_cache, regions=setting.region_cache,
             )
             self._count(outcome)
             # A skeleton whose own put-down objects took a pose's room gets no more samples: the
             # next skeleton puts them elsewhere sooner (more samples only repeat the clash).
             done = (outcome.motion is not None or outcome.new_objects or outcome.blocks or outcome.no_pose
                     or not outcome.uncertain or outcome.crowded)
-            if done or samples * 2 > options.max_samples or time.perf_counter() >= run.deadline:
+            if done or samples * 2 > options.max_samples or time.perf_counter() >= setting.deadline:
                 return outcome
             samples *= 2
-            run.say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
+            setting.say(f"skeleton {stats.skeletons_tried}: retrying with {samples} samples per pose")
 
     def _count(self, outcome: RefineOutcome) -> None:
         stats = self.stats

@@ -107,7 +107,7 @@ class _Run:
     """One solve: the tasks compiled in turn, each planned, its skeletons refined (`Attempt`), what
     they taught carried to the next (`Knowledge`), until a plan verifies, a proof or the time limit."""
 
-    s: Setting
+    setting: Setting
     stats: Stats
     known: Knowledge
     effort: Effort
@@ -120,7 +120,7 @@ class _Run:
     first: tuple[Action, ...] = ()  # a skeleton to refine before the task planner's (`solve`'s `first`)
 
     def __post_init__(self) -> None:
-        self.attempt = Attempt(self.s, self.stats, self.known, self.effort, self.doing)  # the parts each skeleton reads and adds to
+        self.attempt = Attempt(self.setting, self.stats, self.known, self.effort, self.doing)  # the parts each skeleton reads and adds to
 
     def finish(self, status: str, message: str, skeleton: Sequence[GroundAction] = (), motion: Sequence[MotionStep] = (),
                places: Sequence[str] = (), why: Sequence[Reason] = (), found: PlannerResult | None = None) -> SolveResult:
@@ -129,7 +129,7 @@ class _Run:
             status=status,
             actions=plan_actions(skeleton, task) if task is not None and skeleton else (),
             motion=tuple(motion),
-            stats={**self.stats.as_dict(time.perf_counter() - self.s.t0, task), **_quality(motion, found)},
+            stats={**self.stats.as_dict(time.perf_counter() - self.setting.t0, task), **_quality(motion, found)},
             message=message,
             explanation=() if status == "solved" else tuple(dict.fromkeys([*why, *self.known.reasons(task), *self.dropped])),
         )
@@ -146,26 +146,26 @@ class _Run:
         return self.finish("timeout", message, why=[Timeout(d.what, d.clause, places=d.places, objects=objects, message=message)])
 
     def out_of_time(self) -> SolveResult | None:
-        if time.perf_counter() >= self.s.deadline:
-            return self.timeout(f"time limit of {self.s.options.time_limit:g} s reached")
+        if time.perf_counter() >= self.setting.deadline:
+            return self.timeout(f"time limit of {self.setting.options.time_limit:g} s reached")
         return None
 
     def before_planning(self) -> SolveResult | None:
         """Simplify the goal with what holds before any planner call; a result when that decides it."""
-        checked = check_goal(self.s.problem, self.s.original)
+        checked = check_goal(self.setting.problem, self.setting.original)
         self.dropped = checked.reasons
         if checked.goal is None:
             return self.finish("infeasible", f"no plan: {checked.message}")
-        if checked.at_start and verify_plan(Plan(status="solved"), self.s.problem, context=self.s.planner.context).valid:
+        if checked.at_start and verify_plan(Plan(status="solved"), self.setting.problem, context=self.setting.planner.context).valid:
             return self.finish("solved", "the goal holds at the start: nothing to do")
         self.goal = checked.goal
-        self.terms = dnf(self.s.original)
+        self.terms = dnf(self.setting.original)
         return None
 
     def search(self) -> SolveResult:
         """Compile, plan, refine, learn, until a plan verifies, the task is proved unsolvable or time runs out."""
-        base_objects = self.s.base_objects
-        self.narrowed = narrow(self.goal, self.s.problem, self.s.options.width)
+        base_objects = self.setting.base_objects
+        self.narrowed = narrow(self.goal, self.setting.problem, self.setting.options.width)
         while True:
             planned = self.planned()
             doing = self.doing
@@ -192,12 +192,12 @@ class _Run:
     def compiled(self, planned: Problem | None = None, objects: Any = None) -> CompiledTask:
         """Compile the next task (of `planned`, by default the goal as `planned()` says)."""
         tc = time.perf_counter()
-        encoding = self.s.options.encoding
-        self.task = compile_problem(planned or self.planned(), encoding, objects=objects or self.s.base_objects, feedback=self.known.feedback,
-                                    route=self.s.route)
+        encoding = self.setting.options.encoding
+        self.task = compile_problem(planned or self.planned(), encoding, objects=objects or self.setting.base_objects, feedback=self.known.feedback,
+                                    route=self.setting.route)
         self.stats.time_compile += time.perf_counter() - tc
         self.stats.tasks_compiled += 1
-        self.s.say(f"task {self.stats.tasks_compiled}: {len(self.task.places)} places, {len(self.task.objects)} objects ({encoding})")
+        self.setting.say(f"task {self.stats.tasks_compiled}: {len(self.task.places)} places, {len(self.task.objects)} objects ({encoding})")
         return self.task
 
     def first_skeleton(self, task: CompiledTask) -> SolveResult | Learnt | bool | None:
@@ -216,15 +216,15 @@ class _Run:
         """What the task level plans for: the reachable clauses, the nearest of them when there are
         many (`sgplan.solve.narrow`). Plans are still verified on the full goal."""
         goal = self.narrowed.goal if self.narrowed is not None else self.goal
-        return self.s.problem if goal is self.s.original else replace(self.s.problem, goal=format_goal(goal))
+        return self.setting.problem if goal is self.setting.original else replace(self.setting.problem, goal=format_goal(goal))
 
     def widen(self) -> None:
         """The narrowed goal's task has no plan: plan again with twice the clauses."""
         assert self.narrowed is not None
         old = self.narrowed
         while self.narrowed.goal == old.goal and not self.narrowed.whole:  # each `or` keeps one more at least
-            self.narrowed = narrow(self.goal, self.s.problem, 2 * self.narrowed.width)
-        self.s.say(f"no plan with the nearest alternatives of the goal: planning with {self.narrowed.width}")
+            self.narrowed = narrow(self.goal, self.setting.problem, 2 * self.narrowed.width)
+        self.setting.say(f"no plan with the nearest alternatives of the goal: planning with {self.narrowed.width}")
 
     def one_task(self, task: CompiledTask) -> SolveResult | Learnt | _Exhausted:
         """Skeletons of one task in turn: a result, new facts for the next task, or how it ended."""
@@ -236,7 +236,7 @@ class _Run:
             ended = ended if got is None else replace(ended, tried=1, uncertain=got)
         self.doing.what = (f"planning task {self.stats.tasks_compiled} ({len(task.places)} places, {len(task.objects)} objects)"
                                    " with Fast Downward")
-        for res in _skeletons(self.s, self.effort.max_skeletons, task):
+        for res in _skeletons(self.setting, self.effort.max_skeletons, task):
             done = self.planner_said(res, ended)
             if done is not None:
                 return done
@@ -286,8 +286,8 @@ class _Run:
             return late
         effort = self.effort
         effort.max_skeletons *= 2
-        effort.samples = min(effort.samples * 2, self.s.options.max_samples)
-        self.s.say(f"no progress: {effort.max_skeletons} skeletons per task, {effort.samples} samples per pose")
+        effort.samples = min(effort.samples * 2, self.setting.options.max_samples)
+        self.setting.say(f"no progress: {effort.max_skeletons} skeletons per task, {effort.samples} samples per pose")
         return None
 
     def infeasible(self, task: CompiledTask, why: str) -> SolveResult:
@@ -295,15 +295,15 @@ class _Run:
         return self.finish("infeasible", f"no plan: {why}", why=[learnt_facts(known.feedback, task, f"no plan: {why}", known.proofs)])
 
 
-def _skeletons(s: Setting, max_skeletons: int, task: CompiledTask) -> Iterator[PlannerResult]:
+def _skeletons(setting: Setting, max_skeletons: int, task: CompiledTask) -> Iterator[PlannerResult]:
     """The task planner's skeletons of `task`, best first, within the solve's time."""
-    options = s.options
+    options = setting.options
     how = search_plan(options.search, options.encoding)
     config = PlannerConfig(search=how.search, time_limit=options.planner_time_limit, driver=options.driver,
                            optimal=how.optimal, cap=how.cap, fallback=how.fallback)
-    assert s.task_planner is not None
+    assert setting.task_planner is not None
     return iter_skeletons(task.domain_pddl, task.problem_pddl, config, max_skeletons=max_skeletons,
-                          planner=s.task_planner, budget=lambda: s.deadline - time.perf_counter(), distinct=options.distinct)
+                          planner=setting.task_planner, budget=lambda: setting.deadline - time.perf_counter(), distinct=options.distinct)
 
 
 def _quality(motion: Sequence[MotionStep], found: PlannerResult | None) -> dict[str, Any]:
