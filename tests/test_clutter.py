@@ -120,6 +120,32 @@ def test_mp3d_an_enclosed_object_into_a_place_with_no_room_for_it_is_infeasible_
     assert no_pose[("p7", "O264")]["proved"] and "fixed obstacles" in no_pose[("p7", "O264")]["message"]
 
 
+def test_mp3d_objects_the_relaxation_calls_unmovable_have_no_free_robot_position_within_reach() -> None:
+    # An oracle apart from the streams: a 5 mm x 0.5 degree polar grid of robot centres within reach of each
+    # object's centre, none both in a traversable place and a robot radius clear of the footprint.
+    import numpy as np
+    import shapely
+
+    from sgplan.bench.realcases import standing_objects
+    from sgplan.load import load_any
+    from sgplan.problem import Problem, Robot
+    from sgplan.solve.relaxation import unmovable
+
+    scene = load_any(Path(__file__).resolve().parent / "data" / "real" / "mp3d_x8F5xyUWy9e_places3d.json")[0]
+    robot = Robot(start=(0.0, 0.0, 0.0), radius=0.2)
+    p = Problem(scene=scene, robot=robot, goal="(VisitedPlace p7)", domain="retrieval", movable=standing_objects(scene))
+    stuck = unmovable(p, p.movable, {})
+    assert {"O136", "O140", "O147", "O255"} <= stuck and "O0" not in stuck  # O0 is picked in mp3d plans
+    r, a = np.meshgrid(np.arange(0.0, robot.reach, 0.005), np.radians(np.arange(0.0, 360.0, 0.5)))
+    for o in sorted(stuck):
+        obj = scene.object(o)
+        pts = shapely.points(obj.xy[0] + (r * np.cos(a)).ravel(), obj.xy[1] + (r * np.sin(a)).ravel())
+        clear = pts[shapely.distance(obj.outline_at(), pts) >= robot.radius]
+        near = shapely.Point(obj.xy).buffer(robot.reach)
+        ground = shapely.union_all([pl.polygon for pl in scene.places_intersecting(near) if pl.traversable])
+        assert not np.any(shapely.covers(ground, clear)), o
+
+
 # --- the region itself: exact against a direct test of the outline ------------------------------
 @settings(max_examples=60, deadline=None)
 @given(st.floats(0.2, 1.2), st.floats(0.2, 1.2), st.floats(0.0, 1.5), st.floats(-1.0, 3.0), st.floats(-1.0, 3.0))
