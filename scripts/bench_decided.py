@@ -11,7 +11,9 @@ seed of `--seeds` is one set of goals; a scene's summary line covers all of them
 encoding solves each case in `--time-limit` seconds (one Fast Downward worker pool and one scene context per scene, as
 a service would). Every solved plan is verified again; every infeasible one must carry an
 explanation, and is then given to the direct encoding for `--direct-limit` seconds, which must not
-solve it (0 skips that check). One JSON line per case, then one summary line per scene.
+solve it (0 skips that check). One JSON line per case, then one summary line per scene. The
+garbage collector is as `sgplan solve --goals` has it (`sgplan.collector`), since sgplan's library
+calls leave it alone.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 
 from sgplan.bench.realcases import retrieval_cases, retrieval_problem
 from sgplan.bench.timing import IN_PROCESS, Timing
+from sgplan.collector import kept_build, long_lived
 from sgplan.load import load_any
 from sgplan.motion import SceneContext
 from sgplan.problem import Problem
@@ -81,19 +84,27 @@ def main(argv: list[str] | None = None) -> int:
     failed: list[str] = []
     with TaskPlanner() as planner:
         for name in a.scenes.split(","):
-            scene = load_any(REAL / SCENES[name])[0]
-            context = SceneContext(scene, retrieval_problem(scene, retrieval_cases(scene, 1, 0)[0]).robot)
-            rows = []
-            for seed in (int(s) for s in a.seeds.split(",")):
-                for case in retrieval_cases(scene, a.goals, seed, crowded=a.crowded):
-                    rows.append({"seed": seed, **run_case(retrieval_problem(scene, case), a.time_limit, a.direct_limit, planner, context)})
-                    _emit(rows[-1], out)
-            s = summary(name, rows)
-            _emit(s, out)
+            s = run_scene(name, a, planner, out)
             failed += [f"{name}: {why}" for why in shortfalls(s)]
     for line in failed:  # a non-zero exit always says why, on stderr (stdout is the JSON lines)
         print(f"bench_decided: below target: {line}", file=sys.stderr)
     return 1 if failed else 0
+
+
+def run_scene(name: str, a: argparse.Namespace, planner: TaskPlanner, out) -> dict:  # type: ignore[no-untyped-def]
+    """Every case of one scene, its summary last. The garbage collector as `sgplan solve --goals`
+    has it (`sgplan.collector`): the scene loaded with it paused and then frozen, the context's
+    parts built with it paused."""
+    with long_lived(lambda: load_any(REAL / SCENES[name])[0]) as scene:
+        context = SceneContext(scene, retrieval_problem(scene, retrieval_cases(scene, 1, 0)[0]).robot, around=kept_build)
+        rows = []
+        for seed in (int(s) for s in a.seeds.split(",")):
+            for case in retrieval_cases(scene, a.goals, seed, crowded=a.crowded):
+                rows.append({"seed": seed, **run_case(retrieval_problem(scene, case), a.time_limit, a.direct_limit, planner, context)})
+                _emit(rows[-1], out)
+        s = summary(name, rows)
+        _emit(s, out)
+    return s
 
 
 def shortfalls(s: dict) -> list[str]:  # type: ignore[type-arg]
