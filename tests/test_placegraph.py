@@ -1,8 +1,9 @@
 """The scene's one integer place graph (`sgplan.scene.placegraph`) and every search beside it
-(`sgplan.scene.searches`: breadth-first, Dijkstra, A*, and csgraph's reachability, distances and
-components) against networkx on random place graphs: the same places reached, the same
-distances, paths that are valid and as cheap as networkx's. A flag change (a door closed)
-derives the graph of the new scene, which must be the graph a fresh build gives."""
+(`sgplan.scene.searches`: breadth-first, hop counts and fewest-hop paths, Dijkstra, A*, and
+csgraph's reachability, distances and components) against networkx on random place graphs: the
+same places reached, the same distances, paths that are valid and as cheap as networkx's. A flag
+change (a door closed) derives the graph of the new scene, which must be the graph a fresh build
+gives."""
 
 from __future__ import annotations
 
@@ -140,3 +141,24 @@ def test_a_flag_change_derives_the_graph_a_fresh_build_gives(scene, data) -> Non
     assert got.adj == fresh.adj and got.walk == fresh.walk and got.traversable == fresh.traversable
     assert np.array_equal(got.edges, fresh.edges)
     assert new.with_objects(()).place_graph is got  # an object change shares it whole
+
+
+@settings(max_examples=150, deadline=None)
+@given(scenes(), st.data())
+def test_hop_counts_and_fewest_hop_paths_are_networkx_s(scene, data) -> None:  # type: ignore[no-untyped-def]
+    g = scene.place_graph
+    start, target = data.draw(st.integers(0, g.size - 1)), data.draw(st.integers(0, g.size - 1))
+    banned = data.draw(st.sets(st.integers(0, g.size - 1), max_size=g.size // 3)) - {target}
+    d = nx.DiGraph()
+    d.add_nodes_from(range(g.size))
+    d.add_edges_from((x, y) for a, b in g.ends.tolist() for x, y in ((a, b), (b, a)) if g.traversable[y])
+    limit = data.draw(st.integers(0, 5))
+    assert searches.hops(g.walk, start, limit) == nx.single_source_shortest_path_length(d, start, cutoff=limit)
+    h = d.subgraph(set(range(g.size)) - banned | {start})
+    path = searches.fewest_steps(g.walk, start, target, banned)
+    if not nx.has_path(h, start, target):
+        assert path is None
+        return
+    assert path is not None and path[0] == start and path[-1] == target and not set(path[1:]) & banned
+    assert all(h.has_edge(a, b) for a, b in zip(path, path[1:]))
+    assert len(path) - 1 == nx.shortest_path_length(h, start, target)

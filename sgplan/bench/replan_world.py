@@ -11,7 +11,6 @@ a detour) and appears later: a shorter way opens.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -24,6 +23,7 @@ from sgplan.bench.replan_events import Event, Rigid, object_record, place_record
 from sgplan.errors import InputError
 from sgplan.goals import And, format_goal, object_at, safe, visited
 from sgplan.problem import Problem, Robot
+from sgplan.scene import searches
 from sgplan.scene.model import SceneGraph
 
 XY = tuple[float, float]
@@ -143,36 +143,16 @@ def _places_near(scene: SceneGraph, poses: Sequence[XY]) -> set[str]:
 # --- hops and goals ------------------------------------------------------------------------
 def hops_from(scene: SceneGraph, start: str, limit: int) -> dict[str, int]:
     """Traversable places within `limit` place-graph hops of `start`, with their hop count."""
-    depth = {start: 0}
-    queue = deque([start])
-    while queue:
-        p = queue.popleft()
-        if depth[p] == limit:
-            continue
-        for nb in scene.adjacency[p]:
-            if nb not in depth and scene.place_index[nb].traversable:
-                depth[nb] = depth[p] + 1
-                queue.append(nb)
-    return depth
+    g = scene.place_graph
+    ids = g.ids
+    return {ids[i]: d for i, d in searches.hops(g.walk, g.pos[start], limit).items()}
 
 
 def hop_path(scene: SceneGraph, start: str, target: str, banned: frozenset[str] = frozenset()) -> list[str]:
     """A fewest-hops place path from start to target avoiding `banned` ([] if none)."""
-    parent: dict[str, str | None] = {start: None}
-    queue = deque([start])
-    while queue and target not in parent:
-        p = queue.popleft()
-        for nb in scene.adjacency[p]:
-            if nb not in parent and nb not in banned and scene.place_index[nb].traversable:
-                parent[nb] = p
-                queue.append(nb)
-    if target not in parent:
-        return []
-    out, at = [], target
-    while at is not None:
-        out.append(at)
-        at = parent[at]
-    return out[::-1]
+    g = scene.place_graph
+    found = searches.fewest_steps(g.walk, g.pos[start], g.pos[target], {g.pos[p] for p in banned if p in g.pos})
+    return [] if found is None else [g.ids[i] for i in found]
 
 
 def held_back(scene: SceneGraph, start: str, targets: Sequence[str], protect: frozenset[str]) -> tuple[str, ...]:

@@ -162,6 +162,37 @@ def breadth_first(steps: Sequence[Sequence[int]], start: int, banned: np.ndarray
     return order
 
 
+def hops(steps: Sequence[Sequence[int]], start: int, limit: int) -> dict[int, int]:
+    """The nodes within `limit` steps of `start` along `steps`, each with its step count, in
+    breadth-first order."""
+    depth = {start: 0}
+    order = [start]
+    for p in order:  # grows while it is read: the queue
+        if depth[p] < limit:
+            for nb in steps[p]:
+                if nb not in depth:
+                    depth[nb] = depth[p] + 1
+                    order.append(nb)
+    return depth
+
+
+def fewest_steps(steps: Sequence[Sequence[int]], start: int, target: int, banned: Collection[int] = ()) -> list[int] | None:
+    """A path of fewest steps along `steps` from `start` to `target` that enters no banned node
+    (the start may be one), the first breadth-first search finds; None if there is none."""
+    parent: dict[int, int | None] = {start: None}
+    order = [start]
+    for p in order:
+        if target in parent:
+            break
+        for nb in steps[p]:
+            if nb not in parent and nb not in banned:
+                parent[nb] = p
+                order.append(nb)
+    if target not in parent:
+        return None
+    return _unwind(parent, target)
+
+
 def dijkstra(adj: Sequence[Iterable[tuple[int, float]]], seeds: Sequence[tuple[int, float]], goal: Collection[int] | None = None,
              settle: int | None = None) -> Settled:
     """Dijkstra along `adj` (per node, (neighbour, length) steps) from the seeds (node, initial
