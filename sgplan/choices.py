@@ -55,6 +55,8 @@ def _option(default: Any, spec: Spec | None = None) -> Any:
 
 @dataclass(frozen=True)
 class SolveOptions:
+    """What a solve may be asked to do differently, with the defaults `sgplan solve` shows."""
+
     encoding: str = _option("relaxed", Spec(choices=("relaxed", "direct", "auto")))  # sgplan.solve.auto chooses for auto
     objects: str | tuple[str, ...] = _option("incremental")  # a mode of OBJECT_MODES or an explicit id list
     time_limit: float = _option(60.0, Spec(0.0, MAX_TIME, low_open=True))
