@@ -65,3 +65,15 @@ def test_a_batch_line_and_a_session_request_reject_the_same_values(tmp_path: Pat
         for k, (name, v) in enumerate(bad):
             a = s.handle({"id": k, "op": "solve", name: v})
             assert a["ok"] is False and a["exit_code"] == 2 and f"{name} must be" in a["message"], (name, v, a)
+
+
+def test_the_other_commands_time_limits_are_the_table_s(tmp_path: Path) -> None:
+    """`repair` and `bench run` take a solve's time limit: the same values, NaN and inf rejected
+    (click's FloatRange let NaN through to `repair`'s solve)."""
+    plan = tmp_path / "plan.json"
+    assert CliRunner().invoke(cli, ["solve", str(ALLEY), "-o", str(plan)]).exit_code == 0
+    for v in ("nan", "inf", "0", "86401"):
+        r = CliRunner().invoke(cli, ["repair", str(plan), str(ALLEY), "--done", "0", "-o", str(tmp_path / "r.json"), "--time-limit", v])
+        assert r.exit_code == 2 and "--time-limit" in r.output and not (tmp_path / "r.json").exists(), (v, r.output)
+        r = CliRunner().invoke(cli, ["bench", "run", "scale", "--db", str(tmp_path / "b.sqlite"), "--time-limit", v])
+        assert r.exit_code == 2 and "--time-limit" in r.output and not (tmp_path / "b.sqlite").exists(), (v, r.output)

@@ -8,7 +8,7 @@ from typing import Any, TypeVar
 
 import click
 
-from sgplan.choices import DEFAULTS, SEED_RANGE, SPECS, Spec
+from sgplan.choices import DEFAULTS, SEED_RANGE, SPECS
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -93,11 +93,13 @@ SEED = click.IntRange(*SEED_RANGE)  # what every random generator sgplan uses ac
 def solve_option(name: str, help: str) -> Callable[[F], F]:
     """`--NAME` for the solve option NAME (a `SolveOptions` field): its default and the values
     it accepts come from `sgplan.choices`, as a batch line's and a session's checks do."""
-    return click.option(f"--{name.replace('_', '-')}", type=_param_type(SPECS.get(name)), default=DEFAULTS[name],
+    return click.option(f"--{name.replace('_', '-')}", type=spec_type(name), default=DEFAULTS[name],
                         show_default=True, help=help)
 
 
-def _param_type(spec: Spec | None) -> click.ParamType | None:
+def spec_type(name: str) -> click.ParamType | None:
+    """The click type of the values the solve option NAME accepts (None: a plain string)."""
+    spec = SPECS.get(name)
     if spec is None:
         return None  # a string, checked where it is used (--objects, --search)
     if spec.choices:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sgplan.commands._options import PATH, FiniteFloat, example
+from sgplan.commands._options import PATH, FiniteFloat, example, spec_type
 from sgplan.errors import InputError
 
 SUITE_NAMES = ("scale", "complexity", "obstruction", "real", "scale-xl", "replan")
@@ -27,7 +27,7 @@ def command() -> None:
 @click.option("--db", default="bench.sqlite", show_default=True, type=PATH, help="Results database (SQLite).")
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True, help="Trials at once, each in its own process, 1-1024.")
 @click.option("--scheduler", default=None, help="Dask scheduler address (tcp://HOST:PORT): run the trials on that cluster.")
-@click.option("--time-limit", type=FiniteFloat(0.0, 86_400.0, low_open=True), default=None,
+@click.option("--time-limit", type=spec_type("time_limit"), default=None,
               help="Seconds per trial, (0, 86400]; default 60, obstruction 30, scale-xl 120; replan: per solve, 30.")
 @click.option("--memory-limit", type=FiniteFloat(64.0, 2.0**20), default=4096.0, show_default=True,
               help="MiB of address space per trial, [64, 1048576].")

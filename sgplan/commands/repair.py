@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from sgplan.commands._options import PATH, example, plan_done
+from sgplan.commands._options import PATH, example, plan_done, spec_type
 
 
 @click.command(epilog=example("sgplan solve problems/alley.problem.json -o plan.json",
@@ -16,7 +16,7 @@ from sgplan.commands._options import PATH, example, plan_done
 @click.option("--scene", "scene_file", type=PATH, default=None, help="The new scene (default: PROBLEM's scene file read again).")
 @click.option("-o", "--output", "output", type=PATH, required=True, help="The repaired plan (`-`: stdout).")
 @click.option("--problem-out", "problem_out", type=PATH, default=None, help="Write the new problem here too.")
-@click.option("--time-limit", type=click.FloatRange(0.0, 86_400.0, min_open=True), default=60.0, show_default=True,
+@click.option("--time-limit", type=spec_type("time_limit"), default=60.0, show_default=True,
               help="Seconds for a new solve, if one is needed.")
 def command(plan_file: str, problem_file: str, done: int, at: tuple[float, float] | None, scene_file: str | None,
             output: str, problem_out: str | None, time_limit: float) -> None:
