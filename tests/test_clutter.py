@@ -95,6 +95,7 @@ def test_a_crate_too_large_to_pick_that_fills_the_place_proves_it_full_after_one
     assert plan["status"] == "infeasible" and plan["stats"]["skeletons_tried"] == 1
     no_pose = [(e["place"], e["object"], e["objects"], e["proved"]) for e in plan["explanation"] if e["kind"] == "no_pose"]
     assert ("Shelf", "Box", ["Crate"], True) in no_pose
+    assert any("Crate, which nothing can pick" in e["message"] for e in plan["explanation"] if e["kind"] == "no_pose")
     assert plan["stats"]["facts_learnt"].get("no_pose_guessed", 0) == 0
 
 

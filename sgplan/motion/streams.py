@@ -393,6 +393,7 @@ class PoseCover:
     mesh: bool = False
     sampled: bool = False  # dead because every sample count failed, not by the geometry alone
     crowded: str = ""  # dead (a guess, so `sampled`) because of where the skeleton put an object: how
+    stays: tuple[str, ...] = ()  # movable objects of `objects` that nothing can pick (`sgplan.solve.relaxation`)
 
 
 def pose_region(scene: SceneGraph, robot: Robot, kind: str, place: str | None, obj: str | None, hazard_radius: float = 0.0) -> BaseGeometry | None:

@@ -177,7 +177,7 @@ def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, P
         if sym is None:
             continue
         who = f"object {sym.object}" if sym.kind == "put" else "the robot"
-        what = "fixed obstacles occupy it" if cover.dead else f"{', '.join(sorted(cover.blockers))} occupy it until moved or inspected"
+        what = _dead_why(sym, cover) if cover.dead else f"{', '.join(sorted(cover.blockers))} occupy it until moved or inspected"
         if cover.sampled:
             what = cover.crowded or "none found at the largest sample count"
         others = tuple(o for o in cover.objects if o != sym.object)
@@ -185,6 +185,15 @@ def no_pose_reasons(problem: Problem, task: CompiledTask, covers: Mapping[str, P
         out.append(NoPose(pose_place(problem, sym), others, cover.mesh, f"no free spot for {who} ({sym.kind} pose): {what}{note}",
                           object=sym.object if sym.kind == "put" else None, proved=not cover.sampled))
     return out
+
+
+def _dead_why(sym: PoseSymbol, cover: PoseCover) -> str:
+    """What leaves a dead pose no free spot: the fixed obstacles, and the movable objects that
+    nothing can pick (they stay where they stand)."""
+    if sym.kind == "grasp" and sym.object in cover.stays:
+        return f"{sym.object}'s footprint and the fixed obstacles leave no free robot position within reach of its centre: nothing can pick it"
+    others = [o for o in cover.stays if o != sym.object]
+    return f"fixed obstacles and {', '.join(others)}, which nothing can pick, occupy it" if others else "fixed obstacles occupy it"
 
 
 def blocked_reasons(classes: Classes, task: CompiledTask, proofs: set[Pair],

@@ -79,14 +79,16 @@ def _relaxed(problem: Problem, sym: PoseSymbol, cache: dict[tuple, Any]) -> Pose
     if not cover.dead:
         return None
     keep = every - unmovable(p, cover.objects, cache) if sym.kind == "put" else every - {sym.object}
-    return replace(cover, objects=tuple(o for o in cover.objects if o not in keep))  # what stays: the fixed objects
+    objects = tuple(o for o in cover.objects if o not in keep)  # what stays: the fixed objects, and those nothing picks
+    return replace(cover, objects=objects, stays=tuple(sorted(o for o in objects if o in every)))
 
 
 def with_never_free(outcome: RefineOutcome, covers: dict[str, PoseCover]) -> RefineOutcome:
     """`outcome` with the relaxed proofs joined to its own `no_pose` facts; a proof replaces
-    what the refinement said of the same pose (objects to move, or a guess)."""
+    what the refinement said of the same pose (objects to move, a guess, or a proof that does
+    not name the objects nothing can pick)."""
     had = dict(outcome.no_pose)
-    new = {q: c for q, c in covers.items() if q not in had or had[q].sampled or not had[q].dead}
+    new = {q: c for q, c in covers.items() if q not in had or had[q].sampled or not had[q].dead or (c.stays and not had[q].stays)}
     if not new:
         return outcome
     return replace(outcome, dead_poses=outcome.dead_poses | frozenset(new), no_pose=tuple(sorted({**had, **new}.items())),
