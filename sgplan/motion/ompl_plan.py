@@ -18,6 +18,12 @@ XY = tuple[float, float]
 STATE_SPACES = CHOICES["state_space"]
 
 
+def check_state_space(name: str) -> None:
+    """InputError unless `name` is one of the option table's state spaces."""
+    if name not in STATE_SPACES:
+        raise InputError(f"unknown state space {name!r} (known: {', '.join(STATE_SPACES)})")
+
+
 def _ompl(seed: int):  # -> (ou, ob, og)
     """OMPL's modules, its random numbers seeded with `seed` for the call about to be made.
 
@@ -52,8 +58,7 @@ def ompl_path(
     `resolution` is the absolute spacing (metres) of the validity checks along motions; the
     caller still checks every returned segment exactly with shapely.
     """
-    if state_space not in STATE_SPACES:
-        raise InputError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
+    check_state_space(state_space)
     ou, ob, og = _ompl(seed)
     shapely.prepare(free)
     x0, y0, x1, y1 = free.bounds

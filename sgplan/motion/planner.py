@@ -12,11 +12,10 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
-from sgplan.errors import InputError
 from sgplan.motion.blocking import find_blockers
 from sgplan.motion.context import SceneContext
 from sgplan.motion.low import LowLevel, Query, Settings, places_of
-from sgplan.motion.ompl_plan import STATE_SPACES
+from sgplan.motion.ompl_plan import check_state_space
 from sgplan.motion.pieces import Cuts, FreePieces, Node
 from sgplan.motion.places import PlaceIndex
 from sgplan.motion.streams import placed_obstacles
@@ -58,8 +57,7 @@ class MotionPlanner:
         turning_radius: float = 1.0,
         context: SceneContext | None = None,
     ) -> None:
-        if state_space not in STATE_SPACES:
-            raise InputError(f"unknown state space {state_space!r} (known: {', '.join(STATE_SPACES)})")
+        check_state_space(state_space)
         self.scene = scene
         self.robot = robot
         self.seed = seed
