@@ -30,6 +30,7 @@ from sgplan.motion.blocking import FreeComponents, separated
 from sgplan.space import hazard_obstacles, object_obstacle, scene_obstacles
 from sgplan.motion.streams import PoseCover, pose_region
 from sgplan.problem import Problem
+from sgplan.scene import searches
 from sgplan.solve.explain import Blocked, NoPose
 from sgplan.solve.refine import RefineOutcome
 
@@ -37,7 +38,7 @@ Pair = tuple[str, str]
 
 
 # Scenes with more places learn single pairs only: the free space of the fixed obstacles is one
-# union of every place (7 s for the city's 17,921 places at load 10, paid by a solve's first failure).
+# union of every place, paid by a solve's first failure (its cost: docs/performance.md).
 MAX_PLACES = 4000
 
 
@@ -214,17 +215,16 @@ def blocked_reasons(classes: Classes, task: CompiledTask, proofs: set[Pair],
 
 
 def _free_space_ends(classes: Classes, sym: PoseSymbol, src: str, dst: str) -> tuple[str, ...]:
-    import networkx as nx  # lazily: `sgplan solve` without a failure never needs it
-
     scene, fixed = classes.problem.scene, classes.graph(None)
     reg = classes.region(sym)
     mine = fixed.of_region(reg) if reg is not None and not reg.is_empty else frozenset()
-    trav = scene.graph.subgraph(pl.id for pl in scene.places if pl.traversable)
-    try:
-        path = nx.shortest_path(trav, src, dst)
-    except (nx.NetworkXNoPath, nx.NodeNotFound):
+    g = scene.place_graph
+    if not (scene.place(src).traversable and scene.place(dst).traversable):
         return (src, dst)
-    for prev, here in itertools.pairwise(path):
+    found = searches.fewest_steps(g.walk, g.pos[src], g.pos[dst])
+    if found is None:
+        return (src, dst)
+    for prev, here in itertools.pairwise(g.ids[i] for i in found):
         if not fixed.of_region(scene.place(here).polygon) & mine:
             return (prev, here)
     return (src, dst)

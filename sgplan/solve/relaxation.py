@@ -2,8 +2,8 @@
 
 A skeleton may fail long before it reaches the pose that makes the goal impossible: mp3d's O264
 stands enclosed by three objects, and skeleton after skeleton failed at setting those down, while
-its put region in the goal place was empty with every movable object gone (16 s to `infeasible`,
-or a time-out). So after a failure the solver asks, for the poses that matter most, whether they
+its put region in the goal place was empty with every movable object gone (docs/learning.md has
+what that cost before). So after a failure the solver asks, for the poses that matter most, whether they
 are free in the relaxed state where every movable object is out of the way and no hazard is left
 (`sgplan.motion.streams.pose_cover`'s first test), which every reachable state is a part of:
 - the grasp pose of every object of the task: with none free, the object never moves, and so
