@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from sgplan.bench.timing import IN_PROCESS, Laps, Timing
-from sgplan.motion import MotionPlanner, sample_poses_in_place
+from sgplan.motion import Draw, MotionPlanner, sample_poses_in_place
 from sgplan.problem import Robot
 from sgplan.scene.generators import generate
 
@@ -26,7 +26,7 @@ def _points(scene, robot, rng: random.Random, k: int) -> list[tuple[float, float
     pts: list[tuple[float, float]] = []
     while len(pts) < k:
         p = rng.choice(scene.places)
-        pts.extend(sample_poses_in_place(scene, robot, p.id, hazards={}, rng=rng, n=1))
+        pts.extend(sample_poses_in_place(scene, robot, p.id, Draw({}, rng, 1)))
     return pts
 
 

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.motion import MotionPlanner, sample_poses_in_place
+from sgplan.motion import Draw, MotionPlanner, sample_poses_in_place
 from sgplan.motion.low import LowLevel
 from sgplan.space import FORBIDDEN_PAD, hazard_obstacles, scene_obstacles
 from sgplan.problem import Problem, Robot
@@ -54,7 +54,7 @@ def moves(draw):  # type: ignore[no-untyped-def]
     ends = []
     for _ in range(2):
         pid = draw(st.sampled_from(ids))
-        ends.append(sample_poses_in_place(scene, robot, pid, hazards=hazards, rng=rng, n=1, forbidden=forbidden))
+        ends.append(sample_poses_in_place(scene, robot, pid, Draw(hazards, rng, 1, forbidden)))
     return scene, robot, hazards, forbidden, ends
 
 
@@ -87,7 +87,7 @@ def test_an_alley_closed_by_a_plain_object_is_closed_for_both_encodings() -> Non
         far, goal_xy = next(
             (p, poses[0])
             for p in sorted(scene.places, key=lambda p: -p.centroid[0])
-            if (poses := sample_poses_in_place(scene, robot, p.id, hazards={}, rng=rng, n=1))
+            if (poses := sample_poses_in_place(scene, robot, p.id, Draw({}, rng, 1)))
         )
         res = MotionPlanner(scene, robot).plan(robot.start_xy, goal_xy)
         assert not res.ok and res.reason == "blocked" and res.tried

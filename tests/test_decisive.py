@@ -17,7 +17,7 @@ from sgplan.bench.realcases import (
     standing_objects,
 )
 from sgplan.load import load_any
-from sgplan.motion import SceneContext
+from sgplan.motion import Draw, SceneContext
 from sgplan.problem import Problem, Robot
 from sgplan.solve import SolveOptions, solve
 from sgplan.task import TaskPlanner
@@ -167,10 +167,10 @@ def test_pose_streams_leave_out_objects_no_longer_where_the_scene_has_them() -> 
 
     box = {"id": "Box", "position": [6.5, 3.0, 0.0], "radius": 0.5, "footprint": scenes.rect(6, 2.5, 7, 3.5)}
     scene, robot = _nook([box, {"id": "Barrel", "position": [6.9, 3.0, 0.0], "radius": 0.05}]), Robot(start=(4.0, 4.0, 0.0), radius=0.2)
-    got = lambda **kw: sample_poses_in_place(scene, robot, "Nook", hazards={}, rng=random.Random(0), n=3, **kw)  # noqa: E731
+    got = lambda **kw: sample_poses_in_place(scene, robot, "Nook", Draw({}, random.Random(0), 3), **kw)  # noqa: E731
     assert got() == [] and got(placed={"Box": (6.5, 3.0)}) == []
     assert got(held=frozenset({"Box"})) and all(scene.place("Nook").polygon.covers(Point(xy)) for xy in got(held=frozenset({"Box"})))
-    inspect = lambda **kw: inspection_poses(scene, robot, "Barrel", 0.1, hazards={}, from_xy=(4.0, 4.0), rng=random.Random(0), **kw)  # noqa: E731
+    inspect = lambda **kw: inspection_poses(scene, robot, "Barrel", 0.1, Draw({}, random.Random(0), 8), from_xy=(4.0, 4.0), **kw)  # noqa: E731
     near = [xy for xy in inspect(held=frozenset({"Box"})) if xy[0] > 6.0]
     assert near and not [xy for xy in inspect() if xy[0] > 6.0]
 

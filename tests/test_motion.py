@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
-from sgplan.motion import MotionPlanner, inspection_poses, place_path, sample_poses_in_place
+from sgplan.motion import Draw, MotionPlanner, inspection_poses, place_path, sample_poses_in_place
 from sgplan.motion.low import LowLevel
 from sgplan.problem import Robot
 from sgplan.scene.native import scene_from_dict
@@ -226,7 +226,7 @@ def test_inspection_poses_are_in_range_outside_the_hazard_free_and_spread():
     sc = grid_scene(3, 3, objects={"S": (15.0, 15.0, 0.3), "X": (17.0, 15.0, 0.4)})
     hazards = {"S": 1.5}
     rng = random.Random(7)
-    poses = inspection_poses(sc, ROBOT, "S", 1.5, hazards=hazards, from_xy=(2.0, 2.0), rng=rng, n=8)
+    poses = inspection_poses(sc, ROBOT, "S", 1.5, Draw(hazards, rng, 8), from_xy=(2.0, 2.0))
     assert len(poses) >= 6
     mp = MotionPlanner(sc, ROBOT)
     dists = [math.dist(p, (2.0, 2.0)) for p in poses]
@@ -239,28 +239,28 @@ def test_inspection_poses_are_in_range_outside_the_hazard_free_and_spread():
         assert math.dist(p, (17.0, 15.0)) > 0.4 + ROBOT.radius
         quadrants.add(int((math.atan2(p[1] - 15.0, p[0] - 15.0) % (2 * math.pi)) // (math.pi / 2)))
     assert len(quadrants) >= 3
-    again = inspection_poses(sc, ROBOT, "S", 1.5, hazards=hazards, from_xy=(2.0, 2.0), rng=random.Random(7), n=8)
+    again = inspection_poses(sc, ROBOT, "S", 1.5, Draw(hazards, random.Random(7), 8), from_xy=(2.0, 2.0))
     assert again == poses
 
 
 def test_inspection_poses_respect_forbidden_places():
     sc = grid_scene(2, 1, objects={"S": (10.0, 5.0, 0.2)})
     forb = frozenset({"P1_0"})
-    poses = inspection_poses(sc, ROBOT, "S", 1.0, hazards={"S": 1.0}, from_xy=(1, 1), rng=random.Random(0), forbidden=forb)
+    poses = inspection_poses(sc, ROBOT, "S", 1.0, Draw({"S": 1.0}, random.Random(0), 8, forb), from_xy=(1, 1))
     assert poses and all(p[0] < 10.0 for p in poses)
 
 
 def test_sample_poses_in_place_are_free_inside_and_seeded():
     sc = grid_scene(2, 2, objects={"A": (5.0, 5.0, 1.0)})
     hazards = {"A": 3.0}
-    got = sample_poses_in_place(sc, ROBOT, "P0_0", hazards=hazards, rng=random.Random(1), n=5)
+    got = sample_poses_in_place(sc, ROBOT, "P0_0", Draw(hazards, random.Random(1), 5))
     assert len(got) == 5
     mp = MotionPlanner(sc, ROBOT)
     for p in got:
         assert sc.place("P0_0").polygon.covers(Point(p))
         assert mp.free_at(p, hazards=hazards)
-    assert got == sample_poses_in_place(sc, ROBOT, "P0_0", hazards=hazards, rng=random.Random(1), n=5)
-    assert sample_poses_in_place(sc, ROBOT, "P0_0", hazards={"A": 30.0}, rng=random.Random(1), n=3) == []
+    assert got == sample_poses_in_place(sc, ROBOT, "P0_0", Draw(hazards, random.Random(1), 5))
+    assert sample_poses_in_place(sc, ROBOT, "P0_0", Draw({"A": 30.0}, random.Random(1), 3)) == []
 
 
 # --- property --------------------------------------------------------------------------------
@@ -316,7 +316,7 @@ def test_city_routes_are_valid():
     pts = []
     while len(pts) < 10:
         p = rng.choice(sc.places)
-        pts.extend(sample_poses_in_place(sc, ROBOT, p.id, hazards={}, rng=rng, n=1))
+        pts.extend(sample_poses_in_place(sc, ROBOT, p.id, Draw({}, rng, 1)))
     for a, b in zip(pts, pts[1:]):
         res = mp.plan(a, b)
         assert_valid(sc, ROBOT, res, a, b)

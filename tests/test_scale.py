@@ -7,7 +7,7 @@ import random
 
 import pytest
 
-from sgplan.motion import MotionPlanner, sample_poses_in_place
+from sgplan.motion import Draw, MotionPlanner, sample_poses_in_place
 from sgplan.motion import low as low_module
 from sgplan.motion.low import LowLevel
 from sgplan.problem import Robot
@@ -27,7 +27,7 @@ def _far_pairs(scene, count, seed):
     pts = []
     while len(pts) < 2 * count:
         p = rng.choice([p for p in scene.places if p.traversable])
-        pts.extend(sample_poses_in_place(scene, ROBOT, p.id, hazards={}, rng=rng, n=1))
+        pts.extend(sample_poses_in_place(scene, ROBOT, p.id, Draw({}, rng, 1)))
     return list(zip(pts[::2], pts[1::2]))
 
 

@@ -15,7 +15,7 @@ from shapely.geometry import Point
 from sgplan.space import point_free
 from sgplan.motion.crossable import MIN_LENGTH, crossable
 from sgplan.motion.places import PlaceIndex
-from sgplan.motion.streams import sample_poses_in_place
+from sgplan.motion.streams import Draw, sample_poses_in_place
 from sgplan.plan import Plan, PlaceObject
 from sgplan.problem import Problem, Robot
 from sgplan.scene.load import load_scene
@@ -121,10 +121,10 @@ def test_pose_sampling_skips_covered_places_and_finds_small_free_parts() -> None
     scene = load_scene(REAL / "mp3d_x8F5xyUWy9e_places3d.json")
     robot = Robot(start=(-5.41215, -1.76401, 0.0), radius=0.3)
     t0 = time.process_time()
-    assert sample_poses_in_place(scene, robot, "p83", hazards={}, rng=random.Random(0), n=12) == []
+    assert sample_poses_in_place(scene, robot, "p83", Draw({}, random.Random(0), 12)) == []
     assert time.process_time() - t0 < 0.1
     assert not _grid_free(scene, robot, "p83")
-    got = sample_poses_in_place(scene, robot, "p7", hazards={}, rng=random.Random(0), n=3)
+    got = sample_poses_in_place(scene, robot, "p7", Draw({}, random.Random(0), 3))
     assert got and all(point_free(scene, robot, q, hazards={}) and scene.place_index["p7"].polygon.covers(Point(q)) for q in got)
     problem = Problem(scene=scene, robot=robot, domain="inspection", name="covered",
                       goal="(or (and (VisitedPlace p3902) (not (VisitedPlace p1653)) (VisitedPlace p8989)))")

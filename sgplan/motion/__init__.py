@@ -14,6 +14,7 @@ if TYPE_CHECKING:
     from sgplan.motion.places import PlaceIndex, place_path
     from sgplan.motion.planner import MotionPlanner, MotionResult
     from sgplan.motion.streams import (
+        Draw,
         clear_of_placed,
         grasp_poses,
         inspection_poses,
@@ -28,11 +29,12 @@ _MODULE_OF = {
     "place_path": "places",
     "MotionPlanner": "planner",
     "MotionResult": "planner",
-    **dict.fromkeys(("clear_of_placed", "grasp_poses", "inspection_poses", "placed_obstacles", "placements",
+    **dict.fromkeys(("Draw", "clear_of_placed", "grasp_poses", "inspection_poses", "placed_obstacles", "placements",
                      "sample_poses_in_place"), "streams"),
 }
 
 __all__ = [
+    "Draw",
     "MotionPlanner",
     "MotionResult",
     "PlaceIndex",

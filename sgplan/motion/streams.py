@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import shapely
 from shapely.geometry import Polygon
@@ -23,15 +23,27 @@ XY = tuple[float, float]
 Placed = Mapping[str, XY]  # objects moved so far -> where they stand now (held ones are absent)
 
 
+@dataclass(frozen=True)
+class Draw:
+    """What every pose stream takes from the refinement that asks: the hazards in force, its
+    random source (so a run is reproducible), how many poses at most, and the places the robot
+    may not enter."""
+
+    hazards: Mapping[str, float]
+    rng: random.Random
+    n: int
+    forbidden: frozenset[str] = frozenset()
+
+    def up_to(self, n: int) -> Draw:
+        return replace(self, n=n)
+
+
 def sample_poses_in_place(
     scene: SceneGraph,
     robot: Robot,
     place_id: str,
+    draw: Draw,
     *,
-    hazards: Mapping[str, float],
-    rng: random.Random,
-    n: int,
-    forbidden: frozenset[str] = frozenset(),
     attempts_per_pose: int = 40,
     held: frozenset[str] = frozenset(),
     placed: Placed = {},
@@ -42,6 +54,7 @@ def sample_poses_in_place(
     Candidates outside the place's free part (the polygon minus the obstacles' clearance regions)
     are dropped before the exact test, and a place with no free part gives none at once: a place
     that objects cover took 40 n full tests per call, on every backtrack of a refinement."""
+    hazards, rng, n, forbidden = draw.hazards, draw.rng, draw.n, draw.forbidden
     place = scene.place(place_id)
     if not place.traversable or place_id in forbidden or n <= 0:
         return []
@@ -84,12 +97,9 @@ def inspection_poses(
     robot: Robot,
     object_id: str,
     hazard_radius: float,
+    draw: Draw,
     *,
-    hazards: Mapping[str, float],
     from_xy: XY,
-    rng: random.Random,
-    n: int = 8,
-    forbidden: frozenset[str] = frozenset(),
     samples_per_sector: int = 6,
     toward: XY | None = None,
     held: frozenset[str] = frozenset(),
@@ -102,6 +112,7 @@ def inspection_poses(
     angular sector (so they cover different sides of the object); each sector keeps its free
     candidate with the shortest way through it (`route_detour`), and the result is in that order.
     """
+    hazards, rng, n, forbidden = draw.hazards, draw.rng, draw.n, draw.forbidden
     obj = scene.object(object_id)
     ox, oy = obj.xy
     lo_r, hi_r = float(hazard_radius), float(robot.inspect_range)
@@ -174,14 +185,11 @@ def grasp_poses(
     scene: SceneGraph,
     robot: Robot,
     object_id: str,
+    draw: Draw,
     *,
-    hazards: Mapping[str, float],
     held: frozenset[str],
     placed: Placed,
     from_xy: XY,
-    rng: random.Random,
-    n: int,
-    forbidden: frozenset[str] = frozenset(),
     attempts: int = 60,
     toward: XY | None = None,
     cache: dict | None = None,
@@ -193,6 +201,7 @@ def grasp_poses(
 
     Drawn from the ring minus the obstacles' clearance regions (computed once per scene state,
     `cache`), so a small free part is found and a ring without one gives none at once."""
+    hazards, rng, n, forbidden = draw.hazards, draw.rng, draw.n, draw.forbidden
     r_in, r_out = _inner(scene, robot, object_id), robot.reach - HAND_GAP
     if n <= 0 or r_out <= r_in:
         return []
@@ -226,13 +235,10 @@ def placements(
     robot: Robot,
     object_id: str,
     place_id: str,
+    draw: Draw,
     *,
-    hazards: Mapping[str, float],
     held: frozenset[str],
     placed: Placed,
-    rng: random.Random,
-    n: int,
-    forbidden: frozenset[str] = frozenset(),
     attempts: int = 80,
     leave: BaseGeometry | None = None,
     reserved: tuple[tuple[str, XY], ...] = (),
@@ -252,6 +258,7 @@ def placements(
     so a spot away from them keeps the way open. A stand is taken, where it can be, in places
     the robot at `from_xy` can reach over the place graph.
     """
+    hazards, rng, n, forbidden = draw.hazards, draw.rng, draw.n, draw.forbidden
     place = scene.place(place_id)
     if n <= 0 or not place.traversable or _inner(scene, robot, object_id) >= robot.reach - HAND_GAP:
         return []

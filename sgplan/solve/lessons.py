@@ -54,7 +54,7 @@ class Lessons:
         if cover is not None and cover.blockers and not cover.dead:
             cover = self._park_elsewhere(move, q, cover)
             if cover.sampled:
-                self.poses.guess_elsewhere(self.bind.together(), move.index, move.target, move.world, self.poses.common({}))
+                self.poses.guess_elsewhere(self.bind.together(), move.index, move.target, move.world, self.poses.draw({}))
         if cover is not None and (cover.dead or cover.blockers):
             self.found.no_pose[q] = cover
             self.found.new_objects |= cover.blockers - set(self.bind.task.objects)

@@ -15,7 +15,7 @@ from typing import Any
 
 from sgplan.compile import CompiledTask, PoseSymbol
 from sgplan.goals import OBJECT_AT_PLACE, atoms_of
-from sgplan.motion.streams import PoseCover, placements, put_region_of
+from sgplan.motion.streams import Draw, PoseCover, placements, put_region_of
 from sgplan.plan import Pick
 from sgplan.problem import Problem
 from sgplan.task import GroundAction
@@ -110,7 +110,7 @@ class Together:
         return q, PoseCover(True, objects=(who,) if who else (), sampled=True, crowded=why)
 
     def choose(self, group: list[str], place: str, held: frozenset[str], placed: Mapping[str, XY],
-               common: dict[str, Any]) -> dict[str, XY] | tuple[str, PoseCover]:
+               draw: Draw) -> dict[str, XY] | tuple[str, PoseCover]:
         """Spots for every object of `group` (skeleton order) in `place`, with `held` in the hand
         and `placed` put down before; or, when they do not all fit, the clash: the put pose to
         give up and why (a guess, `sampled`)."""
@@ -118,8 +118,8 @@ class Together:
         order = sorted(group, key=lambda o: -p.scene.object(o).outline_at().area)
         chosen: dict[str, XY] = {}
         for k, o in enumerate(order):
-            pairs = placements(p.scene, p.robot, o, place, **self._state_for(group, o, held, placed, chosen), cache=self.regions,
-                               **{**common, "n": 1 if k == len(order) - 1 else LOOKAHEAD})
+            pairs = placements(p.scene, p.robot, o, place, draw.up_to(1 if k == len(order) - 1 else LOOKAHEAD),
+                               **self._state_for(group, o, held, placed, chosen), cache=self.regions)
             if not pairs:
                 alone = put_region_of(p.scene, p.robot, o, place, hazards={}, forbidden=self.forbidden, cache=self.regions,
                                       **{**self._state_for(group, o, held, placed, {}), "reserved": ()})
@@ -161,7 +161,7 @@ class Together:
         why = f"{', '.join(group)} do not all fit in {place}: it would take the room {' and '.join(others)} {'needs' if len(others) == 1 else 'need'}"
         return q, PoseCover(True, objects=(out,), sampled=True, crowded=why)
 
-    def elsewhere(self, i: int, sym: PoseSymbol, held: frozenset[str], placed: Mapping[str, XY], common: dict[str, Any],
+    def elsewhere(self, i: int, sym: PoseSymbol, held: frozenset[str], placed: Mapping[str, XY], draw: Draw,
                   most: int = 16) -> dict[str, PoseCover]:
         """The other put poses of `sym`'s object that the task has, not asked for by the goal,
         that fail as this one did, in this scene state: no region (the room taken), or every
@@ -175,12 +175,12 @@ class Together:
                          and name not in self.firm), key=lambda x: (x[0], x[1]))[:most]
         out: dict[str, PoseCover] = {}
         for _d, name, t in others:
-            why = self._fails(i, t, held, placed, common)
+            why = self._fails(i, t, held, placed, draw)
             if why:
                 out[name] = PoseCover(True, objects=(sym.object,), sampled=True, crowded=why)  # type: ignore[arg-type]
         return out
 
-    def _fails(self, i: int, t: PoseSymbol, held: frozenset[str], placed: Mapping[str, XY], common: dict[str, Any]) -> str:
+    def _fails(self, i: int, t: PoseSymbol, held: frozenset[str], placed: Mapping[str, XY], draw: Draw) -> str:
         """Why putting `t`'s object into `t`'s place now fails ("" when it does not)."""
         p = self.problem
         assert t.object is not None and t.place is not None
@@ -191,8 +191,8 @@ class Together:
         later = self.later_near(i, t)
         if not later:
             return ""
-        pairs = placements(p.scene, p.robot, t.object, t.place, held=held | {t.object}, placed=placed, cache=self.regions,
-                           **{**common, "n": 4})
+        pairs = placements(p.scene, p.robot, t.object, t.place, draw.up_to(4), held=held | {t.object}, placed=placed,
+                           cache=self.regions)
         if pairs and not any(self.leaves_room(later, t.object, spot, placed) for _stand, spot in pairs):
             return f"it would take the room {' and '.join(o for o, _p, _g in later)} {'needs' if len(later) == 1 else 'need'}"
         return ""
