@@ -295,3 +295,22 @@ def test_a_problem_with_progress_is_drawn_as_the_robot_left_it(tmp_path: Path, d
     assert o419 != prob.scene.object_index["O419"].xy
     _texts, legend, _ = _artists(prob, None)
     assert _count(legend, "visited before") == len(prob.progress.visited) > 0
+
+
+def test_reasons_far_apart_get_an_inset_within_the_scene_and_a_legend_that_fits(tmp_path: Path) -> None:
+    # mp3d's O264 into p7: reasons about places across the scene merge into one window, which
+    # outgrew the scene (its outline crossed the overview as a stray line); and the legend's
+    # longest entries ran past the picture's right edge.
+    from sgplan.bench.realcases import retrieval_cases, retrieval_problem
+    from sgplan.render.figure import LEGEND_WIDTH, windows
+
+    scene = load_any(REPO / "tests" / "data" / "real" / "mp3d_x8F5xyUWy9e_places3d.json")[0]
+    prob = retrieval_problem(scene, retrieval_cases(scene, 30, 1, crowded=True)[29])
+    plan = solve(prob, SolveOptions(time_limit=30.0)).plan
+    assert plan.status == "infeasible"
+    x0, y0, x1, y1 = scene.bounds
+    found = windows(subject(scene, prob, plan))
+    assert found and all(x0 <= w.box[0] < w.box[2] <= x1 and y0 <= w.box[1] < w.box[3] <= y1 for w in found)
+    _texts, legend, _ = _artists(prob, plan)
+    assert any("unsolvable task" in e for e in legend)
+    assert all(len(line) <= LEGEND_WIDTH for e in legend for line in e.splitlines())

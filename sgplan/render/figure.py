@@ -6,6 +6,7 @@ built on its own Agg canvas, never through pyplot: no global matplotlib state, n
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
 
 INSET_COLUMNS = 3
 INSET_HEIGHTS = (5.5, 4.6, 3.4)  # in, for one, two and three or more insets a row
+LEGEND_WIDTH = 26  # characters a legend line holds at its font size
 
 
 @dataclass(frozen=True)
@@ -71,7 +73,14 @@ def windows(s: Subject) -> list[Window]:
         return []
     start = s.problem.robot.start_xy if s.problem is not None else None
     found = reason_windows(s.reasons, start) if s.plan.status != "solved" else step_windows(s.scene, s.steps)
-    return merged(found + change_windows(s.change, s.scene))[:MAX_INSETS]
+    return [_within(w, s.scene.bounds) for w in merged(found + change_windows(s.change, s.scene))[:MAX_INSETS]]
+
+
+def _within(w: Window, bounds: Box) -> Window:
+    """`w` cut to the scene's bounds: windows merged around reasons far apart outgrow the scene,
+    and their outline on the overview then ran through it as a stray line."""
+    x0, y0, x1, y1 = max(w.box[0], bounds[0]), max(w.box[1], bounds[1]), min(w.box[2], bounds[2]), min(w.box[3], bounds[3])
+    return Window((x0, y0, x1, y1), w.title, w.ids) if x0 < x1 and y0 < y1 else w
 
 
 def draw(c: Canvas, s: Subject, colours: dict[tuple[str, bool], str]) -> list:
@@ -162,7 +171,9 @@ def _frame(ax: Any, scene: SceneGraph, frame: Box | None, title: str | None, leg
     counts_txt = f"{len(scene.places):,} places, {len(scene.edges):,} edges, {len(scene.objects):,} objects"
     # Names come from files and perception labels: plain text, never mathtext (`$\frac{$`).
     ax.set_title(f"{title or scene.name}\n{counts_txt}", fontsize=10, parse_math=False)
-    labels = [(h[0] if isinstance(h, tuple) else h).get_label() for h in legend]
+    # wrapped: the legend stands in the ~3 in right of the axes, and a longer line was cut off
+    labels = [textwrap.fill((h[0] if isinstance(h, tuple) else h).get_label(), LEGEND_WIDTH, break_long_words=False)
+              for h in legend]
     leg = ax.legend(handles=legend, labels=labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
                     frameon=False, handler_map={tuple: HandlerTuple(ndivide=1)})
     for text in leg.get_texts():
