@@ -314,3 +314,23 @@ def test_reasons_far_apart_get_an_inset_within_the_scene_and_a_legend_that_fits(
     _texts, legend, _ = _artists(prob, plan)
     assert any("unsolvable task" in e for e in legend)
     assert all(len(line) <= LEGEND_WIDTH for e in legend for line in e.splitlines())
+
+
+def test_a_box_picked_and_put_is_drawn_as_its_footprint_where_it_is_put() -> None:
+    # mp3d's O23 is a 1.8 m² box whose bounding disk has a 1 m radius: drawn as that disk, the
+    # object put down hid the place it was put in.
+    from matplotlib.patches import Polygon as MplPolygon
+    from shapely.geometry import Polygon
+
+    from sgplan.bench.realcases import retrieval_cases, retrieval_problem
+
+    scene = load_any(REPO / "tests" / "data" / "real" / "mp3d_x8F5xyUWy9e_places3d.json")[0]
+    prob = retrieval_problem(scene, retrieval_cases(scene, 30, 0)[1])
+    assert prob.goal == "(and (ObjectAtPlace O23 p2250) (VisitedPlace p6105))"
+    plan = solve(prob, SolveOptions(time_limit=30.0)).plan
+    assert plan.status == "solved"
+    (put,) = [m.position for m in plan.motion if m.type == "Place"]
+    fig, main, _ = figure(subject(scene, prob, plan), None, None, 80)
+    drawn = [Polygon(p.get_xy()) for p in main.patches if isinstance(p, MplPolygon) and p.get_facecolor()[2] > 0.8]
+    box = scene.object("O23").outline_at(put)
+    assert any(d.symmetric_difference(box).area < 1e-6 for d in drawn), [d.area for d in drawn]

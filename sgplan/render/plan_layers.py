@@ -175,20 +175,27 @@ def draw_trajectory(c: Canvas, steps: Steps, problem: Problem | None) -> list:
     return legend
 
 
+def _outline_patch(poly: Any, **style: Any) -> Any:
+    from matplotlib.patches import Polygon as MplPolygon
+
+    return MplPolygon(list(poly.exterior.coords), closed=True, **style)
+
+
 def draw_manipulation(c: Canvas, steps: Steps) -> list:
     """Picked objects' old spots (hollow), where they were put (filled), the move between, and
     the robot's positions at each pick and put; returns the legend entries."""
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Circle
 
     if not steps.picks:
         return []
+    # the object's own outline (a box's footprint, a disk's circle), not a disk of its bounding
+    # radius: a 1.8 m² box on mp3d became a 1 m disk that hid the put place
     for _here, oid in steps.picks:
         o = c.scene.object(oid)
-        c.ax.add_patch(Circle(o.xy, max(o.radius, 0.05), facecolor="none", edgecolor=HAND, ls="--", lw=1.0, zorder=8))
+        c.ax.add_patch(_outline_patch(o.outline_at(), facecolor="none", edgecolor=HAND, ls="--", lw=1.0, zorder=8))
     for _here, oid, pos in steps.puts:
         o = c.scene.object(oid)
-        c.ax.add_patch(Circle(pos, max(o.radius, 0.05), facecolor=HAND, edgecolor="black", lw=0.6, zorder=8))
+        c.ax.add_patch(_outline_patch(o.outline_at(pos), facecolor=HAND, edgecolor="black", lw=0.6, zorder=8))
         c.ax.annotate("", xy=pos, xytext=o.xy, arrowprops=dict(arrowstyle="->", color=HAND, lw=1.0), zorder=8)
     c.ax.scatter([h[0] for h, _ in steps.picks], [h[1] for h, _ in steps.picks], marker="^", s=40, c=HAND, zorder=9.5)
     legend = [Line2D([], [], marker="o", ls="--", mfc="none", mec=HAND, color=HAND, label=f"picked from ({len(steps.picks)})"),
