@@ -48,17 +48,16 @@ def as_progressed(scene: SceneGraph, problem: Problem | None) -> SceneGraph:
 
 
 def _moved(o: Any, xy: XY) -> Any:
-    dx, dy = xy[0] - o.position[0], xy[1] - o.position[1]
-    footprint = None if o.footprint is None else tuple((x + dx, y + dy) for x, y in o.footprint)
+    poly = o.footprint_at(xy)  # the object's own translation of its footprint
+    footprint = None if poly is None else tuple(poly.exterior.coords)[:-1]
     return replace(o, position=(xy[0], xy[1], o.position[2]), footprint=footprint)
 
 
 def plan_steps(plan: Plan | None, problem: Problem | None) -> Steps:
     if problem is None:
         return Steps()
-    before = Steps(visited_before=problem.progress.visited, inspected_before=frozenset(problem.progress.inspected))
-    return before if plan is None else replace(_plan_steps(plan, problem), visited_before=before.visited_before,
-                                               inspected_before=before.inspected_before)
+    steps = Steps() if plan is None else _plan_steps(plan, problem)
+    return replace(steps, visited_before=problem.progress.visited, inspected_before=frozenset(problem.progress.inspected))
 
 
 def _plan_steps(plan: Plan, problem: Problem) -> Steps:
