@@ -79,7 +79,7 @@ class SceneContext:
         if self._index is None or not same_shapes(self.scene, scene):
             return new
         flipped = flipped_places(self.scene, scene)
-        new._index = self._index.with_traversable(scene, flipped)
+        new._index = self._index.with_traversable(scene)
         if self._pieces is not None:
             pieces = self._pieces.with_traversable(new._index, flipped)
             new._pieces = updated_pieces(pieces, new._index, changed_objects(self.scene, scene))

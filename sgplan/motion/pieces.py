@@ -28,11 +28,10 @@ from sgplan.motion.crossable import MIN_LENGTH, crossable, crossable_of
 from sgplan.motion.cuts import Cuts, CutPieces, touching
 from sgplan.motion.places import PlaceIndex
 from sgplan.scene.placegraph import edge_key
-from sgplan.scene.searches import LowerBounds, exact_bounds, lower_bounds
+from sgplan.scene import searches
+from sgplan.scene.searches import LowerBounds, Rows, exact_bounds, lower_bounds
 from sgplan.scene.searches import astar as search
 from sgplan.space import Robot
-from sgplan.scene import searches
-from sgplan.scene.searches import Rows
 
 __all__ = ["MIN_LENGTH", "Cuts", "FreePieces", "Node"]
 

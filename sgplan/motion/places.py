@@ -40,11 +40,10 @@ class PlaceIndex:
         self.edges: np.ndarray = g.edges  # the traversable edges, lower index first
         self.adj: list[list[tuple[int, float]]] = g.adj
 
-    def with_traversable(self, scene: SceneGraph, flipped: Sequence[int]) -> PlaceIndex:
-        """This index for `scene`, whose places are this one's but for the traversable flag of
-        the places `flipped` (`SceneGraph.with_place_flags`, whose place graph remakes the
-        adjacency of those places and their neighbours: `PlaceGraph.with_traversable`); the
-        borders cache is shared."""
+    def with_traversable(self, scene: SceneGraph) -> PlaceIndex:
+        """This index for `scene`, whose places are this one's but for some traversable flags
+        (`SceneGraph.with_place_flags`, whose place graph remakes the adjacency of those places
+        and their neighbours: `PlaceGraph.with_traversable`); the borders cache is shared."""
         new = copy.copy(self)
         new.scene = scene
         new._take(scene.place_graph)
@@ -82,7 +81,7 @@ class PlaceIndex:
               forbidden: Iterable[int] = (), blocked: frozenset[Edge] = frozenset()) -> list[int] | None:
         """Cheapest place sequence from any source (initial cost) to any target (final cost):
         `PlaceGraph.astar`."""
-        return self.graph.astar(sources, targets, goal_xy, forbidden=list(forbidden), blocked=blocked)
+        return self.graph.astar(sources, targets, goal_xy, forbidden=forbidden, blocked=blocked)
 
 
 def place_path(

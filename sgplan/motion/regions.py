@@ -227,16 +227,15 @@ def reachable_mask(scene: SceneGraph, xy: XY, forbidden: frozenset[str], cache: 
     (a mask over `scene.places`): a pose in no such place has no motion to it (the motion level
     follows place-graph edges)."""
     here = tuple(p.id for p in scene.places_at(*xy) if p.traversable and p.id not in forbidden)
-    key = ("reach", here, forbidden)
-    if cache is not None and key in cache:
-        return cache[key]  # type: ignore[no-any-return]
-    mask = np.zeros(len(scene.places), dtype=bool)
-    for pid in here:
-        if not mask[scene.place_position[pid]]:
-            mask |= scene.reach(pid, avoid=forbidden)
-    if cache is not None:
-        cache[key] = mask
-    return mask
+
+    def make() -> np.ndarray:
+        mask = np.zeros(len(scene.places), dtype=bool)
+        for pid in here:
+            if not mask[scene.place_position[pid]]:
+                mask |= scene.reach(pid, avoid=forbidden)
+        return mask
+
+    return memo(cache, ("reach", here, forbidden), make)  # type: ignore[no-any-return]
 
 
 def within(scene: SceneGraph, region: BaseGeometry, mask: np.ndarray) -> BaseGeometry:
