@@ -47,6 +47,7 @@ from sgplan.goals.syntax import (
     atoms_of,
     evaluate,
     format_goal,
+    goal_puts,
     object_at,
     objects_of,
     places_of,
@@ -60,7 +61,7 @@ __all__ = [
     "REPORTED", "SAFE", "VISITED_PLACE", "VISITED_REGION", "WORK_LIMIT", "And", "Atom",
     "Clauses", "Exists", "Forall", "Formula", "GoalError", "Imply", "Lit", "Not", "NormalFormTooLarge",
     "Or", "Term", "Var", "atoms_of", "check_goal", "entailed_literals", "evaluate", "expand_quantifiers",
-    "expand_regions", "format_goal", "ground_goal", "object_at", "objects_of", "parse_goal",
+    "expand_regions", "format_goal", "goal_puts", "ground_goal", "object_at", "objects_of", "parse_goal",
     "places_of", "read_goal", "reported", "safe", "substitute", "to_cnf", "to_dnf", "to_nnf", "visit_places",
     "visited",
 ]

@@ -213,6 +213,11 @@ def objects_of(f: Formula) -> tuple[str, ...]:
     return _ids_of(f, "object")
 
 
+def goal_puts(f: Formula) -> set[tuple[str, ...]]:
+    """The (object, place) pairs of the formula's `ObjectAtPlace` atoms: the puts it asks for."""
+    return {a.args for a in atoms_of(f) if a.pred == OBJECT_AT_PLACE}
+
+
 def evaluate(f: Formula, true_atoms: Set[Atom]) -> bool:
     """Truth of a ground `f` (no quantifiers) when exactly `true_atoms` hold."""
     if isinstance(f, Atom):

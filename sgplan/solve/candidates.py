@@ -103,7 +103,7 @@ class PoseCandidates:
             taken = plan.takes_room(later_near, sym, pairs, room)
             if taken is not None:  # every spot takes a later put's room: that is the clash
                 self.found.no_pose.setdefault(*taken)
-                if taken[0] == plan.put_name(sym):
+                if taken[0] == plan.put_name(sym.object, sym.place):
                     self.guess_elsewhere(plan, i, sym, w, draw)
                 return self._clash(taken)
             pairs = [ps for _r, ps in sorted(zip(room, pairs), key=lambda t: not t[0])][:draw.n]

@@ -9,7 +9,7 @@ from dataclasses import dataclass, replace
 from shapely.geometry import Point
 from shapely.geometry.base import BaseGeometry
 
-from sgplan.goals import OBJECT_AT_PLACE, atoms_of
+from sgplan.goals import goal_puts
 from sgplan.motion import placed_obstacles
 from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, put_region_of
 from sgplan.solve.binding import Binding, Findings, Move, arg
@@ -75,16 +75,13 @@ class Lessons:
             if move.candidates:
                 f.ends[(q1, q2)] = (move.here, move.candidates[-1])
 
-    def _goal_puts(self) -> set[tuple[str, ...]]:
-        return {a.args for a in atoms_of(self.bind.task.goal) if a.pred == OBJECT_AT_PLACE}
-
     def _park_elsewhere(self, move: Move, q: str, cover: PoseCover) -> PoseCover:
         """A put pose the goal does not ask for (an object set aside) that movable objects fill:
         the object goes elsewhere rather than those objects joining the task to make room (each
         then needed a place of its own: chains of 10 objects and Fast Downward's whole limit on
         mp3d). A guess, given up, as the others, when it would prove the task unsolvable."""
         sym = move.target
-        if sym.kind != "put" or (sym.object, sym.place) in self._goal_puts() or q in self.bind.firm:
+        if sym.kind != "put" or (sym.object, sym.place) in goal_puts(self.bind.task.goal) or q in self.bind.firm:
             return cover
         who = ", ".join(sorted(cover.blockers))
         return replace(cover, dead=True, sampled=True, blockers=frozenset(), crowded=f"{who} occupy it: set {sym.object} down elsewhere")
@@ -111,7 +108,7 @@ class Lessons:
         task unsolvable. (The task level set a box aside in the very place the goal object had
         to go, skeleton after skeleton; or drove back to its start over the object it had put.)"""
         obj, t = put.target.object, later.target
-        if (obj, put.target.place) in self._goal_puts():
+        if (obj, put.target.place) in goal_puts(self.bind.task.goal):
             q, why = self.bind.action_target(later.action), f"{obj}, put down before, takes its room"
         else:
             who = f"object {t.object}'s {t.kind} pose" if t.object else f"the robot's {t.kind} pose in {t.place}"

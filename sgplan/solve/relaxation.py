@@ -23,7 +23,7 @@ from typing import Any
 from shapely.geometry import Point
 
 from sgplan.compile import CompiledTask, PoseSymbol
-from sgplan.goals import OBJECT_AT_PLACE, atoms_of
+from sgplan.goals import goal_puts
 from sgplan.motion import regions
 from sgplan.motion.streams import PoseCover, free_part, pose_cover, pose_region, put_region_of
 from sgplan.problem import Problem
@@ -38,7 +38,7 @@ def never_free(problem: Problem, task: CompiledTask, cache: dict[tuple, Any], ou
     once per solve: `cache` is the solve's region cache)."""
     if problem.progress.holding or problem.progress.placed:
         return {}  # objects stand where the scene does not say: the regions below would not hold
-    wanted = {a.args for a in atoms_of(task.goal) if a.pred == OBJECT_AT_PLACE}
+    wanted = goal_puts(task.goal)
     dead = [task.poses[q] for q, c in outcome.no_pose if c.dead and not c.sampled and q in task.poses]
     objects = {s.object for s in dead if s.kind == "put"}
     places = {s.place for s in dead if s.kind == "put"}

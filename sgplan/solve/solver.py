@@ -164,10 +164,8 @@ class _Run:
 
     def search(self) -> SolveResult:
         """Compile, plan, refine, learn, until a plan verifies, the task is proved unsolvable or time runs out."""
-        base_objects = self.setting.base_objects
         self.narrowed = narrow(self.goal, self.setting.problem, self.setting.options.width)
         while True:
-            planned = self.planned()
             doing = self.doing
             doing.what = f"compiling task {self.stats.tasks_compiled + 1}"
             # A task works on every clause at once: one to name only when the goal has one.
@@ -176,7 +174,7 @@ class _Run:
             if late is not None:
                 return late
             try:
-                task = self.compiled(planned, base_objects)
+                task = self.compiled()
             except PlannerTimeout as e:  # the drive estimates of a huge task outlasted the limit
                 return self.timeout(str(e))
             got = self.one_task(task)
@@ -189,11 +187,11 @@ class _Run:
             if done is not None:
                 return done
 
-    def compiled(self, planned: Problem | None = None, objects: Any = None) -> CompiledTask:
-        """Compile the next task (of `planned`, by default the goal as `planned()` says)."""
+    def compiled(self) -> CompiledTask:
+        """Compile the next task, of the goal as `planned()` says."""
         tc = time.perf_counter()
         encoding = self.setting.options.encoding
-        self.task = compile_problem(planned or self.planned(), encoding, objects=objects or self.setting.base_objects, feedback=self.known.feedback,
+        self.task = compile_problem(self.planned(), encoding, objects=self.setting.base_objects, feedback=self.known.feedback,
                                     route=self.setting.route)
         self.stats.time_compile += time.perf_counter() - tc
         self.stats.tasks_compiled += 1

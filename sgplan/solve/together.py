@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from sgplan.compile import CompiledTask, PoseSymbol
-from sgplan.goals import OBJECT_AT_PLACE, atoms_of
+from sgplan.goals import goal_puts
 from sgplan.motion.streams import Draw, PoseCover, placements, put_region_of
 from sgplan.plan import Pick
 from sgplan.problem import Problem
@@ -45,8 +45,9 @@ class Together:
                     out.append((name, self.task.poses[name]))
         return out
 
-    def put_name(self, sym: PoseSymbol) -> str:
-        return next(name for name, t in self.put_targets() if t.object == sym.object and t.place == sym.place)
+    def put_name(self, obj: str | None, place: str | None) -> str:
+        """The skeleton's put pose of `obj` into `place`."""
+        return next(name for name, t in self.put_targets() if t.object == obj and t.place == place)
 
     def group(self, i: int, place: str) -> list[str]:
         """The objects the skeleton puts into `place` from step i on, in skeleton order (those
@@ -93,17 +94,16 @@ class Together:
         for this), and why; None when some spot leaves room, or the goal asks for both."""
         if not pairs or any(room):
             return None
-        goal_puts = {a.args for a in atoms_of(self.task.goal) if a.pred == OBJECT_AT_PLACE}
-        mine = next(name for name, t in self.put_targets() if t.object == sym.object and t.place == sym.place)
-        if (sym.object, sym.place) not in goal_puts:
-            q, who = mine, sym.object
+        asked = goal_puts(self.task.goal)
+        if (sym.object, sym.place) not in asked:
+            q, who = self.put_name(sym.object, sym.place), sym.object
             why = f"it would take the room {' and '.join(o for o, _p, _g in later)} {'needs' if len(later) == 1 else 'need'}"
         else:
-            free = [(o, pl) for o, pl, _g in later if (o, pl) not in goal_puts]
+            free = [(o, pl) for o, pl, _g in later if (o, pl) not in asked]
             if not free:
                 return None
             o, pl = free[0]
-            q = next(name for name, t in self.put_targets() if t.object == o and t.place == pl)
+            q = self.put_name(o, pl)
             who, why = o, f"{sym.object}, put down before, takes its room"
         if q in self.firm:
             return None
@@ -122,7 +122,7 @@ class Together:
                                **self._state_for(group, o, held, placed, chosen), cache=self.regions)
             if not pairs:
                 alone = put_region_of(p.scene, p.robot, o, place, hazards={}, forbidden=self.forbidden, cache=self.regions,
-                                      **{**self._state_for(group, o, held, placed, {}), "reserved": ()})
+                                      **self._state_for(group, o, held, placed, {}))
                 clash = self._clash(group, place, o, order) if not alone.region.is_empty else None
                 return clash if clash is not None else {}  # no room even alone, or only the goal's objects: no clash
             nxt = order[k + 1] if k + 1 < len(order) else None
@@ -149,12 +149,12 @@ class Together:
     def _clash(self, group: list[str], place: str, stuck: str, order: list[str]) -> tuple[str, PoseCover] | None:
         """The goal's objects stay; the largest other object chosen before `stuck` found no room
         (or `stuck` itself) should go elsewhere: its put pose into `place`, and why."""
-        goal_puts = {a.args for a in atoms_of(self.task.goal) if a.pred == OBJECT_AT_PLACE}
-        movers = [o for o in order[:order.index(stuck) + 1] if (o, place) not in goal_puts]
+        asked = goal_puts(self.task.goal)
+        movers = [o for o in order[:order.index(stuck) + 1] if (o, place) not in asked]
         if not movers:
             return None
         out = movers[0]
-        q = next(name for name, t in self.put_targets() if t.object == out and t.place == place)
+        q = self.put_name(out, place)
         if q in self.firm:
             return None
         others = [o for o in group if o != out]
@@ -168,10 +168,10 @@ class Together:
         spot taking the room of a later put nearby. Learnt with it (guesses too): the task level
         offered the nearest places one per skeleton (six places each for three objects on mp3d)."""
         p = self.problem
-        goal_puts = {a.args for a in atoms_of(self.task.goal) if a.pred == OBJECT_AT_PLACE}
+        asked = goal_puts(self.task.goal)
         here = p.scene.place(sym.place).polygon  # type: ignore[arg-type]
         others = sorted(((p.scene.place(t.place).polygon.distance(here), name, t) for name, t in self.task.poses.items()  # type: ignore[arg-type]
-                         if t.kind == "put" and t.object == sym.object and t.place != sym.place and (t.object, t.place) not in goal_puts
+                         if t.kind == "put" and t.object == sym.object and t.place != sym.place and (t.object, t.place) not in asked
                          and name not in self.firm), key=lambda x: (x[0], x[1]))[:most]
         out: dict[str, PoseCover] = {}
         for _d, name, t in others:
